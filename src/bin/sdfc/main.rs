@@ -1,0 +1,52 @@
+//! The `sdfc` command line: one module per subcommand. This is the only place that prints,
+//! reads files and chooses exit codes.
+
+mod check;
+mod common;
+mod eval;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// A compiler and precision linter for signed distance function scenes.
+#[derive(Parser, Debug)]
+#[command(name = "sdfc", version, about, long_about = None)]
+struct Cli {
+    /// When to colour diagnostics.
+    #[arg(long, value_enum, default_value_t = common::Color::Auto, global = true)]
+    color: common::Color,
+
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Parse, type-check and lower files; report every problem found.
+    ///
+    /// Exit status: 0 when every file is clean, 1 when any has an error, 2 on usage errors
+    /// or unreadable files.
+    Check(check::Args),
+    /// Print the field's value at points, one per line.
+    Eval(eval::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return match e.kind() {
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => ExitCode::SUCCESS,
+                _ => ExitCode::from(2),
+            };
+        }
+    };
+    let color = cli.color.resolve();
+    let code = match cli.command {
+        Command::Check(args) => check::run(args, color),
+        Command::Eval(args) => eval::run(args, color),
+    };
+    ExitCode::from(code)
+}

@@ -1,0 +1,232 @@
+//! Diagnostics: the one place where errors of every stage become something a person reads.
+//!
+//! Stages report [`Diagnostic`]s with spans and plain data; [`render`] turns them into
+//! codespan-reporting output, coloured or plain. Each diagnostic has a stable `code` so tests,
+//! JSON output and suppressions can name it.
+
+use codespan_reporting::diagnostic as cs;
+use codespan_reporting::term;
+
+use crate::span::{SourceMap, Span};
+
+/// At most this many diagnostics are rendered per file; the rest are counted.
+pub const MAX_RENDERED: usize = 100;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Severity {
+    Note,
+    Warning,
+    Error,
+    /// A defect of sdfc itself, never of the user's program.
+    Bug,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Label {
+    pub span: Span,
+    pub message: String,
+    pub primary: bool,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Diagnostic {
+    pub severity: Severity,
+    /// A stable identifier such as `E0102`.
+    pub code: &'static str,
+    pub message: String,
+    pub labels: Vec<Label>,
+    pub notes: Vec<String>,
+}
+
+impl Diagnostic {
+    pub fn error(code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Error,
+            code,
+            message: message.into(),
+            labels: Vec::new(),
+            notes: Vec::new(),
+        }
+    }
+
+    pub fn warning(code: &'static str, message: impl Into<String>) -> Diagnostic {
+        Diagnostic {
+            severity: Severity::Warning,
+            ..Diagnostic::error(code, message)
+        }
+    }
+
+    /// An internal compiler error: reported, never a panic.
+    pub fn bug(message: impl Into<String>) -> Diagnostic {
+        let mut d = Diagnostic {
+            severity: Severity::Bug,
+            ..Diagnostic::error("B0001", message)
+        };
+        d.notes
+            .push("this is a bug in sdfc, not in your program; please report it".into());
+        d
+    }
+
+    /// Adds the primary label.
+    pub fn at(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
+        self.labels.push(Label {
+            span,
+            message: message.into(),
+            primary: true,
+        });
+        self
+    }
+
+    /// Adds a secondary label.
+    pub fn with(mut self, span: Span, message: impl Into<String>) -> Diagnostic {
+        self.labels.push(Label {
+            span,
+            message: message.into(),
+            primary: false,
+        });
+        self
+    }
+
+    pub fn note(mut self, note: impl Into<String>) -> Diagnostic {
+        self.notes.push(note.into());
+        self
+    }
+
+    pub fn is_error(&self) -> bool {
+        self.severity >= Severity::Error
+    }
+
+    /// The primary span, if any.
+    pub fn span(&self) -> Option<Span> {
+        self.labels
+            .iter()
+            .find(|l| l.primary)
+            .or(self.labels.first())
+            .map(|l| l.span)
+    }
+}
+
+/// A list of diagnostics, the error type of every fallible entry point of the library.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Diagnostics(pub Vec<Diagnostic>);
+
+impl Diagnostics {
+    pub fn has_errors(&self) -> bool {
+        self.0.iter().any(Diagnostic::is_error)
+    }
+}
+
+impl std::fmt::Display for Diagnostics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for d in &self.0 {
+            writeln!(f, "{}[{}]: {}", severity_word(d.severity), d.code, d.message)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for Diagnostics {}
+
+impl From<Diagnostic> for Diagnostics {
+    fn from(d: Diagnostic) -> Self {
+        Diagnostics(vec![d])
+    }
+}
+
+fn severity_word(s: Severity) -> &'static str {
+    match s {
+        Severity::Note => "note",
+        Severity::Warning => "warning",
+        Severity::Error => "error",
+        Severity::Bug => "internal error",
+    }
+}
+
+fn to_codespan(d: &Diagnostic) -> cs::Diagnostic<crate::span::FileId> {
+    let severity = match d.severity {
+        Severity::Note => cs::Severity::Note,
+        Severity::Warning => cs::Severity::Warning,
+        Severity::Error => cs::Severity::Error,
+        Severity::Bug => cs::Severity::Bug,
+    };
+    let labels = d
+        .labels
+        .iter()
+        .map(|l| {
+            let style = if l.primary {
+                cs::LabelStyle::Primary
+            } else {
+                cs::LabelStyle::Secondary
+            };
+            cs::Label::new(style, l.span.file, l.span.range()).with_message(&l.message)
+        })
+        .collect();
+    cs::Diagnostic::new(severity)
+        .with_code(d.code)
+        .with_message(&d.message)
+        .with_labels(labels)
+        .with_notes(d.notes.clone())
+}
+
+/// How [`render`] colours its output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColorChoice {
+    Always,
+    Never,
+}
+
+/// Renders diagnostics as text (with ANSI colours when asked), at most [`MAX_RENDERED`].
+pub fn render(files: &SourceMap, diagnostics: &[Diagnostic], color: ColorChoice) -> String {
+    let config = term::Config::default();
+    let mut out = Vec::new();
+    for d in diagnostics.iter().take(MAX_RENDERED) {
+        let cs = to_codespan(d);
+        let result = match color {
+            ColorChoice::Never => {
+                let mut s = String::new();
+                let r = term::emit_to_string(&mut s, &config, files, &cs);
+                out.extend_from_slice(s.as_bytes());
+                r
+            }
+            ColorChoice::Always => {
+                let mut buf = termcolor::Ansi::new(&mut out);
+                term::emit_to_write_style(&mut buf, &config, files, &cs)
+            }
+        };
+        if result.is_err() {
+            // A span outside its file is a bug of ours; still say what we know.
+            out.extend_from_slice(
+                format!("{}[{}]: {}\n", severity_word(d.severity), d.code, d.message).as_bytes(),
+            );
+        }
+    }
+    if diagnostics.len() > MAX_RENDERED {
+        out.extend_from_slice(
+            format!(
+                "... and {} more diagnostics not shown\n",
+                diagnostics.len() - MAX_RENDERED
+            )
+            .as_bytes(),
+        );
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// One line per diagnostic: `file:line:col: error[CODE]: message`, for logs and editors.
+pub fn render_short(files: &SourceMap, d: &Diagnostic) -> String {
+    match d.span() {
+        Some(span) => {
+            let (line, col) = files.line_col(span.file, span.start);
+            format!(
+                "{}:{}:{}: {}[{}]: {}",
+                files.name(span.file),
+                line,
+                col,
+                severity_word(d.severity),
+                d.code,
+                d.message
+            )
+        }
+        None => format!("{}[{}]: {}", severity_word(d.severity), d.code, d.message),
+    }
+}

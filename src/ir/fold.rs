@@ -1,0 +1,166 @@
+//! Constant folding and simple identities, applied as nodes are added to a [`Graph`].
+//!
+//! Folding evaluates with the interpreter's own f64 semantics
+//! ([`crate::interp::value::lanes64`]), so a folded constant is exactly what the
+//! interpreter would have computed. A result that is not finite is left unfolded: shader
+//! languages have no literal for it, and the linter wants to see the operation.
+
+use super::{BinaryOp, Graph, Node, NodeId, Op, Ty, F64};
+use crate::interp::value::lanes64 as l;
+use crate::span::Span;
+
+pub(crate) enum Folded {
+    Existing(NodeId),
+    Node(Node),
+}
+
+/// The value of a constant node: a literal, or a vector composed of literals.
+pub fn const_value(g: &Graph, id: NodeId) -> Option<([f64; 4], Ty)> {
+    let node = g.node(id);
+    match &node.op {
+        Op::Const(x) => Some(([x.0; 4], Ty::F32)),
+        Op::Bool(b) => Some(([if *b { 1.0 } else { 0.0 }; 4], Ty::Bool)),
+        Op::Compose(parts) => {
+            let mut vals = Vec::with_capacity(parts.len());
+            for &p in parts.iter() {
+                let (v, t) = const_value(g, p)?;
+                vals.push((glam::DVec4::from_array(v), t));
+            }
+            Some((l::compose(&vals, node.ty).to_array(), node.ty))
+        }
+        _ => None,
+    }
+}
+
+fn scalar_const(g: &Graph, id: NodeId) -> Option<f64> {
+    match g.node(id).op {
+        Op::Const(x) => Some(x.0),
+        _ => None,
+    }
+}
+
+/// Adds the constant `v` of type `ty` as literal nodes, if every component is finite.
+fn materialize(g: &mut Graph, v: [f64; 4], ty: Ty, span: Span) -> Option<NodeId> {
+    match ty {
+        Ty::Bool => Some(g.insert(
+            Node {
+                op: Op::Bool(v[0] != 0.0),
+                ty,
+            },
+            span,
+        )),
+        Ty::F32 => v[0].is_finite().then(|| {
+            g.insert(
+                Node {
+                    op: Op::Const(F64(v[0])),
+                    ty,
+                },
+                span,
+            )
+        }),
+        _ => {
+            let n = ty.width();
+            if v[..n].iter().any(|x| !x.is_finite()) {
+                return None;
+            }
+            let parts: Vec<NodeId> = v[..n]
+                .iter()
+                .map(|&x| {
+                    g.insert(
+                        Node {
+                            op: Op::Const(F64(x)),
+                            ty: Ty::F32,
+                        },
+                        span,
+                    )
+                })
+                .collect();
+            Some(g.insert(
+                Node {
+                    op: Op::Compose(parts.into()),
+                    ty,
+                },
+                span,
+            ))
+        }
+    }
+}
+
+fn evaluate(g: &Graph, node: &Node) -> Option<[f64; 4]> {
+    let val = |id: NodeId| const_value(g, id).map(|(v, t)| (glam::DVec4::from_array(v), t));
+    let v = match &node.op {
+        Op::Neg(a) => -val(*a)?.0,
+        Op::Not(a) => l::boolean(!l::truth(val(*a)?.0)),
+        Op::Binary(op, a, b) => l::binary(*op, val(*a)?.0, val(*b)?.0, node.ty),
+        Op::Math(f, args) => {
+            let vals: Option<Vec<_>> = args.iter().map(|&a| val(a)).collect();
+            l::math(*f, &vals?, node.ty)
+        }
+        Op::Swizzle(a, s) => l::swizzle(val(*a)?.0, *s, node.ty),
+        Op::Select(c, a, b) => l::select(val(*c)?.0, val(*a)?.0, val(*b)?.0),
+        _ => return None,
+    };
+    Some(v.to_array())
+}
+
+pub(crate) fn fold(g: &mut Graph, node: Node, span: Span) -> Folded {
+    if let Some(v) = evaluate(g, &node) {
+        if let Some(id) = materialize(g, v, node.ty, span) {
+            return Folded::Existing(id);
+        }
+    }
+    let same_ty = |g: &Graph, id: NodeId| g.node(id).ty == node.ty;
+    match &node.op {
+        // x + 0, 0 + x, x - 0, x * 1, 1 * x, x / 1 (same type only, so no broadcast is lost)
+        Op::Binary(op, a, b) => {
+            let (ca, cb) = (scalar_const(g, *a), scalar_const(g, *b));
+            match op {
+                BinaryOp::Add if cb == Some(0.0) && same_ty(g, *a) => return Folded::Existing(*a),
+                BinaryOp::Add if ca == Some(0.0) && same_ty(g, *b) => return Folded::Existing(*b),
+                BinaryOp::Sub if cb == Some(0.0) && same_ty(g, *a) => return Folded::Existing(*a),
+                BinaryOp::Mul | BinaryOp::Div if cb == Some(1.0) && same_ty(g, *a) => {
+                    return Folded::Existing(*a)
+                }
+                BinaryOp::Mul if ca == Some(1.0) && same_ty(g, *b) => return Folded::Existing(*b),
+                _ => {}
+            }
+        }
+        // --x
+        Op::Neg(a) => {
+            if let Op::Neg(inner) = g.node(*a).op {
+                return Folded::Existing(inner);
+            }
+        }
+        Op::Not(a) => {
+            if let Op::Not(inner) = g.node(*a).op {
+                return Folded::Existing(inner);
+            }
+        }
+        Op::Swizzle(a, s) => {
+            let base = g.node(*a);
+            // v.xyz on a vec3 is v
+            let identity = s.lanes().iter().enumerate().all(|(i, &l)| i == l as usize);
+            if identity && base.ty == node.ty {
+                return Folded::Existing(*a);
+            }
+            // vec3(a, b, c).y is b when every part is a scalar
+            if let (Op::Compose(parts), 1) = (&base.op, s.len) {
+                if parts.iter().all(|&p| g.node(p).ty == Ty::F32) {
+                    if let Some(&p) = parts.get(s.lanes[0] as usize) {
+                        return Folded::Existing(p);
+                    }
+                }
+            }
+        }
+        Op::Select(c, a, b) => {
+            if a == b {
+                return Folded::Existing(*a);
+            }
+            if let Op::Bool(v) = g.node(*c).op {
+                return Folded::Existing(if v { *a } else { *b });
+            }
+        }
+        _ => {}
+    }
+    Folded::Node(node)
+}
