@@ -80,6 +80,39 @@ impl Graph {
             .map(|(i, n)| (NodeId(i as u32), n))
     }
 
+    /// A copy holding only the nodes `root` depends on, in the same order, and the id of
+    /// `root` in it. Lowering leaves dead nodes behind (the parts of folded constants);
+    /// every finished body is compacted so consumers see only what the result needs.
+    pub fn compact(&self, root: NodeId) -> (Graph, NodeId) {
+        let live = self.live(root);
+        let mut map: Vec<Option<NodeId>> = vec![None; self.nodes.len()];
+        let mut out = Graph::new();
+        for (i, node) in self.nodes.iter().enumerate() {
+            if !live[i] {
+                continue;
+            }
+            let remap = |id: &NodeId| map[id.index()].unwrap_or(*id);
+            let op = match &node.op {
+                Op::Neg(a) => Op::Neg(remap(a)),
+                Op::Not(a) => Op::Not(remap(a)),
+                Op::Binary(o, a, b) => Op::Binary(*o, remap(a), remap(b)),
+                Op::Math(f, args) => Op::Math(*f, args.iter().map(remap).collect()),
+                Op::Compose(args) => Op::Compose(args.iter().map(remap).collect()),
+                Op::Swizzle(a, s) => Op::Swizzle(remap(a), *s),
+                Op::Select(c, a, b) => Op::Select(remap(c), remap(a), remap(b)),
+                Op::Call(f, args) => Op::Call(*f, args.iter().map(remap).collect()),
+                leaf => leaf.clone(),
+            };
+            let id = out.insert(Node { op, ty: node.ty }, self.spans[i]);
+            if let Some(name) = self.names.get(&NodeId(i as u32)) {
+                out.names.entry(id).or_insert_with(|| name.clone());
+            }
+            map[i] = Some(id);
+        }
+        let root = map.get(root.index()).copied().flatten().unwrap_or(root);
+        (out, root)
+    }
+
     /// The nodes `root` depends on (itself included), as a mask over the graph.
     pub fn live(&self, root: NodeId) -> Vec<bool> {
         let mut live = vec![false; self.nodes.len()];

@@ -42,12 +42,7 @@ pub fn lower_file(file: FileId, tree: &ast::File) -> Result<Scene, Vec<Diagnosti
     diags.sort_by_key(|d| d.span().map(|s| (s.file != file, s.start, s.end)));
     match scene {
         Some(scene) if !diags.iter().any(Diagnostic::is_error) => Ok(scene),
-        _ => {
-            if diags.is_empty() {
-                diags.push(Diagnostic::bug("lowering failed without a diagnostic"));
-            }
-            Err(diags)
-        }
+        _ => Err(diags),
     }
 }
 
@@ -446,6 +441,7 @@ impl<'a> Lower<'a> {
         let graph = std::mem::replace(&mut self.graph, saved_graph);
         let result = result.ok()?;
         let ret = ret.or(declared)?;
+        let (graph, result) = graph.compact(result);
         Some(Body {
             graph,
             args: arg_list,
@@ -688,7 +684,7 @@ impl<'a> Lower<'a> {
         let ty = self.ty(value);
         match ret {
             Some(r) if r != ty => {
-                let d = mismatch(r, ty, self.graph.span(value)).note("the function's declared return type");
+                let d = mismatch(r, ty, self.graph.span(value)).note(format!("the function is declared to return `{r}`"));
                 self.report(d);
                 Err(Poisoned)
             }
@@ -761,7 +757,14 @@ impl<'a> Lower<'a> {
                     // An early return: the rest of this block is the final `else`.
                     return self.if_chain(s, mode, Some((block, i + 1)));
                 }
-                Stmt::Error(_) => poisoned = true,
+                Stmt::Error(_) => {
+                    // Names the broken statement may have bound are unknown from here on;
+                    // do not report them again.
+                    poisoned = true;
+                    if let Some(scope) = self.scopes.last_mut() {
+                        scope.push(("*", Binding::Poisoned));
+                    }
+                }
             }
         }
         match &block.tail {
@@ -916,8 +919,6 @@ impl<'a> Lower<'a> {
                             format!("cannot apply `{}` to `{ta}` and `{tb}`", binary_symbol(op)),
                         )
                         .at(e.span, format!("`{ta}` {} `{tb}`", binary_symbol(op)))
-                        .with(a.span, format!("`{ta}`"))
-                        .with(b.span, format!("`{tb}`"))
                         .note(builtins::binary_requirement(op));
                         self.report(d);
                         Err(Poisoned)
@@ -976,6 +977,9 @@ impl<'a> Lower<'a> {
                     Binding::Poisoned => Err(Poisoned),
                 };
             }
+        }
+        if self.scopes.iter().flatten().any(|(n, _)| *n == "*") && !self.globals.contains_key(name) {
+            return Err(Poisoned);
         }
         if !self.in_stdlib {
             match self.globals.get(name).copied() {

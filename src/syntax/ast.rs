@@ -8,7 +8,7 @@ use crate::span::Span;
 
 /// The deepest an expression may nest (operators and calls, not counting brackets, which
 /// the lexer limits). Deeper expressions are replaced by an error node.
-pub const MAX_EXPR_DEPTH: u32 = 512;
+pub const MAX_EXPR_DEPTH: u32 = 256;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {

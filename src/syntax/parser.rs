@@ -68,9 +68,17 @@ pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
         );
     }
     if !too_deep {
+        // One syntax error per line: recovery often trips again right after the first.
+        let line_of = |d: &Diagnostic| {
+            d.span()
+                .map(|s| text.as_bytes()[..(s.start as usize).min(text.len())].iter().filter(|&&b| b == b'\n').count())
+        };
+        let mut lines: std::collections::HashSet<_> = diagnostics.iter().map(line_of).collect();
         for r in recovered {
             if let Some(d) = parse_diagnostic(file, r.error) {
-                diagnostics.push(d);
+                if lines.insert(line_of(&d)) {
+                    diagnostics.push(d);
+                }
             }
         }
     }

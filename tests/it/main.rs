@@ -1,1 +1,8 @@
+//! The integration tests: one binary, one module per area. Tests are data-driven: the
+//! programs live in `tests/data/`, the expectations beside them or in `snapshots/`.
 
+mod bad_input;
+mod eval_data;
+mod frontend;
+mod fuzz;
+mod support;
