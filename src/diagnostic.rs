@@ -119,7 +119,13 @@ impl Diagnostics {
 impl std::fmt::Display for Diagnostics {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         for d in &self.0 {
-            writeln!(f, "{}[{}]: {}", severity_word(d.severity), d.code, d.message)?;
+            writeln!(
+                f,
+                "{}[{}]: {}",
+                severity_word(d.severity),
+                d.code,
+                d.message
+            )?;
         }
         Ok(())
     }

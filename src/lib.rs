@@ -38,7 +38,11 @@ pub use span::{FileId, SourceMap, Span};
 ///
 /// Returns the file's id (to render diagnostics against `files`) and the scene or the
 /// diagnostics that prevent one.
-pub fn load_into(files: &mut SourceMap, name: &str, source: &str) -> (FileId, Result<Scene, Diagnostics>) {
+pub fn load_into(
+    files: &mut SourceMap,
+    name: &str,
+    source: &str,
+) -> (FileId, Result<Scene, Diagnostics>) {
     let file = files.add(name, source);
     (file, frontend(file, source))
 }

@@ -32,7 +32,9 @@ macro_rules! evaluator {
 
             /// Sets parameter `index` (its unused components are ignored).
             pub fn set_param(&mut self, index: usize, value: [f64; 4]) {
-                if let (Some(slot), Some(p)) = (self.params.get_mut(index), self.scene.params.get(index)) {
+                if let (Some(slot), Some(p)) =
+                    (self.params.get_mut(index), self.scene.params.get(index))
+                {
                     *slot = $lanes::from_f64(value, p.ty);
                 }
             }
@@ -61,7 +63,12 @@ macro_rules! evaluator {
                 <$lanes::V4>::new(c(0), c(1), c(2), 0.0)
             }
 
-            fn body(&mut self, body: &Body, args: &[$lanes::V4], buf: &mut Vec<$lanes::V4>) -> $lanes::V4 {
+            fn body(
+                &mut self,
+                body: &Body,
+                args: &[$lanes::V4],
+                buf: &mut Vec<$lanes::V4>,
+            ) -> $lanes::V4 {
                 let g = &body.graph;
                 buf.clear();
                 buf.reserve(g.len());
@@ -73,7 +80,9 @@ macro_rules! evaluator {
                         Op::Param(i) => self.params.get(*i as usize).copied().unwrap_or_default(),
                         Op::Neg(a) => -buf[a.index()],
                         Op::Not(a) => $lanes::boolean(!$lanes::truth(buf[a.index()])),
-                        Op::Binary(op, a, b) => $lanes::binary(*op, buf[a.index()], buf[b.index()], node.ty),
+                        Op::Binary(op, a, b) => {
+                            $lanes::binary(*op, buf[a.index()], buf[b.index()], node.ty)
+                        }
                         Op::Math(f, a) => {
                             let mut vals = [(<$lanes::V4>::ZERO, crate::ir::Ty::F32); 3];
                             for (slot, id) in vals.iter_mut().zip(a.iter()) {
@@ -89,7 +98,9 @@ macro_rules! evaluator {
                             $lanes::compose(&vals[..parts.len().min(4)], node.ty)
                         }
                         Op::Swizzle(a, s) => $lanes::swizzle(buf[a.index()], *s, node.ty),
-                        Op::Select(c, a, b) => $lanes::select(buf[c.index()], buf[a.index()], buf[b.index()]),
+                        Op::Select(c, a, b) => {
+                            $lanes::select(buf[c.index()], buf[a.index()], buf[b.index()])
+                        }
                         Op::Call(f, a) => {
                             let mut vals = [<$lanes::V4>::ZERO; 8];
                             for (slot, id) in vals.iter_mut().zip(a.iter()) {
@@ -107,7 +118,6 @@ macro_rules! evaluator {
                 buf.get(body.result.index()).copied().unwrap_or_default()
             }
         }
-
     };
 }
 

@@ -90,7 +90,9 @@ pub fn math_signature(f: MathFn) -> String {
         }
         MathFn::Atan2 => format!("{n}(y: T, x: T) -> T"),
         MathFn::Step => format!("{n}(edge: T, x: T) -> T, or {n}(edge: f32, x: T) -> T"),
-        MathFn::Clamp => format!("{n}(x: T, lo: T, hi: T) -> T, or {n}(x: T, lo: f32, hi: f32) -> T"),
+        MathFn::Clamp => {
+            format!("{n}(x: T, lo: T, hi: T) -> T, or {n}(x: T, lo: f32, hi: f32) -> T")
+        }
         MathFn::Mix => format!("{n}(a: T, b: T, t: T) -> T, or {n}(a: T, b: T, t: f32) -> T"),
         MathFn::Smoothstep => {
             format!("{n}(e0: T, e1: T, x: T) -> T, or {n}(e0: f32, e1: f32, x: T) -> T")

@@ -82,7 +82,10 @@ fn prelude() -> Result<&'static Prelude, &'static Vec<Diagnostic>> {
                 }
             }
             if decls.len() != entries.len()
-                || decls.iter().zip(&entries).any(|(d, e)| d.name.name != e.name)
+                || decls
+                    .iter()
+                    .zip(&entries)
+                    .any(|(d, e)| d.name.name != e.name)
             {
                 return Err(vec![Diagnostic::bug(
                     "standard library entries and their sources do not match",
@@ -340,9 +343,14 @@ impl<'a> Lower<'a> {
                 self.report(d);
                 return None;
             }
-            self.entry_signature(c, &[Ty::Vec3, Ty::Vec3], Ty::Vec3, "color(p: vec3, n: vec3) -> vec3")
-                .then(|| self.entry_body(c, &[Ty::Vec3, Ty::Vec3], Ty::Vec3))
-                .flatten()
+            self.entry_signature(
+                c,
+                &[Ty::Vec3, Ty::Vec3],
+                Ty::Vec3,
+                "color(p: vec3, n: vec3) -> vec3",
+            )
+            .then(|| self.entry_body(c, &[Ty::Vec3, Ty::Vec3], Ty::Vec3))
+            .flatten()
         });
         self.check_unused_fns(tree);
         let dim = dim?;
@@ -372,7 +380,8 @@ impl<'a> Lower<'a> {
                     Some(Global::Fn(g)) if std::ptr::eq(*g, f)
                 );
                 if registered && !self.used_fns.contains(&(f as *const _)) {
-                    let arg_tys: Option<Vec<Ty>> = f.params.iter().map(|(_, t)| t.ty.map(ty_of)).collect();
+                    let arg_tys: Option<Vec<Ty>> =
+                        f.params.iter().map(|(_, t)| t.ty.map(ty_of)).collect();
                     match arg_tys {
                         Some(tys) => {
                             let _ = self.standalone_body(f, &tys, None);
@@ -396,21 +405,35 @@ impl<'a> Lower<'a> {
             _ => None,
         };
         if dim.is_none() || !ok_ret {
-            let d = Diagnostic::error("E0204", "`scene` has the wrong signature")
-                .at(f.span, "expected `scene(p: vec3) -> f32` or `scene(p: vec2) -> f32`");
+            let d = Diagnostic::error("E0204", "`scene` has the wrong signature").at(
+                f.span,
+                "expected `scene(p: vec3) -> f32` or `scene(p: vec2) -> f32`",
+            );
             self.report(d);
             return None;
         }
         dim
     }
 
-    fn entry_signature(&mut self, f: &'a ast::FnDecl, args: &[Ty], ret: Ty, expected: &str) -> bool {
+    fn entry_signature(
+        &mut self,
+        f: &'a ast::FnDecl,
+        args: &[Ty],
+        ret: Ty,
+        expected: &str,
+    ) -> bool {
         let ok = f.params.len() == args.len()
-            && f.params.iter().zip(args).all(|((_, t), a)| t.ty.map(ty_of) == Some(*a))
+            && f.params
+                .iter()
+                .zip(args)
+                .all(|((_, t), a)| t.ty.map(ty_of) == Some(*a))
             && f.ret.ty.map(ty_of) == Some(ret);
         if !ok {
-            let d = Diagnostic::error("E0204", format!("`{}` has the wrong signature", f.name.name))
-                .at(f.span, format!("expected `{expected}`"));
+            let d = Diagnostic::error(
+                "E0204",
+                format!("`{}` has the wrong signature", f.name.name),
+            )
+            .at(f.span, format!("expected `{expected}`"));
             self.report(d);
         }
         ok
@@ -422,7 +445,12 @@ impl<'a> Lower<'a> {
     }
 
     /// Lowers a function's body into a fresh graph whose arguments are `Arg` nodes.
-    fn standalone_body(&mut self, f: &'a ast::FnDecl, args: &[Ty], ret: Option<Ty>) -> Option<Body> {
+    fn standalone_body(
+        &mut self,
+        f: &'a ast::FnDecl,
+        args: &[Ty],
+        ret: Option<Ty>,
+    ) -> Option<Body> {
         let saved_graph = std::mem::take(&mut self.graph);
         let saved_memo = std::mem::take(&mut self.inline_memo);
         let saved_scopes = std::mem::take(&mut self.scopes);
@@ -482,15 +510,18 @@ impl<'a> Lower<'a> {
             if let (Some((lo_v, lt)), Some((hi_v, ht))) = (lo_v, hi_v) {
                 for (t, e) in [(lt, lo), (ht, hi)] {
                     if t != Ty::F32 {
-                        let d = mismatch(Ty::F32, t, e.span).note("a range's bounds are `f32` and apply to every component");
+                        let d = mismatch(Ty::F32, t, e.span)
+                            .note("a range's bounds are `f32` and apply to every component");
                         self.report(d);
                         return info;
                     }
                 }
                 let (lo_v, hi_v) = (lo_v[0], hi_v[0]);
                 if lo_v > hi_v {
-                    let d = Diagnostic::error("E0402", "the range is empty")
-                        .at(lo.span.to(hi.span), format!("{lo_v} is greater than {hi_v}"));
+                    let d = Diagnostic::error("E0402", "the range is empty").at(
+                        lo.span.to(hi.span),
+                        format!("{lo_v} is greater than {hi_v}"),
+                    );
                     self.report(d);
                     return info;
                 }
@@ -518,8 +549,14 @@ impl<'a> Lower<'a> {
         }
         let point = if dim == 2 { Ty::Vec2 } else { Ty::Vec3 };
         if b.args.len() != 2 {
-            let d = Diagnostic::error("E0103", format!("`box` takes 2 arguments, found {}", b.args.len()))
-                .at(b.span, format!("expected `box(min: {point}, max: {point})`"));
+            let d = Diagnostic::error(
+                "E0103",
+                format!("`box` takes 2 arguments, found {}", b.args.len()),
+            )
+            .at(
+                b.span,
+                format!("expected `box(min: {point}, max: {point})`"),
+            );
             self.report(d);
             return None;
         }
@@ -534,8 +571,10 @@ impl<'a> Lower<'a> {
             }
         }
         if (0..dim).any(|i| lo[i] >= hi[i]) {
-            let d = Diagnostic::error("E0403", "the bounds box is empty")
-                .at(b.span, "every component of `min` must be less than that of `max`");
+            let d = Diagnostic::error("E0403", "the bounds box is empty").at(
+                b.span,
+                "every component of `min` must be less than that of `max`",
+            );
             self.report(d);
             return None;
         }
@@ -562,8 +601,9 @@ impl<'a> Lower<'a> {
                 "eye" | "target" => Ty::Vec3,
                 "fov" => Ty::F32,
                 other => {
-                    let mut d = Diagnostic::error("E0404", format!("unknown camera field `{other}`"))
-                        .at(name.span, "expected `eye`, `target` or `fov`");
+                    let mut d =
+                        Diagnostic::error("E0404", format!("unknown camera field `{other}`"))
+                            .at(name.span, "expected `eye`, `target` or `fov`");
                     if let Some(s) = suggest::closest(other, ["eye", "target", "fov"]) {
                         d = d.note(format!("did you mean `{s}`?"));
                     }
@@ -587,8 +627,11 @@ impl<'a> Lower<'a> {
                 "target" => cam.target = [v[0], v[1], v[2]],
                 _ => {
                     if !(1.0..=179.0).contains(&v[0]) {
-                        let d = Diagnostic::error("E0404", "the field of view must lie in [1, 179] degrees")
-                            .at(value.span, format!("found {}", v[0]));
+                        let d = Diagnostic::error(
+                            "E0404",
+                            "the field of view must lie in [1, 179] degrees",
+                        )
+                        .at(value.span, format!("found {}", v[0]));
                         self.report(d);
                         ok = false;
                     }
@@ -637,8 +680,14 @@ impl<'a> Lower<'a> {
             }
             match node.op {
                 Op::Param(i) => {
-                    let name = self.params.get(i as usize).map(|p| p.name.as_str()).unwrap_or("?");
-                    return Some(format!("it depends on the parameter `{name}`, which is a uniform"));
+                    let name = self
+                        .params
+                        .get(i as usize)
+                        .map(|p| p.name.as_str())
+                        .unwrap_or("?");
+                    return Some(format!(
+                        "it depends on the parameter `{name}`, which is a uniform"
+                    ));
                 }
                 Op::Arg(_) => return Some("it depends on a function argument".into()),
                 _ => {}
@@ -654,7 +703,9 @@ impl<'a> Lower<'a> {
             return Some(id);
         }
         if !self.entries_in_progress.insert(entry) {
-            self.report(Diagnostic::bug("a standard library function calls itself").at(call_span, "here"));
+            self.report(
+                Diagnostic::bug("a standard library function calls itself").at(call_span, "here"),
+            );
             return None;
         }
         let decl = &self.prelude.decls[entry];
@@ -684,7 +735,8 @@ impl<'a> Lower<'a> {
         let ty = self.ty(value);
         match ret {
             Some(r) if r != ty => {
-                let d = mismatch(r, ty, self.graph.span(value)).note(format!("the function is declared to return `{r}`"));
+                let d = mismatch(r, ty, self.graph.span(value))
+                    .note(format!("the function is declared to return `{r}`"));
                 self.report(d);
                 Err(Poisoned)
             }
@@ -705,7 +757,13 @@ impl<'a> Lower<'a> {
         let mut poisoned = false;
         for (i, stmt) in block.stmts.iter().enumerate().skip(from) {
             match stmt {
-                Stmt::Let { name, ty, value, constant, .. } => {
+                Stmt::Let {
+                    name,
+                    ty,
+                    value,
+                    constant,
+                    ..
+                } => {
                     let declared = ty.as_ref().map(|t| self.type_ref(t));
                     let binding = match self.init(value, mode) {
                         Ok(id) => {
@@ -719,10 +777,15 @@ impl<'a> Lower<'a> {
                                 Some(None) => Binding::Poisoned,
                                 _ => {
                                     if *constant && ir::const_value(&self.graph, id).is_none() {
-                                        let mut d = Diagnostic::error("E0400", "a `const` must be a constant")
-                                            .at(value.span, "this is not known at compile time");
+                                        let mut d = Diagnostic::error(
+                                            "E0400",
+                                            "a `const` must be a constant",
+                                        )
+                                        .at(value.span, "this is not known at compile time");
                                         if let Some(why) = self.dependency_note(id) {
-                                            d = d.note(why).note("use `let` for values computed at run time");
+                                            d = d
+                                                .note(why)
+                                                .note("use `let` for values computed at run time");
                                         }
                                         self.report(d);
                                         Binding::Poisoned
@@ -742,7 +805,10 @@ impl<'a> Lower<'a> {
                 Stmt::Return { value, span } => {
                     if mode == BlockMode::Value {
                         let d = Diagnostic::error("E0303", "`return` inside an `if` expression")
-                            .at(*span, "end the branch with its value instead (no `return`, no `;`)");
+                            .at(
+                                *span,
+                                "end the branch with its value instead (no `return`, no `;`)",
+                            );
                         self.report(d);
                         return Err(Poisoned);
                     }
@@ -771,9 +837,16 @@ impl<'a> Lower<'a> {
             Some(e) => self.expr(e),
             None => {
                 if !poisoned {
-                    let end = Span::new(block.span.file, block.span.end.saturating_sub(1) as usize, block.span.end as usize);
+                    let end = Span::new(
+                        block.span.file,
+                        block.span.end.saturating_sub(1) as usize,
+                        block.span.end as usize,
+                    );
                     let d = Diagnostic::error("E0300", "missing value at the end of this block")
-                        .at(end, "expected `return <value>;` or a final expression before `}`")
+                        .at(
+                            end,
+                            "expected `return <value>;` or a final expression before `}`",
+                        )
                         .with(block.span, "in this block");
                     self.report(d);
                 }
@@ -807,7 +880,8 @@ impl<'a> Lower<'a> {
         let cond = self.expr(&s.cond);
         let cond = cond.and_then(|c| {
             if self.ty(c) != Ty::Bool {
-                let d = mismatch(Ty::Bool, self.ty(c), s.cond.span).note("an `if` condition is a `bool`");
+                let d = mismatch(Ty::Bool, self.ty(c), s.cond.span)
+                    .note("an `if` condition is a `bool`");
                 self.report(d);
                 Err(Poisoned)
             } else {
@@ -831,9 +905,12 @@ impl<'a> Lower<'a> {
         let (cond, then, els) = (cond?, then?, els?);
         let (tt, et) = (self.ty(then), self.ty(els));
         if tt != et {
-            let d = Diagnostic::error("E0102", format!("the branches have different types: `{tt}` and `{et}`"))
-                .at(self.graph.span(els), format!("this is `{et}`"))
-                .with(self.graph.span(then), format!("this is `{tt}`"));
+            let d = Diagnostic::error(
+                "E0102",
+                format!("the branches have different types: `{tt}` and `{et}`"),
+            )
+            .at(self.graph.span(els), format!("this is `{et}`"))
+            .with(self.graph.span(then), format!("this is `{tt}`"));
             self.report(d);
             return Err(Poisoned);
         }
@@ -861,7 +938,8 @@ impl<'a> Lower<'a> {
             None => {
                 let mut d = Diagnostic::error("E0109", format!("unknown type `{}`", t.name))
                     .at(t.span, "expected `f32`, `vec2`, `vec3`, `vec4` or `bool`");
-                if let Some(s) = suggest::closest(&t.name, ["f32", "vec2", "vec3", "vec4", "bool"]) {
+                if let Some(s) = suggest::closest(&t.name, ["f32", "vec2", "vec3", "vec4", "bool"])
+                {
                     d = d.note(format!("did you mean `{s}`?"));
                 }
                 self.report(d);
@@ -879,8 +957,11 @@ impl<'a> Lower<'a> {
             ExprKind::Number(text) => {
                 let v: f64 = text.parse().unwrap_or(f64::INFINITY);
                 if !v.is_finite() || v.abs() > f32::MAX as f64 {
-                    let d = Diagnostic::error("E0401", format!("number `{text}` is too large for `f32`"))
-                        .at(e.span, format!("the largest `f32` is about {:e}", f32::MAX));
+                    let d = Diagnostic::error(
+                        "E0401",
+                        format!("number `{text}` is too large for `f32`"),
+                    )
+                    .at(e.span, format!("the largest `f32` is about {:e}", f32::MAX));
                     self.report(d);
                     return Err(Poisoned);
                 }
@@ -899,8 +980,9 @@ impl<'a> Lower<'a> {
                             ast::UnOp::Neg => ("-", "`f32` or a vector"),
                             ast::UnOp::Not => ("!", "`bool`"),
                         };
-                        let d = Diagnostic::error("E0105", format!("cannot apply `{sym}` to `{ty}`"))
-                            .at(inner.span, format!("this is `{ty}`; `{sym}` needs {want}"));
+                        let d =
+                            Diagnostic::error("E0105", format!("cannot apply `{sym}` to `{ty}`"))
+                                .at(inner.span, format!("this is `{ty}`; `{sym}` needs {want}"));
                         self.report(d);
                         Err(Poisoned)
                     }
@@ -933,13 +1015,21 @@ impl<'a> Lower<'a> {
                     Err(err) => {
                         let msg = match err {
                             builtins::SwizzleError::NotAVector => {
-                                format!("`{bt}` has no components; `.{}` needs a vector", field.name)
+                                format!(
+                                    "`{bt}` has no components; `.{}` needs a vector",
+                                    field.name
+                                )
                             }
                             builtins::SwizzleError::Length(n) => {
-                                format!("a swizzle picks 1 to 4 components, `.{}` picks {n}", field.name)
+                                format!(
+                                    "a swizzle picks 1 to 4 components, `.{}` picks {n}",
+                                    field.name
+                                )
                             }
                             builtins::SwizzleError::BadLetter(c) => {
-                                format!("`{c}` is not a component name (use `x y z w` or `r g b a`)")
+                                format!(
+                                    "`{c}` is not a component name (use `x y z w` or `r g b a`)"
+                                )
                             }
                             builtins::SwizzleError::MixedSets => {
                                 "a swizzle cannot mix `xyzw` and `rgba` letters".to_string()
@@ -948,9 +1038,12 @@ impl<'a> Lower<'a> {
                                 format!("`{bt}` has no component `{c}`")
                             }
                         };
-                        let d = Diagnostic::error("E0106", format!("invalid swizzle `.{}`", field.name))
-                            .at(field.span, msg)
-                            .with(base.span, format!("this is `{bt}`"));
+                        let d = Diagnostic::error(
+                            "E0106",
+                            format!("invalid swizzle `.{}`", field.name),
+                        )
+                        .at(field.span, msg)
+                        .with(base.span, format!("this is `{bt}`"));
                         self.report(d);
                         Err(Poisoned)
                     }
@@ -978,7 +1071,8 @@ impl<'a> Lower<'a> {
                 };
             }
         }
-        if self.scopes.iter().flatten().any(|(n, _)| *n == "*") && !self.globals.contains_key(name) {
+        if self.scopes.iter().flatten().any(|(n, _)| *n == "*") && !self.globals.contains_key(name)
+        {
             return Err(Poisoned);
         }
         if !self.in_stdlib {
@@ -991,16 +1085,18 @@ impl<'a> Lower<'a> {
                 }
                 Some(Global::Const(c)) => return self.global_const(c, span),
                 Some(Global::Fn(f)) => {
-                    let d = Diagnostic::error("E0107", format!("`{name}` is a function, not a value"))
-                        .at(span, format!("call it: `{name}(...)`"))
-                        .with(f.name.span, "defined here");
+                    let d =
+                        Diagnostic::error("E0107", format!("`{name}` is a function, not a value"))
+                            .at(span, format!("call it: `{name}(...)`"))
+                            .with(f.name.span, "defined here");
                     self.report(d);
                     return Err(Poisoned);
                 }
                 None => {}
             }
         }
-        let mut d = Diagnostic::error("E0100", format!("unknown name `{name}`")).at(span, "not found in this scope");
+        let mut d = Diagnostic::error("E0100", format!("unknown name `{name}`"))
+            .at(span, "not found in this scope");
         let locals: Vec<&str> = self.scopes.iter().flatten().map(|(n, _)| *n).collect();
         let globals: Vec<&str> = if self.in_stdlib {
             Vec::new()
@@ -1014,7 +1110,9 @@ impl<'a> Lower<'a> {
         if let Some(s) = suggest::closest(name, locals.into_iter().chain(globals)) {
             d = d.note(format!("did you mean `{s}`?"));
         } else if name == "p" {
-            d = d.note("the point is the entry point's parameter; pass it to functions that need it");
+            d = d.note(
+                "the point is the entry point's parameter; pass it to functions that need it",
+            );
         }
         self.report(d);
         Err(Poisoned)
@@ -1040,9 +1138,17 @@ impl<'a> Lower<'a> {
                     None => Some((v, t)),
                 });
                 self.const_values.insert(key, v);
-                if v.is_none() && !self.diags.iter().any(|d| d.span().is_some_and(|s| c.span.start <= s.start && s.end <= c.span.end)) {
-                    let d = Diagnostic::error("E0405", format!("`{}` is defined in terms of itself", c.name.name))
-                        .at(c.name.span, "this constant's value depends on itself");
+                if v.is_none()
+                    && !self.diags.iter().any(|d| {
+                        d.span()
+                            .is_some_and(|s| c.span.start <= s.start && s.end <= c.span.end)
+                    })
+                {
+                    let d = Diagnostic::error(
+                        "E0405",
+                        format!("`{}` is defined in terms of itself", c.name.name),
+                    )
+                    .at(c.name.span, "this constant's value depends on itself");
                     self.report(d);
                 }
                 v
@@ -1053,9 +1159,7 @@ impl<'a> Lower<'a> {
                 let id = self.materialize(v, ty, span)?;
                 Ok(id)
             }
-            None => {
-                Err(Poisoned)
-            }
+            None => Err(Poisoned),
         }
     }
 
@@ -1102,7 +1206,7 @@ impl<'a> Lower<'a> {
         } {
             let total: usize = tys.iter().map(|t| t.width()).sum();
             let splat = tys.len() == 1 && tys[0] == Ty::F32;
-            if tys.iter().any(|t| *t == Ty::Bool) || !(splat || total == n) {
+            if tys.contains(&Ty::Bool) || !(splat || total == n) {
                 let d = Diagnostic::error("E0108", format!("`{name}` cannot be built from ({})", found()))
                     .at(span, format!("the arguments give {total} components; `{name}` needs {n}, or one `f32` to repeat"));
                 self.report(d);
@@ -1113,17 +1217,30 @@ impl<'a> Lower<'a> {
         }
         if name == "select" {
             if tys.len() != 3 {
-                return self.arity_error(name, "select(cond: bool, if_true: T, if_false: T) -> T", 3, args.len(), span);
+                return self.arity_error(
+                    name,
+                    "select(cond: bool, if_true: T, if_false: T) -> T",
+                    3,
+                    args.len(),
+                    span,
+                );
             }
             if tys[0] != Ty::Bool {
-                let d = mismatch(Ty::Bool, tys[0], args[0].span).note("`select(cond, if_true, if_false)`: the condition comes first");
+                let d = mismatch(Ty::Bool, tys[0], args[0].span)
+                    .note("`select(cond, if_true, if_false)`: the condition comes first");
                 self.report(d);
                 return Err(Poisoned);
             }
             if tys[1] != tys[2] {
-                let d = Diagnostic::error("E0102", format!("`select` branches have different types: `{}` and `{}`", tys[1], tys[2]))
-                    .at(args[2].span, format!("this is `{}`", tys[2]))
-                    .with(args[1].span, format!("this is `{}`", tys[1]));
+                let d = Diagnostic::error(
+                    "E0102",
+                    format!(
+                        "`select` branches have different types: `{}` and `{}`",
+                        tys[1], tys[2]
+                    ),
+                )
+                .at(args[2].span, format!("this is `{}`", tys[2]))
+                .with(args[1].span, format!("this is `{}`", tys[1]));
                 self.report(d);
                 return Err(Poisoned);
             }
@@ -1136,9 +1253,13 @@ impl<'a> Lower<'a> {
             return match math_result(f, &tys) {
                 Some(ty) => self.add(Op::Math(f, lowered.into()), ty, span),
                 None => {
-                    let d = Diagnostic::error("E0104", format!("`{name}` does not take ({})", found()))
-                        .at(span, format!("called with ({})", found()))
-                        .note(format!("expected {}, where T is `f32` or a vector", math_signature(f)));
+                    let d =
+                        Diagnostic::error("E0104", format!("`{name}` does not take ({})", found()))
+                            .at(span, format!("called with ({})", found()))
+                            .note(format!(
+                                "expected {}, where T is `f32` or a vector",
+                                math_signature(f)
+                            ));
                     self.report(d);
                     Err(Poisoned)
                 }
@@ -1163,17 +1284,33 @@ impl<'a> Lower<'a> {
             let matching = entries.iter().copied().find(|&i| {
                 let d = &self.prelude.decls[i];
                 d.params.len() == tys.len()
-                    && d.params.iter().zip(&tys).all(|((_, t), a)| t.ty.map(ty_of) == Some(*a))
+                    && d.params
+                        .iter()
+                        .zip(&tys)
+                        .all(|((_, t), a)| t.ty.map(ty_of) == Some(*a))
             });
             let Some(entry) = matching else {
-                let sigs: Vec<String> = entries.iter().map(|&i| signature(&self.prelude.decls[i])).collect();
-                let arity_ok = entries.iter().any(|&i| self.prelude.decls[i].params.len() == tys.len());
+                let sigs: Vec<String> = entries
+                    .iter()
+                    .map(|&i| signature(&self.prelude.decls[i]))
+                    .collect();
+                let arity_ok = entries
+                    .iter()
+                    .any(|&i| self.prelude.decls[i].params.len() == tys.len());
                 let (code, msg) = if arity_ok || entries.len() > 1 {
                     ("E0104", format!("no form of `{name}` takes ({})", found()))
                 } else {
-                    ("E0103", format!("`{name}` takes {} arguments, found {}", self.prelude.decls[entries[0]].params.len(), tys.len()))
+                    (
+                        "E0103",
+                        format!(
+                            "`{name}` takes {} arguments, found {}",
+                            self.prelude.decls[entries[0]].params.len(),
+                            tys.len()
+                        ),
+                    )
                 };
-                let mut d = Diagnostic::error(code, msg).at(span, format!("called with ({})", found()));
+                let mut d =
+                    Diagnostic::error(code, msg).at(span, format!("called with ({})", found()));
                 for s in sigs {
                     d = d.note(format!("expected `{s}`"));
                 }
@@ -1183,7 +1320,11 @@ impl<'a> Lower<'a> {
                 self.report(d);
                 return Err(Poisoned);
             };
-            let ret = self.prelude.decls[entry].ret.ty.map(ty_of).unwrap_or(Ty::F32);
+            let ret = self.prelude.decls[entry]
+                .ret
+                .ty
+                .map(ty_of)
+                .unwrap_or(Ty::F32);
             let Some(func) = self.library_function(entry, span) else {
                 return Err(Poisoned);
             };
@@ -1194,13 +1335,20 @@ impl<'a> Lower<'a> {
         candidates.extend(MathFn::ALL.iter().map(|m| m.name()));
         candidates.extend(self.prelude.by_name.keys().copied());
         if !self.in_stdlib {
-            candidates.extend(self.globals.iter().filter(|(_, g)| matches!(g, Global::Fn(_))).map(|(n, _)| *n));
+            candidates.extend(
+                self.globals
+                    .iter()
+                    .filter(|(_, g)| matches!(g, Global::Fn(_)))
+                    .map(|(n, _)| *n),
+            );
         }
         let is_local = self.scopes.iter().flatten().any(|(n, _)| *n == name);
         let mut d = if is_local {
-            Diagnostic::error("E0107", format!("`{name}` is a value, not a function")).at(callee.span, "cannot be called")
+            Diagnostic::error("E0107", format!("`{name}` is a value, not a function"))
+                .at(callee.span, "cannot be called")
         } else {
-            Diagnostic::error("E0101", format!("unknown function `{name}`")).at(callee.span, "not a builtin, library or user function")
+            Diagnostic::error("E0101", format!("unknown function `{name}`"))
+                .at(callee.span, "not a builtin, library or user function")
         };
         if let Some(s) = suggest::closest(name, candidates) {
             d = d.note(format!("did you mean `{s}`?"));
@@ -1217,10 +1365,20 @@ impl<'a> Lower<'a> {
         Err(Poisoned)
     }
 
-    fn arity_error(&mut self, name: &str, sig: &str, want: usize, found: usize, span: Span) -> Lowered {
-        let d = Diagnostic::error("E0103", format!("`{name}` takes {want} arguments, found {found}"))
-            .at(span, format!("{found} arguments"))
-            .note(format!("expected `{sig}`"));
+    fn arity_error(
+        &mut self,
+        name: &str,
+        sig: &str,
+        want: usize,
+        found: usize,
+        span: Span,
+    ) -> Lowered {
+        let d = Diagnostic::error(
+            "E0103",
+            format!("`{name}` takes {want} arguments, found {found}"),
+        )
+        .at(span, format!("{found} arguments"))
+        .note(format!("expected `{sig}`"));
         self.report(d);
         Err(Poisoned)
     }
@@ -1248,8 +1406,10 @@ impl<'a> Lower<'a> {
             };
             let found = self.ty(a);
             if want != found {
-                let d = mismatch(want, found, arg_exprs[i].span)
-                    .with(pname.span, format!("parameter `{}` is declared `{want}` here", pname.name));
+                let d = mismatch(want, found, arg_exprs[i].span).with(
+                    pname.span,
+                    format!("parameter `{}` is declared `{want}` here", pname.name),
+                );
                 self.report(d);
                 ok = false;
             }
@@ -1258,12 +1418,18 @@ impl<'a> Lower<'a> {
             return Err(Poisoned);
         }
         if let Some(pos) = self.inline_stack.iter().position(|(n, _)| *n == name) {
-            let chain: Vec<&str> = self.inline_stack[pos..].iter().map(|(n, _)| *n).chain([name]).collect();
+            let chain: Vec<&str> = self.inline_stack[pos..]
+                .iter()
+                .map(|(n, _)| *n)
+                .chain([name])
+                .collect();
             let mut d = Diagnostic::error("E0205", format!("`{name}` calls itself"))
                 .at(callee.span, "this call recurses")
                 .with(f.name.span, format!("`{name}` is defined here"))
                 .note(format!("call chain: {}", chain.join(" -> ")))
-                .note("shaders cannot recurse; write the repetition out, or use `rep`/`rep_limited`");
+                .note(
+                    "shaders cannot recurse; write the repetition out, or use `rep`/`rep_limited`",
+                );
             if let Some((_, first)) = self.inline_stack.get(pos) {
                 d = d.with(*first, "the cycle starts here");
             }
@@ -1271,8 +1437,10 @@ impl<'a> Lower<'a> {
             return Err(Poisoned);
         }
         if self.inline_stack.len() >= MAX_INLINE_DEPTH {
-            let d = Diagnostic::error("E0206", "function calls are nested too deeply")
-                .at(callee.span, format!("more than {MAX_INLINE_DEPTH} nested calls"));
+            let d = Diagnostic::error("E0206", "function calls are nested too deeply").at(
+                callee.span,
+                format!("more than {MAX_INLINE_DEPTH} nested calls"),
+            );
             self.report(d);
             return Err(Poisoned);
         }
@@ -1281,7 +1449,12 @@ impl<'a> Lower<'a> {
             return Ok(id);
         }
         let saved_scopes = std::mem::take(&mut self.scopes);
-        let scope = f.params.iter().zip(&args).map(|((n, _), &a)| (n.name.as_str(), Binding::Node(a))).collect();
+        let scope = f
+            .params
+            .iter()
+            .zip(&args)
+            .map(|((n, _), &a)| (n.name.as_str(), Binding::Node(a)))
+            .collect();
         self.scopes.push(scope);
         self.inline_stack.push((name, callee.span));
         let ret = self.type_ref(&f.ret);
@@ -1362,24 +1535,34 @@ fn binary_symbol(op: BinaryOp) -> &'static str {
 }
 
 fn mismatch(want: Ty, found: Ty, span: Span) -> Diagnostic {
-    let mut d = Diagnostic::error("E0102", format!("expected `{want}`, found `{found}`")).at(span, format!("this is `{found}`"));
+    let mut d = Diagnostic::error("E0102", format!("expected `{want}`, found `{found}`"))
+        .at(span, format!("this is `{found}`"));
     if want.is_vector() && found == Ty::F32 {
         d = d.note(format!("to repeat a scalar, write `{want}(x)`"));
     } else if want == Ty::F32 && found.is_vector() {
         d = d.note("pick a component with a swizzle such as `.x`, or use `length`");
     } else if want.is_vector() && found.is_vector() {
-        d = d.note(format!("use a swizzle (`.xy`, `.xyz`) or a constructor (`{want}(...)`) to change the size"));
+        d = d.note(format!(
+            "use a swizzle (`.xy`, `.xyz`) or a constructor (`{want}(...)`) to change the size"
+        ));
     }
     d
 }
 
 fn signature(f: &ast::FnDecl) -> String {
-    let params: Vec<String> = f.params.iter().map(|(n, t)| format!("{}: {}", n.name, t.name)).collect();
+    let params: Vec<String> = f
+        .params
+        .iter()
+        .map(|(n, t)| format!("{}: {}", n.name, t.name))
+        .collect();
     format!("{}({}) -> {}", f.name.name, params.join(", "), f.ret.name)
 }
 
 fn reserved(prelude: &Prelude, name: &str) -> Option<&'static str> {
-    if matches!(name, "vec2" | "vec3" | "vec4" | "select" | "f32" | "bool" | "box") {
+    if matches!(
+        name,
+        "vec2" | "vec3" | "vec4" | "select" | "f32" | "bool" | "box"
+    ) {
         Some("a built-in name")
     } else if MathFn::from_name(name).is_some() {
         Some("a built-in function")

@@ -194,8 +194,14 @@ pub enum ExprKind {
     Number(String),
     Bool(bool),
     Name(String),
-    Call { callee: Ident, args: Vec<Expr> },
-    Field { base: Box<Expr>, field: Ident },
+    Call {
+        callee: Ident,
+        args: Vec<Expr>,
+    },
+    Field {
+        base: Box<Expr>,
+        field: Ident,
+    },
     Unary(UnOp, Box<Expr>),
     Binary(BinOp, Box<Expr>, Box<Expr>),
     /// `if c { a } else { b }` where an expression is expected (`let x = if ...;`).

@@ -9,7 +9,15 @@ use crate::diagnostic::Diagnostic;
 use crate::span::{FileId, Span};
 
 lalrpop_util::lalrpop_mod!(
-    #[allow(clippy::all, clippy::pedantic, unused_parens, dead_code, unused_qualifications)]
+    #[allow(
+        clippy::all,
+        clippy::pedantic,
+        clippy::unwrap_used,
+        clippy::panic,
+        unused_parens,
+        dead_code,
+        unused_qualifications
+    )]
     grammar,
     "/sdf.rs"
 );
@@ -36,8 +44,7 @@ pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
     let mut recovered = Vec::new();
     let mut deep = Vec::new();
     let mut lexer = Lexer::new(text);
-    let result =
-        grammar::FileParser::new().parse(file, &mut recovered, &mut deep, &mut lexer);
+    let result = grammar::FileParser::new().parse(file, &mut recovered, &mut deep, &mut lexer);
     let mut diagnostics: Vec<Diagnostic> = lexer
         .errors
         .iter()
@@ -70,8 +77,12 @@ pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
     if !too_deep {
         // One syntax error per line: recovery often trips again right after the first.
         let line_of = |d: &Diagnostic| {
-            d.span()
-                .map(|s| text.as_bytes()[..(s.start as usize).min(text.len())].iter().filter(|&&b| b == b'\n').count())
+            d.span().map(|s| {
+                text.as_bytes()[..(s.start as usize).min(text.len())]
+                    .iter()
+                    .filter(|&&b| b == b'\n')
+                    .count()
+            })
         };
         let mut lines: std::collections::HashSet<_> = diagnostics.iter().map(line_of).collect();
         for r in recovered {
@@ -149,23 +160,26 @@ fn lex_diagnostic(file: FileId, e: &LexError) -> Diagnostic {
             kind: LexErrorKind::UnterminatedComment,
             start,
             ..
-        } => Diagnostic::error("E0003", "unterminated block comment")
-            .at(Span::new(file, *start, *start + 2), "this comment has no `*/`"),
-        LexError::TooDeep { start, end } => Diagnostic::error(
-            "E0004",
-            "brackets are nested too deeply",
-        )
-        .at(Span::new(file, *start, *end), "nesting limit reached here")
-        .note(format!(
-            "brackets may nest at most {} levels",
-            super::lexer::MAX_NESTING
-        )),
-        LexError::UnknownItem { start, end } => Diagnostic::error(
-            "E0006",
-            "expected an item",
-        )
-        .at(Span::new(file, *start, *end), "not `scene`, `color` or `fn`")
-        .note("a function definition starts with `fn`; the entry points are `scene` and `color`"),
+        } => Diagnostic::error("E0003", "unterminated block comment").at(
+            Span::new(file, *start, *start + 2),
+            "this comment has no `*/`",
+        ),
+        LexError::TooDeep { start, end } => {
+            Diagnostic::error("E0004", "brackets are nested too deeply")
+                .at(Span::new(file, *start, *end), "nesting limit reached here")
+                .note(format!(
+                    "brackets may nest at most {} levels",
+                    super::lexer::MAX_NESTING
+                ))
+        }
+        LexError::UnknownItem { start, end } => Diagnostic::error("E0006", "expected an item")
+            .at(
+                Span::new(file, *start, *end),
+                "not `scene`, `color` or `fn`",
+            )
+            .note(
+                "a function definition starts with `fn`; the entry points are `scene` and `color`",
+            ),
     }
 }
 
@@ -206,8 +220,10 @@ fn parse_diagnostic(
         ParseError::InvalidToken { location } => Diagnostic::error("E0005", "invalid token")
             .at(Span::new(file, location, location + 1), "here"),
         ParseError::UnrecognizedEof { location, expected } => {
-            Diagnostic::error("E0005", "unexpected end of file")
-                .at(Span::new(file, location, location), describe_expected(&expected))
+            Diagnostic::error("E0005", "unexpected end of file").at(
+                Span::new(file, location, location),
+                describe_expected(&expected),
+            )
         }
         ParseError::UnrecognizedToken {
             token: (start, token, end),

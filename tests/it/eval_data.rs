@@ -16,9 +16,16 @@ fn cases(text: &str) -> Vec<Case> {
         .filter_map(|(i, l)| {
             let rest = l.trim().strip_prefix("// eval:")?;
             let (point, value) = rest.split_once("=>")?;
-            let point = point.split(',').map(|x| x.trim().parse::<f64>().expect("a number")).collect();
+            let point = point
+                .split(',')
+                .map(|x| x.trim().parse::<f64>().expect("a number"))
+                .collect();
             let value = value.trim().parse::<f64>().expect("a number");
-            Some(Case { line: i + 1, point, value })
+            Some(Case {
+                line: i + 1,
+                point,
+                value,
+            })
         })
         .collect()
 }
@@ -47,23 +54,47 @@ fn library_functions_match_analytic_values() {
         for c in cases {
             n_cases += 1;
             if c.point.len() != scene.dim {
-                failures.push(format!("{}:{}: point has {} coordinates", path.display(), c.line, c.point.len()));
+                failures.push(format!(
+                    "{}:{}: point has {} coordinates",
+                    path.display(),
+                    c.line,
+                    c.point.len()
+                ));
                 continue;
             }
             let got = ev64.field(&c.point);
             let tol = 1e-9 * (1.0 + c.value.abs());
-            if !((got - c.value).abs() <= tol) {
-                failures.push(format!("{}:{}: f64 at {:?}: expected {}, got {got}", path.display(), c.line, c.point, c.value));
+            let close = (got - c.value).abs() <= tol; // false for NaN
+            if !close {
+                failures.push(format!(
+                    "{}:{}: f64 at {:?}: expected {}, got {got}",
+                    path.display(),
+                    c.line,
+                    c.point,
+                    c.value
+                ));
             }
             let p32: Vec<f32> = c.point.iter().map(|&x| x as f32).collect();
             let got32 = ev32.field(&p32) as f64;
             let tol32 = 1e-4 * (1.0 + c.value.abs());
-            if !((got32 - c.value).abs() <= tol32) {
-                failures.push(format!("{}:{}: f32 at {:?}: expected {}, got {got32}", path.display(), c.line, c.point, c.value));
+            let close32 = (got32 - c.value).abs() <= tol32;
+            if !close32 {
+                failures.push(format!(
+                    "{}:{}: f32 at {:?}: expected {}, got {got32}",
+                    path.display(),
+                    c.line,
+                    c.point,
+                    c.value
+                ));
             }
         }
     }
-    assert!(failures.is_empty(), "{} of {n_cases} cases failed:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {n_cases} cases failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -77,5 +108,8 @@ fn every_library_function_has_eval_data() {
         .map(|e| e.name)
         .filter(|name| !all.contains(&format!("{name}(")))
         .collect();
-    assert!(missing.is_empty(), "library functions without eval data: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "library functions without eval data: {missing:?}"
+    );
 }

@@ -6,7 +6,11 @@ use crate::support::*;
 #[test]
 fn ok_programs_load() {
     let files = sdf_files(&data_dir().join("ok"));
-    assert!(files.len() >= 10, "expected the ok corpus, found {} files", files.len());
+    assert!(
+        files.len() >= 10,
+        "expected the ok corpus, found {} files",
+        files.len()
+    );
     let failures: Vec<String> = files
         .iter()
         .filter_map(|f| load_file(f).err().map(|e| format!("{}:\n{e}", f.display())))
@@ -17,7 +21,11 @@ fn ok_programs_load() {
 #[test]
 fn examples_load() {
     let files = sdf_files(&examples_dir());
-    assert!(files.len() >= 8, "expected at least 8 examples, found {}", files.len());
+    assert!(
+        files.len() >= 8,
+        "expected at least 8 examples, found {}",
+        files.len()
+    );
     for f in &files {
         if let Err(e) = load_file(f) {
             panic!("{} does not load:\n{e}", f.display());
@@ -32,7 +40,11 @@ fn error_programs_match_their_snapshots() {
             Ok(_) => panic!("{} loaded, but it is in the error corpus", path.display()),
             Err(e) => e,
         };
-        assert!(!rendered.contains("bug["), "internal error for {}:\n{rendered}", path.display());
+        assert!(
+            !rendered.contains("bug["),
+            "internal error for {}:\n{rendered}",
+            path.display()
+        );
         insta::assert_snapshot!(rendered);
     });
 }
@@ -45,12 +57,18 @@ fn the_standard_library_checks_cleanly() {
 
 #[test]
 fn the_smallest_programs_work_as_written() {
-    let s3 = sdfc::load("a.sdf", "scene(p: vec3) -> f32 { return sd_sphere(p - vec3(1.0, 0.0, 0.0), 0.5); }")
-        .expect("3D sphere");
+    let s3 = sdfc::load(
+        "a.sdf",
+        "scene(p: vec3) -> f32 { return sd_sphere(p - vec3(1.0, 0.0, 0.0), 0.5); }",
+    )
+    .expect("3D sphere");
     assert_eq!(sdfc::interp::eval_f64(&s3, &[1.0, 0.0, 0.0]), Ok(-0.5));
     assert_eq!(sdfc::interp::eval_f64(&s3, &[3.0, 0.0, 0.0]), Ok(1.5));
-    let s2 = sdfc::load("b.sdf", "scene(p: vec2) -> f32 { return sd_circle(p - vec2(1.0, 0.0), 0.5); }")
-        .expect("2D circle");
+    let s2 = sdfc::load(
+        "b.sdf",
+        "scene(p: vec2) -> f32 { return sd_circle(p - vec2(1.0, 0.0), 0.5); }",
+    )
+    .expect("2D circle");
     assert_eq!(s2.dim, 2);
     assert_eq!(sdfc::interp::eval_f64(&s2, &[1.0, 2.0]), Ok(1.5));
     assert_eq!(sdfc::interp::eval_f32(&s2, &[1.0, 0.0]), Ok(-0.5));
@@ -62,7 +80,12 @@ fn user_functions_are_inlined_and_shared() {
     let src = "fn shape(p: vec3) -> f32 { return sd_sphere(p, 1.0) + 0.5 * p.x; }\n\
                scene(p: vec3) -> f32 { return min(shape(p), shape(p)); }";
     let scene = sdfc::load("t.sdf", src).expect("loads");
-    let calls = scene.field.graph.nodes().filter(|(_, n)| matches!(n.op, sdfc::ir::Op::Call(..))).count();
+    let calls = scene
+        .field
+        .graph
+        .nodes()
+        .filter(|(_, n)| matches!(n.op, sdfc::ir::Op::Call(..)))
+        .count();
     assert_eq!(calls, 1, "the sphere call should be hash-consed");
     assert_eq!(scene.functions.len(), 1);
     assert_eq!(scene.functions[0].name, "sd_sphere");
@@ -83,7 +106,11 @@ fn constants_are_folded() {
             _ => None,
         })
         .collect();
-    assert_eq!(consts, vec![1.0], "only the folded radius should remain, found {consts:?}");
+    assert_eq!(
+        consts,
+        vec![1.0],
+        "only the folded radius should remain, found {consts:?}"
+    );
 }
 
 #[test]

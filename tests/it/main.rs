@@ -2,6 +2,7 @@
 //! programs live in `tests/data/`, the expectations beside them or in `snapshots/`.
 
 mod bad_input;
+mod cli;
 mod eval_data;
 mod frontend;
 mod fuzz;

@@ -27,13 +27,17 @@ pub fn sdf_files(dir: &Path) -> Vec<PathBuf> {
 /// A name for a file relative to `tests/data` or the crate root, stable across machines.
 pub fn display_name(path: &Path) -> String {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let rel = path.strip_prefix(root.join("tests/data")).or_else(|_| path.strip_prefix(root)).unwrap_or(path);
+    let rel = path
+        .strip_prefix(root.join("tests/data"))
+        .or_else(|_| path.strip_prefix(root))
+        .unwrap_or(path);
     rel.display().to_string().replace('\\', "/")
 }
 
 /// Loads a file; on failure, the rendered diagnostics.
 pub fn load_file(path: &Path) -> Result<sdfc::Scene, String> {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
     load_text(&display_name(path), &text)
 }
 

@@ -44,12 +44,16 @@ pub enum Source {
 }
 
 pub fn read_source(path: &Path) -> Result<Source, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
     match String::from_utf8(bytes) {
         Ok(s) => Ok(Source::Text(s)),
         Err(e) => {
             let at = e.utf8_error().valid_up_to();
-            Ok(Source::NotUtf8(String::from_utf8_lossy(e.as_bytes()).into_owned(), at))
+            Ok(Source::NotUtf8(
+                String::from_utf8_lossy(e.as_bytes()).into_owned(),
+                at,
+            ))
         }
     }
 }
@@ -89,7 +93,10 @@ pub fn load(files: &mut SourceMap, path: &Path, color: ColorChoice) -> Result<sd
 
 pub fn print_diagnostics(files: &SourceMap, diags: &[Diagnostic], color: ColorChoice) {
     eprint!("{}", diagnostic::render(files, diags, color));
-    let errors = diags.iter().filter(|d| d.severity >= Severity::Error).count();
+    let errors = diags
+        .iter()
+        .filter(|d| d.severity >= Severity::Error)
+        .count();
     if errors > 0 {
         let file = diags
             .iter()

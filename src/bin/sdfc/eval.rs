@@ -13,7 +13,12 @@ pub struct Args {
     /// The `.sdf` file.
     pub file: PathBuf,
     /// A point, `X,Y,Z` for 3D scenes or `X,Y` for 2D ones; repeat for several points.
-    #[arg(long = "at", value_name = "X,Y[,Z]", required = true, allow_hyphen_values = true)]
+    #[arg(
+        long = "at",
+        value_name = "X,Y[,Z]",
+        required = true,
+        allow_hyphen_values = true
+    )]
     pub points: Vec<String>,
     /// Evaluate in f32, as a GPU would, instead of the f64 reference.
     #[arg(long)]
@@ -59,7 +64,11 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             eprintln!(
                 "error: the scene has no parameter `{}` (it has: {})",
                 name.trim(),
-                if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                if known.is_empty() {
+                    "none".to_string()
+                } else {
+                    known.join(", ")
+                }
             );
             return common::USAGE;
         };
@@ -78,11 +87,18 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         };
         let mut v = [0.0; 4];
         for (i, slot) in v.iter_mut().enumerate().take(info.ty.width()) {
-            *slot = if values.len() == 1 { values[0] } else { values[i] };
+            *slot = if values.len() == 1 {
+                values[0]
+            } else {
+                values[i]
+            };
         }
         if let Some((lo, hi)) = info.range {
             if v[..info.ty.width()].iter().any(|&x| x < lo || x > hi) {
-                eprintln!("warning: `{}` = {value} lies outside its declared range [{lo}, {hi}]", info.name);
+                eprintln!(
+                    "warning: `{}` = {value} lies outside its declared range [{lo}, {hi}]",
+                    info.name
+                );
             }
         }
         params.push((index, v));

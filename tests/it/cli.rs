@@ -1,0 +1,106 @@
+//! The `sdfc` binary as a user runs it: exit codes, output streams, bad files.
+
+use std::process::Command;
+
+use crate::support::*;
+
+fn sdfc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sdfc"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run sdfc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn path(p: &std::path::Path) -> String {
+    p.display().to_string()
+}
+
+#[test]
+fn check_exit_codes() {
+    let ok = path(&examples_dir().join("snowman.sdf"));
+    let err = path(&data_dir().join("err/type_mismatch.sdf"));
+    assert_eq!(sdfc(&["check", &ok]).0, 0);
+    let (code, _, stderr) = sdfc(&["check", &ok, &err]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("type_mismatch.sdf:3:12"),
+        "file:line:col in {stderr}"
+    );
+    assert!(stderr.contains("error[E0102]"), "{stderr}");
+    assert_eq!(sdfc(&["check", "/nonexistent/file.sdf"]).0, 2);
+    assert_eq!(sdfc(&["check"]).0, 2);
+    assert_eq!(sdfc(&["frobnicate"]).0, 2);
+    assert_eq!(sdfc(&["--help"]).0, 0);
+    assert_eq!(sdfc(&["check", "--help"]).0, 0);
+    let (code, stdout, _) = sdfc(&["--version"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains(env!("CARGO_PKG_VERSION")));
+}
+
+#[test]
+fn non_utf8_files_get_a_diagnostic() {
+    let dir = std::env::temp_dir().join(format!("sdfc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let file = dir.join("bad.sdf");
+    std::fs::write(&file, b"scene(p: vec3) -> f32 { return \xff\xfe 1.0; }").expect("write");
+    let (code, _, stderr) = sdfc(&["check", &path(&file)]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("E0007") && stderr.contains("not valid UTF-8"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("bad.sdf:1:32"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn eval_prints_one_value_per_point() {
+    let sphere = path(&examples_dir().join("sphere.sdf"));
+    let (code, stdout, stderr) = sdfc(&[
+        "eval", &sphere, "--at", "1,0,0", "--at", "3,0,0", "--at", "-1,0,0",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(stdout, "-0.5\n1.5\n1.5\n");
+    let (code, stdout, _) = sdfc(&["eval", &sphere, "--f32", "--at", "1.0,0.5,0"]);
+    assert_eq!(code, 0);
+    assert_eq!(stdout.trim().parse::<f32>().ok(), Some(0.0));
+    // Wrong dimension and junk coordinates are usage errors.
+    assert_eq!(sdfc(&["eval", &sphere, "--at", "1,0"]).0, 2);
+    assert_eq!(sdfc(&["eval", &sphere, "--at", "a,b,c"]).0, 2);
+    let circle = path(&examples_dir().join("circle.sdf"));
+    let (code, stdout, _) = sdfc(&["eval", &circle, "--at", "1,0"]);
+    assert_eq!(code, 0);
+    assert_eq!(stdout.trim().parse::<f64>().ok(), Some(-0.5));
+}
+
+#[test]
+fn eval_takes_parameters() {
+    let dir = std::env::temp_dir().join(format!("sdfc-cli-param-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let file = dir.join("param.sdf");
+    std::fs::write(
+        &file,
+        "param r: f32 = 1.0 in [0.5, 2.0];\nscene(p: vec3) -> f32 { return sd_sphere(p, r); }\n",
+    )
+    .expect("write");
+    let file = path(&file);
+    assert_eq!(sdfc(&["eval", &file, "--at", "3,0,0"]).1, "2\n");
+    assert_eq!(
+        sdfc(&["eval", &file, "--param", "r=1.5", "--at", "3,0,0"]).1,
+        "1.5\n"
+    );
+    let (code, _, stderr) = sdfc(&["eval", &file, "--param", "r=5", "--at", "3,0,0"]);
+    assert_eq!(code, 0);
+    assert!(stderr.contains("outside its declared range"), "{stderr}");
+    assert_eq!(
+        sdfc(&["eval", &file, "--param", "nope=1", "--at", "0,0,0"]).0,
+        2
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
