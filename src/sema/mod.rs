@@ -30,6 +30,9 @@ pub use builtins::{binary_result, math_result, math_signature};
 /// The deepest chain of user function calls inside one another.
 pub const MAX_INLINE_DEPTH: usize = 64;
 
+/// The most user function calls one program may expand to.
+pub const MAX_INLINE_CALLS: usize = 200_000;
+
 /// Checks and lowers one parsed file.
 pub fn lower_file(file: FileId, tree: &ast::File) -> Result<Scene, Vec<Diagnostic>> {
     let prelude = match prelude() {
@@ -164,6 +167,8 @@ struct Lower<'a> {
     const_values: HashMap<*const ast::ConstDecl, Option<([f64; 4], Ty)>>,
     params: Vec<ir::ParamInfo>,
     too_large: bool,
+    /// User function calls lowered so far (memoised ones included), to bound the work.
+    inline_calls: usize,
     diags: Vec<Diagnostic>,
     seen: HashSet<(Option<Span>, &'static str, String)>,
 }
@@ -190,6 +195,7 @@ impl<'a> Lower<'a> {
             const_values: HashMap::new(),
             params: Vec::new(),
             too_large: false,
+            inline_calls: 0,
             diags: Vec::new(),
             seen: HashSet::new(),
         }
@@ -596,7 +602,18 @@ impl<'a> Lower<'a> {
             fov: 45.0,
         };
         let mut ok = true;
+        let mut seen: Vec<&ast::Ident> = Vec::new();
         for (name, value) in &c.fields {
+            if let Some(prev) = seen.iter().find(|p| p.name == name.name) {
+                let d =
+                    Diagnostic::error("E0404", format!("the camera sets `{}` twice", name.name))
+                        .at(name.span, "set again here")
+                        .with(prev.span, "first set here");
+                self.report(d);
+                ok = false;
+                continue;
+            }
+            seen.push(name);
             let want = match name.name.as_str() {
                 "eye" | "target" => Ty::Vec3,
                 "fov" => Ty::F32,
@@ -1423,7 +1440,13 @@ impl<'a> Lower<'a> {
                 .map(|(n, _)| *n)
                 .chain([name])
                 .collect();
-            let mut d = Diagnostic::error("E0205", format!("`{name}` calls itself"))
+            let through: Vec<&str> = chain[1..chain.len() - 1].to_vec();
+            let headline = if through.is_empty() {
+                format!("`{name}` calls itself")
+            } else {
+                format!("`{name}` calls itself through `{}`", through.join("`, `"))
+            };
+            let mut d = Diagnostic::error("E0205", headline)
                 .at(callee.span, "this call recurses")
                 .with(f.name.span, format!("`{name}` is defined here"))
                 .note(format!("call chain: {}", chain.join(" -> ")))
@@ -1442,6 +1465,19 @@ impl<'a> Lower<'a> {
                 format!("more than {MAX_INLINE_DEPTH} nested calls"),
             );
             self.report(d);
+            return Err(Poisoned);
+        }
+        self.inline_calls += 1;
+        if self.inline_calls > MAX_INLINE_CALLS || self.too_large {
+            if !self.too_large {
+                self.too_large = true;
+                let d = Diagnostic::error("E0207", "the scene is too large after inlining")
+                    .at(callee.span, "the limit was reached here")
+                    .note(format!(
+                        "a scene may make at most {MAX_INLINE_CALLS} user function calls once inlined; functions called with many different arguments multiply"
+                    ));
+                self.report(d);
+            }
             return Err(Poisoned);
         }
         let key = (f as *const ast::FnDecl, args.clone());

@@ -48,7 +48,7 @@ pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
     let mut diagnostics: Vec<Diagnostic> = lexer
         .errors
         .iter()
-        .map(|e| lex_diagnostic(file, e))
+        .map(|e| lex_diagnostic(file, e, text))
         .collect();
     let too_deep = lexer
         .errors
@@ -86,7 +86,7 @@ pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
         };
         let mut lines: std::collections::HashSet<_> = diagnostics.iter().map(line_of).collect();
         for r in recovered {
-            if let Some(d) = parse_diagnostic(file, r.error) {
+            if let Some(d) = parse_diagnostic(file, r.error, text) {
                 if lines.insert(line_of(&d)) {
                     diagnostics.push(d);
                 }
@@ -148,14 +148,23 @@ pub(crate) fn ty_ref(name: &str, span: Span) -> TypeRef {
     }
 }
 
-fn lex_diagnostic(file: FileId, e: &LexError) -> Diagnostic {
+fn lex_diagnostic(file: FileId, e: &LexError, text: &str) -> Diagnostic {
     match e {
         LexError::Invalid {
             kind: LexErrorKind::Unexpected,
             start,
             end,
-        } => Diagnostic::error("E0002", "unexpected character")
-            .at(Span::new(file, *start, *end), "not part of any token"),
+        } => {
+            let what = text.get(*start..*end).unwrap_or("");
+            let shown: String = what.chars().take(8).collect();
+            let message = if shown.chars().all(|c| !c.is_control()) && !shown.is_empty() {
+                format!("unexpected character `{shown}`")
+            } else {
+                "unexpected character".to_string()
+            };
+            Diagnostic::error("E0002", message)
+                .at(Span::new(file, *start, *end), "not part of any token")
+        }
         LexError::Invalid {
             kind: LexErrorKind::UnterminatedComment,
             start,
@@ -215,6 +224,7 @@ fn describe_expected(expected: &[String]) -> String {
 fn parse_diagnostic(
     file: FileId,
     error: ParseError<usize, Token<'_>, LexError>,
+    text: &str,
 ) -> Option<Diagnostic> {
     Some(match error {
         ParseError::InvalidToken { location } => Diagnostic::error("E0005", "invalid token")
@@ -235,7 +245,12 @@ fn parse_diagnostic(
             }
             let mut d = Diagnostic::error("E0005", format!("unexpected {token}"))
                 .at(Span::new(file, start, end), describe_expected(&expected));
-            if expected.iter().any(|e| e == "\";\"") {
+            let line_start = text[..start.min(text.len())]
+                .rfind('\n')
+                .map(|i| i + 1)
+                .unwrap_or(0);
+            let first_on_line = text[line_start..start.min(text.len())].trim().is_empty();
+            if first_on_line && expected.iter().any(|e| e == "\";\"") {
                 d = d.note("is a `;` missing at the end of the previous line?");
             }
             d
@@ -244,6 +259,6 @@ fn parse_diagnostic(
             token: (start, token, end),
         } => Diagnostic::error("E0005", format!("unexpected {token}"))
             .at(Span::new(file, start, end), "extra token"),
-        ParseError::User { error } => lex_diagnostic(file, &error),
+        ParseError::User { error } => lex_diagnostic(file, &error, text),
     })
 }
