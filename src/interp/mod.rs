@@ -5,9 +5,11 @@
 //! (and the lowering folds constants with the same code).
 
 mod eval;
+pub mod tape;
 pub mod value;
 
 pub use eval::{Evaluator32, Evaluator64};
+pub use tape::{Tape, Workspace32, Workspace64};
 
 use crate::ir::Scene;
 
@@ -16,6 +18,8 @@ use crate::ir::Scene;
 pub enum EvalError {
     #[error("the scene is {scene}D but the point has {point} coordinates")]
     Dimension { scene: usize, point: usize },
+    #[error("{expected} points were asked for but a coordinate slice has {got}")]
+    Length { expected: usize, got: usize },
 }
 
 fn check_dim(scene: &Scene, n: usize) -> Result<(), EvalError> {

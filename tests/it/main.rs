@@ -7,3 +7,4 @@ mod eval_data;
 mod frontend;
 mod fuzz;
 mod support;
+mod tape;
