@@ -1,0 +1,128 @@
+//! Scene generators and points shared by the benchmarks (and the peer comparison).
+#![allow(dead_code)]
+
+/// splitmix64: fixed seeds, so every run measures the same scenes and points.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[lo, hi)`.
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+
+    /// A number printed with three decimals, as the source will contain it.
+    fn num(&mut self, lo: f64, hi: f64) -> f64 {
+        (self.range(lo, hi) * 1000.0).round() / 1000.0
+    }
+}
+
+/// A sphere: centre and radius, exactly as written in the generated source.
+pub type Sphere = ([f64; 3], f64);
+
+/// `n` spheres in `[-3, 3]^3`, radii in `[0.1, 0.5]`.
+pub fn spheres(n: usize, seed: u64) -> Vec<Sphere> {
+    let mut rng = Rng(seed);
+    (0..n)
+        .map(|_| {
+            let c = [rng.num(-3.0, 3.0), rng.num(-3.0, 3.0), rng.num(-3.0, 3.0)];
+            (c, rng.num(0.1, 0.5))
+        })
+        .collect()
+}
+
+/// The union (a chain of `min`) of the spheres.
+pub fn sphere_union_source(spheres: &[Sphere]) -> String {
+    let mut src = String::from("scene(p: vec3) -> f32 {\n    let d0 = 1e30;\n");
+    for (i, (c, r)) in spheres.iter().enumerate() {
+        src.push_str(&format!(
+            "    let d{} = min(d{i}, sd_sphere(p - vec3({:.3}, {:.3}, {:.3}), {:.3}));\n",
+            i + 1,
+            c[0],
+            c[1],
+            c[2],
+            r
+        ));
+    }
+    src.push_str(&format!("    return d{};\n}}\n", spheres.len()));
+    src
+}
+
+/// A random CSG tree over `n_prims` primitives (spheres, boxes, tori, capsules, each
+/// moved and some rotated), combined pairwise by union, intersection, subtraction and
+/// smooth union, as a balanced tree of `let`s.
+pub fn csg_source(n_prims: usize, seed: u64) -> String {
+    let mut rng = Rng(seed);
+    let mut src = String::from("scene(p: vec3) -> f32 {\n");
+    let mut names: Vec<String> = Vec::new();
+    for i in 0..n_prims {
+        let (cx, cy, cz) = (rng.num(-3.0, 3.0), rng.num(-3.0, 3.0), rng.num(-3.0, 3.0));
+        let q = format!("(p - vec3({cx:.3}, {cy:.3}, {cz:.3}))");
+        let prim = match rng.next() % 4 {
+            0 => format!("sd_sphere({q}, {:.3})", rng.num(0.1, 0.6)),
+            1 => format!(
+                "sd_box(rotate_y({q}, {:.3}), vec3({:.3}, {:.3}, {:.3}))",
+                rng.num(0.0, 3.1),
+                rng.num(0.1, 0.5),
+                rng.num(0.1, 0.5),
+                rng.num(0.1, 0.5)
+            ),
+            2 => format!(
+                "sd_torus({q}, vec2({:.3}, {:.3}))",
+                rng.num(0.3, 0.6),
+                rng.num(0.05, 0.2)
+            ),
+            _ => format!(
+                "sd_capsule({q}, vec3(0.0), vec3({:.3}, {:.3}, {:.3}), {:.3})",
+                rng.num(-0.5, 0.5),
+                rng.num(-0.5, 0.5),
+                rng.num(-0.5, 0.5),
+                rng.num(0.05, 0.2)
+            ),
+        };
+        src.push_str(&format!("    let a{i} = {prim};\n"));
+        names.push(format!("a{i}"));
+    }
+    let mut level = 0;
+    while names.len() > 1 {
+        let mut next = Vec::new();
+        for (j, pair) in names.chunks(2).enumerate() {
+            let name = format!("l{level}_{j}");
+            let e = match pair {
+                [a, b] => match rng.next() % 4 {
+                    0 => format!("op_union({a}, {b})"),
+                    1 => format!("op_smooth_union({a}, {b}, {:.3})", rng.num(0.05, 0.3)),
+                    2 => format!("op_intersect({a}, {b})"),
+                    _ => format!("op_subtract({a}, {b})"),
+                },
+                [a] => a.clone(),
+                _ => unreachable!(),
+            };
+            src.push_str(&format!("    let {name} = {e};\n"));
+            next.push(name);
+        }
+        names = next;
+        level += 1;
+    }
+    src.push_str(&format!("    return {};\n}}\n", names[0]));
+    src
+}
+
+/// `n` points in `[-4, 4]^3`, as three coordinate slices.
+pub fn points(n: usize, seed: u64) -> [Vec<f64>; 3] {
+    let mut rng = Rng(seed);
+    let mut out: [Vec<f64>; 3] = Default::default();
+    for _ in 0..n {
+        for o in &mut out {
+            o.push(rng.range(-4.0, 4.0));
+        }
+    }
+    out
+}

@@ -1,0 +1,100 @@
+//! Compile time and memory for generated scenes of about 1k, 10k and 100k IR nodes: parse,
+//! check and lower (`sdfc::load`), then building the tape, with the growth ratio from one
+//! size to the next (10.0 means linear) and the peak resident set of each size.
+//!
+//! `cargo bench --bench compile` prints the table. Peak RSS is the process's `VmHWM`
+//! (Linux), reset before each size through `/proc/self/clear_refs`, so each row shows the
+//! most memory that size needed (the process's baseline included).
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use sdfc::interp::Tape;
+
+/// Best of several runs (at least `min_runs`, and at least half a second in all).
+fn best_time(min_runs: usize, mut f: impl FnMut()) -> Duration {
+    let mut best = Duration::MAX;
+    let start = Instant::now();
+    let mut runs = 0;
+    while runs < min_runs || start.elapsed() < Duration::from_millis(500) {
+        let t = Instant::now();
+        f();
+        best = best.min(t.elapsed());
+        runs += 1;
+    }
+    best
+}
+
+/// Peak resident set in KiB since the last reset, if the system says.
+fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn reset_peak_rss() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// A CSG source whose field has about `target` IR nodes.
+fn source_with_nodes(target: usize) -> (String, usize) {
+    let nodes = |n_prims: usize| {
+        let src = common::csg_source(n_prims, 3);
+        let scene = sdfc::load("gen.sdf", &src).expect("generated scene loads");
+        (src, scene.field.graph.len())
+    };
+    // Nodes grow linearly with primitives: measure one size and scale.
+    let (_, at_100) = nodes(100);
+    let n_prims = (target * 100).div_ceil(at_100).max(1);
+    let (src, n) = nodes(n_prims);
+    (src, n)
+}
+
+fn main() {
+    if std::env::args().any(|a| a == "--list") {
+        return;
+    }
+    println!(
+        "{:>8} {:>8} {:>12} | {:>10} {:>7} | {:>10} {:>7} | {:>9}",
+        "nodes", "calls", "source", "load ms", "ratio", "tape ms", "ratio", "peak RSS"
+    );
+    let mut prev: Option<(f64, f64)> = None;
+    for target in [1_000, 10_000, 100_000] {
+        let (src, n_nodes) = source_with_nodes(target);
+        reset_peak_rss();
+        let scene = sdfc::load("gen.sdf", &src).expect("loads");
+        let tape = Tape::new(&scene);
+        let rss = peak_rss_kib();
+        let calls = scene
+            .field
+            .graph
+            .nodes()
+            .filter(|(_, n)| matches!(n.op, sdfc::ir::Op::Call(..)))
+            .count();
+        let runs = if target >= 100_000 { 3 } else { 10 };
+        let load = best_time(runs, || {
+            std::hint::black_box(sdfc::load("gen.sdf", &src).expect("loads"));
+        });
+        let build = best_time(runs, || {
+            std::hint::black_box(Tape::new(&scene));
+        });
+        let (load_ms, tape_ms) = (load.as_secs_f64() * 1e3, build.as_secs_f64() * 1e3);
+        let ratio = |now: f64, before: Option<f64>| {
+            before.map_or("-".to_string(), |b| format!("{:.1}", now / b))
+        };
+        println!(
+            "{:>8} {:>8} {:>10}KB | {:>10.2} {:>7} | {:>10.2} {:>7} | {:>7}MB  ({} tape instrs)",
+            n_nodes,
+            calls,
+            src.len() / 1024,
+            load_ms,
+            ratio(load_ms, prev.map(|p| p.0)),
+            tape_ms,
+            ratio(tape_ms, prev.map(|p| p.1)),
+            rss.map_or("?".into(), |k| format!("{:.1}", k as f64 / 1024.0)),
+            tape.program64().instrs().len()
+        );
+        prev = Some((load_ms, tape_ms));
+    }
+}
