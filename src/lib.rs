@@ -22,6 +22,7 @@
     )
 )]
 
+pub mod codegen;
 pub mod diagnostic;
 pub mod interp;
 pub mod ir;

@@ -3,6 +3,7 @@
 
 mod bad_input;
 mod cli;
+mod codegen;
 mod eval_data;
 mod frontend;
 mod fuzz;

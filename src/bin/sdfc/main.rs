@@ -3,6 +3,7 @@
 
 mod check;
 mod common;
+mod compile;
 mod eval;
 
 use std::process::ExitCode;
@@ -30,6 +31,11 @@ enum Command {
     Check(check::Args),
     /// Print the field's value at points, one per line.
     Eval(eval::Args),
+    /// Compile a scene to a WGSL or GLSL shader.
+    ///
+    /// Exit status: 0 on success, 1 when the file has errors or cannot be compiled, 2 on
+    /// usage errors or unreadable or unwritable files.
+    Compile(compile::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +55,7 @@ fn main() -> ExitCode {
     let code = match cli.command {
         Command::Check(args) => check::run(args, color),
         Command::Eval(args) => eval::run(args, color),
+        Command::Compile(args) => compile::run(args, color),
     };
     ExitCode::from(code)
 }

@@ -1,0 +1,536 @@
+//! The entry points: a compute kernel over a point buffer, a full-screen triangle and a
+//! small sphere tracer (or a distance-field view for 2D scenes).
+
+use naga::{
+    AddressSpace, ArraySize, BinaryOperator as B, Binding, BuiltIn, EntryPoint, Expression,
+    Function, FunctionArgument, FunctionResult, GlobalVariable, Handle, MathFunction as M, Module,
+    ResourceBinding, ShaderStage, Span, Statement, StorageAccess, Type, TypeInner, VectorSize,
+};
+
+use super::builder::{FnBuilder, Types, H};
+
+/// The sphere tracer's settings, written into the output so they can be read in one place.
+pub(crate) const MAX_STEPS: u32 = 128;
+pub(crate) const MAX_DISTANCE: f32 = 100.0;
+pub(crate) const HIT_EPSILON: f32 = 0.001;
+const NORMAL_EPSILON: f32 = 0.0005;
+/// The 2D view draws this many isolines between its centre and its top edge.
+pub(crate) const ISOLINES_PER_HALF_HEIGHT: f32 = 12.0;
+
+/// Members of the `Frame` uniform, in order: name, type, byte offset.
+pub(crate) const FRAME_FIELDS: [(&str, &str, u32); 4] = [
+    ("resolution", "vec2<f32>", 0),
+    ("fov", "f32", 8),
+    ("eye", "vec3<f32>", 16),
+    ("look_at", "vec3<f32>", 32),
+];
+pub(crate) const FRAME_SIZE: u32 = 48;
+
+pub(crate) const FRAGMENT_ENTRY: &str = "fs_main";
+pub(crate) const VERTEX_ENTRY: &str = "vs_main";
+pub(crate) const COMPUTE_ENTRY: &str = "eval_points";
+
+fn entry(
+    name: &str,
+    stage: ShaderStage,
+    workgroup_size: [u32; 3],
+    function: Function,
+) -> EntryPoint {
+    EntryPoint {
+        name: name.to_string(),
+        stage,
+        early_depth_test: None,
+        workgroup_size,
+        workgroup_size_overrides: None,
+        function,
+        mesh_info: None,
+        task_payload: None,
+        incoming_ray_payload: None,
+    }
+}
+
+fn global(
+    module: &mut Module,
+    name: &str,
+    space: AddressSpace,
+    binding: u32,
+    ty: Handle<Type>,
+) -> Handle<GlobalVariable> {
+    module.global_variables.append(
+        GlobalVariable {
+            name: Some(name.to_string()),
+            space,
+            binding: Some(ResourceBinding { group: 0, binding }),
+            ty,
+            init: None,
+            memory_decorations: Default::default(),
+        },
+        Span::UNDEFINED,
+    )
+}
+
+/// `eval_points`: `distances[i] = scene_sdf(points[i].xyz)` (`.xy` in 2D).
+pub(crate) fn compute(module: &mut Module, t: &Types, sdf: Handle<Function>, dim: usize) {
+    let array = |module: &mut Module, base, stride| {
+        module.types.insert(
+            Type {
+                name: None,
+                inner: TypeInner::Array {
+                    base,
+                    size: ArraySize::Dynamic,
+                    stride,
+                },
+            },
+            Span::UNDEFINED,
+        )
+    };
+    let points_ty = array(module, t.vec4, 16);
+    let distances_ty = array(module, t.f32, 4);
+    let points = global(
+        module,
+        "points",
+        AddressSpace::Storage {
+            access: StorageAccess::LOAD,
+        },
+        1,
+        points_ty,
+    );
+    let distances = global(
+        module,
+        "distances",
+        AddressSpace::Storage {
+            access: StorageAccess::LOAD | StorageAccess::STORE,
+        },
+        2,
+        distances_ty,
+    );
+
+    let mut fb = FnBuilder::new(COMPUTE_ENTRY);
+    fb.func.arguments.push(FunctionArgument {
+        name: Some("gid".into()),
+        ty: t.uvec3,
+        binding: Some(Binding::BuiltIn(BuiltIn::GlobalInvocationId)),
+    });
+    let gid = fb.expr(Expression::FunctionArgument(0));
+    let index = fb.index(gid, 0);
+    fb.name(index, "index");
+    let points_ptr = fb.expr(Expression::GlobalVariable(points));
+    let distances_ptr = fb.expr(Expression::GlobalVariable(distances));
+    let n_in = fb.expr(Expression::ArrayLength(points_ptr));
+    let n_out = fb.expr(Expression::ArrayLength(distances_ptr));
+    let past_in = fb.bin(B::GreaterEqual, index, n_in);
+    let past_out = fb.bin(B::GreaterEqual, index, n_out);
+    let past = fb.bin(B::LogicalOr, past_in, past_out);
+    fb.open();
+    fb.stmt(Statement::Return { value: None });
+    let accept = fb.close();
+    fb.stmt(Statement::If {
+        condition: past,
+        accept,
+        reject: Default::default(),
+    });
+    let elem = fb.expr(Expression::Access {
+        base: points_ptr,
+        index,
+    });
+    let q = fb.load(elem);
+    let p = if dim == 2 {
+        fb.swizzle(q, &[0, 1])
+    } else {
+        fb.swizzle(q, &[0, 1, 2])
+    };
+    let d = fb.call(sdf, vec![p]);
+    let out = fb.expr(Expression::Access {
+        base: distances_ptr,
+        index,
+    });
+    fb.store(out, d);
+    fb.stmt(Statement::Return { value: None });
+    module.entry_points.push(entry(
+        COMPUTE_ENTRY,
+        ShaderStage::Compute,
+        [64, 1, 1],
+        fb.finish(),
+    ));
+}
+
+/// `vs_main`: one triangle covering the viewport, from `vertex_index` alone (draw 3 vertices).
+pub(crate) fn vertex(module: &mut Module, t: &Types) {
+    let mut fb = FnBuilder::new(VERTEX_ENTRY);
+    fb.func.arguments.push(FunctionArgument {
+        name: Some("vertex_index".into()),
+        ty: t.u32,
+        binding: Some(Binding::BuiltIn(BuiltIn::VertexIndex)),
+    });
+    fb.func.result = Some(FunctionResult {
+        ty: t.vec4,
+        binding: Some(Binding::BuiltIn(BuiltIn::Position { invariant: false })),
+    });
+    let vi = fb.expr(Expression::FunctionArgument(0));
+    let one_u = fb.u(1);
+    let two_u = fb.u(2);
+    let shifted = fb.bin(B::ShiftLeft, vi, one_u);
+    let xu = fb.bin(B::And, shifted, two_u);
+    let yu = fb.bin(B::And, vi, two_u);
+    let to_f32 = |fb: &mut FnBuilder, e| {
+        fb.expr(Expression::As {
+            expr: e,
+            kind: naga::ScalarKind::Float,
+            convert: Some(4),
+        })
+    };
+    let x = to_f32(&mut fb, xu);
+    let y = to_f32(&mut fb, yu);
+    let two = fb.f(2.0);
+    let one = fb.f(1.0);
+    let x2 = fb.bin(B::Multiply, x, two);
+    let x = fb.bin(B::Subtract, x2, one);
+    let y2 = fb.bin(B::Multiply, y, two);
+    let y = fb.bin(B::Subtract, y2, one);
+    let zero = fb.f(0.0);
+    let pos = fb.compose(t.vec4, vec![x, y, zero, one]);
+    fb.stmt(Statement::Return { value: Some(pos) });
+    module.entry_points.push(entry(
+        VERTEX_ENTRY,
+        ShaderStage::Vertex,
+        [0; 3],
+        fb.finish(),
+    ));
+}
+
+/// The `Frame` uniform's struct type.
+fn frame_type(module: &mut Module, t: &Types) -> Handle<Type> {
+    let tys = [t.vec2, t.f32, t.vec3, t.vec3];
+    let members = FRAME_FIELDS
+        .iter()
+        .zip(tys)
+        .map(|(&(name, _, offset), ty)| naga::StructMember {
+            name: Some(name.to_string()),
+            ty,
+            binding: None,
+            offset,
+        })
+        .collect();
+    module.types.insert(
+        Type {
+            name: Some("Frame".into()),
+            inner: TypeInner::Struct {
+                members,
+                span: FRAME_SIZE,
+            },
+        },
+        Span::UNDEFINED,
+    )
+}
+
+/// `fs_main`: a sphere tracer for 3D scenes, a distance-field view for 2D ones.
+pub(crate) fn fragment(
+    module: &mut Module,
+    t: &Types,
+    sdf: Handle<Function>,
+    color: Option<Handle<Function>>,
+    dim: usize,
+    y_down: bool,
+) {
+    let frame_ty = frame_type(module, t);
+    let frame = global(module, "frame", AddressSpace::Uniform, 1, frame_ty);
+
+    let mut fb = FnBuilder::new(FRAGMENT_ENTRY);
+    fb.func.arguments.push(FunctionArgument {
+        name: Some("frag_coord".into()),
+        ty: t.vec4,
+        binding: Some(Binding::BuiltIn(BuiltIn::Position { invariant: false })),
+    });
+    fb.func.result = Some(FunctionResult {
+        ty: t.vec4,
+        binding: Some(Binding::Location {
+            location: 0,
+            interpolation: None,
+            sampling: None,
+            blend_src: None,
+            per_primitive: false,
+        }),
+    });
+    let frag = fb.expr(Expression::FunctionArgument(0));
+    let frame_ptr = fb.expr(Expression::GlobalVariable(frame));
+    let field = |fb: &mut FnBuilder, i: u32, name: &str| {
+        let ptr = fb.index(frame_ptr, i);
+        let v = fb.load(ptr);
+        fb.name(v, name);
+        v
+    };
+    let res = field(&mut fb, 0, "resolution");
+    let fov = field(&mut fb, 1, "fov");
+    let eye = field(&mut fb, 2, "eye");
+    let look_at = field(&mut fb, 3, "look_at");
+
+    // uv: y up, the vertical side spanning [-1, 1].
+    let xy = fb.swizzle(frag, &[0, 1]);
+    let two = fb.f(2.0);
+    let xy2 = fb.bin(B::Multiply, xy, two);
+    let centred = fb.bin(B::Subtract, xy2, res);
+    let res_y = fb.index(res, 1);
+    let res_y2 = fb.splat(VectorSize::Bi, res_y);
+    let uv0 = fb.bin(B::Divide, centred, res_y2);
+    fb.name(uv0, "uv");
+    let u = fb.index(uv0, 0);
+    let v0 = fb.index(uv0, 1);
+    let v = if y_down { fb.neg(v0) } else { v0 };
+    let half = fb.f(0.5);
+    let rad = fb.m1(M::Radians, fov);
+    let half_fov = fb.bin(B::Multiply, rad, half);
+    let tan_half = fb.m1(M::Tan, half_fov);
+    fb.name(tan_half, "tan_half_fov");
+
+    let rgb = if dim == 2 {
+        distance_view(&mut fb, t, sdf, [u, v], eye, tan_half, res_y)
+    } else {
+        sphere_trace(&mut fb, t, sdf, color, [u, v], eye, look_at, tan_half)
+    };
+    let one = fb.f(1.0);
+    let out = fb.compose(t.vec4, vec![rgb, one]);
+    fb.stmt(Statement::Return { value: Some(out) });
+    module.entry_points.push(entry(
+        FRAGMENT_ENTRY,
+        ShaderStage::Fragment,
+        [0; 3],
+        fb.finish(),
+    ));
+}
+
+/// The 2D view: the plane seen from `eye` (its `xy` the centre, `z` the distance).
+fn distance_view(
+    fb: &mut FnBuilder,
+    t: &Types,
+    sdf: Handle<Function>,
+    uv: [H; 2],
+    eye: H,
+    tan_half: H,
+    res_y: H,
+) -> H {
+    let eye_z = fb.index(eye, 2);
+    let scale = fb.bin(B::Multiply, eye_z, tan_half);
+    fb.name(scale, "half_height");
+    let centre = fb.swizzle(eye, &[0, 1]);
+    let uv = fb.compose(t.vec2, uv.to_vec());
+    let offset = fb.bin(B::Multiply, uv, scale);
+    let p = fb.bin(B::Add, centre, offset);
+    fb.name(p, "p");
+    let d = fb.call(sdf, vec![p]);
+    let zero = fb.f(0.0);
+    let inside = fb.bin(B::Less, d, zero);
+    let blue = fb.vec3(t, [0.65, 0.85, 1.0]);
+    let orange = fb.vec3(t, [0.9, 0.6, 0.3]);
+    let base = fb.select(inside, blue, orange);
+    fb.name(base, "base");
+    // Darker away from the contour, with isolines at a spacing that follows the zoom.
+    let ad = fb.m1(M::Abs, d);
+    fb.name(ad, "dist");
+    let k = fb.f(-6.0);
+    let e = fb.bin(B::Multiply, k, ad);
+    let ex = fb.m1(M::Exp, e);
+    let one = fb.f(1.0);
+    let fade = fb.bin(B::Subtract, one, ex);
+    let c1 = fb.bin(B::Multiply, base, fade);
+    let k = fb.f(ISOLINES_PER_HALF_HEIGHT * std::f32::consts::TAU);
+    let freq = fb.bin(B::Divide, k, scale);
+    let ph = fb.bin(B::Multiply, freq, d);
+    let cs = fb.m1(M::Cos, ph);
+    let amp = fb.f(0.2);
+    let wave = fb.bin(B::Multiply, amp, cs);
+    let lift = fb.f(0.8);
+    let bands = fb.bin(B::Add, lift, wave);
+    let c2 = fb.bin(B::Multiply, c1, bands);
+    fb.name(c2, "shaded");
+    // The zero contour, about 1.5 pixels wide, in black.
+    let two = fb.f(2.0);
+    let h2 = fb.bin(B::Multiply, scale, two);
+    let px = fb.bin(B::Divide, h2, res_y);
+    let w = fb.f(1.5);
+    let width = fb.bin(B::Multiply, px, w);
+    let zero = fb.f(0.0);
+    let s = fb.m3(M::SmoothStep, zero, width, ad);
+    let edge = fb.bin(B::Subtract, one, s);
+    fb.name(edge, "contour");
+    let black = fb.vec3(t, [0.0, 0.0, 0.0]);
+    let edge3 = fb.splat(VectorSize::Tri, edge);
+    let col = fb.m3(M::Mix, c2, black, edge3);
+    fb.name(col, "col");
+    col
+}
+
+/// `v / max(length(v), tiny)`: a unit vector wherever `v` is not tiny, and never a division
+/// by zero or a NaN (a plain `normalize` of a zero vector is undefined).
+fn safe_unit(fb: &mut FnBuilder, v: H, tiny: f32) -> H {
+    let len = fb.m1(M::Length, v);
+    let tiny = fb.f(tiny);
+    let den = fb.m2(M::Max, len, tiny);
+    let den = fb.splat(naga::VectorSize::Tri, den);
+    fb.bin(B::Divide, v, den)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sphere_trace(
+    fb: &mut FnBuilder,
+    t: &Types,
+    sdf: Handle<Function>,
+    color: Option<Handle<Function>>,
+    [u, v]: [H; 2],
+    eye: H,
+    look_at: H,
+    tan_half: H,
+) -> H {
+    // Camera basis (a camera looking straight up or down falls back to +x as "right").
+    let to = fb.bin(B::Subtract, look_at, eye);
+    let forward = safe_unit(fb, to, 1e-12);
+    fb.name(forward, "forward");
+    let world_up = fb.vec3(t, [0.0, 1.0, 0.0]);
+    let r0 = fb.m2(M::Cross, forward, world_up);
+    let r0_len = fb.m1(M::Length, r0);
+    let tiny = fb.f(1e-6);
+    let r0_ok = fb.bin(B::Greater, r0_len, tiny);
+    // Divide by max(|r0|, tiny) rather than normalize: no NaN even in the unselected branch.
+    let r0_n = safe_unit(fb, r0, 1e-6);
+    let x_axis = fb.vec3(t, [1.0, 0.0, 0.0]);
+    let right = fb.select(r0_ok, r0_n, x_axis);
+    fb.name(right, "right");
+    let up = fb.m2(M::Cross, right, forward);
+    fb.name(up, "up");
+    let one = fb.f(1.0);
+    let focal = fb.bin(B::Divide, one, tan_half);
+    let ru = fb.bin(B::Multiply, right, u);
+    let uv_ = fb.bin(B::Multiply, up, v);
+    let fwd = fb.bin(B::Multiply, forward, focal);
+    let s1 = fb.bin(B::Add, ru, uv_);
+    let s2 = fb.bin(B::Add, s1, fwd);
+    let rd = fb.m1(M::Normalize, s2);
+    fb.name(rd, "rd");
+
+    // March: at most MAX_STEPS steps, until |d| < HIT_EPSILON * t or t > MAX_DISTANCE.
+    let zero = fb.f(0.0);
+    let t_ptr = fb.local("t", t.f32, zero);
+    let zero_u = fb.u(0);
+    let i_ptr = fb.local("i", t.u32, zero_u);
+    let no = fb.expr(Expression::Literal(naga::Literal::Bool(false)));
+    let hit_ptr = fb.local("hit", t.bool, no);
+    fb.open();
+    {
+        let i = fb.load(i_ptr);
+        let max_steps = fb.u(MAX_STEPS);
+        let done = fb.bin(B::GreaterEqual, i, max_steps);
+        fb.open();
+        fb.stmt(Statement::Break);
+        let accept = fb.close();
+        fb.stmt(Statement::If {
+            condition: done,
+            accept,
+            reject: Default::default(),
+        });
+        let tt = fb.load(t_ptr);
+        let step = fb.bin(B::Multiply, rd, tt);
+        let pos = fb.bin(B::Add, eye, step);
+        let d = fb.call(sdf, vec![pos]);
+        let ad = fb.m1(M::Abs, d);
+        let eps = fb.f(HIT_EPSILON);
+        let tol = fb.bin(B::Multiply, eps, tt);
+        let close = fb.bin(B::Less, ad, tol);
+        fb.open();
+        let yes = fb.expr(Expression::Literal(naga::Literal::Bool(true)));
+        fb.store(hit_ptr, yes);
+        fb.stmt(Statement::Break);
+        let accept = fb.close();
+        fb.stmt(Statement::If {
+            condition: close,
+            accept,
+            reject: Default::default(),
+        });
+        let tn = fb.bin(B::Add, tt, d);
+        fb.store(t_ptr, tn);
+        let far = fb.f(MAX_DISTANCE);
+        let gone = fb.bin(B::Greater, tn, far);
+        fb.open();
+        fb.stmt(Statement::Break);
+        let accept = fb.close();
+        fb.stmt(Statement::If {
+            condition: gone,
+            accept,
+            reject: Default::default(),
+        });
+    }
+    let body = fb.close();
+    fb.open();
+    let i = fb.load(i_ptr);
+    let one_u = fb.u(1);
+    let next = fb.bin(B::Add, i, one_u);
+    fb.store(i_ptr, next);
+    let continuing = fb.close();
+    fb.stmt(Statement::Loop {
+        body,
+        continuing,
+        break_if: None,
+    });
+
+    // Background: a vertical gradient.
+    let dark = fb.vec3(t, [0.08, 0.09, 0.12]);
+    let light = fb.vec3(t, [0.35, 0.4, 0.5]);
+    let half = fb.f(0.5);
+    let vh = fb.bin(B::Multiply, v, half);
+    let g = fb.bin(B::Add, vh, half);
+    let g3 = fb.splat(VectorSize::Tri, g);
+    let background = fb.m3(M::Mix, dark, light, g3);
+    let col_ptr = fb.local("col", t.vec3, background);
+
+    let hit = fb.load(hit_ptr);
+    fb.open();
+    {
+        let tt = fb.load(t_ptr);
+        let step = fb.bin(B::Multiply, rd, tt);
+        let pos = fb.bin(B::Add, eye, step);
+        fb.name(pos, "hit_pos");
+        // Normal by central differences.
+        let mut grad = Vec::with_capacity(3);
+        for axis in 0..3 {
+            let mut e = [0.0; 3];
+            e[axis] = NORMAL_EPSILON;
+            let ev = fb.vec3(t, e);
+            let pp = fb.bin(B::Add, pos, ev);
+            let pm = fb.bin(B::Subtract, pos, ev);
+            let dp = fb.call(sdf, vec![pp]);
+            let dm = fb.call(sdf, vec![pm]);
+            grad.push(fb.bin(B::Subtract, dp, dm));
+        }
+        let g = fb.compose(t.vec3, grad);
+        let glen = fb.m1(M::Length, g);
+        let tiny = fb.f(1e-12);
+        let ok = fb.bin(B::Greater, glen, tiny);
+        let gn = safe_unit(fb, g, 1e-12);
+        let z_axis = fb.vec3(t, [0.0, 0.0, 1.0]);
+        let n = fb.select(ok, gn, z_axis);
+        fb.name(n, "normal");
+        // Lambert shading with a fixed light from the upper right front.
+        let l = [0.6f32, 0.8, 0.4];
+        let len = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
+        let light_dir = fb.vec3(t, [l[0] / len, l[1] / len, l[2] / len]);
+        let ndl = fb.m2(M::Dot, n, light_dir);
+        let zero = fb.f(0.0);
+        let diffuse = fb.m2(M::Max, ndl, zero);
+        fb.name(diffuse, "diffuse");
+        let albedo = match color {
+            Some(c) => fb.call(c, vec![pos, n]),
+            None => fb.vec3(t, [0.85, 0.85, 0.85]),
+        };
+        let ambient = fb.f(0.15);
+        let k = fb.f(0.85);
+        let kd = fb.bin(B::Multiply, k, diffuse);
+        let shade = fb.bin(B::Add, ambient, kd);
+        let lit = fb.bin(B::Multiply, albedo, shade);
+        fb.store(col_ptr, lit);
+    }
+    let accept = fb.close();
+    fb.stmt(Statement::If {
+        condition: hit,
+        accept,
+        reject: Default::default(),
+    });
+    fb.load(col_ptr)
+}

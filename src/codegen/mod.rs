@@ -1,0 +1,511 @@
+//! Shader lowering: the scene IR to WGSL or GLSL through a hand-built `naga::Module`.
+//!
+//! Every library function the scene uses becomes one naga function (callees first), the
+//! field becomes `scene_sdf(p) -> f32` (and a `color` item `scene_color(p, n) -> vec3`),
+//! and one entry point drives them: a compute kernel over a point buffer, a full-screen
+//! triangle, or a small sphere tracer. The module is validated, compacted and validated
+//! again before a naga backend writes it; the output starts with a comment that lists the
+//! uniforms and their byte layout.
+
+mod builder;
+mod entry;
+mod lower;
+
+use std::fmt::Write as _;
+
+use naga::{AddressSpace, Module, ResourceBinding, Span, StructMember, Type, TypeInner};
+
+use crate::ir::{Op, Scene, Ty};
+use builder::Types;
+
+/// The shading language to write.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Target {
+    #[default]
+    Wgsl,
+    Glsl,
+}
+
+/// The pipeline stage whose entry point the output holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// `fs_main`: sphere-traces the scene (or shows a 2D field) into `@location(0)`.
+    #[default]
+    Fragment,
+    /// `vs_main`: a full-screen triangle from `vertex_index` (draw 3 vertices).
+    Vertex,
+    /// `eval_points`: `distances[i] = scene_sdf(points[i])`, 64 invocations a workgroup.
+    Compute,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Options {
+    pub target: Target,
+    pub stage: Stage,
+}
+
+/// Shader source text.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Output {
+    pub code: String,
+    /// `code.len()`.
+    pub bytes: usize,
+    /// How many library functions the output contains (after dead-code removal).
+    pub functions: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CodegenError {
+    /// The scene uses something the shader lowering cannot express.
+    #[error("cannot compile this scene to a shader: {0}")]
+    Unsupported(String),
+    /// The IR broke one of its own invariants (a compiler bug).
+    #[error("internal compiler error: malformed IR: {0}")]
+    Malformed(String),
+    /// The generated module failed naga's validation (a compiler bug); the text is the
+    /// whole `source()` chain of naga's error.
+    #[error("internal compiler error: the generated shader module is invalid: {0}")]
+    Validation(String),
+    #[error("internal compiler error: naga's {target} writer failed: {message}")]
+    Backend {
+        target: &'static str,
+        message: String,
+    },
+}
+
+/// Compiles a scene to shader source.
+pub fn compile(scene: &Scene, options: &Options) -> Result<Output, CodegenError> {
+    let (mut module, layout) = build_module(scene, options)?;
+    validate(&module)?;
+    naga::compact::compact(&mut module, naga::compact::KeepUnused::No);
+    let info = validate(&module)?;
+    let functions = module
+        .functions
+        .iter()
+        .filter(|(_, f)| !matches!(f.name.as_deref(), Some(SDF_NAME | COLOR_NAME)))
+        .count();
+    let mut code = match options.target {
+        Target::Wgsl => {
+            let text = naga::back::wgsl::write_string(
+                &module,
+                &info,
+                naga::back::wgsl::WriterFlags::empty(),
+            )
+            .map_err(|e| CodegenError::Backend {
+                target: "WGSL",
+                message: error_chain(&e),
+            })?;
+            let header = header(&module, &layout, options, None);
+            format!("{header}\n{text}")
+        }
+        Target::Glsl => write_glsl(&module, &info, &layout, options)?,
+    };
+    if !code.ends_with('\n') {
+        code.push('\n');
+    }
+    Ok(Output {
+        bytes: code.len(),
+        code,
+        functions,
+    })
+}
+
+const SDF_NAME: &str = "scene_sdf";
+const COLOR_NAME: &str = "scene_color";
+
+/// What the header comment reports besides the module itself.
+struct Layout {
+    /// Per live `Params` member: its header line (without the offset) and byte offset.
+    params: Vec<(String, u32)>,
+    params_size: u32,
+    camera: crate::ir::Camera,
+    dim: usize,
+}
+
+fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let s = c.to_string();
+        if !text.contains(&s) {
+            text.push_str(": ");
+            text.push_str(&s);
+        }
+        cause = c.source();
+    }
+    text
+}
+
+fn validate(module: &Module) -> Result<naga::valid::ModuleInfo, CodegenError> {
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(module)
+    .map_err(|e| CodegenError::Validation(error_chain(&e)))
+}
+
+/// WGSL alignment and size of a uniform member.
+fn align_size(ty: Ty) -> (u32, u32) {
+    match ty {
+        Ty::F32 | Ty::Bool => (4, 4),
+        Ty::Vec2 => (8, 8),
+        Ty::Vec3 => (16, 12),
+        Ty::Vec4 => (16, 16),
+    }
+}
+
+fn wgsl_type(ty: Ty) -> &'static str {
+    match ty {
+        Ty::F32 => "f32",
+        Ty::Vec2 => "vec2<f32>",
+        Ty::Vec3 => "vec3<f32>",
+        Ty::Vec4 => "vec4<f32>",
+        Ty::Bool => "bool",
+    }
+}
+
+fn round_up(x: u32, to: u32) -> u32 {
+    x.div_ceil(to) * to
+}
+
+fn build_module(scene: &Scene, options: &Options) -> Result<(Module, Layout), CodegenError> {
+    let stage = options.stage;
+    let mut module = Module::default();
+    let types = Types::new(&mut module);
+    let use_color = stage == Stage::Fragment && scene.dim == 3;
+    let color = scene.color.as_ref().filter(|_| use_color);
+
+    // The parameters any included body reads, in declaration order.
+    let mut used = vec![false; scene.params.len()];
+    let bodies = std::iter::once(&scene.field)
+        .chain(color)
+        .chain(scene.functions.iter().map(|f| &f.body));
+    for body in bodies {
+        let live = body.graph.live(body.result);
+        for (id, node) in body.graph.nodes() {
+            if let Op::Param(i) = node.op {
+                if live[id.index()] {
+                    let slot = used.get_mut(i as usize).ok_or_else(|| {
+                        CodegenError::Malformed(format!("parameter {i} does not exist"))
+                    })?;
+                    *slot = true;
+                }
+            }
+        }
+    }
+    let mut members = Vec::new();
+    let mut slots = vec![None; scene.params.len()];
+    let mut layout = Vec::new();
+    let mut offset = 0;
+    for (i, p) in scene.params.iter().enumerate().filter(|(i, _)| used[*i]) {
+        if p.ty == Ty::Bool {
+            return Err(CodegenError::Unsupported(format!(
+                "parameter `{}` is a bool, which a uniform buffer cannot hold",
+                p.name
+            )));
+        }
+        let (align, size) = align_size(p.ty);
+        offset = round_up(offset, align);
+        slots[i] = Some(members.len() as u32);
+        members.push(StructMember {
+            name: Some(p.name.clone()),
+            ty: types.of(p.ty),
+            binding: None,
+            offset,
+        });
+        let mut line = format!(
+            "{}: {} (default {}",
+            p.name,
+            wgsl_type(p.ty),
+            fmt_vec(&p.default[..p.ty.width()])
+        );
+        if let Some((lo, hi)) = p.range {
+            let _ = write!(line, ", range [{}, {}]", fmt_num(lo), fmt_num(hi));
+        }
+        line.push(')');
+        layout.push((line, offset));
+        offset += size;
+    }
+    let params_size = round_up(offset, 16);
+    let params = if members.is_empty() {
+        None
+    } else {
+        let ty = module.types.insert(
+            Type {
+                name: Some("Params".into()),
+                inner: TypeInner::Struct {
+                    members,
+                    span: params_size,
+                },
+            },
+            Span::UNDEFINED,
+        );
+        Some(module.global_variables.append(
+            naga::GlobalVariable {
+                name: Some("params".into()),
+                space: AddressSpace::Uniform,
+                binding: Some(ResourceBinding {
+                    group: 0,
+                    binding: 0,
+                }),
+                ty,
+                init: None,
+                memory_decorations: Default::default(),
+            },
+            Span::UNDEFINED,
+        ))
+    };
+
+    let mut functions = Vec::with_capacity(scene.functions.len());
+    for f in &scene.functions {
+        let env = lower::Env {
+            scene,
+            types,
+            functions: &functions,
+            params: params.map(|g| (g, slots.as_slice())),
+        };
+        let func = lower::lower_body(&env, f.name, &f.body)?;
+        functions.push(module.functions.append(func, Span::UNDEFINED));
+    }
+    let env = lower::Env {
+        scene,
+        types,
+        functions: &functions,
+        params: params.map(|g| (g, slots.as_slice())),
+    };
+    let sdf = lower::lower_body(&env, SDF_NAME, &scene.field)?;
+    let color = color
+        .map(|body| lower::lower_body(&env, COLOR_NAME, body))
+        .transpose()?;
+    let sdf = module.functions.append(sdf, Span::UNDEFINED);
+    let color = color.map(|c| module.functions.append(c, Span::UNDEFINED));
+
+    match stage {
+        Stage::Compute => entry::compute(&mut module, &types, sdf, scene.dim),
+        Stage::Vertex => entry::vertex(&mut module, &types),
+        Stage::Fragment => {
+            // WGSL's framebuffer y points down, GL's `gl_FragCoord.y` up.
+            let y_down = options.target == Target::Wgsl;
+            entry::fragment(&mut module, &types, sdf, color, scene.dim, y_down)
+        }
+    }
+    let camera = scene.camera.unwrap_or(crate::ir::Camera {
+        eye: [0.0, 0.0, 5.0],
+        target: [0.0; 3],
+        fov: 45.0,
+    });
+    Ok((
+        module,
+        Layout {
+            params: layout,
+            params_size,
+            camera,
+            dim: scene.dim,
+        },
+    ))
+}
+
+fn has_global(module: &Module, name: &str) -> bool {
+    module
+        .global_variables
+        .iter()
+        .any(|(_, g)| g.name.as_deref() == Some(name))
+}
+
+fn fmt_num(x: f64) -> String {
+    format!("{}", x as f32)
+}
+
+fn fmt_vec(v: &[f64]) -> String {
+    if v.len() == 1 {
+        return fmt_num(v[0]);
+    }
+    let parts: Vec<String> = v.iter().map(|&x| fmt_num(x)).collect();
+    format!("({})", parts.join(", "))
+}
+
+/// Maps a global's name to its GLSL block name.
+type GlslNames<'a> = dyn Fn(&str) -> Option<String> + 'a;
+
+/// The comment at the top of the output. `glsl_names` maps a global's name to the name
+/// the GLSL writer gave its uniform block instance.
+fn header(
+    module: &Module,
+    layout: &Layout,
+    options: &Options,
+    glsl_names: Option<&GlslNames>,
+) -> String {
+    let mut h = String::new();
+    let stage = match options.stage {
+        Stage::Fragment => "fragment",
+        Stage::Vertex => "vertex",
+        Stage::Compute => "compute",
+    };
+    let entry = match options.stage {
+        Stage::Fragment => entry::FRAGMENT_ENTRY,
+        Stage::Vertex => entry::VERTEX_ENTRY,
+        Stage::Compute => entry::COMPUTE_ENTRY,
+    };
+    let entry = if glsl_names.is_some() { "main" } else { entry };
+    let _ = writeln!(
+        h,
+        "// Generated by sdfc: {stage} stage, entry point `{entry}`."
+    );
+    let glsl_name = |global: &str| {
+        glsl_names
+            .and_then(|f| f(global))
+            .map(|n| format!(", GLSL block `{n}`"))
+            .unwrap_or_default()
+    };
+    let mut any = false;
+    if has_global(module, "params") {
+        any = true;
+        let _ = writeln!(
+            h,
+            "// uniform struct Params at @group(0) @binding(0), {} bytes{}:",
+            layout.params_size,
+            glsl_name("params")
+        );
+        for (line, offset) in &layout.params {
+            let _ = writeln!(h, "//   offset {offset:>3}: {line}");
+        }
+    }
+    if has_global(module, "frame") {
+        any = true;
+        let c = &layout.camera;
+        let _ = writeln!(
+            h,
+            "// uniform struct Frame at @group(0) @binding(1), {} bytes{}:",
+            entry::FRAME_SIZE,
+            glsl_name("frame")
+        );
+        for (name, ty, offset) in entry::FRAME_FIELDS {
+            let note = match (name, layout.dim) {
+                ("resolution", _) => "framebuffer size in pixels".to_string(),
+                ("fov", _) => format!(
+                    "vertical field of view in degrees, default {}",
+                    fmt_num(c.fov)
+                ),
+                ("eye", 2) => format!(
+                    "xy: the view's centre, z: its distance from the plane, default {}",
+                    fmt_vec(&c.eye)
+                ),
+                ("eye", _) => format!("camera position, default {}", fmt_vec(&c.eye)),
+                (_, 2) => "unused by 2D scenes".to_string(),
+                _ => format!("point the camera looks at, default {}", fmt_vec(&c.target)),
+            };
+            let _ = writeln!(h, "//   offset {offset:>3}: {name}: {ty} ({note})");
+        }
+    }
+    if has_global(module, "points") {
+        any = true;
+        let _ = writeln!(
+            h,
+            "// storage buffer points at @group(0) @binding(1): array<vec4<f32>>, read (the point in xyz, or xy in 2D){}",
+            glsl_name("points")
+        );
+        let _ = writeln!(
+            h,
+            "// storage buffer distances at @group(0) @binding(2): array<f32>, written (one distance per point){}",
+            glsl_name("distances")
+        );
+        let _ = writeln!(h, "// dispatch ceil(n / 64) workgroups for n points");
+    }
+    if !any {
+        let _ = writeln!(h, "// no uniforms or buffers");
+    }
+    if options.stage == Stage::Fragment && layout.dim == 2 {
+        let _ = writeln!(
+            h,
+            "// 2D view: inside blue, outside orange, isolines every (eye.z * tan(fov / 2)) / {} units, the zero contour black",
+            entry::ISOLINES_PER_HALF_HEIGHT
+        );
+    } else if options.stage == Stage::Fragment {
+        let _ = writeln!(
+            h,
+            "// sphere tracing: at most {} steps, hit when |d| < {} * t, miss past t = {}",
+            entry::MAX_STEPS,
+            entry::HIT_EPSILON,
+            entry::MAX_DISTANCE
+        );
+    }
+    h
+}
+
+fn write_glsl(
+    module: &Module,
+    info: &naga::valid::ModuleInfo,
+    layout: &Layout,
+    options: &Options,
+) -> Result<String, CodegenError> {
+    use naga::back::glsl;
+    let (version, shader_stage, entry_point) = match options.stage {
+        Stage::Fragment => (
+            glsl::Version::new_gles(300),
+            naga::ShaderStage::Fragment,
+            entry::FRAGMENT_ENTRY,
+        ),
+        Stage::Vertex => (
+            glsl::Version::new_gles(300),
+            naga::ShaderStage::Vertex,
+            entry::VERTEX_ENTRY,
+        ),
+        Stage::Compute => (
+            glsl::Version::Desktop(450),
+            naga::ShaderStage::Compute,
+            entry::COMPUTE_ENTRY,
+        ),
+    };
+    let mut binding_map = glsl::BindingMap::default();
+    for binding in 0..3u8 {
+        binding_map.insert(
+            ResourceBinding {
+                group: 0,
+                binding: u32::from(binding),
+            },
+            binding,
+        );
+    }
+    // The output is for GL itself (WebGL 2, desktop GL), not for wgpu's GL backend, so
+    // clip space stays GL's: no y flip or depth remap in the vertex shader.
+    let glsl_options = glsl::Options {
+        version,
+        binding_map,
+        writer_flags: glsl::WriterFlags::empty(),
+        ..glsl::Options::default()
+    };
+    let pipeline = glsl::PipelineOptions {
+        shader_stage,
+        entry_point: entry_point.to_string(),
+        multiview: None,
+    };
+    let backend = |e: glsl::Error| CodegenError::Backend {
+        target: "GLSL",
+        message: error_chain(&e),
+    };
+    let mut text = String::new();
+    let reflection = glsl::Writer::new(
+        &mut text,
+        module,
+        info,
+        &glsl_options,
+        &pipeline,
+        naga::proc::BoundsCheckPolicies::default(),
+    )
+    .map_err(backend)?
+    .write()
+    .map_err(backend)?;
+    let instance = |name: &str| -> Option<String> {
+        let (handle, _) = module
+            .global_variables
+            .iter()
+            .find(|(_, g)| g.name.as_deref() == Some(name))?;
+        reflection.uniforms.get(&handle).cloned()
+    };
+    let header = header(module, layout, options, Some(&instance));
+    // `#version` must stay the first line (GLSL ES 3.00 drivers insist), so the header
+    // follows it.
+    let (first, rest) = text.split_once('\n').unwrap_or((text.as_str(), ""));
+    Ok(format!("{first}\n{header}{rest}"))
+}
