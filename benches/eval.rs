@@ -58,9 +58,7 @@ fn closure_union<R: Real>(spheres: &[(R, R, R, R)], xs: &[R], ys: &[R], zs: &[R]
             for i in 0..out.len() {
                 let (dx, dy, dz) = (xs[i] - cx, ys[i] - cy, zs[i] - cz);
                 let d = (dx * dx + dy * dy + dz * dz).sqrt() - rad;
-                if d < out[i] {
-                    out[i] = d;
-                }
+                out[i] = if d < out[i] { d } else { out[i] };
             }
         }
     }

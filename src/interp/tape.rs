@@ -1123,29 +1123,43 @@ impl<R: Real> Builder<'_, R> {
             }
             out
         };
-        // Liveness, backwards: the last instruction reading each value.
-        let mut live = vec![false; n_vals];
-        if let S::Val(v) = result {
-            live[v as usize] = true;
-        }
-        let mut last_use = vec![usize::MAX; n_vals];
-        for (k, (_, args)) in self.code.iter().enumerate().rev() {
-            if !live[N_INPUTS as usize + k] {
-                continue;
-            }
-            for v in vals_of(args).into_iter().flatten() {
-                live[v] = true;
-                if last_use[v] == usize::MAX {
-                    last_use[v] = k;
+        // Schedule depth-first from the result, operands in order, so that one subtree is
+        // finished before the next begins and few values are live at once (source order
+        // would compute every primitive of a CSG tree before combining any). Instructions
+        // the result does not depend on are never reached.
+        let n_in = N_INPUTS as usize;
+        let mut done = vec![false; n_vals];
+        let mut order: Vec<usize> = Vec::new();
+        if let S::Val(root) = result {
+            let mut stack: Vec<(usize, usize)> = vec![(root as usize, 0)];
+            while let Some(top) = stack.last_mut() {
+                let (v, i) = *top;
+                if v < n_in {
+                    done[v] = true;
+                    stack.pop();
+                } else if i < 3 {
+                    top.1 += 1;
+                    if let Some(a) = vals_of(&self.code[v - n_in].1)[i] {
+                        if !done[a] {
+                            stack.push((a, 0));
+                        }
+                    }
+                } else {
+                    done[v] = true;
+                    order.push(v - n_in);
+                    stack.pop();
                 }
             }
         }
-        let result_val = match result {
-            S::Val(v) => Some(v as usize),
-            S::Imm(_) => None,
-        };
-        if let Some(v) = result_val {
-            last_use[v] = usize::MAX - 1;
+        // Liveness: the position in `order` of the last instruction reading each value.
+        let mut last_use = vec![usize::MAX; n_vals];
+        for (pos, &k) in order.iter().enumerate() {
+            for v in vals_of(&self.code[k].1).into_iter().flatten() {
+                last_use[v] = pos;
+            }
+        }
+        if let S::Val(v) = result {
+            last_use[v as usize] = usize::MAX;
         }
         let mut reg_of = vec![u32::MAX; n_vals];
         let mut free: Vec<u32> = Vec::new();
@@ -1158,20 +1172,17 @@ impl<R: Real> Builder<'_, R> {
         };
         let mut inputs = [None; 3];
         for (i, input) in inputs.iter_mut().enumerate() {
-            if live[i] {
+            if done[i] {
                 let r = alloc(&mut free);
                 reg_of[i] = r;
                 *input = Some(r);
             }
         }
-        let mut instrs = Vec::new();
-        for (k, (op, args)) in self.code.iter().enumerate() {
-            let v = N_INPUTS as usize + k;
-            if !live[v] {
-                continue;
-            }
+        let mut instrs = Vec::with_capacity(order.len());
+        for (pos, &k) in order.iter().enumerate() {
+            let (op, args) = &self.code[k];
             let out = alloc(&mut free);
-            reg_of[v] = out;
+            reg_of[n_in + k] = out;
             let operand = |s: S| match s {
                 S::Val(v) => reg_of[v as usize],
                 S::Imm(k) => k,
@@ -1186,7 +1197,7 @@ impl<R: Real> Builder<'_, R> {
             let mut seen = [usize::MAX; 3];
             for (j, a) in vals_of(args).into_iter().enumerate() {
                 if let Some(a) = a {
-                    if last_use[a] == k && !seen.contains(&a) {
+                    if last_use[a] == pos && !seen.contains(&a) {
                         free.push(reg_of[a]);
                     }
                     seen[j] = a;

@@ -251,6 +251,34 @@ fn tape_reuses_dead_registers() {
     let prog = tape.program64();
     assert!(prog.instrs().len() > 1000, "{}", prog.instrs().len());
     assert!(prog.n_regs() <= 8, "{} registers", prog.n_regs());
+
+    // All 64 primitives first, then a balanced tree of unions: scheduled depth-first,
+    // the tape needs registers for one path of the tree, not for every primitive.
+    let mut src = String::from("scene(p: vec3) -> f32 {\n");
+    for i in 0..64 {
+        src.push_str(&format!(
+            "    let a{i}_0 = sd_sphere(p - vec3({i}.0, {i}.5, -{i}.25), 0.5);\n"
+        ));
+    }
+    let mut n = 64;
+    let mut level = 0;
+    while n > 1 {
+        for j in 0..n / 2 {
+            src.push_str(&format!(
+                "    let a{j}_{} = min(a{}_{level}, a{}_{level});\n",
+                level + 1,
+                2 * j,
+                2 * j + 1
+            ));
+        }
+        n /= 2;
+        level += 1;
+    }
+    src.push_str(&format!("    return a0_{level};\n}}\n"));
+    let scene = load_text("tree.sdf", &src).expect("loads");
+    let tape = Tape::new(&scene);
+    let prog = tape.program64();
+    assert!(prog.n_regs() <= 16, "{} registers", prog.n_regs());
 }
 
 #[test]
