@@ -51,10 +51,16 @@ fn source_with_nodes(target: usize) -> (String, usize) {
         let scene = sdfc::load("gen.sdf", &src).expect("generated scene loads");
         (src, scene.field.graph.len())
     };
-    // Nodes grow linearly with primitives: measure one size and scale.
-    let (_, at_100) = nodes(100);
-    let n_prims = (target * 100).div_ceil(at_100).max(1);
-    let (src, n) = nodes(n_prims);
+    // Shared constants make nodes grow a little slower than primitives: scale and retry.
+    let mut n_prims = target / 10;
+    let (mut src, mut n) = nodes(n_prims);
+    for _ in 0..3 {
+        if n.abs_diff(target) * 20 < target {
+            break;
+        }
+        n_prims = (n_prims * target).div_ceil(n.max(1)).max(1);
+        (src, n) = nodes(n_prims);
+    }
     (src, n)
 }
 
