@@ -34,6 +34,8 @@ pub const BATCH: usize = 256;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Unary {
     Neg,
+    /// `x * x` (one operand stream instead of two).
+    Square,
     Abs,
     Sign,
     Floor,
@@ -329,6 +331,7 @@ fn boolean<R: Real>(b: bool) -> R {
 pub fn unary<R: Real>(op: Unary, x: R) -> R {
     match op {
         Unary::Neg => -x,
+        Unary::Square => x * x,
         Unary::Abs => x.abs(),
         Unary::Sign => {
             if x > R::ZERO {
@@ -491,7 +494,7 @@ fn exec<R: Real>(ins: &Instr, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize
     let reg = |r: u32| &regs[r as usize][..n];
     match ins.op {
         Opcode::Unary(op) => unary_arms!(op, o, reg(ins.a);
-            Neg, Abs, Sign, Floor, Ceil, Round, Trunc, Sqrt, Exp, Exp2, Ln, Log2, Sin, Cos, Tan,
+            Neg, Square, Abs, Sign, Floor, Ceil, Round, Trunc, Sqrt, Exp, Exp2, Ln, Log2, Sin, Cos, Tan,
             Asin, Acos, Atan, Not),
         Opcode::Binary(op, Mode::RegReg) => binary_arms!(op, o, reg(ins.a), reg(ins.b);
             Add, Sub, Mul, Div, Min, Max, Pow, Atan2, Step, Lt, Le, Gt, Ge, Eq, Ne, And, Or),
@@ -790,7 +793,7 @@ impl<R: Real> Builder<'_, R> {
         }
         let a = self.in_reg(a);
         let nz = match op {
-            Unary::Abs | Unary::Exp | Unary::Exp2 | Unary::Not => true,
+            Unary::Square | Unary::Abs | Unary::Exp | Unary::Exp2 | Unary::Not => true,
             Unary::Sqrt => self.no_neg_zero(a),
             _ => false,
         };
@@ -812,6 +815,15 @@ impl<R: Real> Builder<'_, R> {
             Binary::Mul | Binary::Div if self.is_const_eq(b, R::ONE) => return a,
             Binary::Mul if self.is_const_eq(a, R::ONE) => return b,
             _ => {}
+        }
+        if op == Binary::Mul && a == b {
+            if let S::Val(_) = a {
+                return self.push(
+                    Opcode::Unary(Unary::Square),
+                    [a, S::Imm(0), S::Imm(0)],
+                    true,
+                );
+            }
         }
         let nz = match op {
             Binary::Add => self.no_neg_zero(a) || self.no_neg_zero(b),
