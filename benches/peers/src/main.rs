@@ -59,9 +59,13 @@ fn main() {
     let mut ws = Workspace32::new();
 
     // The three agree (to rounding: fidget's tree adds and orders as written here).
-    tape.eval_f32(&mut ws, &xs, &ys, &zs, &mut out).expect("lengths");
+    tape.eval_f32(&mut ws, &xs, &ys, &zs, &mut out)
+        .expect("lengths");
     let vm_out = vm_eval.eval(&vm_tape, &xs, &ys, &zs).expect("vm").to_vec();
-    let jit_out = jit_eval.eval(&jit_tape, &xs, &ys, &zs).expect("jit").to_vec();
+    let jit_out = jit_eval
+        .eval(&jit_tape, &xs, &ys, &zs)
+        .expect("jit")
+        .to_vec();
     let max_diff = |o: &[f32]| {
         out.iter()
             .zip(o)
@@ -75,7 +79,8 @@ fn main() {
     );
 
     let t_sdfc = ns_per_point(|| {
-        tape.eval_f32(&mut ws, &xs, &ys, &zs, &mut out).expect("lengths")
+        tape.eval_f32(&mut ws, &xs, &ys, &zs, &mut out)
+            .expect("lengths")
     });
     let t_vm = ns_per_point(|| {
         std::hint::black_box(vm_eval.eval(&vm_tape, &xs, &ys, &zs).expect("vm"));
