@@ -143,19 +143,34 @@ fn bench(c: &mut Criterion, cases: &[Case]) {
     }
 }
 
-/// The best of several timed runs of `f`, each long enough to measure, in ns per point.
+/// One timed run of `f`, long enough to measure, in ns per point.
+fn time_once(f: &mut impl FnMut()) -> f64 {
+    let start = Instant::now();
+    let mut reps = 0u32;
+    while start.elapsed() < Duration::from_millis(50) {
+        f();
+        reps += 1;
+    }
+    start.elapsed().as_nanos() as f64 / f64::from(reps) / N_POINTS as f64
+}
+
+/// The best of several timed runs of `f`, in ns per point.
 fn ns_per_point(mut f: impl FnMut()) -> f64 {
     f();
-    let mut best = f64::INFINITY;
-    for _ in 0..7 {
-        let start = Instant::now();
-        let mut reps = 0u32;
-        while start.elapsed() < Duration::from_millis(60) {
-            f();
-            reps += 1;
-        }
-        let ns = start.elapsed().as_nanos() as f64 / f64::from(reps) / N_POINTS as f64;
-        best = best.min(ns);
+    (0..7)
+        .map(|_| time_once(&mut f))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// `a` and `b` timed in alternation, so that both see the same load on a shared machine;
+/// the best of several rounds of each, in ns per point.
+fn race(mut a: impl FnMut(), mut b: impl FnMut()) -> (f64, f64) {
+    a();
+    b();
+    let mut best = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..9 {
+        best.0 = best.0.min(time_once(&mut a));
+        best.1 = best.1.min(time_once(&mut b));
     }
     best
 }
@@ -176,22 +191,28 @@ fn summary(cases: &[Case]) {
         let ops64 = case.tape.program64().instrs().len() as f64;
         let ops32 = case.tape.program32().instrs().len() as f64;
         let r64 = ns_per_point(|| reference64(&case.scene, &p64, black_box(&mut out64)));
-        let t64 = ns_per_point(|| tape_eval(&case.tape, &mut ws64, &p64, black_box(&mut out64)));
         let r32 = ns_per_point(|| reference32(&case.scene, &p32, black_box(&mut out32)));
-        let t32 = ns_per_point(|| tape_eval(&case.tape, &mut ws32, &p32, black_box(&mut out32)));
-        let (c64, c32) = match &case.spheres {
+        let mut tape64 = || tape_eval(&case.tape, &mut ws64, &p64, black_box(&mut out64));
+        let mut tape32 = || tape_eval(&case.tape, &mut ws32, &p32, black_box(&mut out32));
+        let (t64, c64, t32, c32) = match &case.spheres {
             Some(s) => {
                 let (s64, s32) = (sphere_tuples::<f64>(s), sphere_tuples::<f32>(s));
-                (
-                    Some(ns_per_point(|| {
-                        closure_union(&s64, &p64.xs, &p64.ys, &p64.zs, black_box(&mut out64))
-                    })),
-                    Some(ns_per_point(|| {
-                        closure_union(&s32, &p32.xs, &p32.ys, &p32.zs, black_box(&mut out32))
-                    })),
-                )
+                let mut o64 = vec![0.0f64; N_POINTS];
+                let mut o32 = vec![0.0f32; N_POINTS];
+                let (t64, c64) = race(&mut tape64, || {
+                    closure_union(&s64, &p64.xs, &p64.ys, &p64.zs, black_box(&mut o64))
+                });
+                let (t32, c32) = race(&mut tape32, || {
+                    closure_union(&s32, &p32.xs, &p32.ys, &p32.zs, black_box(&mut o32))
+                });
+                (t64, Some(c64), t32, Some(c32))
             }
-            None => (None, None),
+            None => (
+                ns_per_point(&mut tape64),
+                None,
+                ns_per_point(&mut tape32),
+                None,
+            ),
         };
         let rows = [
             ("f64", ops64, case.tape.program64().n_regs(), r64, t64, c64),
