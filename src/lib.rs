@@ -24,6 +24,8 @@
 
 pub mod codegen;
 pub mod diagnostic;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod interp;
 pub mod ir;
 pub mod sema;

@@ -52,6 +52,54 @@ pub struct Output {
     pub bytes: usize,
     /// How many library functions the output contains (after dead-code removal).
     pub functions: usize,
+    /// Where the uniforms live, so a host program can fill them without reading `code`.
+    pub uniforms: UniformLayout,
+}
+
+/// The uniform buffers of a compiled scene (std140-compatible layouts, little-endian f32).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct UniformLayout {
+    /// `Params` at `@group(0) @binding(0)`: for each live parameter, its index in
+    /// `Scene::params` and its byte offset. Empty when the scene uses no parameter.
+    pub params: Vec<(usize, u32)>,
+    /// Size of the `Params` buffer in bytes (0 when there is none).
+    pub params_size: u32,
+    /// Size of the `Frame` buffer at `@group(0) @binding(1)` (fragment stage), whose fields
+    /// are `resolution: vec2` at 0, `fov: f32` at 8, `eye: vec3` at 16, `look_at: vec3` at 32.
+    pub frame_size: u32,
+}
+
+impl UniformLayout {
+    /// The bytes of the `Params` buffer for the given parameter values (`Scene::params`
+    /// order, as [`Scene::default_params`] gives them).
+    pub fn params_bytes(&self, scene: &Scene, values: &[[f64; 4]]) -> Vec<u8> {
+        let mut bytes = vec![0u8; self.params_size as usize];
+        for &(index, offset) in &self.params {
+            let (Some(p), Some(v)) = (scene.params.get(index), values.get(index)) else {
+                continue;
+            };
+            for (k, x) in v.iter().enumerate().take(p.ty.width()) {
+                let at = offset as usize + 4 * k;
+                if let Some(slot) = bytes.get_mut(at..at + 4) {
+                    slot.copy_from_slice(&(*x as f32).to_le_bytes());
+                }
+            }
+        }
+        bytes
+    }
+
+    /// The bytes of the `Frame` buffer.
+    pub fn frame_bytes(resolution: [u32; 2], camera: &crate::ir::Camera) -> Vec<u8> {
+        let mut f = [0f32; 12];
+        f[0] = resolution[0] as f32;
+        f[1] = resolution[1] as f32;
+        f[2] = camera.fov as f32;
+        for k in 0..3 {
+            f[4 + k] = camera.eye[k] as f32;
+            f[8 + k] = camera.target[k] as f32;
+        }
+        f.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -103,10 +151,29 @@ pub fn compile(scene: &Scene, options: &Options) -> Result<Output, CodegenError>
     if !code.ends_with('\n') {
         code.push('\n');
     }
+    let uniforms = UniformLayout {
+        params: layout
+            .param_index
+            .iter()
+            .copied()
+            .zip(layout.params.iter().map(|(_, o)| *o))
+            .collect(),
+        params_size: if layout.params.is_empty() {
+            0
+        } else {
+            layout.params_size
+        },
+        frame_size: if options.stage == Stage::Fragment {
+            entry::FRAME_SIZE
+        } else {
+            0
+        },
+    };
     Ok(Output {
         bytes: code.len(),
         code,
         functions,
+        uniforms,
     })
 }
 
@@ -117,6 +184,8 @@ const COLOR_NAME: &str = "scene_color";
 struct Layout {
     /// Per live `Params` member: its header line (without the offset) and byte offset.
     params: Vec<(String, u32)>,
+    /// Per live `Params` member: its index in `Scene::params`.
+    param_index: Vec<usize>,
     params_size: u32,
     camera: crate::ir::Camera,
     dim: usize,
@@ -197,6 +266,7 @@ fn build_module(scene: &Scene, options: &Options) -> Result<(Module, Layout), Co
     let mut members = Vec::new();
     let mut slots = vec![None; scene.params.len()];
     let mut layout = Vec::new();
+    let mut param_index = Vec::new();
     let mut offset = 0;
     for (i, p) in scene.params.iter().enumerate().filter(|(i, _)| used[*i]) {
         if p.ty == Ty::Bool {
@@ -225,6 +295,7 @@ fn build_module(scene: &Scene, options: &Options) -> Result<(Module, Layout), Co
         }
         line.push(')');
         layout.push((line, offset));
+        param_index.push(i);
         offset += size;
     }
     let params_size = round_up(offset, 16);
@@ -299,6 +370,7 @@ fn build_module(scene: &Scene, options: &Options) -> Result<(Module, Layout), Co
         module,
         Layout {
             params: layout,
+            param_index,
             params_size,
             camera,
             dim: scene.dim,

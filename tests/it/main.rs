@@ -7,4 +7,6 @@ mod codegen;
 mod eval_data;
 mod frontend;
 mod fuzz;
+#[cfg(feature = "gpu")]
+mod gpu;
 mod support;
