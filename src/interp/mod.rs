@@ -5,6 +5,10 @@
 //! (and the lowering folds constants with the same code).
 
 mod eval;
+pub mod image;
+pub mod render;
+pub mod report;
+pub mod trace;
 pub mod value;
 
 pub use eval::{Evaluator32, Evaluator64};

@@ -6,4 +6,7 @@ mod cli;
 mod eval_data;
 mod frontend;
 mod fuzz;
+mod render;
+mod stiff;
 mod support;
+mod trace;

@@ -110,3 +110,108 @@ pub fn print_diagnostics(files: &SourceMap, diags: &[Diagnostic], color: ColorCh
         );
     }
 }
+
+/// Parses `NAME=V` or `NAME=V1,V2,...` parameter settings against the scene's params,
+/// printing the problem and returning `Err(USAGE)` on a bad one. Values outside a declared
+/// range are allowed, with a warning.
+pub fn parse_params(scene: &sdfc::Scene, texts: &[String]) -> Result<Vec<(usize, [f64; 4])>, u8> {
+    let mut params = Vec::new();
+    for text in texts {
+        let Some((name, value)) = text.split_once('=') else {
+            eprintln!("error: `--param {text}` must be `NAME=VALUE`");
+            return Err(USAGE);
+        };
+        let Some(index) = scene.params.iter().position(|p| p.name == name.trim()) else {
+            let known: Vec<&str> = scene.params.iter().map(|p| p.name.as_str()).collect();
+            eprintln!(
+                "error: the scene has no parameter `{}` (it has: {})",
+                name.trim(),
+                if known.is_empty() {
+                    "none".to_string()
+                } else {
+                    known.join(", ")
+                }
+            );
+            return Err(USAGE);
+        };
+        let info = &scene.params[index];
+        let values = match parse_numbers(value) {
+            Some(v) if v.len() == info.ty.width() || v.len() == 1 => v,
+            _ => {
+                eprintln!(
+                    "error: `--param {text}`: `{}` is `{}`, give {} number(s)",
+                    info.name,
+                    info.ty,
+                    info.ty.width()
+                );
+                return Err(USAGE);
+            }
+        };
+        let mut v = [0.0; 4];
+        for (i, slot) in v.iter_mut().enumerate().take(info.ty.width()) {
+            *slot = if values.len() == 1 {
+                values[0]
+            } else {
+                values[i]
+            };
+        }
+        if let Some((lo, hi)) = info.range {
+            if v[..info.ty.width()].iter().any(|&x| x < lo || x > hi) {
+                eprintln!(
+                    "warning: `{}` = {value} lies outside its declared range [{lo}, {hi}]",
+                    info.name
+                );
+            }
+        }
+        params.push((index, v));
+    }
+    Ok(params)
+}
+
+/// A comma-separated list of finite numbers.
+pub fn parse_numbers(text: &str) -> Option<Vec<f64>> {
+    text.split(',')
+        .map(|s| s.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect()
+}
+
+/// `--assume-precision Q` or `Q_INSIDE,Q_OUTSIDE`: a precision the user vouches for.
+pub fn parse_precision(text: Option<&str>) -> Result<Option<sdfc::interp::trace::Precision>, u8> {
+    let Some(text) = text else {
+        return Ok(None);
+    };
+    let q = match parse_numbers(text).as_deref() {
+        Some(&[q]) => (q, q),
+        Some(&[qi, qo]) => (qi, qo),
+        _ => {
+            eprintln!("error: `--assume-precision {text}` must be `Q` or `Q_INSIDE,Q_OUTSIDE`");
+            return Err(USAGE);
+        }
+    };
+    if !(q.0 > 0.0 && q.0 <= 1.0 && q.1 > 0.0 && q.1 <= 1.0) {
+        eprintln!("error: `--assume-precision {text}`: q must lie in (0, 1]");
+        return Err(USAGE);
+    }
+    Ok(Some(sdfc::interp::trace::Precision {
+        inside: q.0,
+        outside: q.1,
+        source: "asserted with --assume-precision, not proven by sdfc".to_string(),
+    }))
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename. Prints
+/// the problem and returns `Err(USAGE)` when it cannot.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), u8> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".to_string());
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        eprintln!("error: cannot write `{}`: {e}", path.display());
+        return Err(USAGE);
+    }
+    Ok(())
+}

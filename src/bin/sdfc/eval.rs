@@ -6,7 +6,7 @@ use sdfc::diagnostic::ColorChoice;
 use sdfc::interp::{Evaluator32, Evaluator64};
 use sdfc::span::SourceMap;
 
-use crate::common;
+use crate::common::{self, parse_numbers};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -53,56 +53,10 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             }
         }
     }
-    let mut params = Vec::new();
-    for text in &args.params {
-        let Some((name, value)) = text.split_once('=') else {
-            eprintln!("error: `--param {text}` must be `NAME=VALUE`");
-            return common::USAGE;
-        };
-        let Some(index) = scene.params.iter().position(|p| p.name == name.trim()) else {
-            let known: Vec<&str> = scene.params.iter().map(|p| p.name.as_str()).collect();
-            eprintln!(
-                "error: the scene has no parameter `{}` (it has: {})",
-                name.trim(),
-                if known.is_empty() {
-                    "none".to_string()
-                } else {
-                    known.join(", ")
-                }
-            );
-            return common::USAGE;
-        };
-        let info = &scene.params[index];
-        let values = match parse_numbers(value) {
-            Some(v) if v.len() == info.ty.width() || v.len() == 1 => v,
-            _ => {
-                eprintln!(
-                    "error: `--param {text}`: `{}` is `{}`, give {} number(s)",
-                    info.name,
-                    info.ty,
-                    info.ty.width()
-                );
-                return common::USAGE;
-            }
-        };
-        let mut v = [0.0; 4];
-        for (i, slot) in v.iter_mut().enumerate().take(info.ty.width()) {
-            *slot = if values.len() == 1 {
-                values[0]
-            } else {
-                values[i]
-            };
-        }
-        if let Some((lo, hi)) = info.range {
-            if v[..info.ty.width()].iter().any(|&x| x < lo || x > hi) {
-                eprintln!(
-                    "warning: `{}` = {value} lies outside its declared range [{lo}, {hi}]",
-                    info.name
-                );
-            }
-        }
-        params.push((index, v));
-    }
+    let params = match common::parse_params(&scene, &args.params) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
     if args.f32 {
         let mut ev = Evaluator32::new(&scene);
         for (i, v) in &params {
@@ -122,10 +76,4 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
     }
     common::OK
-}
-
-fn parse_numbers(text: &str) -> Option<Vec<f64>> {
-    text.split(',')
-        .map(|s| s.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
-        .collect()
 }

@@ -4,6 +4,8 @@
 mod check;
 mod common;
 mod eval;
+mod render;
+mod report;
 
 use std::process::ExitCode;
 
@@ -30,6 +32,10 @@ enum Command {
     Check(check::Args),
     /// Print the field's value at points, one per line.
     Eval(eval::Args),
+    /// Sphere-trace a scene into a PNG (2D scenes: the distance field).
+    Render(render::Args),
+    /// Measure tracing settings (ε, step limits, variants, f32 and f64) against a reference.
+    Report(report::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +55,8 @@ fn main() -> ExitCode {
     let code = match cli.command {
         Command::Check(args) => check::run(args, color),
         Command::Eval(args) => eval::run(args, color),
+        Command::Render(args) => render::run(args, color),
+        Command::Report(args) => report::run(args, color),
     };
     ExitCode::from(code)
 }

@@ -1,0 +1,202 @@
+//! `sdfc render FILE -o OUT.png`
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use sdfc::diagnostic::ColorChoice;
+use sdfc::interp::image::encode_png;
+use sdfc::interp::render::{render, RenderOptions, View};
+use sdfc::interp::trace::{Stop, TraceOptions, Variant};
+use sdfc::span::SourceMap;
+
+use crate::common;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ViewArg {
+    Shaded,
+    Steps,
+    Normals,
+    Depth,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum VariantArg {
+    Plain,
+    Certified,
+    OverRelaxed,
+    Reference,
+}
+
+impl VariantArg {
+    pub fn variant(self) -> Variant {
+        match self {
+            VariantArg::Plain => Variant::Plain,
+            VariantArg::Certified => Variant::Certified,
+            VariantArg::OverRelaxed => Variant::OverRelaxed,
+            VariantArg::Reference => Variant::Reference,
+        }
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The `.sdf` file.
+    pub file: PathBuf,
+    /// The PNG to write (written to a temporary file first, then renamed).
+    #[arg(short = 'o', long = "output", value_name = "OUT.png")]
+    pub output: PathBuf,
+    #[arg(long, default_value_t = 256)]
+    pub width: usize,
+    /// The height; the width when left out.
+    #[arg(long)]
+    pub height: Option<usize>,
+    /// Trace and evaluate in f32, as a GPU would, instead of the f64 reference.
+    #[arg(long)]
+    pub f32: bool,
+    /// What to show: shading, steps per pixel (a heat map), normals or depth. 2D scenes
+    /// always show the distance field.
+    #[arg(long, value_enum, default_value_t = ViewArg::Shaded)]
+    pub view: ViewArg,
+    /// How the tracer steps and stops.
+    #[arg(long, value_enum, default_value_t = VariantArg::Plain)]
+    pub variant: VariantArg,
+    /// Stop distance.
+    #[arg(long, default_value_t = 1e-3)]
+    pub epsilon: f64,
+    /// Most steps per ray.
+    #[arg(long = "max-steps", default_value_t = 256)]
+    pub max_steps: u32,
+    /// Over-relaxation factor in [1, 2) (default 1.6 for an exact field, else 1.2).
+    #[arg(long)]
+    pub omega: Option<f64>,
+    /// A precision q (or `Q_INSIDE,Q_OUTSIDE`) you vouch for, for `--variant certified`.
+    /// sdfc does not prove it; outputs say so.
+    #[arg(long = "assume-precision", value_name = "Q")]
+    pub assume_precision: Option<String>,
+    /// Set a parameter: `NAME=V` or `NAME=V1,V2,...` for vectors; repeatable.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+}
+
+pub fn run(args: Args, color: ColorChoice) -> u8 {
+    let mut files = SourceMap::new();
+    let scene = match common::load(&mut files, &args.file, color) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let params = match common::parse_params(&scene, &args.params) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let precision = match common::parse_precision(args.assume_precision.as_deref()) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
+        eprintln!("error: `--epsilon` must be a positive number");
+        return common::USAGE;
+    }
+    let opts = RenderOptions {
+        width: args.width,
+        height: args.height.unwrap_or(args.width),
+        view: match args.view {
+            ViewArg::Shaded => View::Shaded,
+            ViewArg::Steps => View::Steps,
+            ViewArg::Normals => View::Normals,
+            ViewArg::Depth => View::Depth,
+        },
+        f32: args.f32,
+        trace: TraceOptions {
+            variant: args.variant.variant(),
+            epsilon: args.epsilon,
+            max_steps: args.max_steps,
+            precision,
+            omega: args.omega,
+            ..TraceOptions::default()
+        },
+        params,
+    };
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new(opts.height as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} rows") {
+            bar.set_style(style);
+        }
+        bar
+    });
+    let tick = || {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    };
+    let start = Instant::now();
+    let result = render(&scene, &opts, Some(&tick));
+    let secs = start.elapsed().as_secs_f64();
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let rendered = match result {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return common::USAGE;
+        }
+    };
+    let bytes = match encode_png(&rendered.image) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return common::FAILED;
+        }
+    };
+    if let Err(code) = common::write_atomic(&args.output, &bytes) {
+        return code;
+    }
+    for note in &rendered.notes {
+        eprintln!("note: {note}");
+    }
+    for warning in &rendered.warnings {
+        eprintln!("warning: {warning}");
+    }
+    let prec = if args.f32 { "f32" } else { "f64" };
+    match &rendered.frame {
+        Some(frame) => {
+            let n = frame.rays.len().max(1) as f64;
+            let stops: Vec<String> = frame
+                .stop_counts()
+                .iter()
+                .filter(|(_, c)| *c > 0)
+                .map(|(s, c)| format!("{} {c}", s.name()))
+                .collect();
+            eprintln!(
+                "rendered {}x{} in {secs:.3} s ({prec}, {}, ε = {:e}): {:.1}% hit, {:.2} steps \
+                 per pixel (max {}); {}",
+                opts.width,
+                opts.height,
+                opts.trace.variant.name(),
+                opts.trace.epsilon,
+                100.0 * frame.hits() as f64 / n,
+                frame.mean_steps(),
+                frame.max_steps(),
+                stops.join(", ")
+            );
+            let limited = frame
+                .rays
+                .iter()
+                .filter(|r| r.stop == Stop::StepLimit)
+                .count();
+            if limited as f64 > 0.01 * n {
+                eprintln!(
+                    "warning: {:.1}% of rays ran out of steps; raise `--max-steps` or look at \
+                     `--view steps`",
+                    100.0 * limited as f64 / n
+                );
+            }
+        }
+        None => eprintln!(
+            "rendered the 2D distance field, {}x{} in {secs:.3} s ({prec})",
+            opts.width, opts.height
+        ),
+    }
+    common::OK
+}

@@ -1,0 +1,104 @@
+//! `sdfc report FILE`
+
+use std::path::PathBuf;
+
+use sdfc::diagnostic::ColorChoice;
+use sdfc::interp::image::encode_png;
+use sdfc::interp::report::{format_report, plot, report, Format, ReportOptions};
+use sdfc::span::SourceMap;
+
+use crate::common;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum FormatArg {
+    Table,
+    Markdown,
+    Csv,
+    Json,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The `.sdf` file (a 3D scene).
+    pub file: PathBuf,
+    #[arg(long, value_enum, default_value_t = FormatArg::Table)]
+    pub format: FormatArg,
+    /// Also draw error against time per frame, with the Pareto front, into this PNG.
+    #[arg(long, value_name = "OUT.png")]
+    pub plot: Option<PathBuf>,
+    /// Width of the frame each setting renders.
+    #[arg(long, default_value_t = 96)]
+    pub width: usize,
+    /// Its height; the width when left out.
+    #[arg(long)]
+    pub height: Option<usize>,
+    /// A precision q (or `Q_INSIDE,Q_OUTSIDE`) you vouch for: enables the certified rows
+    /// and the head-on step bound. sdfc does not prove it; outputs say so.
+    #[arg(long = "assume-precision", value_name = "Q")]
+    pub assume_precision: Option<String>,
+    /// Set a parameter: `NAME=V` or `NAME=V1,V2,...` for vectors; repeatable.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+}
+
+pub fn run(args: Args, color: ColorChoice) -> u8 {
+    let mut files = SourceMap::new();
+    let scene = match common::load(&mut files, &args.file, color) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    if scene.dim != 3 {
+        eprintln!(
+            "error: `{}` is a 2D scene; reports trace rays and need a 3D one",
+            args.file.display()
+        );
+        return common::USAGE;
+    }
+    let params = match common::parse_params(&scene, &args.params) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let precision = match common::parse_precision(args.assume_precision.as_deref()) {
+        Ok(p) => p,
+        Err(code) => return code,
+    };
+    let opts = ReportOptions {
+        width: args.width,
+        height: args.height.unwrap_or(args.width),
+        precision,
+        params,
+        ..ReportOptions::default()
+    };
+    let rep = match report(&scene, &opts) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return common::USAGE;
+        }
+    };
+    let format = match args.format {
+        FormatArg::Table => Format::Table,
+        FormatArg::Markdown => Format::Markdown,
+        FormatArg::Csv => Format::Csv,
+        FormatArg::Json => Format::Json,
+    };
+    print!("{}", format_report(&rep, format));
+    if format == Format::Csv || format == Format::Json {
+        for w in &rep.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    if let Some(path) = &args.plot {
+        let bytes = match encode_png(&plot(&rep, 640, 400)) {
+            Ok(b) => b,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return common::FAILED;
+            }
+        };
+        if let Err(code) = common::write_atomic(path, &bytes) {
+            return code;
+        }
+    }
+    common::OK
+}

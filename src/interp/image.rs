@@ -1,0 +1,248 @@
+//! RGB images: the one place pixels become PNG bytes (and back), shared by the CPU renderer,
+//! the report's plot and any other renderer. Also the little drawing kit the legend and the
+//! plot use: rectangles, lines, dots, colour maps and a 3x5 pixel font for numbers.
+//!
+//! No I/O here: [`encode_png`] returns bytes, and the CLI writes them (atomically).
+
+/// An 8-bit RGB image, rows top to bottom.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Image {
+    width: usize,
+    height: usize,
+    rgb: Vec<u8>,
+}
+
+/// Why an image could not be encoded or decoded.
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    #[error("PNG encoding failed: {0}")]
+    Encode(String),
+    #[error("PNG decoding failed: {0}")]
+    Decode(String),
+    #[error("unsupported PNG layout: {0}")]
+    Layout(String),
+}
+
+impl Image {
+    /// A `width` x `height` image filled with `fill`.
+    pub fn new(width: usize, height: usize, fill: [u8; 3]) -> Image {
+        let mut rgb = Vec::with_capacity(width * height * 3);
+        for _ in 0..width * height {
+            rgb.extend_from_slice(&fill);
+        }
+        Image { width, height, rgb }
+    }
+
+    /// An image from its pixels; `None` unless `rgb` has `3 * width * height` bytes.
+    pub fn from_rgb(width: usize, height: usize, rgb: Vec<u8>) -> Option<Image> {
+        (rgb.len() == width * height * 3).then_some(Image { width, height, rgb })
+    }
+
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    pub fn rgb(&self) -> &[u8] {
+        &self.rgb
+    }
+
+    pub fn get(&self, x: usize, y: usize) -> Option<[u8; 3]> {
+        (x < self.width && y < self.height).then(|| {
+            let i = (y * self.width + x) * 3;
+            [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+        })
+    }
+
+    /// Sets a pixel; coordinates outside the image are ignored.
+    pub fn set(&mut self, x: i64, y: i64, c: [u8; 3]) {
+        if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height {
+            let i = (y as usize * self.width + x as usize) * 3;
+            self.rgb[i..i + 3].copy_from_slice(&c);
+        }
+    }
+
+    pub fn fill_rect(&mut self, x0: i64, y0: i64, w: i64, h: i64, c: [u8; 3]) {
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                self.set(x, y, c);
+            }
+        }
+    }
+
+    /// A one-pixel line (DDA); endpoints far outside are clamped first.
+    pub fn line(&mut self, a: (f64, f64), b: (f64, f64), c: [u8; 3]) {
+        let lim = 4.0 * (self.width + self.height) as f64 + 16.0;
+        let cl = |v: f64| {
+            if v.is_finite() {
+                v.clamp(-lim, lim)
+            } else {
+                0.0
+            }
+        };
+        let (ax, ay, bx, by) = (cl(a.0), cl(a.1), cl(b.0), cl(b.1));
+        let n = (bx - ax).abs().max((by - ay).abs()).ceil().max(1.0) as i64;
+        for i in 0..=n {
+            let s = i as f64 / n as f64;
+            let x = ax + (bx - ax) * s;
+            let y = ay + (by - ay) * s;
+            self.set(x.round() as i64, y.round() as i64, c);
+        }
+    }
+
+    /// A filled square dot of half-size `r` centred at `(x, y)`.
+    pub fn dot(&mut self, x: f64, y: f64, r: i64, c: [u8; 3]) {
+        if x.is_finite() && y.is_finite() {
+            let (x, y) = (x.round() as i64, y.round() as i64);
+            self.fill_rect(x - r, y - r, 2 * r + 1, 2 * r + 1, c);
+        }
+    }
+
+    /// Text in the 3x5 font (digits, `.-+%`, the lower-case letters of the variant names and
+    /// `ms`; anything else is a space), scaled by `scale`.
+    /// Returns the width drawn in pixels.
+    pub fn text(&mut self, x: i64, y: i64, s: &str, scale: i64, c: [u8; 3]) -> i64 {
+        let mut cx = x;
+        for ch in s.chars() {
+            let glyph = glyph(ch);
+            for (row, bits) in glyph.iter().enumerate() {
+                for col in 0..3 {
+                    if bits & (0b100 >> col) != 0 {
+                        self.fill_rect(cx + col * scale, y + row as i64 * scale, scale, scale, c);
+                    }
+                }
+            }
+            cx += 4 * scale;
+        }
+        cx - x
+    }
+}
+
+/// The width in pixels of `s` in the 3x5 font at `scale`.
+pub fn text_width(s: &str, scale: i64) -> i64 {
+    4 * scale * s.chars().count() as i64
+}
+
+/// Rows of a glyph, 3 bits each (bit 2 is the left column).
+fn glyph(ch: char) -> [u8; 5] {
+    match ch {
+        '0' => [7, 5, 5, 5, 7],
+        '1' => [2, 6, 2, 2, 7],
+        '2' => [7, 1, 7, 4, 7],
+        '3' => [7, 1, 3, 1, 7],
+        '4' => [5, 5, 7, 1, 1],
+        '5' => [7, 4, 7, 1, 7],
+        '6' => [7, 4, 7, 5, 7],
+        '7' => [7, 1, 1, 2, 2],
+        '8' => [7, 5, 7, 5, 7],
+        '9' => [7, 5, 7, 1, 7],
+        '.' => [0, 0, 0, 0, 2],
+        '-' => [0, 0, 7, 0, 0],
+        '+' => [0, 2, 7, 2, 0],
+        'e' => [0, 7, 7, 4, 7],
+        'x' => [0, 5, 2, 5, 0],
+        '%' => [5, 1, 2, 4, 5],
+        'm' => [0, 7, 7, 7, 5],
+        'a' => [0, 3, 5, 5, 3],
+        'c' => [0, 3, 4, 4, 3],
+        'd' => [1, 3, 5, 5, 3],
+        'f' => [3, 4, 6, 4, 4],
+        'i' => [2, 0, 2, 2, 2],
+        'l' => [6, 2, 2, 2, 7],
+        'n' => [0, 6, 5, 5, 5],
+        'o' => [0, 2, 5, 5, 2],
+        'p' => [0, 6, 5, 6, 4],
+        'r' => [0, 3, 4, 4, 4],
+        't' => [2, 7, 2, 2, 3],
+        'v' => [0, 5, 5, 5, 2],
+        's' => [0, 3, 6, 1, 6],
+        _ => [0; 5],
+    }
+}
+
+/// PNG bytes of an image (8-bit RGB, no interlacing).
+pub fn encode_png(image: &Image) -> Result<Vec<u8>, ImageError> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, image.width as u32, image.height as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc
+            .write_header()
+            .map_err(|e| ImageError::Encode(e.to_string()))?;
+        w.write_image_data(&image.rgb)
+            .map_err(|e| ImageError::Encode(e.to_string()))?;
+        w.finish().map_err(|e| ImageError::Encode(e.to_string()))?;
+    }
+    Ok(out)
+}
+
+/// An image from PNG bytes (8-bit RGB or RGBA; alpha is dropped).
+pub fn decode_png(bytes: &[u8]) -> Result<Image, ImageError> {
+    let dec = png::Decoder::new(std::io::Cursor::new(bytes));
+    let mut reader = dec
+        .read_info()
+        .map_err(|e| ImageError::Decode(e.to_string()))?;
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| ImageError::Layout("image too large".into()))?;
+    let mut buf = vec![0; size];
+    let info = reader
+        .next_frame(&mut buf)
+        .map_err(|e| ImageError::Decode(e.to_string()))?;
+    if info.bit_depth != png::BitDepth::Eight {
+        return Err(ImageError::Layout(format!(
+            "bit depth {:?}",
+            info.bit_depth
+        )));
+    }
+    let (w, h) = (info.width as usize, info.height as usize);
+    let channels = match info.color_type {
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        other => return Err(ImageError::Layout(format!("colour type {other:?}"))),
+    };
+    let mut rgb = Vec::with_capacity(w * h * 3);
+    for y in 0..h {
+        let row = &buf[y * info.line_size..y * info.line_size + w * channels];
+        for px in row.chunks_exact(channels) {
+            rgb.extend_from_slice(&px[..3]);
+        }
+    }
+    Image::from_rgb(w, h, rgb).ok_or_else(|| ImageError::Layout("short image".into()))
+}
+
+/// A float colour in [0, 1] to 8 bits; NaN becomes 0.
+pub fn to_u8(c: [f64; 3]) -> [u8; 3] {
+    c.map(|x| {
+        if x.is_finite() {
+            (x.clamp(0.0, 1.0) * 255.0 + 0.5) as u8
+        } else {
+            0
+        }
+    })
+}
+
+/// A heat map from dark blue (0) through red to pale yellow (1); `s` is clamped.
+pub fn heat(s: f64) -> [u8; 3] {
+    const STOPS: [[f64; 3]; 5] = [
+        [0.05, 0.03, 0.25],
+        [0.35, 0.10, 0.55],
+        [0.80, 0.20, 0.30],
+        [0.98, 0.60, 0.10],
+        [1.00, 0.98, 0.75],
+    ];
+    let s = if s.is_finite() {
+        s.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = s * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    to_u8(std::array::from_fn(|k| a[k] + (b[k] - a[k]) * f))
+}

@@ -1,0 +1,659 @@
+//! The CPU renderer: one sphere-traced ray per pixel, rows in parallel (rayon).
+//!
+//! 3D scenes are traced from the scene's camera, or from a default framing of its bounds
+//! (or from (0, 0, 5) towards the origin), and shown as a shaded image, a heat map of the
+//! steps each ray took (with a legend bar), the normals, or the depth. 2D scenes are drawn as
+//! a distance-field picture: warm outside, cool inside, isolines, and the zero contour in
+//! white. The pixels of every view are finite bytes, whatever the field does: a pixel whose
+//! field value is not finite is drawn magenta and counted.
+
+use rayon::prelude::*;
+
+use crate::interp::image::{heat, to_u8, Image};
+use crate::interp::trace::{normalize3, FieldEval, Ray, RayHit, Real, Stop, TraceOptions, Tracer};
+use crate::interp::{Evaluator32, Evaluator64};
+use crate::ir::{Camera, Scene};
+
+/// What a render shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum View {
+    Shaded,
+    Steps,
+    Normals,
+    Depth,
+}
+
+impl View {
+    pub fn name(self) -> &'static str {
+        match self {
+            View::Shaded => "shaded",
+            View::Steps => "steps",
+            View::Normals => "normals",
+            View::Depth => "depth",
+        }
+    }
+}
+
+/// Options of one render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderOptions {
+    pub width: usize,
+    pub height: usize,
+    pub view: View,
+    /// Trace and evaluate in f32 (as a GPU would) instead of f64.
+    pub f32: bool,
+    pub trace: TraceOptions,
+    /// Parameter values by index into `Scene::params`.
+    pub params: Vec<(usize, [f64; 4])>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            width: 256,
+            height: 256,
+            view: View::Shaded,
+            f32: false,
+            trace: TraceOptions::default(),
+            params: Vec::new(),
+        }
+    }
+}
+
+/// Why a render could not be made.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RenderError {
+    #[error("the image size {width}x{height} is not between 1x1 and 16384x16384")]
+    Size { width: usize, height: usize },
+    #[error("the {view} view needs a 3D scene; 2D scenes have the distance-field view only")]
+    ViewNeeds3D { view: &'static str },
+}
+
+/// The per-pixel trace results of a 3D frame, rows top to bottom.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    pub width: usize,
+    pub height: usize,
+    pub rays: Vec<RayHit>,
+}
+
+impl Frame {
+    /// How many rays stopped for each reason, in [`Stop::ALL`] order.
+    pub fn stop_counts(&self) -> [(Stop, usize); 5] {
+        Stop::ALL.map(|s| (s, self.rays.iter().filter(|r| r.stop == s).count()))
+    }
+
+    pub fn mean_steps(&self) -> f64 {
+        let n = self.rays.len().max(1) as f64;
+        self.rays.iter().map(|r| r.steps as f64).sum::<f64>() / n
+    }
+
+    pub fn max_steps(&self) -> u32 {
+        self.rays.iter().map(|r| r.steps).max().unwrap_or(0)
+    }
+
+    pub fn hits(&self) -> usize {
+        self.rays.iter().filter(|r| r.hit).count()
+    }
+}
+
+/// A finished render.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    pub image: Image,
+    /// The trace results (3D scenes only).
+    pub frame: Option<Frame>,
+    /// What the tracer decided (fallbacks, certificates).
+    pub notes: Vec<String>,
+    /// Where the picture cannot be trusted: ε against the scene's scale, f32 resolution,
+    /// stalled rays, non-finite field values.
+    pub warnings: Vec<String>,
+}
+
+/// A pinhole camera turned into rays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraRays {
+    pub eye: [f64; 3],
+    forward: [f64; 3],
+    right: [f64; 3],
+    up: [f64; 3],
+    tan_half: f64,
+}
+
+impl CameraRays {
+    pub fn new(cam: &Camera) -> CameraRays {
+        let back = [0.0, 0.0, -1.0];
+        let forward = normalize3(sub(cam.target, cam.eye)).unwrap_or(back);
+        let world_up = if forward[1].abs() > 0.999 {
+            [0.0, 0.0, -1.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let right = normalize3(cross(forward, world_up)).unwrap_or([1.0, 0.0, 0.0]);
+        let up = cross(right, forward);
+        let fov = if cam.fov.is_finite() {
+            cam.fov.clamp(1.0, 170.0)
+        } else {
+            45.0
+        };
+        CameraRays {
+            eye: cam.eye,
+            forward,
+            right,
+            up,
+            tan_half: (fov.to_radians() / 2.0).tan(),
+        }
+    }
+
+    /// The ray through the centre of pixel (x, y) of a `w` x `h` image.
+    pub fn ray(&self, x: usize, y: usize, w: usize, h: usize) -> Ray {
+        let (wf, hf) = (w.max(1) as f64, h.max(1) as f64);
+        let aspect = wf / hf;
+        let sx = (2.0 * (x as f64 + 0.5) / wf - 1.0) * self.tan_half * aspect;
+        let sy = (1.0 - 2.0 * (y as f64 + 0.5) / hf) * self.tan_half;
+        let d = std::array::from_fn(|i| self.forward[i] + sx * self.right[i] + sy * self.up[i]);
+        Ray {
+            origin: self.eye,
+            dir: normalize3(d).unwrap_or(self.forward),
+        }
+    }
+}
+
+/// The scene's camera, or a framing of its bounds (the sphere on its largest extent) from the
+/// front, a little above and to the
+/// right, or (0, 0, 5) looking at the origin; fov 45 degrees.
+pub fn camera_for(scene: &Scene) -> Camera {
+    if let Some(c) = scene.camera {
+        return c;
+    }
+    let fov = 45.0_f64;
+    match scene.bounds {
+        Some(b) if b.min.iter().chain(&b.max).all(|x| x.is_finite()) => {
+            let c: [f64; 3] = std::array::from_fn(|i| 0.5 * (b.min[i] + b.max[i]));
+            // The sphere inscribed in the box's largest extent: boxes drawn around a ground
+            // plane would otherwise push the camera far away.
+            let r = 0.5 * (0..3).fold(0.0f64, |m, i| m.max(b.max[i] - b.min[i]));
+            let dist = (r / (fov.to_radians() / 2.0).sin()).max(1e-30);
+            let dir = normalize3([0.45, 0.4, 1.0]).unwrap_or([0.0, 0.0, 1.0]);
+            Camera {
+                eye: std::array::from_fn(|i| c[i] + dir[i] * dist),
+                target: c,
+                fov,
+            }
+        }
+        _ => Camera {
+            eye: [0.0, 0.0, 5.0],
+            target: [0.0; 3],
+            fov,
+        },
+    }
+}
+
+/// The largest coordinate magnitude rays meet: the bounds' corners and the camera's eye.
+pub fn coordinate_magnitude(scene: &Scene) -> f64 {
+    let cam = camera_for(scene);
+    let mut mag = cam.eye.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if let Some(b) = scene.bounds {
+        mag = b.min.iter().chain(&b.max).fold(mag, |m, x| m.max(x.abs()));
+    }
+    mag
+}
+
+/// Warnings about ε against the scene's scale: a stop distance larger than the whole scene,
+/// and (for f32) coordinates so large that f32 numbers are farther apart than ε / 4.
+pub fn scale_warnings(scene: &Scene, epsilon: f64, f32: bool) -> Vec<String> {
+    let mut out = Vec::new();
+    if let Some(b) = scene.bounds {
+        let extent = (0..scene.dim.min(3)).fold(0.0f64, |m, i| m.max(b.max[i] - b.min[i]));
+        if extent.is_finite() && epsilon >= 0.25 * extent {
+            out.push(format!(
+                "ε = {epsilon:e} is not small against the scene, which is {extent:.3e} across: \
+                 rays stop as soon as they come near it"
+            ));
+        }
+    }
+    let mag = coordinate_magnitude(scene);
+    let spacing = mag * f32::EPSILON as f64;
+    if f32 && spacing > 0.25 * epsilon {
+        out.push(format!(
+            "f32 cannot resolve ε = {epsilon:e} here: coordinates reach {mag:.3e}, where neighbouring \
+             f32 numbers are up to {spacing:.2e} apart, so f32 results are not trustworthy"
+        ));
+    }
+    out
+}
+
+/// The trace options a render runs with: `t_max` widened to reach past the bounds box.
+pub fn frame_trace_options(scene: &Scene, cam: &Camera, opts: &TraceOptions) -> TraceOptions {
+    let mut o = opts.clone();
+    if let Some(b) = scene.bounds {
+        let far = b
+            .min
+            .iter()
+            .zip(&b.max)
+            .zip(&cam.eye)
+            .map(|((lo, hi), e)| (e - lo).abs().max((e - hi).abs()))
+            .fold(0.0f64, |a, x| a + x * x)
+            .sqrt();
+        if far.is_finite() {
+            o.t_max = o.t_max.max(far * 1.01);
+        }
+    }
+    o
+}
+
+/// Traces every pixel of a 3D scene (no shading): what reports time and compare.
+pub fn trace_frame(
+    scene: &Scene,
+    opts: &RenderOptions,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> Result<(Frame, Vec<String>), RenderError> {
+    check_size(opts)?;
+    if scene.dim != 3 {
+        return Err(RenderError::ViewNeeds3D { view: "traced" });
+    }
+    let cam = camera_for(scene);
+    let rays = CameraRays::new(&cam);
+    let topts = frame_trace_options(scene, &cam, &opts.trace);
+    let (rows, notes) = if opts.f32 {
+        rows_3d(
+            scene,
+            || with_params(Evaluator32::new(scene), &opts.params),
+            &topts,
+            &rays,
+            opts,
+            false,
+            progress,
+        )
+    } else {
+        rows_3d(
+            scene,
+            || with_params(Evaluator64::new(scene), &opts.params),
+            &topts,
+            &rays,
+            opts,
+            false,
+            progress,
+        )
+    };
+    let frame = Frame {
+        width: opts.width,
+        height: opts.height,
+        rays: rows.into_iter().flatten().map(|(h, _)| h).collect(),
+    };
+    Ok((frame, notes))
+}
+
+/// Renders a scene. `progress` is called once per finished row.
+pub fn render(
+    scene: &Scene,
+    opts: &RenderOptions,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> Result<Rendered, RenderError> {
+    check_size(opts)?;
+    if scene.dim == 2 {
+        if opts.view != View::Shaded {
+            return Err(RenderError::ViewNeeds3D {
+                view: opts.view.name(),
+            });
+        }
+        return Ok(if opts.f32 {
+            render_2d(
+                scene,
+                || with_params(Evaluator32::new(scene), &opts.params),
+                opts,
+                progress,
+            )
+        } else {
+            render_2d(
+                scene,
+                || with_params(Evaluator64::new(scene), &opts.params),
+                opts,
+                progress,
+            )
+        });
+    }
+    let cam = camera_for(scene);
+    let rays = CameraRays::new(&cam);
+    let topts = frame_trace_options(scene, &cam, &opts.trace);
+    let (rows, notes) = if opts.f32 {
+        rows_3d(
+            scene,
+            || with_params(Evaluator32::new(scene), &opts.params),
+            &topts,
+            &rays,
+            opts,
+            true,
+            progress,
+        )
+    } else {
+        rows_3d(
+            scene,
+            || with_params(Evaluator64::new(scene), &opts.params),
+            &topts,
+            &rays,
+            opts,
+            true,
+            progress,
+        )
+    };
+    let (w, h) = (opts.width, opts.height);
+    let mut rgb = Vec::with_capacity(w * h * 3);
+    let mut hits = Vec::with_capacity(w * h);
+    for (hit, c) in rows.into_iter().flatten() {
+        rgb.extend_from_slice(&c);
+        hits.push(hit);
+    }
+    let mut image = Image::from_rgb(w, h, rgb).unwrap_or_else(|| Image::new(w, h, [0; 3]));
+    let frame = Frame {
+        width: w,
+        height: h,
+        rays: hits,
+    };
+    match opts.view {
+        View::Depth => depth_view(&mut image, &frame),
+        View::Steps => steps_view(&mut image, &frame),
+        _ => {}
+    }
+    let mut warnings = scale_warnings(scene, opts.trace.epsilon, opts.f32);
+    let stalled = frame
+        .rays
+        .iter()
+        .filter(|r| r.stop == Stop::Stalled)
+        .count();
+    if opts.f32 && stalled * 100 > frame.rays.len() {
+        warnings.push(format!(
+            "{stalled} ray(s) stalled: their steps fell below the spacing of f32 numbers \
+             before |f| < ε; f64 may not stall here"
+        ));
+    }
+    let bad = frame
+        .rays
+        .iter()
+        .filter(|r| r.stop == Stop::NonFinite)
+        .count();
+    if bad > 0 {
+        warnings.push(format!(
+            "{bad} ray(s) met a field value that is not finite and were stopped there"
+        ));
+    }
+    Ok(Rendered {
+        image,
+        frame: Some(frame),
+        notes,
+        warnings,
+    })
+}
+
+fn check_size(opts: &RenderOptions) -> Result<(), RenderError> {
+    let ok = |n: usize| (1..=16384).contains(&n);
+    if ok(opts.width) && ok(opts.height) {
+        Ok(())
+    } else {
+        Err(RenderError::Size {
+            width: opts.width,
+            height: opts.height,
+        })
+    }
+}
+
+fn with_params<E: FieldEval>(mut e: E, params: &[(usize, [f64; 4])]) -> E {
+    for (i, v) in params {
+        e.set_param(*i, *v);
+    }
+    e
+}
+
+type Row = Vec<(RayHit, [u8; 3])>;
+
+/// Traces (and, if `shade`, colours) every row in parallel, one tracer per worker.
+fn rows_3d<E: FieldEval, F: Fn() -> E + Sync>(
+    scene: &Scene,
+    make: F,
+    topts: &TraceOptions,
+    rays: &CameraRays,
+    opts: &RenderOptions,
+    shade: bool,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> (Vec<Row>, Vec<String>) {
+    let notes = Tracer::new(scene, make(), topts).notes().to_vec();
+    let (w, h) = (opts.width, opts.height);
+    let rows = (0..h)
+        .into_par_iter()
+        .map_init(
+            || Tracer::new(scene, make(), topts),
+            |tracer, y| {
+                let row: Row = (0..w)
+                    .map(|x| {
+                        let ray = rays.ray(x, y, w, h);
+                        let hit = tracer.trace(&ray);
+                        let c = if shade {
+                            shade_pixel(tracer, &ray, &hit, opts.view)
+                        } else {
+                            [0; 3]
+                        };
+                        (hit, c)
+                    })
+                    .collect();
+                if let Some(p) = progress {
+                    p();
+                }
+                row
+            },
+        )
+        .collect();
+    (rows, notes)
+}
+
+const LIGHT: [f64; 3] = [0.48, 0.75, 0.45];
+const NEUTRAL: [f64; 3] = [0.80, 0.78, 0.74];
+
+fn background(dir: [f64; 3]) -> [f64; 3] {
+    let s = 0.5 + 0.5 * dir[1].clamp(-1.0, 1.0);
+    let (lo, hi) = ([0.30, 0.33, 0.38], [0.66, 0.74, 0.84]);
+    std::array::from_fn(|i| lo[i] + (hi[i] - lo[i]) * s)
+}
+
+fn shade_pixel<E: FieldEval>(
+    tracer: &mut Tracer<E>,
+    ray: &Ray,
+    hit: &RayHit,
+    view: View,
+) -> [u8; 3] {
+    let dir = normalize3(ray.dir).unwrap_or([0.0, 0.0, -1.0]);
+    match view {
+        // Steps and depth are normalised over the frame afterwards.
+        View::Steps | View::Depth => [0; 3],
+        View::Normals | View::Shaded if !hit.hit => {
+            if view == View::Shaded {
+                to_u8(gamma(background(dir)))
+            } else {
+                [0; 3]
+            }
+        }
+        View::Normals | View::Shaded => {
+            let n = tracer
+                .normal_tetra(hit.point)
+                .unwrap_or_else(|| dir.map(|x| -x));
+            if view == View::Normals {
+                return to_u8(n.map(|x| 0.5 + 0.5 * x));
+            }
+            let base = material(tracer, hit.point, n).unwrap_or(NEUTRAL);
+            let l = normalize3(LIGHT).unwrap_or([0.0, 1.0, 0.0]);
+            let lambert = dot(n, l).max(0.0);
+            let sky = 0.5 + 0.5 * n[1];
+            let light = 0.12 + 0.08 * sky + 0.8 * lambert;
+            to_u8(gamma(base.map(|c| c * light)))
+        }
+    }
+}
+
+fn material<E: FieldEval>(tracer: &mut Tracer<E>, p: [f64; 3], n: [f64; 3]) -> Option<[f64; 3]> {
+    let c = tracer
+        .eval_mut()
+        .color(p.map(E::R::from_f64), n.map(E::R::from_f64))?;
+    let c = c.map(Real::to_f64);
+    c.iter()
+        .all(|x| x.is_finite())
+        .then(|| c.map(|x| x.clamp(0.0, 1.0)))
+}
+
+fn gamma(c: [f64; 3]) -> [f64; 3] {
+    c.map(|x| x.max(0.0).powf(1.0 / 2.2))
+}
+
+fn depth_view(image: &mut Image, frame: &Frame) {
+    let ts = frame.rays.iter().filter(|r| r.hit).map(|r| r.t);
+    let (lo, hi) = ts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
+        (a.min(t), b.max(t))
+    });
+    let span = (hi - lo).max(1e-30);
+    for (i, r) in frame.rays.iter().enumerate() {
+        let c = if r.hit {
+            let s = 1.0 - 0.85 * ((r.t - lo) / span);
+            to_u8([s, s, s])
+        } else {
+            [0; 3]
+        };
+        image.set((i % frame.width) as i64, (i / frame.width) as i64, c);
+    }
+}
+
+/// Steps per pixel as a heat map from 0 to the frame's most steps, with a legend bar along
+/// the bottom, labelled when the image is large enough for the digits.
+fn steps_view(image: &mut Image, frame: &Frame) {
+    let max_steps = frame.max_steps().max(1);
+    for (i, r) in frame.rays.iter().enumerate() {
+        let c = heat(r.steps as f64 / max_steps as f64);
+        image.set((i % frame.width) as i64, (i / frame.width) as i64, c);
+    }
+    let (w, h) = (image.width() as i64, image.height() as i64);
+    let bar = (h / 16).max(3);
+    let y0 = h - bar;
+    for x in 0..w {
+        let c = heat(x as f64 / (w - 1).max(1) as f64);
+        image.fill_rect(x, y0, 1, bar, c);
+    }
+    image.fill_rect(0, y0 - 1, w, 1, [0; 3]);
+    if h >= 64 && w >= 64 {
+        let scale = if h >= 256 { 2 } else { 1 };
+        let th = 5 * scale;
+        let label_y = y0 - th - 2 * scale;
+        let hi = max_steps.to_string();
+        let hw = crate::interp::image::text_width(&hi, scale);
+        image.fill_rect(
+            0,
+            label_y - scale,
+            4 * scale + 2 * scale,
+            th + 2 * scale,
+            [0; 3],
+        );
+        image.text(scale, label_y, "0", scale, [255; 3]);
+        image.fill_rect(
+            w - hw - 2 * scale,
+            label_y - scale,
+            hw + 2 * scale,
+            th + 2 * scale,
+            [0; 3],
+        );
+        image.text(w - hw - scale, label_y, &hi, scale, [255; 3]);
+    }
+}
+
+/// The region a 2D view shows: the bounds, or [-2, 2]^2, widened to the image's aspect.
+/// Returns the centre and the size of one pixel.
+pub fn view_2d(scene: &Scene, width: usize, height: usize) -> ([f64; 2], f64) {
+    let (lo, hi) = match scene.bounds {
+        Some(b) if b.min.iter().chain(&b.max).all(|x| x.is_finite()) => {
+            ([b.min[0], b.min[1]], [b.max[0], b.max[1]])
+        }
+        _ => ([-2.0, -2.0], [2.0, 2.0]),
+    };
+    let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
+    let px = ((hi[0] - lo[0]) / width.max(1) as f64)
+        .max((hi[1] - lo[1]) / height.max(1) as f64)
+        .max(1e-300);
+    (c, px)
+}
+
+fn render_2d<E: FieldEval, F: Fn() -> E + Sync>(
+    scene: &Scene,
+    make: F,
+    opts: &RenderOptions,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> Rendered {
+    let (w, h) = (opts.width, opts.height);
+    let (c, px) = view_2d(scene, w, h);
+    let extent = px * w.max(h) as f64;
+    let rows: Vec<(Vec<u8>, usize)> = (0..h)
+        .into_par_iter()
+        .map_init(&make, |ev, y| {
+            let mut row = Vec::with_capacity(w * 3);
+            let mut bad = 0;
+            for x in 0..w {
+                let p = [
+                    c[0] + (x as f64 + 0.5 - 0.5 * w as f64) * px,
+                    c[1] - (y as f64 + 0.5 - 0.5 * h as f64) * px,
+                ];
+                let d = ev.field(&p.map(E::R::from_f64)).to_f64();
+                if !d.is_finite() {
+                    bad += 1;
+                    row.extend_from_slice(&[255, 0, 255]);
+                    continue;
+                }
+                row.extend_from_slice(&distance_colour(d, px, extent));
+            }
+            if let Some(p) = progress {
+                p();
+            }
+            (row, bad)
+        })
+        .collect();
+    let bad: usize = rows.iter().map(|r| r.1).sum();
+    let rgb: Vec<u8> = rows.into_iter().flat_map(|r| r.0).collect();
+    let mut warnings = scale_warnings(scene, px, opts.f32);
+    if bad > 0 {
+        warnings.push(format!(
+            "{bad} pixel(s) have a field value that is not finite (drawn magenta)"
+        ));
+    }
+    Rendered {
+        image: Image::from_rgb(w, h, rgb).unwrap_or_else(|| Image::new(w, h, [0; 3])),
+        frame: None,
+        notes: Vec::new(),
+        warnings,
+    }
+}
+
+/// Warm outside, cool inside, darker near the surface, isolines every 1/20 of the view,
+/// and the zero contour in white (about 1.5 pixels wide).
+fn distance_colour(d: f64, px: f64, extent: f64) -> [u8; 3] {
+    let base = if d > 0.0 {
+        [0.90, 0.60, 0.30]
+    } else {
+        [0.40, 0.65, 0.90]
+    };
+    let a = d.abs() / extent.max(1e-300);
+    let shade = 1.0 - (-12.0 * a).exp() * 0.6;
+    let iso = 0.85 + 0.15 * (std::f64::consts::TAU * 20.0 * a).cos();
+    let mut col = base.map(|x| x * shade * iso);
+    let edge = (d.abs() / (1.5 * px)).min(1.0);
+    col = col.map(|x| x * edge + (1.0 - edge));
+    to_u8(col)
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}

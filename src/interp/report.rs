@@ -1,0 +1,713 @@
+//! What precision and tracing settings cost and buy on one scene, measured.
+//!
+//! [`report`] renders a small frame (96x96 by default) once per setting of a grid (ε, step
+//! limit, variant, f32 or f64) and compares each against a reference frame (the reference
+//! variant in f64, ε = 1e-7, many steps): steps per pixel, wall time, pixels whose hit or miss
+//! disagrees, hit-distance errors `|t - t_ref|`, the bound the variant certifies, and the share
+//! of rays that ran out of steps. For scenes with a known precision q it also traces a
+//! head-on ray and sets its step count beside the bound `ceil(ln(d0 / (q ε)) / ln(1/(1-q)))`.
+//! Warnings say where f32 cannot deliver what is asked, instead of leaving it to a picture.
+//!
+//! [`plot`] draws error against time, one curve per variant, with the Pareto front marked.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::interp::image::{text_width, Image};
+use crate::interp::render::{
+    camera_for, scale_warnings, trace_frame, Frame, RenderError, RenderOptions, View,
+};
+use crate::interp::trace::{
+    clip_to_box, head_on_step_bound, tracer64, Precision, Ray, Stop, TraceOptions, Variant,
+};
+use crate::ir::Scene;
+
+/// The grid a report measures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportOptions {
+    pub width: usize,
+    pub height: usize,
+    pub epsilons: Vec<f64>,
+    pub step_limits: Vec<u32>,
+    pub variants: Vec<Variant>,
+    /// Which precisions to run: `false` is f64, `true` is f32.
+    pub f32: Vec<bool>,
+    pub precision: Option<Precision>,
+    pub params: Vec<(usize, [f64; 4])>,
+    pub reference_epsilon: f64,
+    pub reference_steps: u32,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        ReportOptions {
+            width: 96,
+            height: 96,
+            epsilons: vec![1e-2, 1e-3, 1e-4],
+            step_limits: vec![64, 256],
+            variants: vec![Variant::Plain, Variant::Certified, Variant::OverRelaxed],
+            f32: vec![true, false],
+            precision: None,
+            params: Vec::new(),
+            reference_epsilon: 1e-7,
+            reference_steps: 4096,
+        }
+    }
+}
+
+/// One setting, measured.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReportRow {
+    /// The variant asked for.
+    pub variant: &'static str,
+    /// The variant that ran (certified runs as plain without a q).
+    pub ran_as: &'static str,
+    /// `"f32"` or `"f64"`.
+    pub precision: &'static str,
+    pub epsilon: f64,
+    pub max_steps_limit: u32,
+    pub mean_steps: f64,
+    pub max_steps: u32,
+    pub time_ms: f64,
+    /// Pixels whose hit or miss differs from the reference.
+    pub hit_mismatch: usize,
+    /// Mean and max of `|t - t_ref|` over pixels both hit; `None` when there are none.
+    pub mean_error: Option<f64>,
+    pub max_error: Option<f64>,
+    /// The distance to the surface every hit is certified to be within: ε for the certified
+    /// variant with a known q, else `None`.
+    pub certified_bound: Option<f64>,
+    pub step_limit_share: f64,
+    pub stalled_share: f64,
+    pub hit_share: f64,
+}
+
+/// A head-on ray: measured steps against the bound for precision q.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HeadOn {
+    pub epsilon: f64,
+    pub q: f64,
+    /// The field's magnitude where the ray starts (inside the bounds box).
+    pub d0: f64,
+    pub steps: u32,
+    pub bound: Option<u32>,
+    pub stop: &'static str,
+}
+
+/// The reference frame's summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ReferenceInfo {
+    pub epsilon: f64,
+    pub max_steps_limit: u32,
+    pub hits: usize,
+    pub step_limit_share: f64,
+    pub time_ms: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Report {
+    pub width: usize,
+    pub height: usize,
+    /// Where the precision q came from, if one was given.
+    pub precision_source: Option<String>,
+    pub q_inside: Option<f64>,
+    pub q_outside: Option<f64>,
+    pub reference: ReferenceInfo,
+    pub rows: Vec<ReportRow>,
+    pub head_on: Vec<HeadOn>,
+    /// Where a setting cannot deliver what it is asked (f32 most of all).
+    pub warnings: Vec<String>,
+    /// What the tracer decided (fallbacks, what certificates rest on), deduplicated.
+    pub notes: Vec<String>,
+}
+
+/// Measures the grid on a 3D scene.
+pub fn report(scene: &Scene, opts: &ReportOptions) -> Result<Report, RenderError> {
+    let base = RenderOptions {
+        width: opts.width,
+        height: opts.height,
+        view: View::Shaded,
+        f32: false,
+        trace: TraceOptions {
+            variant: Variant::Reference,
+            epsilon: opts.reference_epsilon,
+            max_steps: opts.reference_steps,
+            precision: opts.precision.clone(),
+            ..TraceOptions::default()
+        },
+        params: opts.params.clone(),
+    };
+    let start = Instant::now();
+    let (reference, _) = trace_frame(scene, &base, None)?;
+    let ref_ms = start.elapsed().as_secs_f64() * 1e3;
+    let n = reference.rays.len().max(1) as f64;
+    let ref_info = ReferenceInfo {
+        epsilon: opts.reference_epsilon,
+        max_steps_limit: opts.reference_steps,
+        hits: reference.hits(),
+        step_limit_share: share(&reference, Stop::StepLimit),
+        time_ms: ref_ms,
+    };
+    let mut rows = Vec::new();
+    let mut notes: Vec<String> = Vec::new();
+    let mut warnings = Vec::new();
+    if ref_info.step_limit_share > 0.0 {
+        warnings.push(format!(
+            "the reference ran out of steps on {:.1}% of pixels; errors there are not measured",
+            100.0 * ref_info.step_limit_share
+        ));
+    }
+    for &f32 in &opts.f32 {
+        for &variant in &opts.variants {
+            for &eps in &opts.epsilons {
+                for &limit in &opts.step_limits {
+                    let mut ro = base.clone();
+                    ro.f32 = f32;
+                    ro.trace.variant = variant;
+                    ro.trace.epsilon = eps;
+                    ro.trace.max_steps = limit;
+                    let start = Instant::now();
+                    let (frame, row_notes) = trace_frame(scene, &ro, None)?;
+                    let ms = start.elapsed().as_secs_f64() * 1e3;
+                    for note in row_notes {
+                        let note = generic_note(&note);
+                        if !notes.contains(&note) {
+                            notes.push(note);
+                        }
+                    }
+                    let ran = if variant == Variant::Certified && opts.precision.is_none() {
+                        Variant::Plain
+                    } else {
+                        variant
+                    };
+                    let (mismatch, mean_e, max_e) = compare(&frame, &reference);
+                    rows.push(ReportRow {
+                        variant: variant.name(),
+                        ran_as: ran.name(),
+                        precision: if f32 { "f32" } else { "f64" },
+                        epsilon: eps,
+                        max_steps_limit: limit,
+                        mean_steps: frame.mean_steps(),
+                        max_steps: frame.max_steps(),
+                        time_ms: ms,
+                        hit_mismatch: mismatch,
+                        mean_error: mean_e,
+                        max_error: max_e,
+                        certified_bound: (ran == Variant::Certified).then_some(eps),
+                        step_limit_share: share(&frame, Stop::StepLimit),
+                        stalled_share: share(&frame, Stop::Stalled),
+                        hit_share: frame.hits() as f64 / n,
+                    });
+                }
+            }
+        }
+    }
+    if let Some(&eps) = opts.epsilons.iter().max_by(|a, b| a.total_cmp(b)) {
+        warnings.extend(
+            scale_warnings(scene, eps, false)
+                .into_iter()
+                .filter(|w| !w.starts_with("f32")),
+        );
+    }
+    warnings.extend(f32_warnings(scene, opts, &rows, n));
+    let head_on = match &opts.precision {
+        Some(p) => head_on(scene, opts, p),
+        None => Vec::new(),
+    };
+    Ok(Report {
+        width: opts.width,
+        height: opts.height,
+        precision_source: opts.precision.as_ref().map(|p| p.source.clone()),
+        q_inside: opts.precision.as_ref().map(|p| p.inside),
+        q_outside: opts.precision.as_ref().map(|p| p.outside),
+        reference: ref_info,
+        rows,
+        head_on,
+        warnings,
+        notes,
+    })
+}
+
+/// A tracer note with its ε taken out, so one note stands for all rows.
+fn generic_note(note: &str) -> String {
+    match note.find("within ε = ") {
+        Some(i) => {
+            let rest = &note[i + "within ε = ".len()..];
+            let tail = rest.find(' ').map(|j| &rest[j..]).unwrap_or("");
+            format!("{}within ε{}", &note[..i], tail)
+        }
+        None => note.to_string(),
+    }
+}
+
+fn share(frame: &Frame, stop: Stop) -> f64 {
+    let n = frame.rays.len().max(1) as f64;
+    frame.rays.iter().filter(|r| r.stop == stop).count() as f64 / n
+}
+
+/// Hit/miss disagreements and the mean and max `|t - t_ref|` over pixels both hit.
+/// Pixels where the reference ran out of steps are left out.
+fn compare(frame: &Frame, reference: &Frame) -> (usize, Option<f64>, Option<f64>) {
+    let (mut mismatch, mut sum, mut max, mut count) = (0, 0.0, 0.0f64, 0usize);
+    for (a, r) in frame.rays.iter().zip(&reference.rays) {
+        if r.stop == Stop::StepLimit {
+            continue;
+        }
+        if a.hit != r.hit {
+            mismatch += 1;
+        } else if a.hit {
+            let e = (a.t - r.t).abs();
+            sum += e;
+            max = max.max(e);
+            count += 1;
+        }
+    }
+    if count == 0 {
+        (mismatch, None, None)
+    } else {
+        (mismatch, Some(sum / count as f64), Some(max))
+    }
+}
+
+/// Where f32 cannot deliver: coordinates so large that f32 numbers are farther apart than ε,
+/// and f32 rows that disagree with the reference much more than their f64 twins.
+fn f32_warnings(scene: &Scene, opts: &ReportOptions, rows: &[ReportRow], n: f64) -> Vec<String> {
+    let mut out = Vec::new();
+    if !opts.f32.contains(&true) {
+        return out;
+    }
+    for &eps in &opts.epsilons {
+        out.extend(
+            scale_warnings(scene, eps, true)
+                .into_iter()
+                .filter(|w| w.starts_with("f32")),
+        );
+    }
+    let mut bad = Vec::new();
+    for r in rows.iter().filter(|r| r.precision == "f32") {
+        let Some(twin) = rows.iter().find(|t| {
+            t.precision == "f64"
+                && t.variant == r.variant
+                && t.epsilon == r.epsilon
+                && t.max_steps_limit == r.max_steps_limit
+        }) else {
+            continue;
+        };
+        let slack = (0.01 * n).max(2.0);
+        let mismatch = r.hit_mismatch as f64 > twin.hit_mismatch as f64 + slack;
+        let err = match (r.mean_error, twin.mean_error) {
+            (Some(a), Some(b)) => a > 10.0 * b.max(r.epsilon),
+            _ => false,
+        };
+        let stalled = r.stalled_share > twin.stalled_share + 0.01;
+        if mismatch || err || stalled {
+            bad.push((r, mismatch, err, stalled));
+        }
+    }
+    if let Some((worst, ..)) = bad.iter().max_by_key(|b| b.0.hit_mismatch) {
+        let mut why = Vec::new();
+        if bad.iter().any(|b| b.1) {
+            why.push("hit/miss disagreements");
+        }
+        if bad.iter().any(|b| b.2) {
+            why.push("hit-distance errors far above ε");
+        }
+        if bad.iter().any(|b| b.3) {
+            why.push("stalled rays");
+        }
+        out.push(format!(
+            "f32 is unreliable on this scene: {} of {} f32 settings show {} beyond their f64 \
+             twins (worst: {} ε = {:e}, {} steps: {} pixels disagree with the reference)",
+            bad.len(),
+            rows.iter().filter(|r| r.precision == "f32").count(),
+            why.join(", "),
+            worst.variant,
+            worst.epsilon,
+            worst.max_steps_limit,
+            worst.hit_mismatch
+        ));
+    }
+    out
+}
+
+/// A ray from the camera straight at the nearest surface point (down the gradient), traced
+/// certified in f64 at each ε, beside the bound for q.
+fn head_on(scene: &Scene, opts: &ReportOptions, prec: &Precision) -> Vec<HeadOn> {
+    let cam = camera_for(scene);
+    let limit = opts
+        .step_limits
+        .iter()
+        .copied()
+        .max()
+        .unwrap_or(256)
+        .max(1024);
+    let mut out = Vec::new();
+    for &eps in &opts.epsilons {
+        let topts = TraceOptions {
+            variant: Variant::Certified,
+            epsilon: eps,
+            max_steps: limit,
+            t_max: 1e30,
+            precision: Some(prec.clone()),
+            ..TraceOptions::default()
+        };
+        let mut tr = tracer64(scene, &topts);
+        for (i, v) in &opts.params {
+            crate::interp::trace::FieldEval::set_param(tr.eval_mut(), *i, *v);
+        }
+        let f0 = tr.field_at(cam.eye);
+        let Some(g) = tr.normal_central(cam.eye) else {
+            continue;
+        };
+        let s = if f0 < 0.0 { 1.0 } else { -1.0 };
+        let ray = Ray {
+            origin: cam.eye,
+            dir: g.map(|x| s * x),
+        };
+        let t0 = match scene.bounds {
+            Some(b) => match clip_to_box(&ray, &b, scene.dim) {
+                Some((lo, hi)) if hi >= 0.0 => lo.max(0.0),
+                _ => continue,
+            },
+            None => 0.0,
+        };
+        let start: [f64; 3] = std::array::from_fn(|i| ray.origin[i] + t0 * ray.dir[i]);
+        let d0 = tr.field_at(start);
+        let q = if d0 < 0.0 { prec.inside } else { prec.outside };
+        let hit = tr.trace(&ray);
+        out.push(HeadOn {
+            epsilon: eps,
+            q,
+            d0: d0.abs(),
+            steps: hit.steps,
+            bound: head_on_step_bound(d0, q, eps),
+            stop: hit.stop.name(),
+        });
+    }
+    out
+}
+
+/// The output formats of [`format_report`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Table,
+    Markdown,
+    Csv,
+    Json,
+}
+
+const COLUMNS: [&str; 15] = [
+    "variant",
+    "ran_as",
+    "precision",
+    "epsilon",
+    "max_steps_limit",
+    "mean_steps",
+    "max_steps",
+    "time_ms",
+    "hit_mismatch",
+    "mean_error",
+    "max_error",
+    "certified_bound",
+    "step_limit_share",
+    "stalled_share",
+    "hit_share",
+];
+
+fn cells(r: &ReportRow) -> [String; 15] {
+    let opt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.2e}"));
+    [
+        r.variant.to_string(),
+        r.ran_as.to_string(),
+        r.precision.to_string(),
+        format!("{:e}", r.epsilon),
+        r.max_steps_limit.to_string(),
+        format!("{:.2}", r.mean_steps),
+        r.max_steps.to_string(),
+        format!("{:.2}", r.time_ms),
+        r.hit_mismatch.to_string(),
+        opt(r.mean_error),
+        opt(r.max_error),
+        opt(r.certified_bound),
+        format!("{:.3}", r.step_limit_share),
+        format!("{:.3}", r.stalled_share),
+        format!("{:.3}", r.hit_share),
+    ]
+}
+
+/// The report as text in one of the formats.
+pub fn format_report(report: &Report, format: Format) -> String {
+    match format {
+        Format::Json => serde_json::to_string_pretty(report).unwrap_or_else(|_| "{}".into()) + "\n",
+        Format::Csv => {
+            let mut s = COLUMNS.join(",") + "\n";
+            for r in &report.rows {
+                let mut c = cells(r);
+                for (x, v) in c.iter_mut().zip([
+                    None,
+                    None,
+                    None,
+                    None,
+                    None,
+                    None,
+                    None,
+                    None,
+                    None,
+                    Some(r.mean_error),
+                    Some(r.max_error),
+                    Some(r.certified_bound),
+                ]) {
+                    if let Some(v) = v {
+                        *x = v.map_or(String::new(), |v| format!("{v:e}"));
+                    }
+                }
+                s += &c.join(",");
+                s.push('\n');
+            }
+            s
+        }
+        Format::Markdown => {
+            let mut s = format!("| {} |\n|", COLUMNS.join(" | "));
+            s += &"---|".repeat(COLUMNS.len());
+            s.push('\n');
+            for r in &report.rows {
+                s += &format!("| {} |\n", cells(r).join(" | "));
+            }
+            s += &footer(report, "- ");
+            s
+        }
+        Format::Table => {
+            let rows: Vec<[String; 15]> = report.rows.iter().map(cells).collect();
+            let widths: Vec<usize> = (0..COLUMNS.len())
+                .map(|i| {
+                    rows.iter()
+                        .map(|r| r[i].chars().count())
+                        .chain([COLUMNS[i].len()])
+                        .max()
+                        .unwrap_or(0)
+                })
+                .collect();
+            let line = |c: &[String]| {
+                c.iter()
+                    .zip(&widths)
+                    .map(|(x, w)| format!("{x:>w$}"))
+                    .collect::<Vec<_>>()
+                    .join("  ")
+                    .trim_end()
+                    .to_string()
+                    + "\n"
+            };
+            let header: Vec<String> = COLUMNS.iter().map(|c| c.to_string()).collect();
+            let mut s = line(&header);
+            for r in &rows {
+                s += &line(r);
+            }
+            s += &footer(report, "");
+            s
+        }
+    }
+}
+
+fn footer(report: &Report, bullet: &str) -> String {
+    let mut s = format!(
+        "\n{bullet}{}x{} pixels; reference: f64, ε = {:e}, up to {} steps, bisection refined: \
+         {} hits, {:.1} ms\n",
+        report.width,
+        report.height,
+        report.reference.epsilon,
+        report.reference.max_steps_limit,
+        report.reference.hits,
+        report.reference.time_ms
+    );
+    match &report.precision_source {
+        Some(src) => {
+            s += &format!(
+                "{bullet}precision q = {} inside, {} outside ({src})\n",
+                report.q_inside.unwrap_or(0.0),
+                report.q_outside.unwrap_or(0.0)
+            );
+        }
+        None => s += &format!("{bullet}precision q: unknown (certified rows ran as plain)\n"),
+    }
+    for h in &report.head_on {
+        s += &format!(
+            "{bullet}head-on ray, ε = {:e}: {} steps from d0 = {:.4} ({}); bound for q = {}: {}\n",
+            h.epsilon,
+            h.steps,
+            h.d0,
+            h.stop,
+            h.q,
+            h.bound.map_or("-".to_string(), |b| b.to_string())
+        );
+    }
+    for w in &report.warnings {
+        s += &format!("{bullet}warning: {w}\n");
+    }
+    for n in &report.notes {
+        s += &format!("{bullet}note: {n}\n");
+    }
+    s
+}
+
+/// The rows on the Pareto front of (time, mean error): no other row is both faster and
+/// more accurate. Rows without an error are left out. Indices into `rows`, by time.
+pub fn pareto_front(rows: &[ReportRow]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..rows.len())
+        .filter(|&i| rows[i].mean_error.is_some())
+        .collect();
+    idx.sort_by(|&a, &b| {
+        rows[a]
+            .time_ms
+            .total_cmp(&rows[b].time_ms)
+            .then(err(&rows[a]).total_cmp(&err(&rows[b])))
+    });
+    let mut front = Vec::new();
+    let mut best = f64::INFINITY;
+    for i in idx {
+        if err(&rows[i]) < best {
+            best = err(&rows[i]);
+            front.push(i);
+        }
+    }
+    front
+}
+
+fn err(r: &ReportRow) -> f64 {
+    r.mean_error.unwrap_or(f64::INFINITY)
+}
+
+const VARIANT_COLOURS: [(&str, [u8; 3]); 4] = [
+    ("plain", [60, 110, 220]),
+    ("certified", [40, 160, 80]),
+    ("over-relaxed", [230, 130, 30]),
+    ("reference", [150, 60, 170]),
+];
+
+/// Error (log scale) against time per frame: one curve per variant (f64 points filled,
+/// f32 points hollow), the Pareto front as a black staircase with ringed points.
+pub fn plot(report: &Report, width: usize, height: usize) -> Image {
+    let (w, h) = (width.max(160) as i64, height.max(120) as i64);
+    let mut img = Image::new(w as usize, h as usize, [255; 3]);
+    let (left, right, top, bottom) = (44i64, 12i64, 26i64, 22i64);
+    let (pw, ph) = ((w - left - right).max(1), (h - top - bottom).max(1));
+    let floor = 1e-12;
+    let pts: Vec<(f64, f64)> = report
+        .rows
+        .iter()
+        .map(|r| (r.time_ms, r.mean_error.unwrap_or(f64::NAN).max(floor)))
+        .collect();
+    let tmax = pts
+        .iter()
+        .map(|p| p.0)
+        .filter(|x| x.is_finite())
+        .fold(0.0f64, f64::max)
+        .max(1e-3)
+        * 1.05;
+    let errs = pts.iter().map(|p| p.1).filter(|x| x.is_finite());
+    let (elo, ehi) = errs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), e| {
+        (a.min(e), b.max(e))
+    });
+    let (dlo, dhi) = if elo.is_finite() {
+        (
+            elo.log10().floor(),
+            ehi.log10().ceil().max(elo.log10().floor() + 1.0),
+        )
+    } else {
+        (-6.0, 0.0)
+    };
+    let sx = |t: f64| left as f64 + t / tmax * pw as f64;
+    let sy = |e: f64| top as f64 + (dhi - e.log10()) / (dhi - dlo) * ph as f64;
+    let grey = [200, 200, 200];
+    let black = [0, 0, 0];
+    // Grid and axes, decades on y, five ticks on x.
+    let mut d = dlo;
+    while d <= dhi + 0.5 {
+        let y = sy(10f64.powf(d));
+        img.line((left as f64, y), ((left + pw) as f64, y), grey);
+        let label = format!("1e{}", d as i64);
+        img.text(
+            left - text_width(&label, 1) - 3,
+            y as i64 - 2,
+            &label,
+            1,
+            black,
+        );
+        d += 1.0;
+    }
+    for k in 0..=4 {
+        let t = tmax * k as f64 / 4.0;
+        let x = sx(t);
+        img.line((x, top as f64), (x, (top + ph) as f64), grey);
+        let label = format!("{t:.0}");
+        img.text(
+            x as i64 - text_width(&label, 1) / 2,
+            top + ph + 4,
+            &label,
+            1,
+            black,
+        );
+    }
+    img.text(
+        left + pw - text_width("ms", 1),
+        top + ph + 12,
+        "ms",
+        1,
+        black,
+    );
+    img.line(
+        (left as f64, top as f64),
+        (left as f64, (top + ph) as f64),
+        black,
+    );
+    img.line(
+        (left as f64, (top + ph) as f64),
+        ((left + pw) as f64, (top + ph) as f64),
+        black,
+    );
+    // One curve per variant, points by time.
+    for (name, colour) in VARIANT_COLOURS {
+        let mut idx: Vec<usize> = (0..report.rows.len())
+            .filter(|&i| report.rows[i].variant == name && pts[i].1.is_finite())
+            .collect();
+        if idx.is_empty() {
+            continue;
+        }
+        idx.sort_by(|&a, &b| pts[a].0.total_cmp(&pts[b].0));
+        for pair in idx.windows(2) {
+            let (a, b) = (pts[pair[0]], pts[pair[1]]);
+            img.line((sx(a.0), sy(a.1)), (sx(b.0), sy(b.1)), colour);
+        }
+        for &i in &idx {
+            let (x, y) = (sx(pts[i].0), sy(pts[i].1));
+            img.dot(x, y, 2, colour);
+            if report.rows[i].precision == "f32" {
+                img.dot(x, y, 1, [255; 3]);
+            }
+        }
+    }
+    // The Pareto front.
+    let front = pareto_front(&report.rows);
+    for pair in front.windows(2) {
+        let (a, b) = (pts[pair[0]], pts[pair[1]]);
+        img.line((sx(a.0), sy(a.1)), (sx(b.0), sy(a.1)), black);
+        img.line((sx(b.0), sy(a.1)), (sx(b.0), sy(b.1)), black);
+    }
+    for &i in &front {
+        let (x, y) = (sx(pts[i].0), sy(pts[i].1));
+        for (dx, dy) in [(-4, -4), (4, -4), (-4, 4), (4, 4)] {
+            img.line((x + dx as f64, y), (x, y + dy as f64), black);
+        }
+    }
+    // Legend across the top.
+    let mut x = left;
+    for (name, colour) in VARIANT_COLOURS {
+        if !report.rows.iter().any(|r| r.variant == name) {
+            continue;
+        }
+        img.fill_rect(x, 8, 8, 8, colour);
+        x += 11 + img.text(x + 11, 9, name, 1, black);
+        x += 8;
+    }
+    img
+}

@@ -1,0 +1,357 @@
+//! The renderer and the report: golden images, views, the CLI, and the report's rows
+//! checked for internal consistency.
+//!
+//! Golden images are 48x48 f64 renders compared byte for byte with
+//! `tests/data/golden/*.png`; `UPDATE_GOLDEN=1 cargo test --test it golden` rewrites them
+//! (look at them before committing).
+
+use std::process::Command;
+
+use sdfc::interp::image::{decode_png, encode_png, Image};
+use sdfc::interp::render::{render, RenderError, RenderOptions, View};
+use sdfc::interp::report::{format_report, pareto_front, plot, report, Format, ReportOptions};
+use sdfc::interp::trace::{Precision, TraceOptions};
+
+use crate::support::*;
+
+fn golden(name: &str, scene_file: &str, opts: &RenderOptions) {
+    let scene = load_file(&examples_dir().join(scene_file)).expect("loads");
+    let image = render(&scene, opts, None).expect("renders").image;
+    let path = data_dir().join("golden").join(format!("{name}.png"));
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(&path, encode_png(&image).expect("encodes")).expect("write golden");
+        return;
+    }
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e}; run with UPDATE_GOLDEN=1 to create it",
+            path.display()
+        )
+    });
+    let want = decode_png(&bytes).expect("golden decodes");
+    if want != image {
+        let diff = want
+            .rgb()
+            .iter()
+            .zip(image.rgb())
+            .filter(|(a, b)| a != b)
+            .count();
+        let out = std::env::temp_dir().join(format!("sdfc-golden-{name}.png"));
+        let _ = std::fs::write(&out, encode_png(&image).expect("encodes"));
+        panic!(
+            "{name}: {diff} bytes differ from {}; this render is at {}",
+            path.display(),
+            out.display()
+        );
+    }
+}
+
+fn small(view: View) -> RenderOptions {
+    RenderOptions {
+        width: 48,
+        height: 48,
+        view,
+        ..RenderOptions::default()
+    }
+}
+
+#[test]
+fn golden_snowman_shaded() {
+    golden("snowman_shaded", "snowman.sdf", &small(View::Shaded));
+}
+
+#[test]
+fn golden_material_shaded() {
+    golden("material_shaded", "material.sdf", &small(View::Shaded));
+}
+
+#[test]
+fn golden_gallery_steps() {
+    golden("gallery_steps", "gallery.sdf", &small(View::Steps));
+}
+
+#[test]
+fn golden_figure2_distance() {
+    golden("figure2_field", "figure2.sdf", &small(View::Shaded));
+}
+
+#[test]
+fn png_round_trips() {
+    let mut img = Image::new(5, 3, [10, 20, 30]);
+    img.set(4, 2, [255, 0, 7]);
+    img.set(9, 9, [1, 1, 1]);
+    let back = decode_png(&encode_png(&img).expect("encodes")).expect("decodes");
+    assert_eq!(back, img);
+    assert!(decode_png(b"not a png").is_err());
+}
+
+#[test]
+fn every_view_of_every_example_renders() {
+    for path in sdf_files(&examples_dir()) {
+        let scene = load_file(&path).expect("loads");
+        for view in [View::Shaded, View::Steps, View::Normals, View::Depth] {
+            for f32 in [false, true] {
+                let opts = RenderOptions {
+                    width: 10,
+                    height: 8,
+                    view,
+                    f32,
+                    trace: TraceOptions {
+                        max_steps: 64,
+                        ..TraceOptions::default()
+                    },
+                    ..RenderOptions::default()
+                };
+                match render(&scene, &opts, None) {
+                    Ok(r) => {
+                        assert_eq!((r.image.width(), r.image.height()), (10, 8));
+                        assert_eq!(r.frame.is_some(), scene.dim == 3);
+                    }
+                    Err(RenderError::ViewNeeds3D { .. }) => {
+                        assert!(scene.dim == 2 && view != View::Shaded)
+                    }
+                    Err(e) => panic!("{}: {e}", path.display()),
+                }
+            }
+        }
+    }
+    let scene = load_file(&examples_dir().join("sphere.sdf")).expect("loads");
+    let bad = RenderOptions {
+        width: 0,
+        ..RenderOptions::default()
+    };
+    assert!(matches!(
+        render(&scene, &bad, None),
+        Err(RenderError::Size { .. })
+    ));
+}
+
+#[test]
+fn the_progress_callback_sees_every_row() {
+    let scene = load_file(&examples_dir().join("snowman.sdf")).expect("loads");
+    let rows = std::sync::atomic::AtomicUsize::new(0);
+    let tick = || {
+        rows.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    };
+    render(&scene, &small(View::Shaded), Some(&tick)).expect("renders");
+    assert_eq!(rows.into_inner(), 48);
+}
+
+fn small_report(scene_file: &str, precision: Option<Precision>) -> sdfc::interp::report::Report {
+    let scene = load_file(&examples_dir().join(scene_file)).expect("loads");
+    let opts = ReportOptions {
+        width: 20,
+        height: 20,
+        precision,
+        ..ReportOptions::default()
+    };
+    report(&scene, &opts).expect("reports")
+}
+
+#[test]
+fn report_rows_are_internally_consistent() {
+    let exact = Precision::exact("sd_sphere is exact (rule P0)");
+    for (file, q) in [("sphere.sdf", Some(exact)), ("snowman.sdf", None)] {
+        let rep = small_report(file, q.clone());
+        assert_eq!(rep.rows.len(), 3 * 2 * 3 * 2);
+        let n = (rep.width * rep.height) as f64;
+        for r in &rep.rows {
+            assert!(r.mean_steps <= r.max_steps as f64 + 1e-9, "{r:?}");
+            assert!(r.max_steps <= r.max_steps_limit);
+            if let (Some(mean), Some(max)) = (r.mean_error, r.max_error) {
+                assert!(mean >= 0.0 && mean <= max + 1e-15, "{r:?}");
+            }
+            for s in [r.step_limit_share, r.stalled_share, r.hit_share] {
+                assert!((0.0..=1.0).contains(&s), "{r:?}");
+            }
+            assert!(r.hit_mismatch as f64 <= n);
+            assert!(r.time_ms.is_finite() && r.time_ms >= 0.0);
+            let certified = r.variant == "certified" && q.is_some();
+            assert_eq!(r.certified_bound, certified.then_some(r.epsilon), "{r:?}");
+            assert_eq!(
+                r.ran_as == "plain" && r.variant == "certified",
+                q.is_none() && r.variant == "certified"
+            );
+        }
+        // Errors shrink as ε shrinks, for every variant, precision and step limit in f64.
+        for r in rep.rows.iter().filter(|r| r.precision == "f64") {
+            let finer = rep.rows.iter().find(|s| {
+                s.variant == r.variant
+                    && s.precision == r.precision
+                    && s.max_steps_limit == r.max_steps_limit
+                    && s.epsilon == r.epsilon / 10.0
+            });
+            if let (Some(s), Some(a), Some(b)) =
+                (finer, r.mean_error, finer.and_then(|s| s.mean_error))
+            {
+                assert!(
+                    b <= a,
+                    "{file}: ε {} → {}: {a} → {b} ({:?})",
+                    r.epsilon,
+                    s.epsilon,
+                    r.variant
+                );
+            }
+        }
+        // The front is sorted by time with strictly falling error.
+        let front = pareto_front(&rep.rows);
+        assert!(!front.is_empty());
+        for pair in front.windows(2) {
+            let (a, b) = (&rep.rows[pair[0]], &rep.rows[pair[1]]);
+            assert!(a.time_ms <= b.time_ms && b.mean_error < a.mean_error);
+        }
+        let text = format_report(&rep, Format::Table);
+        assert!(
+            text.contains("mean_steps") && text.contains("reference"),
+            "{text}"
+        );
+        let json: serde_json::Value =
+            serde_json::from_str(&format_report(&rep, Format::Json)).expect("valid JSON");
+        assert_eq!(json["rows"].as_array().map(Vec::len), Some(rep.rows.len()));
+        for key in [
+            "mean_steps",
+            "max_steps",
+            "time_ms",
+            "hit_mismatch",
+            "mean_error",
+            "max_error",
+            "certified_bound",
+            "step_limit_share",
+            "variant",
+            "epsilon",
+            "max_steps_limit",
+            "precision",
+        ] {
+            assert!(json["rows"][0].get(key).is_some(), "missing {key}");
+        }
+        let csv = format_report(&rep, Format::Csv);
+        assert_eq!(csv.lines().count(), rep.rows.len() + 1);
+        let md = format_report(&rep, Format::Markdown);
+        assert!(md.starts_with("| variant |"));
+        let img = plot(&rep, 320, 200);
+        assert_eq!((img.width(), img.height()), (320, 200));
+        if q.is_some() {
+            assert_eq!(rep.head_on.len(), 3);
+            for h in &rep.head_on {
+                assert_eq!(h.bound, Some(1), "{h:?}");
+                assert!(h.steps <= 1, "{h:?}");
+            }
+        } else {
+            assert!(rep.head_on.is_empty());
+            assert!(text.contains("unknown"), "{text}");
+        }
+    }
+}
+
+fn sdfc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sdfc"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run sdfc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn render_and_report_from_the_command_line() {
+    let dir = std::env::temp_dir().join(format!("sdfc-render-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let out = dir.join("snow.png");
+    let snowman = examples_dir().join("snowman.sdf").display().to_string();
+    let (code, _, stderr) = sdfc(&[
+        "render",
+        &snowman,
+        "-o",
+        &out.display().to_string(),
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--view",
+        "steps",
+        "--f32",
+        "--variant",
+        "over-relaxed",
+        "--param",
+        "time=2",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stderr.contains("steps per pixel"), "{stderr}");
+    let img = decode_png(&std::fs::read(&out).expect("written")).expect("a png");
+    assert_eq!((img.width(), img.height()), (32, 24));
+    // No temporary file is left beside the output.
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+    let circle = examples_dir().join("circle.sdf").display().to_string();
+    let o = dir.join("c.png").display().to_string();
+    assert_eq!(sdfc(&["render", &circle, "-o", &o, "--width", "16"]).0, 0);
+    let (code, _, stderr) = sdfc(&["render", &circle, "-o", &o, "--view", "depth"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("needs a 3D scene"), "{stderr}");
+    assert_eq!(sdfc(&["render", "/nonexistent.sdf", "-o", &o]).0, 2);
+    assert_eq!(
+        sdfc(&["render", &snowman, "-o", &o, "--param", "nope=1"]).0,
+        2
+    );
+    assert_eq!(
+        sdfc(&["render", &snowman, "-o", &o, "--epsilon", "-1"]).0,
+        2
+    );
+    assert_eq!(
+        sdfc(&[
+            "render",
+            &snowman,
+            "-o",
+            "/nonexistent-dir/x.png",
+            "--width",
+            "4"
+        ])
+        .0,
+        2
+    );
+    // Certified without a precision says it fell back.
+    let (code, _, stderr) = sdfc(&[
+        "render",
+        &snowman,
+        "-o",
+        &o,
+        "--width",
+        "8",
+        "--variant",
+        "certified",
+    ]);
+    assert_eq!(code, 0);
+    assert!(stderr.contains("certifies nothing"), "{stderr}");
+    let sphere = examples_dir().join("sphere.sdf").display().to_string();
+    let plot_path = dir.join("plot.png");
+    let (code, stdout, stderr) = sdfc(&[
+        "report",
+        &sphere,
+        "--format",
+        "json",
+        "--width",
+        "12",
+        "--assume-precision",
+        "1",
+        "--plot",
+        &plot_path.display().to_string(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let json: serde_json::Value = serde_json::from_str(&stdout).expect("json");
+    assert!(json["precision_source"]
+        .as_str()
+        .is_some_and(|s| s.contains("not proven")));
+    assert!(json["rows"].as_array().is_some_and(|r| r.len() == 36));
+    assert!(decode_png(&std::fs::read(&plot_path).expect("plot")).is_ok());
+    assert_eq!(sdfc(&["report", &circle]).0, 2);
+    assert_eq!(sdfc(&["report", &sphere, "--assume-precision", "2"]).0, 2);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,371 @@
+//! The sphere tracer: step counts against the precision bound, certificates against exact
+//! distances, termination and finiteness on every example and variant.
+
+use sdfc::interp::render::{trace_frame, RenderOptions};
+use sdfc::interp::trace::{
+    clip_to_box, head_on_step_bound, tracer32, tracer64, Precision, Ray, RayHit, Stop,
+    TraceOptions, Variant,
+};
+use sdfc::ir::Aabb;
+
+use crate::support::*;
+
+fn opts(variant: Variant, epsilon: f64, precision: Option<Precision>) -> TraceOptions {
+    TraceOptions {
+        variant,
+        epsilon,
+        max_steps: 1024,
+        precision,
+        ..TraceOptions::default()
+    }
+}
+
+fn assert_finite(h: &RayHit) {
+    assert!(
+        h.t.is_finite() && h.value.is_finite() && h.point.iter().all(|x| x.is_finite()),
+        "{h:?}"
+    );
+}
+
+#[test]
+fn head_on_at_an_exact_sphere_takes_one_step() {
+    let scene = load_file(&examples_dir().join("sphere.sdf")).expect("loads");
+    // The sphere is centred at (1, 0, 0) with radius 0.5: from z = 5 the surface is 4.5 away.
+    let ray = Ray {
+        origin: [1.0, 0.0, 5.0],
+        dir: [0.0, 0.0, -1.0],
+    };
+    for variant in [Variant::Plain, Variant::Certified, Variant::OverRelaxed] {
+        for eps in [1e-2, 1e-3, 1e-4] {
+            let o = opts(
+                variant,
+                eps,
+                Some(Precision::exact("sd_sphere is exact (rule P0)")),
+            );
+            let h64 = tracer64(&scene, &o).trace(&ray);
+            let h32 = tracer32(&scene, &o).trace(&ray);
+            let bound = head_on_step_bound(4.5, 1.0, eps);
+            assert_eq!(bound, Some(1));
+            for h in [h64, h32] {
+                assert_eq!(h.stop, Stop::Converged, "{variant:?} {eps}: {h:?}");
+                if variant == Variant::OverRelaxed {
+                    // ω = 1.6 overshoots an exact sphere head-on, then falls back: 3 steps.
+                    assert!(h.steps <= 3, "{h:?}");
+                } else {
+                    assert_eq!(Some(h.steps), bound, "{variant:?} {eps}: {h:?}");
+                }
+                assert!((h.t - 4.5).abs() < eps, "{h:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn head_on_steps_stay_within_the_precision_bound() {
+    // 0.5 * (exact field) has precision q = 0.5 (rule P4): every step covers half the rest.
+    let plane = load_text(
+        "half_plane.sdf",
+        "scene(p: vec3) -> f32 { return 0.5 * p.y; }",
+    )
+    .expect("loads");
+    let sphere = load_text(
+        "half_sphere.sdf",
+        "scene(p: vec3) -> f32 { return 0.5 * sd_sphere(p, 1.0); }",
+    )
+    .expect("loads");
+    let q = Precision {
+        inside: 0.5,
+        outside: 0.5,
+        source: "0.5 times an exact field (rule P4)".into(),
+    };
+    let down = Ray {
+        origin: [0.0, 10.0, 0.0],
+        dir: [0.0, -1.0, 0.0],
+    };
+    // The design note's example: d0 = 10, ε = 1e-3 takes 14 steps (bound 15).
+    let h = tracer64(&plane, &opts(Variant::Certified, 1e-3, Some(q.clone()))).trace(&down);
+    assert_eq!((h.stop, h.steps), (Stop::Converged, 14), "{h:?}");
+    assert_eq!(head_on_step_bound(10.0, 0.5, 1e-3), Some(15));
+    for eps in [1e-2, 1e-3, 1e-4, 1e-5] {
+        for (scene, d0) in [(&plane, 10.0), (&sphere, 9.0)] {
+            // The certified stop is `q r + η < q ε`: the bound holds for ε - η / q, with the
+            // tracer's η estimate 8 u (1 + |x|∞ + |f|) near the surface (|x| <= 1).
+            let bound_for = |u: f64| {
+                let eta = 8.0 * u * 2.01;
+                head_on_step_bound(0.5 * d0, 0.5, eps - eta / 0.5).expect("bound")
+            };
+            let bound = bound_for(0.0);
+            for (h, bound_eta) in [
+                (
+                    tracer64(scene, &opts(Variant::Certified, eps, Some(q.clone()))).trace(&down),
+                    bound_for(f64::EPSILON),
+                ),
+                (
+                    tracer32(scene, &opts(Variant::Certified, eps, Some(q.clone()))).trace(&down),
+                    bound_for(f32::EPSILON as f64),
+                ),
+            ] {
+                assert_eq!(h.stop, Stop::Converged, "{h:?}");
+                assert!(
+                    h.steps <= bound_eta,
+                    "ε = {eps}: {} steps > bound {bound_eta}",
+                    h.steps
+                );
+                assert!(
+                    h.steps + 2 >= bound,
+                    "the bound is nearly tight here: {h:?}"
+                );
+            }
+        }
+    }
+    assert_eq!(head_on_step_bound(1e-5, 1.0, 1e-3), Some(0));
+    // f32 cannot certify ε = 1e-6 near |x| = 1 (η alone is larger): the ray reaches the
+    // surface but claims no hit.
+    let sphere_ray = Ray {
+        origin: [0.0, 5.0, 0.0],
+        dir: [0.0, -1.0, 0.0],
+    };
+    let exact =
+        load_text("s", "scene(p: vec3) -> f32 { return sd_sphere(p, 1.0); }").expect("loads");
+    let o = opts(Variant::Certified, 1e-6, Some(Precision::exact("rule P0")));
+    let h = tracer32(&exact, &o).trace(&sphere_ray);
+    assert!(!h.hit && h.stop == Stop::Stalled, "{h:?}");
+    assert!(tracer64(&exact, &o).trace(&sphere_ray).hit);
+    assert_eq!(head_on_step_bound(1.0, 0.0, 1e-3), None);
+    assert_eq!(head_on_step_bound(1.0, 1.5, 1e-3), None);
+}
+
+/// A scene's name, source, precision known by proof, and exact distance to its surface.
+type Case = (&'static str, &'static str, Precision, fn([f64; 3]) -> f64);
+
+/// Scenes with a precision known by proof.
+fn certified_cases() -> Vec<Case> {
+    fn len(p: [f64; 3]) -> f64 {
+        (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
+    }
+    vec![
+        (
+            "sphere",
+            "scene(p: vec3) -> f32 { return sd_sphere(p, 1.0); }",
+            Precision::exact("sd_sphere is exact (rule P0)"),
+            |p| (len(p) - 1.0).abs(),
+        ),
+        (
+            "half sphere",
+            "scene(p: vec3) -> f32 { return 0.5 * sd_sphere(p, 1.0); }",
+            Precision {
+                inside: 0.5,
+                outside: 0.5,
+                source: "rule P4".into(),
+            },
+            |p| (len(p) - 1.0).abs(),
+        ),
+        (
+            "two disjoint spheres",
+            "scene(p: vec3) -> f32 { return min(sd_sphere(p - vec3(-1.2, 0.0, 0.0), 0.8), \
+             sd_sphere(p - vec3(1.2, 0.3, 0.0), 0.7)); }",
+            Precision::exact("min of exact SDFs with disjoint inside boxes (rule M2)"),
+            |p| {
+                let a = len([p[0] + 1.2, p[1], p[2]]) - 0.8;
+                let b = len([p[0] - 1.2, p[1] - 0.3, p[2]]) - 0.7;
+                a.min(b).abs()
+            },
+        ),
+    ]
+}
+
+#[test]
+fn certified_hits_are_within_epsilon_of_the_surface() {
+    for (name, src, q, dist) in certified_cases() {
+        let scene = load_text(name, src).expect("loads");
+        for eps in [1e-2, 1e-3, 1e-4] {
+            for f32 in [false, true] {
+                let ro = RenderOptions {
+                    width: 24,
+                    height: 24,
+                    f32,
+                    trace: opts(Variant::Certified, eps, Some(q.clone())),
+                    ..RenderOptions::default()
+                };
+                let (frame, notes) = trace_frame(&scene, &ro, None).expect("traces");
+                assert!(notes.iter().any(|n| n.contains("certified")), "{notes:?}");
+                assert!(frame.hits() > 50, "{name}: too few hits to test");
+                for h in frame.rays.iter().filter(|h| h.hit) {
+                    let d = dist(h.point);
+                    assert!(d < eps, "{name} f32={f32} ε={eps}: d = {d} at {h:?}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn certified_without_a_precision_falls_back_to_plain() {
+    let scene = load_file(&examples_dir().join("snowman.sdf")).expect("loads");
+    let t = tracer64(&scene, &opts(Variant::Certified, 1e-3, None));
+    assert_eq!(t.variant(), Variant::Plain);
+    assert_eq!(t.certified_bound(), None);
+    assert!(
+        t.notes().iter().any(|n| n.contains("certifies nothing")),
+        "{:?}",
+        t.notes()
+    );
+}
+
+#[test]
+fn reference_refines_to_machine_precision() {
+    let scene = load_file(&examples_dir().join("sphere.sdf")).expect("loads");
+    // A ray through the sphere off-centre: the analytic hit is t = 5 - sqrt(0.25 - 0.3^2).
+    let ray = Ray {
+        origin: [1.3, 0.0, 5.0],
+        dir: [0.0, 0.0, -1.0],
+    };
+    let exact = 5.0 - (0.25f64 - 0.09).sqrt();
+    let h = tracer64(&scene, &opts(Variant::Reference, 1e-3, None)).trace(&ray);
+    assert!(h.hit);
+    assert!((h.t - exact).abs() < 1e-12, "{} vs {exact}", h.t);
+    let plain = tracer64(&scene, &opts(Variant::Plain, 1e-3, None)).trace(&ray);
+    assert!((plain.t - exact).abs() > (h.t - exact).abs());
+}
+
+#[test]
+fn rays_are_clipped_to_the_bounds() {
+    let b = Aabb {
+        min: [-1.0; 3],
+        max: [1.0; 3],
+    };
+    let ray = |o: [f64; 3], d: [f64; 3]| Ray { origin: o, dir: d };
+    assert_eq!(
+        clip_to_box(&ray([0.0, 0.0, 5.0], [0.0, 0.0, -1.0]), &b, 3),
+        Some((4.0, 6.0))
+    );
+    // Parallel to a face, outside the slab: no interval, and no division by zero.
+    assert_eq!(
+        clip_to_box(&ray([0.0, 2.0, 5.0], [0.0, 0.0, -1.0]), &b, 3),
+        None
+    );
+    let scene = load_file(&examples_dir().join("snowman.sdf")).expect("loads");
+    let h =
+        tracer64(&scene, &TraceOptions::default()).trace(&ray([0.0, 10.0, 10.0], [0.0, 0.0, 1.0]));
+    assert_eq!((h.hit, h.stop, h.steps), (false, Stop::LeftBounds, 0));
+    // A zero direction is replaced, not divided by.
+    let h = tracer64(&scene, &TraceOptions::default()).trace(&ray([0.0, 0.0, 2.5], [0.0; 3]));
+    assert_finite(&h);
+}
+
+#[test]
+fn normals_are_unit_and_guarded() {
+    let scene =
+        load_text("s", "scene(p: vec3) -> f32 { return sd_sphere(p, 1.0); }").expect("loads");
+    let mut t = tracer64(&scene, &TraceOptions::default());
+    let s = 1.0 / 3f64.sqrt();
+    for n in [t.normal_central([s, s, s]), t.normal_tetra([s, s, s])] {
+        let n = n.expect("a normal");
+        for v in n {
+            assert!((v - s).abs() < 1e-6, "{n:?}");
+        }
+    }
+    let flat = load_text("c", "scene(p: vec3) -> f32 { return 1.0; }").expect("loads");
+    let mut t = tracer64(&flat, &TraceOptions::default());
+    assert_eq!(t.normal_central([0.0; 3]), None);
+    assert_eq!(t.normal_tetra([0.0; 3]), None);
+    let nan = load_text(
+        "n",
+        "scene(p: vec3) -> f32 { return sqrt(-1.0 - p.x * p.x); }",
+    )
+    .expect("loads");
+    let mut t = tracer64(&nan, &TraceOptions::default());
+    assert_eq!(t.normal_tetra([0.0; 3]), None);
+}
+
+#[test]
+fn every_example_and_variant_terminates_with_finite_results() {
+    for path in sdf_files(&examples_dir()) {
+        let scene = load_file(&path).expect("examples load");
+        if scene.dim != 3 {
+            continue;
+        }
+        for variant in [
+            Variant::Plain,
+            Variant::Certified,
+            Variant::OverRelaxed,
+            Variant::Reference,
+        ] {
+            for f32 in [false, true] {
+                let ro = RenderOptions {
+                    width: 12,
+                    height: 12,
+                    f32,
+                    trace: TraceOptions {
+                        variant,
+                        max_steps: 128,
+                        ..TraceOptions::default()
+                    },
+                    ..RenderOptions::default()
+                };
+                let (frame, _) = trace_frame(&scene, &ro, None).expect("traces");
+                for h in &frame.rays {
+                    assert_finite(h);
+                    assert!(h.steps <= 128);
+                    assert_eq!(
+                        h.hit,
+                        h.stop == Stop::Converged,
+                        "{}: {h:?}",
+                        path.display()
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_field_that_is_nan_stops_every_ray_with_a_reason() {
+    let scene = load_file(&data_dir().join("stiff/param_div_zero.sdf")).expect("loads");
+    let ro = RenderOptions {
+        width: 8,
+        height: 8,
+        params: vec![(0, [0.0; 4])],
+        ..RenderOptions::default()
+    };
+    let (frame, _) = trace_frame(&scene, &ro, None).expect("traces");
+    for h in &frame.rays {
+        assert_finite(h);
+        assert!(
+            matches!(h.stop, Stop::NonFinite | Stop::LeftBounds),
+            "{h:?}"
+        );
+    }
+    assert!(frame.rays.iter().any(|h| h.stop == Stop::NonFinite));
+}
+
+#[test]
+fn over_relaxation_matches_the_reference_on_exact_scenes() {
+    for (name, src, q, _) in certified_cases() {
+        let scene = load_text(name, src).expect("loads");
+        let mk = |variant| RenderOptions {
+            width: 24,
+            height: 24,
+            trace: opts(variant, 1e-4, Some(q.clone())),
+            ..RenderOptions::default()
+        };
+        let (relaxed, _) = trace_frame(&scene, &mk(Variant::OverRelaxed), None).expect("traces");
+        let (reference, _) = trace_frame(&scene, &mk(Variant::Reference), None).expect("traces");
+        let (plain, _) = trace_frame(&scene, &mk(Variant::Plain), None).expect("traces");
+        let mismatch = relaxed
+            .rays
+            .iter()
+            .zip(&reference.rays)
+            .filter(|(a, b)| a.hit != b.hit)
+            .count();
+        assert!(mismatch <= 2, "{name}: {mismatch} pixels disagree");
+        // On exact fields ω = 1.6 overshoots near the surface and falls back: it costs at
+        // most a few steps more than plain tracing per ray.
+        assert!(
+            relaxed.mean_steps() < plain.mean_steps() + 3.0,
+            "{name}: {} vs {}",
+            relaxed.mean_steps(),
+            plain.mean_steps()
+        );
+    }
+}
