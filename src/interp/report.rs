@@ -584,8 +584,9 @@ const VARIANT_COLOURS: [(&str, [u8; 3]); 4] = [
     ("reference", [150, 60, 170]),
 ];
 
-/// Error (log scale) against time per frame: one curve per variant (f64 points filled,
-/// f32 points hollow), the Pareto front as a black staircase with ringed points.
+/// Mean hit-distance error (log scale) against time per frame: one curve per variant and
+/// precision (f64 solid, f32 paler with hollow points), the Pareto front as a black staircase
+/// with its points marked.
 pub fn plot(report: &Report, width: usize, height: usize) -> Image {
     let (w, h) = (width.max(160) as i64, height.max(120) as i64);
     let mut img = Image::new(w as usize, h as usize, [255; 3]);
@@ -665,24 +666,31 @@ pub fn plot(report: &Report, width: usize, height: usize) -> Image {
         ((left + pw) as f64, (top + ph) as f64),
         black,
     );
-    // One curve per variant, points by time.
+    // One curve per variant and precision, points by time; f32 paler, with hollow points.
     for (name, colour) in VARIANT_COLOURS {
-        let mut idx: Vec<usize> = (0..report.rows.len())
-            .filter(|&i| report.rows[i].variant == name && pts[i].1.is_finite())
-            .collect();
-        if idx.is_empty() {
-            continue;
-        }
-        idx.sort_by(|&a, &b| pts[a].0.total_cmp(&pts[b].0));
-        for pair in idx.windows(2) {
-            let (a, b) = (pts[pair[0]], pts[pair[1]]);
-            img.line((sx(a.0), sy(a.1)), (sx(b.0), sy(b.1)), colour);
-        }
-        for &i in &idx {
-            let (x, y) = (sx(pts[i].0), sy(pts[i].1));
-            img.dot(x, y, 2, colour);
-            if report.rows[i].precision == "f32" {
-                img.dot(x, y, 1, [255; 3]);
+        for prec in ["f64", "f32"] {
+            let colour = if prec == "f32" {
+                colour.map(|c| ((c as u16 + 255) / 2) as u8)
+            } else {
+                colour
+            };
+            let mut idx: Vec<usize> = (0..report.rows.len())
+                .filter(|&i| {
+                    let r = &report.rows[i];
+                    r.variant == name && r.precision == prec && pts[i].1.is_finite()
+                })
+                .collect();
+            idx.sort_by(|&a, &b| pts[a].0.total_cmp(&pts[b].0));
+            for pair in idx.windows(2) {
+                let (a, b) = (pts[pair[0]], pts[pair[1]]);
+                img.line((sx(a.0), sy(a.1)), (sx(b.0), sy(b.1)), colour);
+            }
+            for &i in &idx {
+                let (x, y) = (sx(pts[i].0), sy(pts[i].1));
+                img.dot(x, y, 2, colour);
+                if prec == "f32" {
+                    img.dot(x, y, 1, [255; 3]);
+                }
             }
         }
     }
