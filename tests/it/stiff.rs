@@ -50,7 +50,7 @@ fn stiff_corpus() {
     let files = sdf_files(&data_dir().join("stiff"));
     assert!(files.len() >= 12, "the corpus has {} cases", files.len());
     let mut table = format!(
-        "{:<22} {:>5} {:>5} {:>6} {:>9} {:>9} {:>7} {:>7}  {:<28} {}\n",
+        "{:<22} {:>5} {:>5} {:>6} {:>9} {:>9} {:>7} {:>7}  {:<24} {:<32} {}\n",
         "case",
         "hit64",
         "hit32",
@@ -60,7 +60,8 @@ fn stiff_corpus() {
         "steps64",
         "steps32",
         "stops f64",
-        "f32 warning"
+        "stops f32",
+        "report warns"
     );
     for path in &files {
         let name = path
@@ -141,13 +142,29 @@ fn stiff_corpus() {
                 !garbage || warned,
                 "{name}: f32 is far off and the report is silent: {rep:#?}"
             );
+            let mut kinds = Vec::new();
+            if warned {
+                kinds.push("f32");
+            }
+            if rep
+                .warnings
+                .iter()
+                .any(|w| w.contains("not small against the scene"))
+            {
+                kinds.push("ε vs size");
+            }
+            let warn_kinds = if kinds.is_empty() {
+                "-".to_string()
+            } else {
+                kinds.join(", ")
+            };
             let label = if params.is_empty() {
                 name.clone()
             } else {
                 format!("{name} (s=0)")
             };
             table += &format!(
-                "{:<22} {:>5} {:>5} {:>6} {:>9.2e} {:>9.2e} {:>7.1} {:>7.1}  {:<28} {}\n",
+                "{:<22} {:>5} {:>5} {:>6} {:>9.2e} {:>9.2e} {:>7.1} {:>7.1}  {:<24} {:<32} {}\n",
                 label,
                 f64f.hits(),
                 f32f.hits(),
@@ -157,7 +174,8 @@ fn stiff_corpus() {
                 f64f.mean_steps(),
                 f32f.mean_steps(),
                 stops(&f64f),
-                if warned { "yes" } else { "-" }
+                stops(&f32f),
+                warn_kinds
             );
             if name == "far_away" {
                 assert!(warned, "f32 at 1e6 must be flagged: {:?}", rep.warnings);
