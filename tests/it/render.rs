@@ -352,6 +352,13 @@ fn render_and_report_from_the_command_line() {
     assert!(json["rows"].as_array().is_some_and(|r| r.len() == 36));
     assert!(decode_png(&std::fs::read(&plot_path).expect("plot")).is_ok());
     assert_eq!(sdfc(&["report", &circle]).0, 2);
+    // f32 at a million units from the origin is flagged, not rendered silently.
+    let far = data_dir().join("stiff/far_away.sdf").display().to_string();
+    let (code, _, stderr) = sdfc(&["render", &far, "-o", &o, "--width", "8", "--f32"]);
+    assert_eq!(code, 0);
+    assert!(stderr.contains("warning: f32 cannot resolve"), "{stderr}");
+    let (_, _, stderr) = sdfc(&["render", &far, "-o", &o, "--width", "8"]);
+    assert!(!stderr.contains("f32 cannot resolve"), "{stderr}");
     assert_eq!(sdfc(&["report", &sphere, "--assume-precision", "2"]).0, 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
