@@ -9,4 +9,7 @@ mod frontend;
 mod fuzz;
 #[cfg(feature = "gpu")]
 mod gpu;
+mod render;
+mod stiff;
 mod support;
+mod trace;
