@@ -5,6 +5,8 @@ mod check;
 mod common;
 mod compile;
 mod eval;
+mod render;
+mod report;
 
 use std::process::ExitCode;
 
@@ -36,6 +38,10 @@ enum Command {
     /// Exit status: 0 on success, 1 when the file has errors or cannot be compiled, 2 on
     /// usage errors or unreadable or unwritable files.
     Compile(compile::Args),
+    /// Sphere-trace a scene into a PNG (2D scenes: the distance field).
+    Render(render::Args),
+    /// Measure tracing settings (ε, step limits, variants, f32 and f64) against a reference.
+    Report(report::Args),
 }
 
 fn main() -> ExitCode {
@@ -56,6 +62,8 @@ fn main() -> ExitCode {
         Command::Check(args) => check::run(args, color),
         Command::Eval(args) => eval::run(args, color),
         Command::Compile(args) => compile::run(args, color),
+        Command::Render(args) => render::run(args, color),
+        Command::Report(args) => report::run(args, color),
     };
     ExitCode::from(code)
 }
