@@ -10,8 +10,8 @@ use naga::{
 use super::builder::{FnBuilder, Types, H};
 
 /// The sphere tracer's settings, written into the output so they can be read in one place.
-pub(crate) const MAX_STEPS: u32 = 128;
-pub(crate) const MAX_DISTANCE: f32 = 100.0;
+pub(crate) const MAX_STEPS: u32 = 256;
+pub(crate) const MAX_DISTANCE: f32 = 1000.0;
 pub(crate) const HIT_EPSILON: f32 = 0.001;
 const NORMAL_EPSILON: f32 = 0.0005;
 /// The 2D view draws this many isolines between its centre and its top edge.
@@ -231,6 +231,7 @@ pub(crate) fn fragment(
     color: Option<Handle<Function>>,
     dim: usize,
     y_down: bool,
+    bounds: Option<crate::ir::Aabb>,
 ) {
     let frame_ty = frame_type(module, t);
     let frame = global(module, "frame", AddressSpace::Uniform, 1, frame_ty);
@@ -285,7 +286,17 @@ pub(crate) fn fragment(
     let rgb = if dim == 2 {
         distance_view(&mut fb, t, sdf, [u, v], eye, tan_half, res_y)
     } else {
-        sphere_trace(&mut fb, t, sdf, color, [u, v], eye, look_at, tan_half)
+        sphere_trace(
+            &mut fb,
+            t,
+            sdf,
+            color,
+            [u, v],
+            eye,
+            look_at,
+            tan_half,
+            bounds,
+        )
     };
     let one = fb.f(1.0);
     let out = fb.compose(t.vec4, vec![rgb, one]);
@@ -359,6 +370,22 @@ fn distance_view(
     col
 }
 
+/// Shading constants shared with the CPU renderer (`interp::render`).
+const LIGHT: [f32; 3] = [0.48, 0.75, 0.45];
+const NEUTRAL: [f32; 3] = [0.80, 0.78, 0.74];
+const BACKGROUND_LOW: [f32; 3] = [0.30, 0.33, 0.38];
+const BACKGROUND_HIGH: [f32; 3] = [0.66, 0.74, 0.84];
+
+/// `pow(max(c, 0), 1 / 2.2)`: the display gamma the CPU renderer applies.
+fn gamma(fb: &mut FnBuilder, c: H) -> H {
+    let z = fb.f(0.0);
+    let z3 = fb.splat(VectorSize::Tri, z);
+    let c = fb.m2(M::Max, c, z3);
+    let e = fb.f(1.0 / 2.2);
+    let e3 = fb.splat(VectorSize::Tri, e);
+    fb.m2(M::Pow, c, e3)
+}
+
 /// `v / max(length(v), tiny)`: a unit vector wherever `v` is not tiny, and never a division
 /// by zero or a NaN (a plain `normalize` of a zero vector is undefined).
 fn safe_unit(fb: &mut FnBuilder, v: H, tiny: f32) -> H {
@@ -379,6 +406,7 @@ fn sphere_trace(
     eye: H,
     look_at: H,
     tan_half: H,
+    bounds: Option<crate::ir::Aabb>,
 ) -> H {
     // Camera basis (a camera looking straight up or down falls back to +x as "right").
     let to = fb.bin(B::Subtract, look_at, eye);
@@ -406,11 +434,63 @@ fn sphere_trace(
     let rd = fb.m1(M::Normalize, s2);
     fb.name(rd, "rd");
 
-    // March: at most MAX_STEPS steps, until |d| < HIT_EPSILON * t or t > MAX_DISTANCE.
-    let zero = fb.f(0.0);
-    let t_ptr = fb.local("t", t.f32, zero);
-    let zero_u = fb.u(0);
-    let i_ptr = fb.local("i", t.u32, zero_u);
+    // March: at most MAX_STEPS steps, until |d| < HIT_EPSILON or t > MAX_DISTANCE (the CPU
+    // tracer's defaults, so both backends render alike).
+    // With a bounds box, rays are clipped to it (slab test) as on the CPU: marching starts
+    // at the entry point, ends at the exit, and a ray that misses the box takes no step.
+    let (t_start, t_end, first_i) = match bounds {
+        None => {
+            let zero = fb.f(0.0);
+            let far = fb.f(MAX_DISTANCE);
+            let zero_u = fb.u(0);
+            (zero, far, zero_u)
+        }
+        Some(b) => {
+            let bmin = fb.vec3(t, b.min.map(|x| x as f32));
+            let bmax = fb.vec3(t, b.max.map(|x| x as f32));
+            // Zero direction components become tiny ones: no division by zero, no NaN.
+            let tiny = fb.vec3(t, [1e-30; 3]);
+            let ard = fb.m1(M::Abs, rd);
+            let small = fb.bin(B::Less, ard, tiny);
+            let rd_safe = fb.select(small, tiny, rd);
+            let a = fb.bin(B::Subtract, bmin, eye);
+            let b_ = fb.bin(B::Subtract, bmax, eye);
+            let t0 = fb.bin(B::Divide, a, rd_safe);
+            let t1 = fb.bin(B::Divide, b_, rd_safe);
+            let lo = fb.m2(M::Min, t0, t1);
+            let hi = fb.m2(M::Max, t0, t1);
+            let (lx, ly, lz) = (fb.index(lo, 0), fb.index(lo, 1), fb.index(lo, 2));
+            let (hx, hy, hz) = (fb.index(hi, 0), fb.index(hi, 1), fb.index(hi, 2));
+            let near = fb.m2(M::Max, lx, ly);
+            let near = fb.m2(M::Max, near, lz);
+            let far = fb.m2(M::Min, hx, hy);
+            let far = fb.m2(M::Min, far, hz);
+            let zero = fb.f(0.0);
+            let start = fb.m2(M::Max, near, zero);
+            let limit = fb.f(MAX_DISTANCE);
+            let end = fb.m2(M::Min, far, limit);
+            let valid = fb.bin(B::LessEqual, start, end);
+            let zero_u = fb.u(0);
+            let all_u = fb.u(MAX_STEPS);
+            let first = fb.select(valid, zero_u, all_u);
+            fb.name(start, "t_enter");
+            fb.name(end, "t_exit");
+            (start, end, first)
+        }
+    };
+    let t_ptr = fb.local("t", t.f32, t_start);
+    let i_ptr = fb.local("i", t.u32, first_i);
+    // A ray that starts inside the solid looks for the surface ahead of it (as the CPU
+    // tracer does): it steps by -d while d < 0.
+    let start_step = fb.bin(B::Multiply, rd, t_start);
+    let start_pos = fb.bin(B::Add, eye, start_step);
+    let d0 = fb.call(sdf, vec![start_pos]);
+    let zero_s = fb.f(0.0);
+    let inside0 = fb.bin(B::Less, d0, zero_s);
+    let plus = fb.f(1.0);
+    let minus = fb.f(-1.0);
+    let side = fb.select(inside0, minus, plus);
+    fb.name(side, "side");
     let no = fb.expr(Expression::Literal(naga::Literal::Bool(false)));
     let hit_ptr = fb.local("hit", t.bool, no);
     fb.open();
@@ -432,8 +512,7 @@ fn sphere_trace(
         let d = fb.call(sdf, vec![pos]);
         let ad = fb.m1(M::Abs, d);
         let eps = fb.f(HIT_EPSILON);
-        let tol = fb.bin(B::Multiply, eps, tt);
-        let close = fb.bin(B::Less, ad, tol);
+        let close = fb.bin(B::Less, ad, eps);
         fb.open();
         let yes = fb.expr(Expression::Literal(naga::Literal::Bool(true)));
         fb.store(hit_ptr, yes);
@@ -444,10 +523,10 @@ fn sphere_trace(
             accept,
             reject: Default::default(),
         });
-        let tn = fb.bin(B::Add, tt, d);
+        let sd = fb.bin(B::Multiply, side, d);
+        let tn = fb.bin(B::Add, tt, sd);
         fb.store(t_ptr, tn);
-        let far = fb.f(MAX_DISTANCE);
-        let gone = fb.bin(B::Greater, tn, far);
+        let gone = fb.bin(B::Greater, tn, t_end);
         fb.open();
         fb.stmt(Statement::Break);
         let accept = fb.close();
@@ -470,14 +549,19 @@ fn sphere_trace(
         break_if: None,
     });
 
-    // Background: a vertical gradient.
-    let dark = fb.vec3(t, [0.08, 0.09, 0.12]);
-    let light = fb.vec3(t, [0.35, 0.4, 0.5]);
+    // Background: a sky gradient on the ray's height, gamma-encoded (as the CPU renderer).
+    let lo = fb.vec3(t, BACKGROUND_LOW);
+    let hi = fb.vec3(t, BACKGROUND_HIGH);
     let half = fb.f(0.5);
-    let vh = fb.bin(B::Multiply, v, half);
-    let g = fb.bin(B::Add, vh, half);
+    let ry = fb.index(rd, 1);
+    let m1 = fb.f(-1.0);
+    let p1 = fb.f(1.0);
+    let ryc = fb.m3(M::Clamp, ry, m1, p1);
+    let g = fb.bin(B::Multiply, ryc, half);
+    let g = fb.bin(B::Add, g, half);
     let g3 = fb.splat(VectorSize::Tri, g);
-    let background = fb.m3(M::Mix, dark, light, g3);
+    let sky = fb.m3(M::Mix, lo, hi, g3);
+    let background = gamma(fb, sky);
     let col_ptr = fb.local("col", t.vec3, background);
 
     let hit = fb.load(hit_ptr);
@@ -487,43 +571,63 @@ fn sphere_trace(
         let step = fb.bin(B::Multiply, rd, tt);
         let pos = fb.bin(B::Add, eye, step);
         fb.name(pos, "hit_pos");
-        // Normal by central differences.
-        let mut grad = Vec::with_capacity(3);
-        for axis in 0..3 {
-            let mut e = [0.0; 3];
-            e[axis] = NORMAL_EPSILON;
-            let ev = fb.vec3(t, e);
-            let pp = fb.bin(B::Add, pos, ev);
-            let pm = fb.bin(B::Subtract, pos, ev);
-            let dp = fb.call(sdf, vec![pp]);
-            let dm = fb.call(sdf, vec![pm]);
-            grad.push(fb.bin(B::Subtract, dp, dm));
+        // Normal by the tetrahedron of differences (4 evaluations), as the CPU renderer.
+        let mut g = None;
+        for k in [
+            [1.0f32, -1.0, -1.0],
+            [-1.0, -1.0, 1.0],
+            [-1.0, 1.0, -1.0],
+            [1.0, 1.0, 1.0],
+        ] {
+            let kv = fb.vec3(t, k);
+            let kh = fb.vec3(t, k.map(|x| x * NORMAL_EPSILON));
+            let q = fb.bin(B::Add, pos, kh);
+            let f = fb.call(sdf, vec![q]);
+            let fs = fb.splat(VectorSize::Tri, f);
+            let term = fb.bin(B::Multiply, kv, fs);
+            g = Some(match g {
+                None => term,
+                Some(acc) => fb.bin(B::Add, acc, term),
+            });
         }
-        let g = fb.compose(t.vec3, grad);
+        let g = g.unwrap_or(pos);
         let glen = fb.m1(M::Length, g);
         let tiny = fb.f(1e-12);
         let ok = fb.bin(B::Greater, glen, tiny);
         let gn = safe_unit(fb, g, 1e-12);
-        let z_axis = fb.vec3(t, [0.0, 0.0, 1.0]);
-        let n = fb.select(ok, gn, z_axis);
+        let back = fb.neg(rd);
+        let n = fb.select(ok, gn, back);
         fb.name(n, "normal");
-        // Lambert shading with a fixed light from the upper right front.
-        let l = [0.6f32, 0.8, 0.4];
-        let len = (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
-        let light_dir = fb.vec3(t, [l[0] / len, l[1] / len, l[2] / len]);
+        // light = 0.12 + 0.08 * sky + 0.8 * lambert, as the CPU renderer.
+        let len = (LIGHT[0] * LIGHT[0] + LIGHT[1] * LIGHT[1] + LIGHT[2] * LIGHT[2]).sqrt();
+        let light_dir = fb.vec3(t, LIGHT.map(|x| x / len));
         let ndl = fb.m2(M::Dot, n, light_dir);
         let zero = fb.f(0.0);
-        let diffuse = fb.m2(M::Max, ndl, zero);
-        fb.name(diffuse, "diffuse");
+        let lambert = fb.m2(M::Max, ndl, zero);
+        fb.name(lambert, "lambert");
+        let ny = fb.index(n, 1);
+        let half = fb.f(0.5);
+        let sky = fb.bin(B::Multiply, ny, half);
+        let sky = fb.bin(B::Add, sky, half);
+        let c_amb = fb.f(0.12);
+        let c_sky = fb.f(0.08);
+        let c_lam = fb.f(0.8);
+        let a = fb.bin(B::Multiply, c_sky, sky);
+        let b = fb.bin(B::Multiply, c_lam, lambert);
+        let shade = fb.bin(B::Add, c_amb, a);
+        let shade = fb.bin(B::Add, shade, b);
         let albedo = match color {
-            Some(c) => fb.call(c, vec![pos, n]),
-            None => fb.vec3(t, [0.85, 0.85, 0.85]),
+            Some(c) => {
+                let raw = fb.call(c, vec![pos, n]);
+                let z = fb.vec3(t, [0.0; 3]);
+                let o = fb.vec3(t, [1.0; 3]);
+                fb.m3(M::Clamp, raw, z, o)
+            }
+            None => fb.vec3(t, NEUTRAL),
         };
-        let ambient = fb.f(0.15);
-        let k = fb.f(0.85);
-        let kd = fb.bin(B::Multiply, k, diffuse);
-        let shade = fb.bin(B::Add, ambient, kd);
-        let lit = fb.bin(B::Multiply, albedo, shade);
+        let shade3 = fb.splat(VectorSize::Tri, shade);
+        let lit = fb.bin(B::Multiply, albedo, shade3);
+        let lit = gamma(fb, lit);
         fb.store(col_ptr, lit);
     }
     let accept = fb.close();

@@ -358,7 +358,15 @@ fn build_module(scene: &Scene, options: &Options) -> Result<(Module, Layout), Co
         Stage::Fragment => {
             // WGSL's framebuffer y points down, GL's `gl_FragCoord.y` up.
             let y_down = options.target == Target::Wgsl;
-            entry::fragment(&mut module, &types, sdf, color, scene.dim, y_down)
+            entry::fragment(
+                &mut module,
+                &types,
+                sdf,
+                color,
+                scene.dim,
+                y_down,
+                scene.bounds,
+            )
         }
     }
     let camera = scene.camera.unwrap_or(crate::ir::Camera {
@@ -496,7 +504,7 @@ fn header(
     } else if options.stage == Stage::Fragment {
         let _ = writeln!(
             h,
-            "// sphere tracing: at most {} steps, hit when |d| < {} * t, miss past t = {}",
+            "// sphere tracing: at most {} steps, hit when |d| < {}, miss past t = {} (or the bounds box)",
             entry::MAX_STEPS,
             entry::HIT_EPSILON,
             entry::MAX_DISTANCE

@@ -39,6 +39,22 @@ pub const DEFAULT_CAMERA: Camera = Camera {
     fov: 45.0,
 };
 
+/// The `Frame` camera that makes the shader's 2D view show the region centred at `centre`
+/// with `pixel` world units per pixel, on an image `height` pixels high.
+pub fn camera_2d(centre: [f64; 2], pixel: f64, height: u32) -> Camera {
+    let fov = 45.0f64;
+    let half_height = 0.5 * pixel * f64::from(height);
+    Camera {
+        eye: [
+            centre[0],
+            centre[1],
+            half_height / (fov.to_radians() * 0.5).tan(),
+        ],
+        target: [centre[0], centre[1], 0.0],
+        fov,
+    }
+}
+
 impl Gpu {
     /// Opens the first adapter wgpu finds (Vulkan, then GL).
     pub fn new() -> Result<Gpu, GpuError> {
@@ -163,12 +179,15 @@ impl Gpu {
     }
 
     /// Renders the scene offscreen with its vertex and fragment entry points: `width *
-    /// height` RGBA8 pixels, row by row from the top.
+    /// height` RGBA8 pixels, row by row from the top. `camera` fills the `Frame` uniform
+    /// (for 2D scenes `eye.xy` is the view's centre and `eye.z` its distance; see
+    /// [`camera_2d`]).
     pub fn render(
         &self,
         scene: &Scene,
         width: u32,
         height: u32,
+        camera: &Camera,
         params: &[[f64; 4]],
     ) -> Result<Vec<u8>, GpuError> {
         if width == 0 || height == 0 || width > 8192 || height > 8192 {
@@ -224,10 +243,9 @@ impl Gpu {
             multiview_mask: None,
             cache: None,
         });
-        let camera = scene.camera.unwrap_or(DEFAULT_CAMERA);
         let frame = d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("Frame"),
-            contents: &UniformLayout::frame_bytes([width, height], &camera),
+            contents: &UniformLayout::frame_bytes([width, height], camera),
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let params_buf = self.params_buffer(scene, &fs.uniforms, params);

@@ -169,104 +169,75 @@ fn compute_shader_matches_the_interpreter_on_generated_scenes() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// The fragment program of `codegen` for 3D scenes, step by step on the f32 interpreter:
-/// same camera, same march, same normal and light. The reference for the offscreen render.
-fn reference_image(scene: &sdfc::Scene, w: u32, h: u32) -> Vec<u8> {
-    use glam::Vec3;
-    let cam = scene.camera.unwrap_or(sdfc::gpu::DEFAULT_CAMERA);
-    let v3 = |a: [f64; 3]| Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32);
-    let (eye, look_at) = (v3(cam.eye), v3(cam.target));
-    let mut ev = Evaluator32::new(scene);
-    let mut sdf = |p: Vec3| ev.field(&p.to_array());
-    let to = look_at - eye;
-    let forward = to / to.length().max(1e-12);
-    let r0 = forward.cross(Vec3::Y);
-    let right = if r0.length() > 1e-6 {
-        r0 / r0.length().max(1e-6)
-    } else {
-        Vec3::X
-    };
-    let up = right.cross(forward);
-    let tan_half = ((cam.fov as f32).to_radians() * 0.5).tan();
-    let light = Vec3::new(0.6, 0.8, 0.4).normalize();
-    let mut out = Vec::with_capacity((w * h * 4) as usize);
-    for y in 0..h {
-        for x in 0..w {
-            let (fx, fy) = (x as f32 + 0.5, y as f32 + 0.5);
-            let u = (fx * 2.0 - w as f32) / h as f32;
-            let v = -((fy * 2.0 - h as f32) / h as f32);
-            let rd = (right * u + up * v + forward * (1.0 / tan_half)).normalize();
-            let (mut t, mut hit) = (0.0f32, false);
-            for _ in 0..128 {
-                let d = sdf(eye + rd * t);
-                if d.abs() < 0.001 * t {
-                    hit = true;
-                    break;
-                }
-                t += d;
-                if t > 100.0 {
-                    break;
-                }
-            }
-            let mut col =
-                Vec3::new(0.08, 0.09, 0.12).lerp(Vec3::new(0.35, 0.4, 0.5), v * 0.5 + 0.5);
-            if hit {
-                let p = eye + rd * t;
-                let e = 0.0005;
-                let g = Vec3::new(
-                    sdf(p + Vec3::X * e) - sdf(p - Vec3::X * e),
-                    sdf(p + Vec3::Y * e) - sdf(p - Vec3::Y * e),
-                    sdf(p + Vec3::Z * e) - sdf(p - Vec3::Z * e),
-                );
-                let n = if g.length() > 1e-12 {
-                    g / g.length().max(1e-12)
-                } else {
-                    Vec3::Z
-                };
-                let diffuse = n.dot(light).max(0.0);
-                col = Vec3::splat(0.85) * (0.15 + 0.85 * diffuse);
-            }
-            for c in col.to_array() {
-                out.push((c.clamp(0.0, 1.0) * 255.0).round() as u8);
-            }
-            out.push(255);
-        }
-    }
-    out
+/// Pixels (RGB) whose channels differ by more than `tol`.
+fn differing(a: &[u8], b: &[u8], tol: u8) -> usize {
+    a.chunks(3)
+        .zip(b.chunks(3))
+        .filter(|(x, y)| x.iter().zip(y.iter()).any(|(p, q)| p.abs_diff(*q) > tol))
+        .count()
 }
 
 #[test]
-fn offscreen_render_matches_the_interpreter() {
+fn offscreen_render_matches_the_cpu_renderer() {
     let Some(gpu) = gpu() else { return };
-    // Scenes without a `color` function (the reference mirrors the neutral material).
-    for name in ["sphere.sdf", "snowman.sdf", "twisted.sdf"] {
+    use sdfc::interp::render::{camera_for, render, view_2d, RenderOptions};
+    // 3D scenes with and without bounds, a `color` function and a camera; one 2D scene is
+    // checked for size only (its colour scheme is the shader's own).
+    for name in [
+        "sphere.sdf",
+        "snowman.sdf",
+        "twisted.sdf",
+        "material.sdf",
+        "gallery.sdf",
+    ] {
         let scene = load_file(&examples_dir().join(name)).expect("loads");
-        assert!(scene.color.is_none(), "{name} has a color function");
-        let (w, h) = (64, 48);
-        let got = gpu
-            .render(&scene, w, h, &scene.default_params())
-            .expect("render");
-        let want = reference_image(&scene, w, h);
-        assert_eq!(got.len(), want.len());
-        // Pixels where a step lands exactly at the hit threshold may differ in hit/miss;
-        // allow 2% of pixels to differ by more than 3/255.
-        let bad = got
-            .chunks(4)
-            .zip(want.chunks(4))
-            .filter(|(a, b)| a.iter().zip(b.iter()).any(|(x, y)| x.abs_diff(*y) > 3))
-            .count();
-        let share = bad as f64 / (w * h) as f64;
+        let (w, h) = (64usize, 48usize);
+        let cpu = render(
+            &scene,
+            &RenderOptions {
+                width: w,
+                height: h,
+                ..RenderOptions::default()
+            },
+            None,
+        )
+        .expect("cpu render");
+        let rgba = gpu
+            .render(
+                &scene,
+                w as u32,
+                h as u32,
+                &camera_for(&scene),
+                &scene.default_params(),
+            )
+            .expect("gpu render");
+        let rgb: Vec<u8> = rgba.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+        let want = cpu.image.rgb();
+        assert_eq!(rgb.len(), want.len());
+        // The GPU marches in f32 and takes normals with a fixed step; the CPU reference is
+        // f64. Silhouette pixels may flip between hit and miss.
+        let coarse = differing(&rgb, want, 24);
+        let fine = differing(&rgb, want, 6);
+        let n = (w * h) as f64;
         eprintln!(
-            "{name}: {bad} of {} pixels differ by more than 3/255",
+            "{name}: {fine} pixels differ by more than 6/255, {coarse} by more than 24/255, of {}",
             w * h
         );
         assert!(
-            share <= 0.02,
-            "{name}: {bad} pixels differ ({:.1}%)",
-            share * 100.0
+            coarse as f64 <= 0.03 * n,
+            "{name}: {coarse} pixels differ by more than 24/255"
         );
-        // And the image is not trivially uniform.
-        let distinct: std::collections::HashSet<&[u8]> = got.chunks(4).collect();
+        assert!(
+            fine as f64 <= 0.10 * n,
+            "{name}: {fine} pixels differ by more than 6/255"
+        );
+        let distinct: std::collections::HashSet<&[u8]> = rgb.chunks(3).collect();
         assert!(distinct.len() > 10, "{name}: the render looks blank");
     }
+    let circle = load_file(&examples_dir().join("circle.sdf")).expect("loads");
+    let (c, px) = view_2d(&circle, 32, 32);
+    let rgba = gpu
+        .render(&circle, 32, 32, &sdfc::gpu::camera_2d(c, px, 32), &[])
+        .expect("2D render");
+    assert_eq!(rgba.len(), 32 * 32 * 4);
 }

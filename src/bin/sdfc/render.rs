@@ -77,6 +77,16 @@ pub struct Args {
     /// Set a parameter: `NAME=V` or `NAME=V1,V2,...` for vectors; repeatable.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
+    /// Where to render: the CPU tracer (all views and variants) or the emitted fragment
+    /// shader on a GPU (shaded view; f32; plain tracing with ε = 1e-3 and 256 steps).
+    #[arg(long, value_enum, default_value_t = Backend::Cpu)]
+    pub backend: Backend,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    Cpu,
+    Gpu,
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
@@ -117,6 +127,9 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         },
         params,
     };
+    if args.backend == Backend::Gpu {
+        return render_gpu(&args, &scene, &opts);
+    }
     let bar = std::io::stderr().is_terminal().then(|| {
         let bar = indicatif::ProgressBar::new(opts.height as u64);
         if let Ok(style) = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} rows") {
@@ -199,4 +212,77 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         ),
     }
     common::OK
+}
+
+#[cfg(feature = "gpu")]
+fn render_gpu(args: &Args, scene: &sdfc::Scene, opts: &RenderOptions) -> u8 {
+    use sdfc::interp::image::Image;
+    if opts.view != View::Shaded || args.f32 || args.variant != VariantArg::Plain {
+        eprintln!(
+            "error: `--backend gpu` renders the emitted shader: shaded view, f32 and plain tracing only"
+        );
+        return common::USAGE;
+    }
+    let (w, h) = (opts.width, opts.height);
+    let (Ok(w32), Ok(h32)) = (u32::try_from(w), u32::try_from(h)) else {
+        eprintln!("error: image size {w}x{h} is too large");
+        return common::USAGE;
+    };
+    let camera = if scene.dim == 2 {
+        let (centre, pixel) = sdfc::interp::render::view_2d(scene, w, h);
+        sdfc::gpu::camera_2d(centre, pixel, h32)
+    } else {
+        sdfc::interp::render::camera_for(scene)
+    };
+    let mut values = scene.default_params();
+    for (i, v) in &opts.params {
+        if let Some(slot) = values.get_mut(*i) {
+            *slot = *v;
+        }
+    }
+    let start = Instant::now();
+    let gpu = match sdfc::gpu::Gpu::new() {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return common::FAILED;
+        }
+    };
+    let rgba = match gpu.render(scene, w32, h32, &camera, &values) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return common::FAILED;
+        }
+    };
+    let rgb: Vec<u8> = rgba
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
+    let Some(image) = Image::from_rgb(w, h, rgb) else {
+        eprintln!("error: the GPU returned an image of the wrong size");
+        return common::FAILED;
+    };
+    let bytes = match encode_png(&image) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return common::FAILED;
+        }
+    };
+    if let Err(code) = common::write_atomic(&args.output, &bytes) {
+        return code;
+    }
+    eprintln!(
+        "rendered {w}x{h} on {} in {:.3} s (the emitted fragment shader)",
+        gpu.describe(),
+        start.elapsed().as_secs_f64()
+    );
+    common::OK
+}
+
+#[cfg(not(feature = "gpu"))]
+fn render_gpu(_: &Args, _: &sdfc::Scene, _: &RenderOptions) -> u8 {
+    eprintln!("error: this sdfc was built without the `gpu` feature");
+    common::USAGE
 }
