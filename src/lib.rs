@@ -22,9 +22,11 @@
     )
 )]
 
+pub mod analysis;
 pub mod diagnostic;
 pub mod interp;
 pub mod ir;
+pub mod lint;
 pub mod sema;
 pub mod span;
 pub mod stdlib;

@@ -62,8 +62,91 @@ pub struct Entry {
     pub doc: &'static str,
     /// Exactness of the formula when its field arguments are exact.
     pub exactness: Exactness,
+    /// What the analysis may assume about a call (`crate::analysis` applies it; the rules
+    /// are those of the precision calculus and are cited where they are applied).
+    pub facts: EntryFacts,
     /// The definition: exactly one `fn` item in the sdf language, named `name`.
     pub source: &'static str,
+}
+
+/// The facts a library entry declares for the analysis.
+///
+/// An entry that declares nothing is analysed through its body with the generic rules (its
+/// Lipschitz bound, ranges and affine structure). A declaration claims more, so each one is
+/// backed by a proof in the precision calculus and checked by the sampling tests.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum EntryFacts {
+    /// Nothing beyond what the body gives under the generic rules.
+    Generic,
+    /// An exact primitive (rule P0): 1-Lipschitz with precision 1 everywhere while its
+    /// non-point arguments are constant in the point and in the range the shape allows;
+    /// its boxes are functions of those arguments.
+    Primitive(Shape),
+    /// An operator on distances with its own rule.
+    Operator(OpRule),
+    /// A point transform with its own stretch rule.
+    Transform(WarpRule),
+}
+
+/// Exact primitives whose boxes and validity conditions the analysis knows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Shape {
+    /// `length(p) - r`, r >= 0.
+    Ball,
+    /// Half-extents b >= 0.
+    Box,
+    /// Half-extents b, rounding 0 <= r <= min(b).
+    RoundBox,
+    /// `t = (R, r)` with 0 <= r <= R.
+    Torus,
+    /// Radius r >= 0, unbounded along y.
+    InfiniteCylinder,
+    /// Half-height h >= 0, radius r >= 0.
+    CappedCylinder,
+    /// Segment a-b, radius r >= 0.
+    Capsule,
+    /// Height h >= 0, radius r >= 0.
+    VerticalCapsule,
+    /// `dot(p, n) + h` with |n| = 1.
+    HalfSpace,
+    /// The unsigned distance to the segment a-b.
+    Segment,
+}
+
+/// Operators whose facts do not follow from their bodies under the generic rules.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum OpRule {
+    /// `min(a, b)`: rules U1, M1, M2, T1.
+    Union,
+    /// `max(a, b)`: rules U2, M1, T1.
+    Intersect,
+    /// `max(a, -b)`: rules U2, M1, T1.
+    Subtract,
+    /// Quadratic smooth min (rule L9, B1): Lipschitz max(La, Lb) for constant k > 0.
+    SmoothUnion,
+    /// Quadratic smooth max (rule L9, B1).
+    SmoothIntersect,
+    /// Quadratic smooth max of a and -b (rule L9, B1).
+    SmoothSubtract,
+    /// The exact extrusion of an exact 2D field of `p.xy` (rule M6, exact form).
+    Extrude,
+}
+
+/// Transforms whose stretch facts do not follow from their bodies under the generic rules.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum WarpRule {
+    /// A rotation by an angle constant in the point: an isometry and a bijection (rule P1).
+    Rotation,
+    /// `p / s` with s > 0 constant in the point: stretch 1/s both ways, a bijection (P2, M3).
+    UniformScale,
+    /// `p - clamp(p, -h, h)`: stretch 1, not injective (rule M7).
+    Elongate,
+    /// Twist about y at rate k: stretch (kR + sqrt(k²R² + 4)) / 2 (rule M8).
+    Twist,
+    /// Bend about z at rate k: stretch 1 + kR (rule M8b).
+    Bend,
+    /// Repetition (rule L10): not proven; Lipschitz unknown.
+    Repeat,
 }
 
 /// Every entry of the library, in a fixed order (their index is their identity).

@@ -1,7 +1,7 @@
 //! Operators on distances (union, intersection, subtraction and their smooth and chamfered
 //! forms, rounding, onion, extrusion) and the small helpers other entries use.
 
-use super::{Entry, Exactness, Kind};
+use super::{Entry, EntryFacts, Exactness, Kind, OpRule};
 
 pub(super) const ENTRIES: &[Entry] = &[
     Entry {
@@ -9,6 +9,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Helper,
         doc: "dot(v, v), the squared length of `v`.",
         exactness: Exactness::NotAField,
+        facts: EntryFacts::Generic,
         source: "fn dot2(v: vec2) -> f32 { return dot(v, v); }",
     },
     Entry {
@@ -16,6 +17,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Helper,
         doc: "dot(v, v), the squared length of `v`.",
         exactness: Exactness::NotAField,
+        facts: EntryFacts::Generic,
         source: "fn dot2(v: vec3) -> f32 { return dot(v, v); }",
     },
     Entry {
@@ -23,6 +25,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Helper,
         doc: "a.x * b.x - a.y * b.y.",
         exactness: Exactness::NotAField,
+        facts: EntryFacts::Generic,
         source: "fn ndot(a: vec2, b: vec2) -> f32 { return a.x * b.x - a.y * b.y; }",
     },
     Entry {
@@ -30,6 +33,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "The union of two shapes: min(a, b).",
         exactness: Exactness::ExactOutside,
+        facts: EntryFacts::Operator(OpRule::Union),
         source: "fn op_union(a: f32, b: f32) -> f32 { return min(a, b); }",
     },
     Entry {
@@ -37,6 +41,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "The intersection of two shapes: max(a, b).",
         exactness: Exactness::ExactInside,
+        facts: EntryFacts::Operator(OpRule::Intersect),
         source: "fn op_intersect(a: f32, b: f32) -> f32 { return max(a, b); }",
     },
     Entry {
@@ -44,6 +49,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Shape `a` with shape `b` removed: max(a, -b).",
         exactness: Exactness::ExactInside,
+        facts: EntryFacts::Operator(OpRule::Subtract),
         source: "fn op_subtract(a: f32, b: f32) -> f32 { return max(a, -b); }",
     },
     Entry {
@@ -51,6 +57,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Smooth union (quadratic polynomial smooth min): differs from min(a, b) only where |a - b| < k, by at most k/4; k = 0 is min(a, b).",
         exactness: Exactness::Bound,
+        facts: EntryFacts::Operator(OpRule::SmoothUnion),
         source: r#"fn op_smooth_union(a: f32, b: f32, k: f32) -> f32 {
     let h = max(k - abs(a - b), 0.0) / max(k, 1e-30);
     return min(a, b) - h * h * k * 0.25;
@@ -61,6 +68,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Smooth intersection (quadratic polynomial smooth max): differs from max(a, b) only where |a - b| < k, by at most k/4; k = 0 is max(a, b).",
         exactness: Exactness::Bound,
+        facts: EntryFacts::Operator(OpRule::SmoothIntersect),
         source: r#"fn op_smooth_intersect(a: f32, b: f32, k: f32) -> f32 {
     let h = max(k - abs(a - b), 0.0) / max(k, 1e-30);
     return max(a, b) + h * h * k * 0.25;
@@ -71,6 +79,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Smooth subtraction of `b` from `a` (smooth max of a and -b, blend width k); k = 0 is max(a, -b).",
         exactness: Exactness::Bound,
+        facts: EntryFacts::Operator(OpRule::SmoothSubtract),
         source: r#"fn op_smooth_subtract(a: f32, b: f32, k: f32) -> f32 {
     let h = max(k - abs(a + b), 0.0) / max(k, 1e-30);
     return max(a, -b) + h * h * k * 0.25;
@@ -81,6 +90,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Union with a 45-degree chamfer where a + b < k: min(min(a, b), (a + b - k) / 2); k = 0 is min(a, b).",
         exactness: Exactness::Bound,
+        facts: EntryFacts::Generic,
         source: "fn op_chamfer_union(a: f32, b: f32, k: f32) -> f32 { return min(min(a, b), (a + b - k) * 0.5); }",
     },
     Entry {
@@ -88,6 +98,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Intersection with a 45-degree chamfer: max(max(a, b), (a + b + k) / 2); k = 0 is max(a, b).",
         exactness: Exactness::Bound,
+        facts: EntryFacts::Generic,
         source: "fn op_chamfer_intersect(a: f32, b: f32, k: f32) -> f32 { return max(max(a, b), (a + b + k) * 0.5); }",
     },
     Entry {
@@ -95,6 +106,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Subtraction of `b` from `a` with a 45-degree chamfer: max(max(a, -b), (a - b + k) / 2); k = 0 is max(a, -b).",
         exactness: Exactness::Bound,
+        facts: EntryFacts::Generic,
         source: "fn op_chamfer_subtract(a: f32, b: f32, k: f32) -> f32 { return max(max(a, -b), (a - b + k) * 0.5); }",
     },
     Entry {
@@ -102,6 +114,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Grows a shape by `r` (rounds its edges): d - r.",
         exactness: Exactness::ExactOutside,
+        facts: EntryFacts::Generic,
         source: "fn op_round(d: f32, r: f32) -> f32 { return d - r; }",
     },
     Entry {
@@ -109,6 +122,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "A shell of thickness 2`t` around the surface of a shape: abs(d) - t.",
         exactness: Exactness::Bound,
+        facts: EntryFacts::Generic,
         source: "fn op_onion(d: f32, t: f32) -> f32 { return abs(d) - t; }",
     },
     Entry {
@@ -116,6 +130,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Extrudes a 2D shape along z: `d` is its distance evaluated at p.xy; the solid spans |z| <= h.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Operator(OpRule::Extrude),
         source: r#"fn op_extrude(p: vec3, d: f32, h: f32) -> f32 {
     let w = vec2(d, abs(p.z) - h);
     return min(max(w.x, w.y), 0.0) + length(max(w, 0.0));

@@ -3,7 +3,7 @@
 //! Formulas follow the well-known closed forms (Inigo Quilez's 2D distance-function
 //! catalogue). All of them are exact signed distances.
 
-use super::{Entry, Exactness, Kind};
+use super::{Entry, EntryFacts, Exactness, Kind, Shape};
 
 pub(super) const ENTRIES: &[Entry] = &[
     Entry {
@@ -11,6 +11,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A disc of radius `r` centred at the origin.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::Ball),
         source: "fn sd_circle(p: vec2, r: f32) -> f32 { return length(p) - r; }",
     },
     Entry {
@@ -18,6 +19,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "An axis-aligned rectangle centred at the origin with half-extents `b`.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::Box),
         source: r#"fn sd_box(p: vec2, b: vec2) -> f32 {
     let d = abs(p) - b;
     return length(max(d, 0.0)) + min(max(d.x, d.y), 0.0);
@@ -28,6 +30,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "An axis-aligned rectangle with outer half-extents `b` (rounding included) whose corners are rounded with radius `r` (0 <= r <= min(b)).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::RoundBox),
         source: r#"fn sd_round_box(p: vec2, b: vec2, r: f32) -> f32 {
     let q = abs(p) - b + r;
     return length(max(q, 0.0)) + min(max(q.x, q.y), 0.0) - r;
@@ -38,6 +41,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "The (unsigned) distance to the segment from `a` to `b`; use op_round to give it thickness.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::Segment),
         source: r#"fn sd_segment(p: vec2, a: vec2, b: vec2) -> f32 {
     let pa = p - a;
     let ba = b - a;
@@ -50,6 +54,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A triangle with corners `p0`, `p1`, `p2` (either winding).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_triangle(p: vec2, p0: vec2, p1: vec2, p2: vec2) -> f32 {
     let e0 = p1 - p0;
     let e1 = p2 - p1;
@@ -73,6 +78,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "An equilateral triangle of side 2`r` centred (centroid) at the origin, pointing up: corners (+-r, -r/sqrt(3)) and (0, 2r/sqrt(3)).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_equilateral_triangle(p: vec2, r: f32) -> f32 {
     let k = 1.7320508075688772;
     let a = vec2(abs(p.x) - r, p.y + r / k);
@@ -86,6 +92,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A regular hexagon centred at the origin with apothem (inradius) `r`: flat edges at y = +-r, corners on the x axis at +-2r/sqrt(3).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_hexagon(p: vec2, r: f32) -> f32 {
     let k = vec3(-0.86602540378443865, 0.5, 0.57735026918962576);
     let a = abs(p);
@@ -99,6 +106,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A five-pointed star centred at the origin with a point at (0, r): outer radius `r`, inner (concave) corners at radius rf * r.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_star5(p: vec2, r: f32, rf: f32) -> f32 {
     let k1 = vec2(0.80901699437494742, -0.58778525229247313);
     let k2 = vec2(-k1.x, k1.y);
@@ -116,6 +124,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A circular arc of radius `ra` symmetric about +y with half-aperture angle t, `sc` = (sin t, cos t), thickened by `rb` (round ends).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_arc(p: vec2, sc: vec2, ra: f32, rb: f32) -> f32 {
     let q = vec2(abs(p.x), p.y);
     return select(sc.y * q.x > sc.x * q.y, length(q - sc * ra), abs(length(q) - ra)) - rb;
@@ -126,6 +135,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A rhombus centred at the origin with corners (+-b.x, 0) and (0, +-b.y).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_rhombus(p: vec2, b: vec2) -> f32 {
     let q = abs(p);
     let h = clamp(ndot(b - 2.0 * q, b) / max(dot(b, b), 1e-30), -1.0, 1.0);
@@ -138,6 +148,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "The half-plane dot(p, n) + h <= 0, `n` a unit normal pointing out of the solid (the line is dot(p, n) = -h).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::HalfSpace),
         source: "fn sd_plane(p: vec2, n: vec2, h: f32) -> f32 { return dot(p, n) + h; }",
     },
 ];

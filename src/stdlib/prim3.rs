@@ -3,7 +3,7 @@
 //! Formulas follow the well-known closed forms (Inigo Quilez's distance-function catalogue).
 //! `Exact` is claimed only where the closed form is a known exact signed distance.
 
-use super::{Entry, Exactness, Kind};
+use super::{Entry, EntryFacts, Exactness, Kind, Shape};
 
 pub(super) const ENTRIES: &[Entry] = &[
     Entry {
@@ -11,6 +11,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A sphere of radius `r` centred at the origin.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::Ball),
         source: "fn sd_sphere(p: vec3, r: f32) -> f32 { return length(p) - r; }",
     },
     Entry {
@@ -18,6 +19,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "An axis-aligned box centred at the origin with half-extents `b`.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::Box),
         source: r#"fn sd_box(p: vec3, b: vec3) -> f32 {
     let q = abs(p) - b;
     return length(max(q, 0.0)) + min(max(q.x, max(q.y, q.z)), 0.0);
@@ -28,6 +30,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "An axis-aligned box with outer half-extents `b` (rounding included) whose edges and corners are rounded with radius `r` (0 <= r <= min(b)).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::RoundBox),
         source: r#"fn sd_round_box(p: vec3, b: vec3, r: f32) -> f32 {
     let q = abs(p) - b + r;
     return length(max(q, 0.0)) + min(max(q.x, max(q.y, q.z)), 0.0) - r;
@@ -39,6 +42,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "The 12 edges of the box with outer half-extents `b`, as square bars 2`e` thick lying inside the box (`e` is half the bar thickness).",
         // A union of bars: exact outside, only a bound inside where the bars meet.
         exactness: Exactness::ExactOutside,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_box_frame(p: vec3, b: vec3, e: f32) -> f32 {
     let q = abs(p) - b;
     let w = abs(q + e) - e;
@@ -53,6 +57,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A torus around the y axis in the xz plane; `t` = (major radius, tube radius).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::Torus),
         source: r#"fn sd_torus(p: vec3, t: vec2) -> f32 {
     let q = vec2(length(p.xz) - t.x, p.y);
     return length(q) - t.y;
@@ -63,6 +68,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A piece of torus in the xy plane (around the z axis), major radius `ra`, tube radius `rb`, cut to the arc of half-aperture angle t around +y, `sc` = (sin t, cos t); the tube ends are round.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_capped_torus(p: vec3, sc: vec2, ra: f32, rb: f32) -> f32 {
     let q = vec3(abs(p.x), p.y, p.z);
     let k = select(sc.y * q.x > sc.x * q.y, dot(q.xy, sc), length(q.xy));
@@ -74,6 +80,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A chain link in the xy plane: two half tori of major radius `r1` joined by straight pieces of half-length `le` along y, tube radius `r2`.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_link(p: vec3, le: f32, r1: f32, r2: f32) -> f32 {
     let q = vec3(p.x, max(abs(p.y) - le, 0.0), p.z);
     return length(vec2(length(q.xy) - r1, q.z)) - r2;
@@ -84,6 +91,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "An infinite cylinder parallel to the y axis through the point (c.x, _, c.y) of the xz plane, radius `r`.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::InfiniteCylinder),
         source: "fn sd_infinite_cylinder(p: vec3, c: vec2, r: f32) -> f32 { return length(p.xz - c) - r; }",
     },
     Entry {
@@ -91,6 +99,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A cylinder around the y axis with half-height `h` (|y| <= h) and radius `r`, flat caps.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::CappedCylinder),
         source: r#"fn sd_capped_cylinder(p: vec3, h: f32, r: f32) -> f32 {
     let d = abs(vec2(length(p.xz), p.y)) - vec2(r, h);
     return min(max(d.x, d.y), 0.0) + length(max(d, 0.0));
@@ -101,6 +110,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A solid cone with its apex at the origin opening downwards along -y, height `h` (base disc at y = -h), half-angle t at the apex, `c` = (sin t, cos t).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_cone(p: vec3, c: vec2, h: f32) -> f32 {
     let q = h * vec2(c.x / max(c.y, 1e-30), -1.0);
     let w = vec2(length(p.xz), p.y);
@@ -117,6 +127,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "The convex hull of a sphere of radius `r1` at the origin and a sphere of radius `r2` at (0, h, 0) (requires |r1 - r2| < h).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_round_cone(p: vec3, r1: f32, r2: f32, h: f32) -> f32 {
     let b = (r1 - r2) / max(h, 1e-30);
     let a = sqrt(max(1.0 - b * b, 0.0));
@@ -132,6 +143,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A capsule: all points within `r` of the segment from `a` to `b`.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::Capsule),
         source: r#"fn sd_capsule(p: vec3, a: vec3, b: vec3, r: f32) -> f32 {
     let pa = p - a;
     let ba = b - a;
@@ -144,6 +156,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A capsule around the segment from (0, 0, 0) to (0, h, 0), radius `r`.",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::VerticalCapsule),
         source: r#"fn sd_vertical_capsule(p: vec3, h: f32, r: f32) -> f32 {
     let q = vec3(p.x, p.y - clamp(p.y, 0.0, h), p.z);
     return length(q) - r;
@@ -154,6 +167,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "The half-space dot(p, n) + h <= 0, `n` a unit normal pointing out of the solid (the plane is dot(p, n) = -h).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Primitive(Shape::HalfSpace),
         source: "fn sd_plane(p: vec3, n: vec3, h: f32) -> f32 { return dot(p, n) + h; }",
     },
     Entry {
@@ -162,6 +176,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "A hexagonal prism along z: a regular hexagon in the xy plane with apothem `h.x` (flat edges at y = +-h.x, corners on the x axis), extruded to |z| <= h.y.",
         // The exact 2D hexagon extruded exactly (not the cheap max-of-planes bound).
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_hex_prism(p: vec3, h: vec2) -> f32 {
     let k = vec3(-0.86602540378443865, 0.5, 0.57735026918962576);
     let a = abs(p);
@@ -177,6 +192,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "A triangular prism along z: an equilateral triangle in the xy plane centred at the origin with a corner at (0, h.x) (circumradius `h.x`, inradius h.x / 2), extruded to |z| <= h.y.",
         // The exact 2D equilateral triangle extruded exactly (not the cheap max-of-planes bound).
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_tri_prism(p: vec3, h: vec2) -> f32 {
     let k = 1.7320508075688772;
     let r = 0.86602540378443865 * h.x;
@@ -192,6 +208,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A regular octahedron |x| + |y| + |z| <= s (corners at distance `s` on the axes).",
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_octahedron(p: vec3, s: f32) -> f32 {
     let a = abs(p);
     let m = a.x + a.y + a.z - s;
@@ -207,6 +224,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "A square pyramid: base the unit square |x|, |z| <= 0.5 in the plane y = 0, apex at (0, h, 0).",
         // The catalogue formula for the slanted faces, plus the base (which it leaves out).
         exactness: Exactness::Exact,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_pyramid(p: vec3, h: f32) -> f32 {
     let a = abs(p.xz);
     if p.y < 0.0 { return length(vec3(max(a.x - 0.5, 0.0), p.y, max(a.y - 0.5, 0.0))); }
@@ -228,6 +246,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "An axis-aligned ellipsoid centred at the origin with semi-axes `r`; an approximation with the correct sign and zero set, not a distance bound.",
         exactness: Exactness::NotABound,
+        facts: EntryFacts::Generic,
         source: r#"fn sd_ellipsoid(p: vec3, r: vec3) -> f32 {
     let k0 = length(p / r);
     let k1 = length(p / (r * r));

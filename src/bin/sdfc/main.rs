@@ -4,6 +4,8 @@
 mod check;
 mod common;
 mod eval;
+mod facts;
+mod lint;
 
 use std::process::ExitCode;
 
@@ -30,6 +32,13 @@ enum Command {
     Check(check::Args),
     /// Print the field's value at points, one per line.
     Eval(eval::Args),
+    /// Lint scenes: precision, distance-bound and robustness findings.
+    ///
+    /// Exit status: 0 when nothing at or above the deny level fires, 1 when something does,
+    /// 2 on usage errors or unreadable or invalid files.
+    Lint(lint::Args),
+    /// Print the analysis' facts of a scene and of its named sub-expressions.
+    Facts(facts::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +58,8 @@ fn main() -> ExitCode {
     let code = match cli.command {
         Command::Check(args) => check::run(args, color),
         Command::Eval(args) => eval::run(args, color),
+        Command::Lint(args) => lint::run(args, color),
+        Command::Facts(args) => facts::run(args, color),
     };
     ExitCode::from(code)
 }

@@ -1,0 +1,78 @@
+//! Evaluating every node of the scene's field graph at a point, in f64: what the sampled
+//! estimates (rule S2, Theorem 1's witnesses) and the reference distance read.
+
+use glam::DVec4;
+
+use crate::interp::value::lanes64;
+use crate::ir::{Body, Op, Scene, Ty};
+
+/// Evaluates bodies of one scene at single points with the parameters at their defaults.
+pub struct NodeEval<'s> {
+    scene: &'s Scene,
+    params: Vec<DVec4>,
+}
+
+impl<'s> NodeEval<'s> {
+    pub fn new(scene: &'s Scene) -> NodeEval<'s> {
+        let params = scene
+            .params
+            .iter()
+            .map(|p| lanes64::from_f64(p.default, p.ty))
+            .collect();
+        NodeEval { scene, params }
+    }
+
+    /// The values of every node of the field graph at `p`.
+    pub fn field_nodes(&self, p: &[f64]) -> Vec<DVec4> {
+        let c = |i: usize| p.get(i).copied().unwrap_or(0.0);
+        let point = DVec4::new(c(0), c(1), c(2), 0.0);
+        let mut out = Vec::new();
+        self.body(&self.scene.field, &[point], &mut out);
+        out
+    }
+
+    /// The field at `p`.
+    pub fn field(&self, p: &[f64]) -> f64 {
+        let v = self.field_nodes(p);
+        v.get(self.scene.field.result.index())
+            .map(|v| v.x)
+            .unwrap_or(f64::NAN)
+    }
+
+    fn body(&self, body: &Body, args: &[DVec4], buf: &mut Vec<DVec4>) -> DVec4 {
+        let g = &body.graph;
+        buf.clear();
+        for (_, node) in g.nodes() {
+            let v = match &node.op {
+                Op::Const(x) => lanes64::scalar(x.0),
+                Op::Bool(b) => lanes64::boolean(*b),
+                Op::Arg(i) => args.get(*i as usize).copied().unwrap_or_default(),
+                Op::Param(i) => self.params.get(*i as usize).copied().unwrap_or_default(),
+                Op::Neg(a) => -buf[a.index()],
+                Op::Not(a) => lanes64::boolean(!lanes64::truth(buf[a.index()])),
+                Op::Binary(op, a, b) => lanes64::binary(*op, buf[a.index()], buf[b.index()], node.ty),
+                Op::Math(f, a) => {
+                    let vals: Vec<(DVec4, Ty)> =
+                        a.iter().map(|id| (buf[id.index()], g.node(*id).ty)).collect();
+                    lanes64::math(*f, &vals, node.ty)
+                }
+                Op::Compose(parts) => {
+                    let vals: Vec<(DVec4, Ty)> = parts
+                        .iter()
+                        .map(|id| (buf[id.index()], g.node(*id).ty))
+                        .collect();
+                    lanes64::compose(&vals, node.ty)
+                }
+                Op::Swizzle(a, s) => lanes64::swizzle(buf[a.index()], *s, node.ty),
+                Op::Select(c, a, b) => lanes64::select(buf[c.index()], buf[a.index()], buf[b.index()]),
+                Op::Call(f, a) => {
+                    let vals: Vec<DVec4> = a.iter().map(|id| buf[id.index()]).collect();
+                    let mut inner = Vec::new();
+                    self.body(&self.scene.function(*f).body, &vals, &mut inner)
+                }
+            };
+            buf.push(v);
+        }
+        buf.get(body.result.index()).copied().unwrap_or_default()
+    }
+}

@@ -1,0 +1,261 @@
+//! The facts the analysis attaches to each node: the types of the side table.
+
+use super::interval::Interval;
+use crate::ir::{Aabb, Ty};
+use crate::stdlib::Exactness;
+
+/// Whether a fact was proven by a rule or estimated by sampling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    Proven,
+    /// Estimated from `samples` sampled points: an upper estimate, never a certificate.
+    Estimated { samples: usize },
+}
+
+impl Status {
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Proven => "proven",
+            Status::Estimated { .. } => "estimated",
+        }
+    }
+}
+
+/// Where a precision bound holds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Region {
+    /// Everywhere.
+    Everywhere,
+    /// Where `f > 0`.
+    Outside,
+    /// Where `f < 0`.
+    Inside,
+    /// At least `delta` from the zero set (Theorem 1's region).
+    AwayFrom { delta: f64 },
+}
+
+impl Region {
+    pub fn name(self) -> String {
+        match self {
+            Region::Everywhere => "everywhere".into(),
+            Region::Outside => "outside".into(),
+            Region::Inside => "inside".into(),
+            Region::AwayFrom { delta } => format!("at least {delta} from the surface"),
+        }
+    }
+}
+
+/// A lower bound `value` on the farther factor (`|f| >= value * d_f`) in `region`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Precision {
+    pub value: f64,
+    pub region: Region,
+    pub rule: &'static str,
+    pub status: Status,
+}
+
+/// A box fact: `None` is unbounded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoxFact {
+    pub aabb: Option<Aabb>,
+    pub rule: &'static str,
+}
+
+impl BoxFact {
+    pub const UNBOUNDED: BoxFact = BoxFact {
+        aabb: None,
+        rule: "-",
+    };
+}
+
+/// An estimate of the set-contact smoothness modulus σ(δ) of two operands (rule S2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    pub delta: f64,
+    pub sigma: f64,
+    /// Surface sample points used.
+    pub samples: usize,
+    /// The reference's two-sided resolution.
+    pub resolution: f64,
+}
+
+/// The lanes of a value as affine functions of the scene point: lane `i` is
+/// `m[i] · p + b[i]` with `m` known exactly and `b` in an interval.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Affine {
+    pub m: [[f64; 3]; 4],
+    pub b: [Interval; 4],
+}
+
+/// Facts about a point-valued node `w` (a warp of space) beyond its stretch bound, which is
+/// its `lipschitz`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Warp {
+    /// A lower stretch bound c: `|w(a) - w(b)| >= c |a - b|` everywhere.
+    pub lower: f64,
+    /// Whether w is a bijection of the whole space (rules P1, M3).
+    pub bijective: bool,
+    /// Whether w is `M p + b` with orthogonal rows of equal length `lower`, fewer rows than
+    /// coordinates (`p.xy` in a 3D scene): `g(w(p))` is then `g`'s field on a cylinder,
+    /// with `g`'s precision times `lower`.
+    pub projection: bool,
+    pub rule: &'static str,
+}
+
+/// Everything known about one node.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Facts {
+    pub ty: Ty,
+    /// Per lane (scalars are splatted), a range containing the value over the domain.
+    pub range: [Interval; 4],
+    /// An upper Lipschitz bound in the scene point over the domain (for point-valued nodes,
+    /// the stretch bound); `None` is unknown.
+    pub lipschitz: Option<f64>,
+    pub lipschitz_rule: &'static str,
+    /// Per lane, the mask of scene-point coordinates the lane depends on.
+    pub deps: [u8; 4],
+    pub affine: Option<Affine>,
+    pub warp: Option<Warp>,
+    /// Proven precision where `f > 0` and where `f < 0`, with the rule.
+    pub q_out: Option<(f64, &'static str)>,
+    pub q_in: Option<(f64, &'static str)>,
+    /// A regional precision (Theorem 1), proven or estimated.
+    pub regional: Option<Precision>,
+    pub inside: BoxFact,
+    pub outside: BoxFact,
+    pub surface: BoxFact,
+    /// A proven lower bound on `diam Z_f` (0 when unknown).
+    pub diam_lo: f64,
+    pub contact: Option<Contact>,
+    /// The divisor `--normalize` applies (set on the scene result only).
+    pub normalized_by: Option<f64>,
+    /// For a repetition warp, the range of its cell size per lane (rule L10).
+    pub repeat: Option<[Interval; 4]>,
+    /// An undefined operation this node (or, for a call, the library body) may perform,
+    /// with the library function it is in.
+    pub hazard: Option<(Hazard, Option<&'static str>)>,
+    /// Why Theorem 1 could not be applied to this union / intersection, if it was tried.
+    pub t1_unmet: Option<&'static str>,
+    /// For a primitive evaluated in a repetition cell: its half-extent and the half cell
+    /// along an axis where the shape crosses the cell (rule L10's hypothesis fails).
+    pub crosses_cell: Option<(f64, f64)>,
+}
+
+/// An operation whose argument's range allows a value it is undefined at.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hazard {
+    /// A division whose divisor's range holds 0.
+    Division,
+    /// `sqrt` of a range reaching below 0.
+    Sqrt,
+    /// `inversesqrt` of a range reaching 0 or below.
+    InverseSqrt,
+    /// `log` / `log2` of a range reaching 0 or below.
+    Log,
+    /// `normalize` of a vector whose length may be 0.
+    Normalize,
+}
+
+impl Hazard {
+    pub fn describe(self) -> &'static str {
+        match self {
+            Hazard::Division => "a division whose divisor may be 0",
+            Hazard::Sqrt => "`sqrt` of a value that may be negative",
+            Hazard::InverseSqrt => "`inversesqrt` of a value that may be 0 or negative",
+            Hazard::Log => "`log` of a value that may be 0 or negative",
+            Hazard::Normalize => "`normalize` of a vector that may have length 0",
+        }
+    }
+}
+
+/// Tolerance for "equals 1" on proven bounds computed in floating point.
+const ONE: f64 = 1.0 + 1e-9;
+
+impl Facts {
+    /// A node about which nothing is known.
+    pub fn unknown(ty: Ty) -> Facts {
+        Facts {
+            ty,
+            range: [Interval::ENTIRE; 4],
+            lipschitz: None,
+            lipschitz_rule: "-",
+            deps: [0b111; 4],
+            affine: None,
+            warp: None,
+            q_out: None,
+            q_in: None,
+            regional: None,
+            inside: BoxFact::UNBOUNDED,
+            outside: BoxFact::UNBOUNDED,
+            surface: BoxFact::UNBOUNDED,
+            diam_lo: 0.0,
+            contact: None,
+            normalized_by: None,
+            repeat: None,
+            hazard: None,
+            t1_unmet: None,
+            crosses_cell: None,
+        }
+    }
+
+    /// The Lipschitz bound, for codegen's normalisation (divide by it when above 1).
+    pub fn lipschitz(&self) -> Option<f64> {
+        self.lipschitz
+    }
+
+    /// The exactness class the facts prove. A finite Lipschitz bound L <= 1 makes the field
+    /// continuous and a distance bound (rule U0's hypothesis); precision 1 on a side makes
+    /// it exact there.
+    pub fn exactness(&self) -> Exactness {
+        let bound = self.lipschitz.is_some_and(|l| l <= ONE);
+        if !bound {
+            return Exactness::NotABound;
+        }
+        let exact = |q: Option<(f64, &str)>| q.is_some_and(|(q, _)| q >= 1.0 / ONE);
+        match (exact(self.q_out), exact(self.q_in)) {
+            (true, true) => Exactness::Exact,
+            (true, false) => Exactness::ExactOutside,
+            (false, true) => Exactness::ExactInside,
+            (false, false) => Exactness::Bound,
+        }
+    }
+
+    /// The best precision known: global when both sides are known, else the regional
+    /// (Theorem 1) bound, else one side.
+    pub fn precision(&self) -> Option<Precision> {
+        let proven = |value: f64, region, rule| Precision {
+            value,
+            region,
+            rule,
+            status: Status::Proven,
+        };
+        match (self.q_out, self.q_in) {
+            (Some((qo, ro)), Some((qi, ri))) => {
+                let (q, rule) = if qo <= qi { (qo, ro) } else { (qi, ri) };
+                Some(proven(q, Region::Everywhere, rule))
+            }
+            _ if self.regional.is_some() => self.regional,
+            (Some((q, r)), None) => Some(proven(q, Region::Outside, r)),
+            (None, Some((q, r))) => Some(proven(q, Region::Inside, r)),
+            (None, None) => None,
+        }
+    }
+
+    /// The global precision (both sides), if proven.
+    pub fn global_precision(&self) -> Option<f64> {
+        match (self.q_out, self.q_in) {
+            (Some((a, _)), Some((b, _))) => Some(a.min(b)),
+            _ => None,
+        }
+    }
+
+    /// Lane 0's range (the value of a scalar).
+    pub fn scalar_range(&self) -> Interval {
+        self.range[0]
+    }
+
+    /// Whether the node is constant in the scene point.
+    pub fn is_constant(&self) -> bool {
+        self.deps[..self.ty.width()].iter().all(|&d| d == 0)
+    }
+}

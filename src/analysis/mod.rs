@@ -1,0 +1,209 @@
+//! The analysis: facts of the precision calculus for every node of the scene's field.
+//!
+//! It reads the scene IR and nothing else, and writes a side table indexed by
+//! [`NodeId`]: one [`Facts`] per node of `scene.field` (Lipschitz bound, precision with its
+//! region, exactness class, `inside` / `outside` / `surface` boxes, value ranges, stretch
+//! facts of point-valued nodes), each with the rule that produced it and whether it is
+//! proven or estimated by sampling. The rules are those of
+//! `shared/design/precision-calculus.md`; the code cites them (`// rule T1`).
+//!
+//! The analysis domain is the scene's `bounds` when it has them, else all of space (ranges
+//! are then mostly unbounded, and rules that need a sup, L5 and L6, answer unknown). Library
+//! calls are analysed through their bodies with the caller's argument facts, refined by what
+//! their [`crate::stdlib::Entry`] declares ([`crate::stdlib::EntryFacts`]).
+//!
+//! The one law: a fact never claims more than is true; unknown is an honest answer.
+
+mod boxes;
+mod csg;
+pub mod eval;
+mod facts;
+pub mod interval;
+mod prims;
+pub mod reference;
+mod rules;
+mod t1;
+
+use std::cell::OnceCell;
+
+use glam::DVec4;
+
+pub use facts::{Affine, BoxFact, Contact, Facts, Hazard, Precision, Region, Status, Warp};
+pub use interval::Interval;
+
+use crate::ir::{Aabb, NodeId, Scene};
+use eval::NodeEval;
+
+/// How the analysis samples and what it reports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// δ of Theorem 1's region; default 5% of the domain's diagonal.
+    pub delta: Option<f64>,
+    /// Cells per axis of the sampled zero sets (rule S2) in 2D and 3D.
+    pub grid_2d: usize,
+    pub grid_3d: usize,
+    /// Divide a field whose Lipschitz bound exceeds 1 by that bound ([`normalize`]).
+    pub normalize: bool,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            delta: None,
+            grid_2d: 128,
+            grid_3d: 20,
+            normalize: false,
+        }
+    }
+}
+
+/// The facts of one scene.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    /// Facts per node of `scene.field.graph`, indexed by [`NodeId`].
+    pub facts: Vec<Facts>,
+    pub result: NodeId,
+    /// The analysis domain (`None`: all of space).
+    pub domain: Option<Aabb>,
+    /// The normalisation plan, when one was asked for and applies.
+    pub normalize: Option<Normalize>,
+}
+
+impl Analysis {
+    /// The facts of the scene's field.
+    pub fn scene(&self) -> &Facts {
+        &self.facts[self.result.index()]
+    }
+
+    pub fn node(&self, id: NodeId) -> &Facts {
+        &self.facts[id.index()]
+    }
+}
+
+/// Dividing the field by `divisor` (its Lipschitz bound, above 1) makes it a distance
+/// bound; precision divides by the same factor (rule P4 with k = 1 / divisor).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Normalize {
+    pub divisor: f64,
+    pub rule: &'static str,
+}
+
+/// The normalisation plan for facts: `Some` when the Lipschitz bound is known and above 1.
+pub fn normalize(facts: &Facts) -> Option<Normalize> {
+    let l = facts.lipschitz()?;
+    (l > 1.0).then_some(Normalize {
+        divisor: l,
+        rule: "P4",
+    })
+}
+
+/// What the rules share while they walk one scene.
+pub(crate) struct Ctx<'s> {
+    pub scene: &'s Scene,
+    pub dim: usize,
+    pub domain: Option<Aabb>,
+    pub delta: f64,
+    pub opts: &'s Options,
+    pub eval: NodeEval<'s>,
+    witness_values: OnceCell<Vec<Vec<DVec4>>>,
+}
+
+impl Ctx<'_> {
+    /// Node values of the field graph on a grid over the domain (the witness points).
+    fn witness_values(&self) -> &[Vec<DVec4>] {
+        self.witness_values.get_or_init(|| {
+            let Some(d) = self.domain else {
+                return Vec::new();
+            };
+            let n: usize = if self.dim == 2 { 64 } else { 16 };
+            let mut out = Vec::new();
+            let nz = if self.dim == 3 { n } else { 1 };
+            for k in 0..nz {
+                for j in 0..n {
+                    for i in 0..n {
+                        let t = |c: usize, k: usize| {
+                            d.min[k] + (d.max[k] - d.min[k]) * (c as f64 + 0.5) / n as f64
+                        };
+                        let p = [t(i, 0), t(j, 1), if self.dim == 3 { t(k, 2) } else { 0.0 }];
+                        out.push(self.eval.field_nodes(&p[..self.dim]));
+                    }
+                }
+            }
+            out
+        })
+    }
+
+    /// Whether sampled points show `h` (min / max of the two nodes, b negated for a
+    /// difference) both below and above zero by more than rounding could explain.
+    pub(crate) fn witnesses(&self, (a, b, kind): (NodeId, NodeId, t1::Kind)) -> bool {
+        let (mut neg, mut pos) = (false, false);
+        for v in self.witness_values() {
+            let (x, y) = (v[a.index()].x, v[b.index()].x);
+            let h = match kind {
+                t1::Kind::Union => x.min(y),
+                t1::Kind::Intersect => x.max(y),
+                t1::Kind::Subtract => x.max(-y),
+            };
+            let margin = 1e-9 * (1.0 + x.abs() + y.abs());
+            neg |= h < -margin;
+            pos |= h > margin;
+        }
+        neg && pos
+    }
+}
+
+/// Analyses the scene's field.
+pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
+    let domain = scene.bounds.filter(|b| {
+        (0..scene.dim).all(|k| b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] < b.max[k])
+    });
+    let delta = opts.delta.unwrap_or_else(|| {
+        domain
+            .map(|d| 0.05 * boxes::diagonal(&d))
+            .unwrap_or(1e-3)
+    });
+    let cx = Ctx {
+        scene,
+        dim: scene.dim,
+        domain,
+        delta,
+        opts,
+        eval: NodeEval::new(scene),
+        witness_values: OnceCell::new(),
+    };
+    let p = rules::point_facts(scene.dim, domain.as_ref());
+    let mut facts = rules::body_facts(&cx, &scene.field, &[p], true);
+    let result = scene.field.result;
+    let mut plan = None;
+    if opts.normalize {
+        if let Some(f) = facts.get_mut(result.index()) {
+            plan = normalize(f);
+            if let Some(n) = plan {
+                apply_normalize(f, n.divisor);
+            }
+        }
+    }
+    Analysis {
+        facts,
+        result,
+        domain,
+        normalize: plan,
+    }
+}
+
+/// The facts of `f / divisor` (rule P4 with k = 1 / divisor).
+fn apply_normalize(f: &mut Facts, divisor: f64) {
+    let k = 1.0 / divisor;
+    f.lipschitz = f.lipschitz.map(|l| l * k);
+    f.lipschitz_rule = "P4";
+    f.q_out = f.q_out.map(|(q, _)| (q * k, "P4"));
+    f.q_in = f.q_in.map(|(q, _)| (q * k, "P4"));
+    f.regional = f.regional.map(|p| Precision {
+        value: p.value * k,
+        ..p
+    });
+    for r in f.range.iter_mut() {
+        *r = r.mul(Interval::point(k));
+    }
+    f.normalized_by = Some(divisor);
+}

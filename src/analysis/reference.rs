@@ -1,0 +1,260 @@
+//! A brute-force reference distance to a field's zero set, with a known resolution.
+//!
+//! The domain is cut into `n` cells per axis and the field is sampled at the cell corners.
+//! Every cell edge whose ends have opposite signs holds a zero, found by bisection to
+//! [`BISECT_TOL`]. In 2D the crossings of each cell are joined into segments (marching
+//! squares); in 3D the crossings are the reference points. Both are bucketed by cell, and a
+//! query searches rings of cells outward.
+//!
+//! Resolution: every reference point lies in a cell that holds a zero of f, and every zero
+//! of f in a cell with a sign change on an edge is in a cell with reference points, so the
+//! reference distance differs from the true one by at most `h = cell diagonal + tolerance`
+//! ([`ZeroSet::resolution`]), two-sided. Zeros without a sign change across an edge (an
+//! unsigned field, an isolated contact point, a feature smaller than a cell) are invisible:
+//! tests pick resolutions for the features they check.
+
+use crate::ir::Aabb;
+
+/// Bisection stops when the bracket is shorter than this fraction of an edge.
+pub const BISECT_TOL: f64 = 1e-9;
+
+/// Sampled zero set of a field on a grid.
+pub struct ZeroSet {
+    dim: usize,
+    min: [f64; 3],
+    cell: [f64; 3],
+    n: usize,
+    /// Per cell, the reference pieces: segments in 2D, points (a == b) in 3D.
+    buckets: Vec<Vec<([f64; 3], [f64; 3])>>,
+    count: usize,
+    resolution: f64,
+}
+
+impl ZeroSet {
+    /// Samples `f` on `n` cells per axis of `domain` (`dim` = 2 or 3).
+    pub fn sample(f: &dyn Fn(&[f64]) -> f64, domain: &Aabb, dim: usize, n: usize) -> ZeroSet {
+        let n = n.max(1);
+        let mut cell = [0.0; 3];
+        for (k, c) in cell.iter_mut().enumerate().take(dim) {
+            *c = (domain.max[k] - domain.min[k]) / n as f64;
+        }
+        let corner = |idx: [usize; 3]| -> [f64; 3] {
+            let mut p = [0.0; 3];
+            for k in 0..dim {
+                p[k] = domain.min[k] + idx[k] as f64 * cell[k];
+            }
+            p
+        };
+        let m = n + 1;
+        let nz = if dim == 3 { m } else { 1 };
+        let mut vals = vec![0.0; m * m * nz];
+        let vid = |i: usize, j: usize, k: usize| (k * m + j) * m + i;
+        for k in 0..nz {
+            for j in 0..m {
+                for i in 0..m {
+                    vals[vid(i, j, k)] = f(&corner([i, j, k])[..dim]);
+                }
+            }
+        }
+        let cells_z = if dim == 3 { n } else { 1 };
+        let mut buckets = vec![Vec::new(); n * n * cells_z];
+        let mut count = 0;
+        let bisect = |a: [f64; 3], b: [f64; 3], fa: f64| -> [f64; 3] {
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            let at = |t: f64| {
+                let mut p = [0.0; 3];
+                for k in 0..3 {
+                    p[k] = a[k] + (b[k] - a[k]) * t;
+                }
+                p
+            };
+            while hi - lo > BISECT_TOL {
+                let mid = 0.5 * (lo + hi);
+                let fm = f(&at(mid)[..dim]);
+                if (fm < 0.0) == (fa < 0.0) && fm != 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            at(0.5 * (lo + hi))
+        };
+        let crosses = |fa: f64, fb: f64| (fa < 0.0) != (fb < 0.0) || fa == 0.0 || fb == 0.0;
+        for ck in 0..cells_z {
+            for cj in 0..n {
+                for ci in 0..n {
+                    let mut pts = Vec::new();
+                    // The cell's edges, once each for the edges this cell owns (the lower ones
+                    // along each axis) would halve the work; every edge of the cell keeps
+                    // the pieces in the cell, which the bucket search needs.
+                    let corners: Vec<[usize; 3]> = if dim == 2 {
+                        vec![[ci, cj, 0], [ci + 1, cj, 0], [ci + 1, cj + 1, 0], [ci, cj + 1, 0]]
+                    } else {
+                        let mut v = Vec::new();
+                        for dk in 0..2 {
+                            for dj in 0..2 {
+                                for di in 0..2 {
+                                    v.push([ci + di, cj + dj, ck + dk]);
+                                }
+                            }
+                        }
+                        v
+                    };
+                    let edges: Vec<(usize, usize)> = if dim == 2 {
+                        vec![(0, 1), (1, 2), (2, 3), (3, 0)]
+                    } else {
+                        vec![
+                            (0, 1),
+                            (2, 3),
+                            (4, 5),
+                            (6, 7),
+                            (0, 2),
+                            (1, 3),
+                            (4, 6),
+                            (5, 7),
+                            (0, 4),
+                            (1, 5),
+                            (2, 6),
+                            (3, 7),
+                        ]
+                    };
+                    for (a, b) in edges {
+                        let (ia, ib) = (corners[a], corners[b]);
+                        let fa = vals[vid(ia[0], ia[1], ia[2])];
+                        let fb = vals[vid(ib[0], ib[1], ib[2])];
+                        if crosses(fa, fb) {
+                            pts.push(bisect(corner(ia), corner(ib), fa));
+                        }
+                    }
+                    let bucket = &mut buckets[(ck * n + cj) * n + ci];
+                    if dim == 2 && pts.len() >= 2 {
+                        // Join crossings in pairs (either pairing of an ambiguous cell stays
+                        // inside the cell, which is all the resolution needs).
+                        for pair in pts.chunks(2) {
+                            let b = if pair.len() == 2 { pair[1] } else { pair[0] };
+                            bucket.push((pair[0], b));
+                        }
+                    } else {
+                        for p in pts {
+                            bucket.push((p, p));
+                        }
+                    }
+                    count += bucket.len();
+                }
+            }
+        }
+        let diag = cell.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let max_edge = cell.iter().copied().fold(0.0, f64::max);
+        ZeroSet {
+            dim,
+            min: domain.min,
+            cell,
+            n,
+            buckets,
+            count,
+            resolution: diag + BISECT_TOL * max_edge * 2.0,
+        }
+    }
+
+    /// The two-sided error bound h of [`ZeroSet::distance`] against the true distance.
+    pub fn resolution(&self) -> f64 {
+        self.resolution
+    }
+
+    /// Number of reference pieces (segments or points).
+    pub fn len(&self) -> usize {
+        self.count
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.count == 0
+    }
+
+    /// Reference points on the zero set (segment ends in 2D).
+    pub fn points(&self) -> Vec<[f64; 3]> {
+        let mut out = Vec::with_capacity(self.count * 2);
+        for b in &self.buckets {
+            for (a, c) in b {
+                out.push(*a);
+                if a != c {
+                    out.push(*c);
+                }
+            }
+        }
+        out
+    }
+
+    /// Distance from `p` to the reference set (infinite when it is empty).
+    pub fn distance(&self, p: &[f64]) -> f64 {
+        if self.count == 0 {
+            return f64::INFINITY;
+        }
+        let mut q = [0.0; 3];
+        for (k, slot) in q.iter_mut().enumerate().take(self.dim) {
+            *slot = p.get(k).copied().unwrap_or(0.0);
+        }
+        let cells_z = if self.dim == 3 { self.n } else { 1 };
+        let idx = |k: usize| -> i64 {
+            let c = ((q[k] - self.min[k]) / self.cell[k]).floor();
+            c.clamp(0.0, self.n as f64 - 1.0) as i64
+        };
+        let (ci, cj) = (idx(0), idx(1));
+        let ck = if self.dim == 3 { idx(2) } else { 0 };
+        // Distance from q to the domain: a lower bound on every piece's distance.
+        let mut outside = 0.0f64;
+        for k in 0..self.dim {
+            let lo = self.min[k];
+            let hi = self.min[k] + self.cell[k] * self.n as f64;
+            let d = (lo - q[k]).max(q[k] - hi).max(0.0);
+            outside += d * d;
+        }
+        let outside = outside.sqrt();
+        let min_cell = self.cell[..self.dim].iter().copied().fold(f64::INFINITY, f64::min);
+        let mut best = f64::INFINITY;
+        let n = self.n as i64;
+        for r in 0..=n {
+            // Every piece outside ring r - 1 is at least (r - 1) cells away from q's cell.
+            if best <= outside.max((r - 1).max(0) as f64 * min_cell) {
+                break;
+            }
+            let zr = if self.dim == 3 { r } else { 0 };
+            for dk in -zr..=zr {
+                for dj in -r..=r {
+                    for di in -r..=r {
+                        if di.abs() != r && dj.abs() != r && dk.abs() != r {
+                            continue;
+                        }
+                        let (i, j, k) = (ci + di, cj + dj, ck + dk);
+                        if i < 0 || j < 0 || k < 0 || i >= n || j >= n || k >= cells_z as i64 {
+                            continue;
+                        }
+                        let b = &self.buckets[((k as usize * self.n) + j as usize) * self.n + i as usize];
+                        for (a, c) in b {
+                            best = best.min(segment_distance(&q, a, c));
+                        }
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+fn segment_distance(p: &[f64; 3], a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let mut ab = [0.0; 3];
+    let mut ap = [0.0; 3];
+    for k in 0..3 {
+        ab[k] = b[k] - a[k];
+        ap[k] = p[k] - a[k];
+    }
+    let l2: f64 = ab.iter().map(|x| x * x).sum();
+    let t = if l2 > 0.0 {
+        (ap.iter().zip(&ab).map(|(x, y)| x * y).sum::<f64>() / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (0..3)
+        .map(|k| (ap[k] - ab[k] * t).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}

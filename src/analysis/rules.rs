@@ -1,0 +1,1043 @@
+//! The rules of the precision calculus, applied node by node.
+//!
+//! [`body_facts`] walks a body in index order (arguments first), so every node's facts are
+//! built from its arguments' facts. Library calls are analysed through their bodies with the
+//! caller's argument facts, then refined by what their [`crate::stdlib::Entry`] declares.
+//! Every claim cites its rule (`// rule L2`); a node without an applicable rule keeps the
+//! honest answer: unknown, unbounded.
+
+use super::facts::{Affine, BoxFact, Facts, Hazard, Precision, Warp};
+use super::interval::Interval;
+use super::{boxes, t1, Ctx};
+use crate::ir::{Aabb, BinaryOp, Body, MathFn, NodeId, Op, Ty};
+use crate::stdlib::{EntryFacts, OpRule, WarpRule};
+
+/// Relative tolerance for "this matrix is a similarity".
+const SIM_TOL: f64 = 1e-9;
+
+/// Facts for every node of `body`, given its arguments' facts. `top` is true for the
+/// scene's field graph, where sampled rules (T1 witnesses, S2) may evaluate nodes.
+pub(crate) fn body_facts(cx: &Ctx, body: &Body, args: &[Facts], top: bool) -> Vec<Facts> {
+    let g = &body.graph;
+    let mut out: Vec<Facts> = Vec::with_capacity(g.len());
+    for (id, node) in g.nodes() {
+        let mut f = fit(node_facts(cx, &out, id, &node.op, node.ty, args, top), node.ty);
+        finish(cx, &mut f);
+        if !matches!(node.op, Op::Call(..)) {
+            // Facts copied from an argument (an `Arg`, `-a`) must not repeat its findings.
+            f.hazard = hazard(&out, &node.op);
+            f.crosses_cell = None;
+            if !matches!(node.op, Op::Math(..)) {
+                f.t1_unmet = None;
+            }
+        }
+        out.push(f);
+    }
+    out
+}
+
+/// An undefined operation the node may perform, judged from its arguments' ranges.
+fn hazard(fs: &[Facts], op: &Op) -> Option<(Hazard, Option<&'static str>)> {
+    let at = |n: &NodeId| &fs[n.index()];
+    let used = |f: &Facts| f.range[..f.ty.width()].to_vec();
+    let h = match op {
+        Op::Binary(BinaryOp::Div, _, b) if used(at(b)).iter().any(|r| r.contains_zero()) => {
+            Hazard::Division
+        }
+        Op::Math(MathFn::Sqrt, a) if used(at(&a[0])).iter().any(|r| r.lo() < 0.0) => Hazard::Sqrt,
+        Op::Math(MathFn::InverseSqrt, a) if used(at(&a[0])).iter().any(|r| r.lo() <= 0.0) => {
+            Hazard::InverseSqrt
+        }
+        Op::Math(MathFn::Log | MathFn::Log2, a) if used(at(&a[0])).iter().any(|r| r.lo() <= 0.0) => {
+            Hazard::Log
+        }
+        Op::Math(MathFn::Normalize, a) if length_range(at(&a[0])).lo() <= 0.0 => Hazard::Normalize,
+        _ => return None,
+    };
+    Some((h, None))
+}
+
+/// Zeroes unused lanes and splats scalars, as the interpreter does.
+fn fit(mut f: Facts, ty: Ty) -> Facts {
+    f.ty = ty;
+    let w = ty.width();
+    if w == 1 {
+        f.range = [f.range[0]; 4];
+        f.deps = [f.deps[0]; 4];
+        if let Some(a) = &mut f.affine {
+            a.m = [a.m[0]; 4];
+            a.b = [a.b[0]; 4];
+        }
+    } else {
+        for i in w..4 {
+            f.range[i] = Interval::point(0.0);
+            f.deps[i] = 0;
+            if let Some(a) = &mut f.affine {
+                a.m[i] = [0.0; 3];
+                a.b[i] = Interval::point(0.0);
+            }
+        }
+    }
+    f
+}
+
+fn constant(ty: Ty, range: [Interval; 4]) -> Facts {
+    let mut f = Facts::unknown(ty);
+    f.range = range;
+    f.deps = [0; 4];
+    f.lipschitz = Some(0.0); // rule L0
+    f.lipschitz_rule = "L0";
+    f.affine = Some(Affine {
+        m: [[0.0; 3]; 4],
+        b: range,
+    });
+    f
+}
+
+/// The facts of the scene point `p` over `domain`.
+pub(crate) fn point_facts(dim: usize, domain: Option<&Aabb>) -> Facts {
+    let ty = if dim == 2 { Ty::Vec2 } else { Ty::Vec3 };
+    let mut f = Facts::unknown(ty);
+    let mut m = [[0.0; 3]; 4];
+    for (k, row) in m.iter_mut().enumerate().take(dim) {
+        row[k] = 1.0;
+        f.deps[k] = 1 << k;
+        f.range[k] = match domain {
+            Some(d) => Interval::new(d.min[k], d.max[k]).unwrap_or(Interval::ENTIRE),
+            None => Interval::ENTIRE,
+        };
+    }
+    f.affine = Some(Affine {
+        m,
+        b: [Interval::point(0.0); 4],
+    });
+    f.lipschitz = Some(1.0); // rule L1
+    f.lipschitz_rule = "L1";
+    f.warp = Some(Warp {
+        lower: 1.0,
+        bijective: true,
+        projection: false,
+        rule: "P1",
+    });
+    f
+}
+
+fn lanes(ty: Ty) -> usize {
+    ty.width()
+}
+
+/// Sup of the Euclidean norm of a value from its lane ranges.
+fn norm_sup(f: &Facts) -> f64 {
+    let w = lanes(f.ty);
+    if w == 1 {
+        return f.range[0].mag();
+    }
+    f.range[..w].iter().map(|r| r.mag().powi(2)).sum::<f64>().sqrt()
+}
+
+fn zero_if_nan(x: f64) -> f64 {
+    if x.is_nan() {
+        f64::INFINITY
+    } else {
+        x
+    }
+}
+
+/// `a * b` with 0 * inf = 0 (a Lipschitz bound of 0 times an infinite sup is 0).
+fn mul0(a: f64, b: f64) -> f64 {
+    if a == 0.0 || b == 0.0 {
+        0.0
+    } else {
+        a * b
+    }
+}
+
+fn finite(l: f64) -> Option<f64> {
+    (l.is_finite() && l >= 0.0).then_some(l)
+}
+
+fn lip(f: &Facts) -> Option<f64> {
+    if f.is_constant() {
+        Some(0.0)
+    } else {
+        f.lipschitz
+    }
+}
+
+fn union_deps(a: &[u8; 4], b: &[u8; 4]) -> [u8; 4] {
+    [a[0] | b[0], a[1] | b[1], a[2] | b[2], a[3] | b[3]]
+}
+
+fn all_deps(f: &Facts) -> u8 {
+    f.deps[..lanes(f.ty)].iter().fold(0, |a, b| a | b)
+}
+
+fn map_range(f: &Facts, op: impl Fn(Interval) -> Interval) -> [Interval; 4] {
+    [op(f.range[0]), op(f.range[1]), op(f.range[2]), op(f.range[3])]
+}
+
+fn map_range2(a: &Facts, b: &Facts, op: impl Fn(Interval, Interval) -> Interval) -> [Interval; 4] {
+    [
+        op(a.range[0], b.range[0]),
+        op(a.range[1], b.range[1]),
+        op(a.range[2], b.range[2]),
+        op(a.range[3], b.range[3]),
+    ]
+}
+
+/// A scalar node's exact constant value, when it has one.
+fn point_value(f: &Facts) -> Option<f64> {
+    (f.is_constant() && f.range[0].is_point() && lanes(f.ty) == 1).then(|| f.range[0].lo())
+}
+
+/// Lipschitz of a lane-wise combination of two operands whose per-lane differences are
+/// each bounded by max(|Δa_i|, |Δb_i|) (min, max): scalars and constants give max(La, Lb);
+/// two varying vectors give sqrt(La² + Lb²).
+fn lanewise_max_lip(a: &Facts, b: &Facts) -> Option<f64> {
+    let (la, lb) = (lip(a)?, lip(b)?);
+    if lanes(a.ty) == 1 && lanes(b.ty) == 1 || la == 0.0 || lb == 0.0 {
+        Some(la.max(lb))
+    } else {
+        Some((la * la + lb * lb).sqrt())
+    }
+}
+
+fn set_lip(f: &mut Facts, l: Option<f64>, rule: &'static str) {
+    f.lipschitz = l.and_then(finite);
+    f.lipschitz_rule = if f.lipschitz.is_some() { rule } else { "-" };
+}
+
+/// Keeps the smaller of two sound Lipschitz bounds.
+fn refine_lip(f: &mut Facts, l: Option<f64>, rule: &'static str) {
+    if let Some(l) = l.and_then(finite) {
+        if f.lipschitz.is_none_or(|old| l < old) {
+            f.lipschitz = Some(l);
+            f.lipschitz_rule = rule;
+        }
+    }
+}
+
+fn affine_lip(a: &Affine, w: usize) -> f64 {
+    // The Frobenius norm bounds the spectral norm.
+    a.m[..w]
+        .iter()
+        .flat_map(|r| r.iter())
+        .map(|x| x * x)
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The scale s when the first `rows` lanes are `s R p + b` with R's rows orthonormal in
+/// the `dim` coordinates of the point.
+fn similarity(a: &Affine, rows: usize, dim: usize) -> Option<f64> {
+    let mut s2 = None;
+    for i in 0..rows {
+        for j in 0..rows {
+            let dotp: f64 = (0..dim).map(|k| a.m[i][k] * a.m[j][k]).sum();
+            if i == j {
+                match s2 {
+                    None => s2 = Some(dotp),
+                    Some(s) => {
+                        if (dotp - s).abs() > SIM_TOL * s.max(1e-300) {
+                            return None;
+                        }
+                    }
+                }
+            } else if dotp.abs() > SIM_TOL * s2.unwrap_or(1.0).max(1e-300) {
+                return None;
+            }
+        }
+    }
+    let s = s2?.sqrt();
+    (s > 0.0 && s.is_finite()).then_some(s)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn node_facts(
+    cx: &Ctx,
+    fs: &[Facts],
+    id: NodeId,
+    op: &Op,
+    ty: Ty,
+    args: &[Facts],
+    top: bool,
+) -> Facts {
+    let at = |n: &NodeId| &fs[n.index()];
+    if let Some(f) = fold_constant(cx, fs, op, ty) {
+        return f;
+    }
+    match op {
+        Op::Const(x) => constant(ty, [Interval::point(x.0); 4]),
+        Op::Bool(b) => constant(ty, [Interval::point(if *b { 1.0 } else { 0.0 }); 4]),
+        Op::Param(i) => {
+            let p = cx.scene.params.get(*i as usize);
+            let mut r = [Interval::point(0.0); 4];
+            if let Some(p) = p {
+                for (k, slot) in r.iter_mut().enumerate().take(p.ty.width()) {
+                    *slot = match p.range {
+                        Some((lo, hi)) => Interval::new(lo, hi).unwrap_or(Interval::ENTIRE),
+                        None => Interval::point(p.default[k]),
+                    };
+                }
+            }
+            let mut f = constant(ty, r);
+            // A param is constant in the point, but its value is only known up to its range.
+            f.affine = Some(Affine {
+                m: [[0.0; 3]; 4],
+                b: r,
+            });
+            f
+        }
+        Op::Arg(i) => args
+            .get(*i as usize)
+            .cloned()
+            .unwrap_or_else(|| Facts::unknown(ty)),
+        Op::Neg(a) => neg(at(a)),
+        Op::Not(a) => {
+            let mut f = Facts::unknown(ty);
+            f.range = [Interval::new(0.0, 1.0).unwrap_or(Interval::ENTIRE); 4];
+            f.deps = at(a).deps;
+            f
+        }
+        Op::Binary(bop, a, b) => {
+            let mut f = binary(*bop, at(a), at(b), ty);
+            if *bop == BinaryOp::Mul && a == b {
+                f.range = map_range(at(a), Interval::sqr);
+            }
+            f
+        }
+        Op::Math(m, a) => {
+            let ops: Vec<&Facts> = a.iter().map(at).collect();
+            let same = a.len() == 2 && a[0] == a[1];
+            let mut f = math(*m, &ops, ty, same);
+            if top && matches!(m, MathFn::Min | MathFn::Max) && ty == Ty::F32 && a.len() == 2 {
+                let kind = if *m == MathFn::Min {
+                    t1::Kind::Union
+                } else {
+                    t1::Kind::Intersect
+                };
+                t1::apply(cx, &mut f, kind, (a[0], ops[0]), (a[1], ops[1]));
+            }
+            f
+        }
+        Op::Compose(parts) => compose(parts.iter().map(at).collect(), ty),
+        Op::Swizzle(a, s) => {
+            let a = at(a);
+            let mut f = Facts::unknown(ty);
+            for (k, &l) in s.lanes().iter().enumerate() {
+                let l = (l & 3) as usize;
+                f.range[k] = a.range[l];
+                f.deps[k] = a.deps[l];
+            }
+            if let Some(aa) = &a.affine {
+                let mut m = [[0.0; 3]; 4];
+                let mut bb = [Interval::point(0.0); 4];
+                for (k, &l) in s.lanes().iter().enumerate() {
+                    m[k] = aa.m[(l & 3) as usize];
+                    bb[k] = aa.b[(l & 3) as usize];
+                }
+                f.affine = Some(Affine { m, b: bb });
+            }
+            set_lip(&mut f, lip(a), "L8"); // rule L8: a component or sub-vector
+            f
+        }
+        Op::Select(c, a, b) => {
+            let (c, a, b) = (at(c), at(a), at(b));
+            let mut f = Facts::unknown(ty);
+            f.range = map_range2(a, b, Interval::hull);
+            f.deps = union_deps(&union_deps(&a.deps, &b.deps), &[all_deps(c); 4]);
+            // A choice constant in the point picks one branch everywhere: the larger bound
+            // holds (rule L4). A choice that depends on the point may jump: unknown.
+            if all_deps(c) == 0 {
+                if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
+                    set_lip(&mut f, Some(la.max(lb)), "L4");
+                }
+            }
+            f
+        }
+        Op::Call(func, a) => {
+            let ops: Vec<Facts> = a.iter().map(|n| at(n).clone()).collect();
+            let function = cx.scene.function(*func);
+            let inner = body_facts(cx, &function.body, &ops, false);
+            let mut f = inner
+                .get(function.body.result.index())
+                .cloned()
+                .unwrap_or_else(|| Facts::unknown(ty));
+            f.hazard = inner
+                .iter()
+                .find_map(|x| x.hazard)
+                .map(|(h, inside)| (h, inside.or(Some(function.name))));
+            f.t1_unmet = None;
+            f.crosses_cell = inner.iter().find_map(|x| x.crosses_cell);
+            // The inner facts' boxes and precision came from inner rules; keep them.
+            let entry = crate::stdlib::entries().nth(function.entry);
+            if let Some(entry) = entry {
+                call_rules(cx, &mut f, entry.facts, &ops, a, top, id);
+            }
+            f
+        }
+    }
+}
+
+/// An operation on exactly known constants: its value in the interpreter's f64 semantics,
+/// so that affine coefficients (`cos(a)` of a constant angle) stay exact.
+fn fold_constant(_cx: &Ctx, fs: &[Facts], op: &Op, ty: Ty) -> Option<Facts> {
+    use crate::interp::value::lanes64;
+    use glam::DVec4;
+    let args = match op {
+        Op::Neg(_) | Op::Binary(..) | Op::Math(..) | Op::Compose(_) | Op::Swizzle(..) => op.args(),
+        _ => return None,
+    };
+    let mut vals = Vec::with_capacity(args.len());
+    for a in &args {
+        let f = &fs[a.index()];
+        if !f.is_constant() || !f.range[..f.ty.width()].iter().all(|r| r.is_point()) {
+            return None;
+        }
+        let r = f.range;
+        vals.push((DVec4::new(r[0].lo(), r[1].lo(), r[2].lo(), r[3].lo()), f.ty));
+    }
+    let v = match op {
+        Op::Neg(_) => -vals[0].0,
+        Op::Binary(b, _, _) => lanes64::binary(*b, vals[0].0, vals[1].0, ty),
+        Op::Math(m, _) => lanes64::math(*m, &vals, ty),
+        Op::Compose(_) => lanes64::compose(&vals, ty),
+        Op::Swizzle(_, s) => lanes64::swizzle(vals[0].0, *s, ty),
+        _ => return None,
+    };
+    let lanes = v.to_array();
+    if lanes.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    Some(constant(ty, lanes.map(Interval::point)))
+}
+
+fn neg(a: &Facts) -> Facts {
+    let mut f = a.clone();
+    f.range = map_range(a, Interval::neg);
+    if let Some(aa) = &mut f.affine {
+        for k in 0..4 {
+            for x in aa.m[k].iter_mut() {
+                *x = -*x;
+            }
+            aa.b[k] = aa.b[k].neg();
+        }
+    }
+    f.lipschitz_rule = if f.lipschitz.is_some() { "L4" } else { "-" };
+    f.warp = a.warp; // -p is an isometry composed with a
+    // rule P5: the complement swaps the sides and the boxes.
+    f.q_out = a.q_in.map(|(q, _)| (q, "P5"));
+    f.q_in = a.q_out.map(|(q, _)| (q, "P5"));
+    f.inside = a.outside;
+    f.outside = a.inside;
+    f.regional = a.regional;
+    f.normalized_by = None;
+    f
+}
+
+fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
+    let mut f = Facts::unknown(ty);
+    f.deps = union_deps(&a.deps, &b.deps);
+    match op {
+        BinaryOp::Add | BinaryOp::Sub => {
+            let sub = op == BinaryOp::Sub;
+            f.range = map_range2(a, b, |x, y| if sub { x.sub(y) } else { x.add(y) });
+            if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
+                set_lip(&mut f, Some(la + lb), "L2"); // rule L2
+            }
+            if let (Some(aa), Some(bb)) = (&a.affine, &b.affine) {
+                let mut m = [[0.0; 3]; 4];
+                let mut c = [Interval::point(0.0); 4];
+                for k in 0..4 {
+                    for j in 0..3 {
+                        m[k][j] = if sub {
+                            aa.m[k][j] - bb.m[k][j]
+                        } else {
+                            aa.m[k][j] + bb.m[k][j]
+                        };
+                    }
+                    c[k] = if sub { aa.b[k].sub(bb.b[k]) } else { aa.b[k].add(bb.b[k]) };
+                }
+                f.affine = Some(Affine { m, b: c });
+            }
+            if ty == Ty::F32 {
+                offset_rules(&mut f, a, b, sub);
+            }
+        }
+        BinaryOp::Mul => {
+            f.range = map_range2(a, b, Interval::mul);
+            if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
+                // rule L5 (L3 when one factor is constant in the point).
+                let l = mul0(norm_sup(a), lb) + mul0(norm_sup(b), la);
+                let rule = if la == 0.0 || lb == 0.0 { "L3" } else { "L5" };
+                set_lip(&mut f, Some(zero_if_nan(l)), rule);
+            }
+            f.affine = scale_affine(a, b).or_else(|| scale_affine(b, a));
+            if ty == Ty::F32 {
+                scale_rules(&mut f, a, b).or_else(|| scale_rules(&mut f, b, a));
+            }
+        }
+        BinaryOp::Div => {
+            f.range = map_range2(a, b, Interval::div);
+            let inf_b = if lanes(b.ty) == 1 {
+                b.range[0].mig()
+            } else {
+                b.range[..lanes(b.ty)].iter().map(|r| r.mig()).fold(f64::INFINITY, f64::min)
+            };
+            if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
+                if inf_b > 0.0 {
+                    // The quotient rule over a convex domain: |d(a/b)| <= (La sup|b| +
+                    // Lb sup|a|) / inf|b|², which is La / inf|b| for constant b (rule L3/L6).
+                    let l = if lb == 0.0 {
+                        la / inf_b
+                    } else {
+                        (mul0(la, norm_sup(b)) + mul0(lb, norm_sup(a))) / (inf_b * inf_b)
+                    };
+                    set_lip(&mut f, Some(zero_if_nan(l)), if lb == 0.0 { "L3" } else { "L6" });
+                }
+            }
+            if let Some(c) = point_value(b).filter(|c| *c != 0.0) {
+                if let Some(aa) = &a.affine {
+                    let mut m = aa.m;
+                    let mut bb = aa.b;
+                    for k in 0..4 {
+                        for x in m[k].iter_mut() {
+                            *x /= c;
+                        }
+                        bb[k] = bb[k].div(Interval::point(c));
+                    }
+                    f.affine = Some(Affine { m, b: bb });
+                }
+            }
+            if ty == Ty::F32 && b.is_constant() && b.range[0].lo() > 0.0 {
+                // rule P4 with k = 1/b: precision scales by 1/sup b, boxes and signs stay.
+                let k = 1.0 / b.range[0].hi();
+                scale_field(&mut f, a, k);
+            }
+        }
+        _ => {
+            // Comparisons and logic give booleans: no metric facts.
+            f.range = [Interval::new(0.0, 1.0).unwrap_or(Interval::ENTIRE); 4];
+            f.deps = [all_deps(a) | all_deps(b); 4];
+        }
+    }
+    f
+}
+
+/// `a * b` stays affine when `b` is an exactly known scalar constant.
+fn scale_affine(a: &Facts, b: &Facts) -> Option<Affine> {
+    let c = point_value(b)?;
+    let aa = a.affine?;
+    let mut m = aa.m;
+    let mut bb = aa.b;
+    for k in 0..4 {
+        for x in m[k].iter_mut() {
+            *x *= c;
+        }
+        bb[k] = bb[k].mul(Interval::point(c));
+    }
+    Some(Affine { m, b: bb })
+}
+
+/// rule P4: `k f` with k > 0 constant in the point keeps the zero set and the sides, and
+/// scales the precision by k (by its infimum when k is only known in a range).
+fn scale_rules(f: &mut Facts, a: &Facts, k: &Facts) -> Option<()> {
+    if !k.is_constant() || lanes(k.ty) != 1 || k.range[0].lo() <= 0.0 {
+        return None;
+    }
+    scale_field(f, a, k.range[0].lo());
+    Some(())
+}
+
+fn scale_field(f: &mut Facts, a: &Facts, k: f64) {
+    f.q_out = a.q_out.map(|(q, _)| (q * k, "P4"));
+    f.q_in = a.q_in.map(|(q, _)| (q * k, "P4"));
+    f.regional = a.regional.map(|p| Precision {
+        value: p.value * k,
+        ..p
+    });
+    f.inside = a.inside;
+    f.outside = a.outside;
+    f.surface = a.surface;
+    f.diam_lo = a.diam_lo;
+}
+
+/// rule B2: `f - r` (or `f + c`) with r constant in the point.
+fn offset_rules(f: &mut Facts, a: &Facts, b: &Facts, sub: bool) {
+    let (fld, r) = if b.is_constant() {
+        (a, if sub { b.range[0] } else { b.range[0].neg() })
+    } else if a.is_constant() && !sub {
+        (b, a.range[0].neg())
+    } else {
+        return;
+    };
+    let bound = fld.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9);
+    let exact = |q: Option<(f64, &str)>| q.is_some_and(|(q, _)| q >= 1.0 - 1e-9);
+    if r.lo() >= 0.0 {
+        // Growing: {f - r >= 0} lies in {f >= 0}; the inside grows by r / q_out.
+        f.outside = fld.outside;
+        if let (Some(bx), Some((q, _))) = (fld.inside.aabb, fld.q_out) {
+            f.inside = BoxFact {
+                aabb: Some(boxes::inflate(&bx, r.hi() / q)),
+                rule: "B2",
+            };
+        }
+        // An exact-outside field offset outward is the exact distance to the offset set.
+        if bound && exact(fld.q_out) {
+            f.q_out = Some((1.0, "B2"));
+        }
+    } else if r.hi() <= 0.0 {
+        f.inside = fld.inside;
+        if let (Some(bx), Some((q, _))) = (fld.outside.aabb, fld.q_in) {
+            f.outside = BoxFact {
+                aabb: Some(boxes::inflate(&bx, r.mag() / q)),
+                rule: "B2",
+            };
+        }
+        if bound && exact(fld.q_in) {
+            f.q_in = Some((1.0, "B2"));
+        }
+    }
+    f.surface = boxes::surface_from(f.inside, f.outside, BoxFact::UNBOUNDED);
+}
+
+fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
+    let mut f = Facts::unknown(ty);
+    let a = ops[0];
+    let deps = ops
+        .iter()
+        .fold([0u8; 4], |acc, o| union_deps(&acc, &o.deps));
+    f.deps = deps;
+    let la = lip(a);
+    let all_const = ops.iter().all(|o| o.is_constant());
+    use MathFn::*;
+    match m {
+        Abs => {
+            f.range = map_range(a, Interval::abs);
+            set_lip(&mut f, la, "L4");
+            if ty == Ty::F32 {
+                // |f| has the zero set of f and |f| = |f|: its precision is f's global
+                // precision; its solid is the zero set (rule B2's first step).
+                if let Some(q) = a.global_precision() {
+                    f.q_out = Some((q, "B2"));
+                    f.q_in = Some((1.0, "B2"));
+                }
+                f.inside = a.surface;
+                f.surface = a.surface;
+            }
+        }
+        Min | Max => {
+            let b = ops[1];
+            f.range = map_range2(a, b, if m == Min { Interval::min } else { Interval::max });
+            set_lip(&mut f, lanewise_max_lip(a, b), "L4");
+            if ty == Ty::F32 {
+                super::csg::min_max(&mut f, a, b, m == Min);
+            }
+        }
+        Clamp => {
+            let (lo, hi) = (ops[1], ops[2]);
+            f.range = [0, 1, 2, 3].map(|k| a.range[k].clamp(lo.range[k], hi.range[k]));
+            if lo.is_constant() && hi.is_constant() {
+                set_lip(&mut f, la, "L4");
+            } else if let (Some(x), Some(y), Some(z)) = (la, lip(lo), lip(hi)) {
+                set_lip(&mut f, Some((x * x + y * y + z * z).sqrt()), "L4");
+            }
+        }
+        Length => {
+            f.range = [length_range(a); 4];
+            f.deps = [all_deps(a); 4];
+            set_lip(&mut f, la, "L8");
+        }
+        Distance => {
+            let b = ops[1];
+            let d = binary(BinaryOp::Sub, a, b, a.ty);
+            f.range = [length_range(&d); 4];
+            f.deps = [all_deps(&d); 4];
+            set_lip(&mut f, lip(&d), "L8");
+        }
+        Dot => {
+            let b = ops[1];
+            let w = lanes(a.ty);
+            let mut r = Interval::point(0.0);
+            for k in 0..w {
+                // dot(v, v) is a sum of squares.
+                r = r.add(if same { a.range[k].sqr() } else { a.range[k].mul(b.range[k]) });
+            }
+            f.range = [r; 4];
+            f.deps = [all_deps(a) | all_deps(b); 4];
+            if let (Some(x), Some(y)) = (la, lip(b)) {
+                // rule L5 for the inner product (L8 when one side is constant).
+                let l = mul0(norm_sup(a), y) + mul0(norm_sup(b), x);
+                set_lip(&mut f, Some(zero_if_nan(l)), if x == 0.0 || y == 0.0 { "L8" } else { "L5" });
+            }
+            for (v, c) in [(a, b), (b, a)] {
+                if let (Some(va), true) = (&v.affine, c.is_constant() && c.range[..w].iter().all(|r| r.is_point())) {
+                    let mut row = [0.0; 3];
+                    let mut off = Interval::point(0.0);
+                    for k in 0..w {
+                        let ck = c.range[k].lo();
+                        for j in 0..3 {
+                            row[j] += va.m[k][j] * ck;
+                        }
+                        off = off.add(va.b[k].mul(Interval::point(ck)));
+                    }
+                    f.affine = Some(Affine {
+                        m: [row; 4],
+                        b: [off; 4],
+                    });
+                    break;
+                }
+            }
+        }
+        Sqrt => {
+            f.range = map_range(a, Interval::sqrt);
+            let lo = lane_min(a);
+            if la == Some(0.0) {
+                set_lip(&mut f, Some(0.0), "L0");
+            } else if lo > 0.0 {
+                set_lip(&mut f, la.map(|l| l / (2.0 * lo.sqrt())), "L6"); // rule L6
+            }
+        }
+        InverseSqrt => {
+            f.range = map_range(a, |x| Interval::point(1.0).div(x.sqrt()));
+            let lo = lane_min(a);
+            if la == Some(0.0) {
+                set_lip(&mut f, Some(0.0), "L0");
+            } else if lo > 0.0 {
+                set_lip(&mut f, la.map(|l| l / (2.0 * lo.powf(1.5))), "L6");
+            }
+        }
+        Exp => {
+            f.range = map_range(a, Interval::exp);
+            let hi = a.range[..lanes(a.ty)].iter().map(|r| r.hi()).fold(f64::NEG_INFINITY, f64::max);
+            set_lip(&mut f, la.map(|l| mul0(l, hi.exp())), "L6");
+        }
+        Log => {
+            f.range = map_range(a, Interval::ln);
+            let lo = lane_min(a);
+            if la == Some(0.0) {
+                set_lip(&mut f, Some(0.0), "L0");
+            } else if lo > 0.0 {
+                set_lip(&mut f, la.map(|l| l / lo), "L6");
+            }
+        }
+        Sin | Cos => {
+            f.range = map_range(a, if m == Sin { Interval::sin } else { Interval::cos });
+            set_lip(&mut f, la, "L6"); // |sin'| <= 1
+        }
+        Atan => {
+            f.range = [Interval::new(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2).unwrap_or(Interval::ENTIRE); 4];
+            set_lip(&mut f, la, "L6");
+        }
+        Radians | Degrees => {
+            let k = if m == Radians {
+                std::f64::consts::PI / 180.0
+            } else {
+                180.0 / std::f64::consts::PI
+            };
+            f.range = map_range(a, |x| x.mul(Interval::point(k)));
+            set_lip(&mut f, la.map(|l| l * k * (1.0 + 1e-12)), "L3");
+            if let Some(aa) = &a.affine {
+                let mut m2 = aa.m;
+                let mut b2 = aa.b;
+                for kk in 0..4 {
+                    for x in m2[kk].iter_mut() {
+                        *x *= k;
+                    }
+                    b2[kk] = b2[kk].mul(Interval::point(k));
+                }
+                f.affine = Some(Affine { m: m2, b: b2 });
+            }
+        }
+        Floor | Ceil => {
+            f.range = map_range(a, if m == Floor { Interval::floor } else { Interval::ceil });
+        }
+        Sign | Step => {
+            f.range = [Interval::new(-1.0, 1.0).unwrap_or(Interval::ENTIRE); 4];
+        }
+        Mix => {
+            let (b, t) = (ops[1], ops[2]);
+            let one = Interval::point(1.0);
+            f.range = [0, 1, 2, 3].map(|k| {
+                a.range[k]
+                    .mul(one.sub(t.range[k]))
+                    .add(b.range[k].mul(t.range[k]))
+            });
+            if t.is_constant() {
+                if let (Some(x), Some(y)) = (la, lip(b)) {
+                    let tm = t.range[..lanes(t.ty)].iter().map(|r| r.mag()).fold(0.0, f64::max);
+                    let om = t.range[..lanes(t.ty)].iter().map(|r| one.sub(*r).mag()).fold(0.0, f64::max);
+                    set_lip(&mut f, Some(mul0(om, x) + mul0(tm, y)), "L3");
+                }
+            }
+        }
+        _ => {}
+    }
+    if all_const {
+        f.lipschitz = Some(0.0);
+        f.lipschitz_rule = "L0";
+    }
+    f
+}
+
+fn lane_min(a: &Facts) -> f64 {
+    a.range[..lanes(a.ty)]
+        .iter()
+        .map(|r| r.lo())
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn length_range(a: &Facts) -> Interval {
+    let w = lanes(a.ty);
+    if w == 1 {
+        return a.range[0].abs();
+    }
+    let mut s = Interval::point(0.0);
+    for r in &a.range[..w] {
+        s = s.add(r.sqr());
+    }
+    s.sqrt()
+}
+
+fn compose(parts: Vec<&Facts>, ty: Ty) -> Facts {
+    let mut f = Facts::unknown(ty);
+    if let [one] = parts.as_slice() {
+        if lanes(one.ty) == 1 {
+            let mut g = (*one).clone();
+            g.ty = ty;
+            g.q_out = None;
+            g.q_in = None;
+            g.regional = None;
+            g.inside = BoxFact::UNBOUNDED;
+            g.outside = BoxFact::UNBOUNDED;
+            g.surface = BoxFact::UNBOUNDED;
+            g.warp = None;
+            if lanes(ty) > 1 {
+                // A splat repeats one scalar: its stretch is sqrt(width) times the scalar's.
+                g.lipschitz = one.lipschitz.map(|l| l * (lanes(ty) as f64).sqrt());
+            }
+            return g;
+        }
+    }
+    let mut k = 0;
+    let mut m = [[0.0; 3]; 4];
+    let mut b = [Interval::point(0.0); 4];
+    let mut affine = true;
+    for p in &parts {
+        for l in 0..lanes(p.ty) {
+            if k < 4 {
+                f.range[k] = p.range[l];
+                f.deps[k] = p.deps[l];
+                match &p.affine {
+                    Some(a) => {
+                        m[k] = a.m[l];
+                        b[k] = a.b[l];
+                    }
+                    None => affine = false,
+                }
+            }
+            k += 1;
+        }
+    }
+    if affine {
+        f.affine = Some(Affine { m, b });
+    }
+    // rule M4: sqrt of the sum of squares, or the max when the parts depend on disjoint
+    // coordinates of the point.
+    let ls: Option<Vec<f64>> = parts.iter().map(|p| lip(p)).collect();
+    if let Some(ls) = ls {
+        let masks: Vec<u8> = parts.iter().map(|p| all_deps(p)).collect();
+        let mut disjoint = true;
+        for i in 0..masks.len() {
+            for j in i + 1..masks.len() {
+                if masks[i] & masks[j] != 0 {
+                    disjoint = false;
+                }
+            }
+        }
+        let l = if disjoint {
+            ls.iter().copied().fold(0.0, f64::max)
+        } else {
+            ls.iter().map(|x| x * x).sum::<f64>().sqrt()
+        };
+        set_lip(&mut f, Some(l), "M4");
+    }
+    f
+}
+
+/// What a library entry declares, applied to a call whose generic facts are in `f`.
+fn call_rules(
+    cx: &Ctx,
+    f: &mut Facts,
+    decl: EntryFacts,
+    ops: &[Facts],
+    ids: &[NodeId],
+    top: bool,
+    _id: NodeId,
+) {
+    match decl {
+        EntryFacts::Generic => {}
+        EntryFacts::Primitive(shape) => super::prims::apply(cx, f, shape, ops),
+        EntryFacts::Operator(rule) => operator(cx, f, rule, ops, ids, top),
+        EntryFacts::Transform(rule) => transform(f, rule, ops),
+    }
+}
+
+/// Also gives warps to non-call nodes: called once per node by [`finish`].
+pub(crate) fn finish(cx: &Ctx, f: &mut Facts) {
+    if let Some(a) = f.affine {
+        let w = f.ty.width();
+        let sim = if f.ty.is_vector() && w <= cx.dim {
+            similarity(&a, w, cx.dim)
+        } else {
+            None
+        };
+        let l = sim.unwrap_or_else(|| affine_lip(&a, w));
+        refine_lip(f, Some(l * (1.0 + 1e-12)), "L3");
+        if f.warp.is_none() {
+            if let Some(s) = sim {
+                f.warp = Some(Warp {
+                    lower: s * (1.0 - 1e-12),
+                    bijective: w == cx.dim,
+                    projection: w < cx.dim,
+                    rule: if (s - 1.0).abs() < SIM_TOL { "P1" } else { "M3" },
+                });
+            }
+        }
+    }
+}
+
+fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId], top: bool) {
+    match rule {
+        OpRule::Union | OpRule::Intersect | OpRule::Subtract => {
+            // The body (min / max / max with -b) already carries U1, U2, M1, M2. Theorem 1
+            // needs sampling of the operands, which only the scene's own graph allows.
+            if top && ops.len() == 2 {
+                let kind = match rule {
+                    OpRule::Union => t1::Kind::Union,
+                    OpRule::Intersect => t1::Kind::Intersect,
+                    _ => t1::Kind::Subtract,
+                };
+                let b = if rule == OpRule::Subtract {
+                    neg(&ops[1])
+                } else {
+                    ops[1].clone()
+                };
+                t1::apply(cx, f, kind, (ids[0], &ops[0]), (ids[1], &b));
+            }
+        }
+        OpRule::SmoothUnion | OpRule::SmoothIntersect | OpRule::SmoothSubtract => {
+            let (a, b, k) = (&ops[0], &ops[1], &ops[2]);
+            if k.is_constant() && k.range[0].lo() >= 0.0 {
+                // rule L9: the partials in a and b are >= 0 and sum to 1 (k = 0 is min/max).
+                if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
+                    f.lipschitz = Some(la.max(lb));
+                    f.lipschitz_rule = "L9";
+                }
+                // rule B1: precision unknown statically.
+                f.q_out = None;
+                f.q_in = None;
+                f.regional = None;
+                let r = k.range[0].hi() * 0.25;
+                let b = if rule == OpRule::SmoothSubtract { neg(b) } else { b.clone() };
+                let inflate = |x: &Facts, q: Option<(f64, &str)>, bx: BoxFact| -> Option<Aabb> {
+                    let _ = x;
+                    Some(boxes::inflate(&bx.aabb?, r / q?.0))
+                };
+                if rule == OpRule::SmoothUnion {
+                    // The smooth min lies below min by at most k/4: the solid grows by at
+                    // most k/4 over each operand's outside precision.
+                    let ia = inflate(a, a.q_out, a.inside);
+                    let ib = inflate(&b, b.q_out, b.inside);
+                    f.inside = BoxFact {
+                        aabb: match (ia, ib) {
+                            (Some(x), Some(y)) => Some(boxes::hull(&x, &y)),
+                            _ => None,
+                        },
+                        rule: "B1",
+                    };
+                    f.outside = boxes::meet_facts(a.outside, b.outside, "B1");
+                } else {
+                    f.inside = boxes::meet_facts(a.inside, b.inside, "B1");
+                    let oa = inflate(a, a.q_in, a.outside);
+                    let ob = inflate(&b, b.q_in, b.outside);
+                    f.outside = BoxFact {
+                        aabb: match (oa, ob) {
+                            (Some(x), Some(y)) => Some(boxes::hull(&x, &y)),
+                            _ => None,
+                        },
+                        rule: "B1",
+                    };
+                }
+                f.surface = boxes::surface_from(f.inside, f.outside, BoxFact::UNBOUNDED);
+            }
+        }
+        OpRule::Extrude => super::prims::extrude(cx, f, ops),
+    }
+}
+
+fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
+    let p = &ops[0];
+    let lp = lip(p);
+    match rule {
+        WarpRule::Rotation => {
+            let angle = &ops[ops.len() - 1];
+            if angle.is_constant() {
+                // rule P1: a rotation is an isometry; composed with p it keeps p's stretch.
+                refine_lip(f, lp, "P1");
+                f.warp = p.warp.map(|w| Warp { rule: "P1", ..w });
+            }
+        }
+        WarpRule::UniformScale => {
+            let s = &ops[1];
+            if s.is_constant() && s.range[0].lo() > 0.0 {
+                // rule P2 / M3: p / s stretches by 1/s.
+                refine_lip(f, lp.map(|l| l / s.range[0].lo()), "P2");
+                if f.warp.is_none() {
+                    f.warp = p.warp.map(|w| Warp {
+                        lower: w.lower / s.range[0].hi(),
+                        bijective: w.bijective,
+                        projection: w.projection,
+                        rule: "M3",
+                    });
+                }
+            }
+        }
+        WarpRule::Elongate => {
+            // rule M7: stretch 1 (a projection onto a box is 1-Lipschitz, and p minus it is
+            // the residual of a projection onto a convex set, also 1-Lipschitz); not
+            // injective, so no warp facts.
+            if ops[1].is_constant() {
+                refine_lip(f, lp, "M7");
+            }
+            f.warp = None;
+            f.affine = None;
+        }
+        WarpRule::Twist | WarpRule::Bend => {
+            let k = &ops[1];
+            if k.is_constant() {
+                let kk = k.range[0].mag();
+                // rule M8 / M8b: R bounds the radius about the axis over the domain.
+                let (a, b) = if rule == WarpRule::Twist { (0, 2) } else { (0, 1) };
+                let r = (p.range[a].mag().powi(2) + p.range[b].mag().powi(2)).sqrt();
+                let c = if rule == WarpRule::Twist {
+                    (kk * r + (kk * kk * r * r + 4.0).sqrt()) / 2.0
+                } else {
+                    1.0 + kk * r
+                };
+                if c.is_finite() {
+                    refine_lip(f, lp.map(|l| l * c), if rule == WarpRule::Twist { "M8" } else { "M8b" });
+                }
+            }
+            f.warp = None;
+        }
+        WarpRule::Repeat => {
+            // rule L10: not proven for the discontinuous cell map.
+            f.lipschitz = None;
+            f.lipschitz_rule = "L10";
+            f.warp = None;
+            f.affine = None;
+            f.repeat = Some(ops[1].range);
+        }
+    }
+}

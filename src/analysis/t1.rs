@@ -1,0 +1,143 @@
+//! Theorem 1 of the paper in shared/paper, read literally (rule T1), with σ(δ) from
+//! disjoint surface boxes (rule S1, proven) or from samples near the contact (rule S2,
+//! estimated).
+
+use super::boxes;
+use super::facts::{Contact, Facts, Precision, Region, Status};
+use super::reference::ZeroSet;
+use super::Ctx;
+use crate::ir::NodeId;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Kind {
+    Union,
+    Intersect,
+    Subtract,
+}
+
+/// Tries Theorem 1 for `h = min(a, b)` or `max(a, b)` (b already negated for a difference)
+/// and stores a regional precision in `h` when its hypotheses hold.
+pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b: (NodeId, &Facts)) {
+    if h.global_precision().is_some() {
+        return;
+    }
+    let Some(domain) = cx.domain else { return };
+    // Hypotheses: both operands have global precision and L <= 1. A regional (T1 or U1)
+    // precision cannot feed another T1: that is not proven.
+    let hyp = |x: &Facts| {
+        x.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9) && x.global_precision().is_some()
+    };
+    if !hyp(a.1) || !hyp(b.1) {
+        return;
+    }
+    // The bounded operand plays f: {f >= 0} bounded for a union, {f <= 0} otherwise. Pick
+    // the one whose zero set has the smaller box diagonal.
+    let bounded = |x: &Facts| match kind {
+        Kind::Union => x.outside.aabb.is_some(),
+        _ => x.inside.aabb.is_some(),
+    };
+    let mut best: Option<(&Facts, f64)> = None;
+    for x in [a.1, b.1] {
+        if !bounded(x) || x.diam_lo <= 0.0 {
+            continue;
+        }
+        let Some(sb) = x.surface.aabb else { continue };
+        let diam = boxes::diagonal(&sb);
+        if best.is_none_or(|(_, d)| diam < d) {
+            best = Some((x, diam));
+        }
+    }
+    let Some((f, diam_hi)) = best else {
+        h.t1_unmet = Some(match kind {
+            Kind::Union => "neither operand has a bounded outside {f >= 0} with a known surface size",
+            _ => "neither operand has a bounded solid {f <= 0} with a known surface size",
+        });
+        return;
+    };
+    // Z_h must be non-empty: sampled witnesses of both signs (with a margin for rounding).
+    if !cx.witnesses(h_id(cx, a.0, b.0, kind)) {
+        return;
+    }
+    let delta = cx.delta.min(f.diam_lo);
+    if delta <= 0.0 || diam_hi <= 0.0 || !diam_hi.is_finite() {
+        return;
+    }
+    let (Some(qa), Some(qb)) = (a.1.global_precision(), b.1.global_precision()) else {
+        return;
+    };
+    let _ = f;
+    let qmin = qa.min(qb);
+    // rule S1: disjoint surface boxes with gap γ give σ(δ) >= min(δ, γ).
+    let gap = match (a.1.surface.aabb, b.1.surface.aabb) {
+        (Some(x), Some(y)) => boxes::gap(&x, &y),
+        _ => 0.0,
+    };
+    let (sigma, status, rule) = if gap > 0.0 {
+        (delta.min(gap), Status::Proven, "T1+S1")
+    } else {
+        match estimate_sigma(cx, &domain, a.0, b.0, delta) {
+            Some(c) => {
+                h.contact = Some(c);
+                (
+                    c.sigma,
+                    Status::Estimated { samples: c.samples },
+                    "T1+S2",
+                )
+            }
+            None => return,
+        }
+    };
+    let q = 0.25 * sigma / diam_hi * qmin;
+    if q > 0.0 && q.is_finite() {
+        h.regional = Some(Precision {
+            value: q,
+            region: Region::AwayFrom { delta },
+            rule,
+            status,
+        });
+    }
+}
+
+/// The node whose sign the witnesses test: the operands' combination, evaluated from them.
+fn h_id(_cx: &Ctx, a: NodeId, b: NodeId, kind: Kind) -> (NodeId, NodeId, Kind) {
+    (a, b, kind)
+}
+
+/// rule S2: σ(δ) estimated from the sampled zero sets F of a and G of b. Points of F within
+/// the reference resolution of G stand for F ∩ G; σ is the distance between the parts of F
+/// and G farther than δ/2 from them, capped at δ. An upper estimate, never a certificate.
+fn estimate_sigma(cx: &Ctx, domain: &crate::ir::Aabb, a: NodeId, b: NodeId, delta: f64) -> Option<Contact> {
+    let n = if cx.dim == 2 { cx.opts.grid_2d } else { cx.opts.grid_3d };
+    let eval = &cx.eval;
+    let fa = |p: &[f64]| eval.field_nodes(p)[a.index()].x;
+    let fb = |p: &[f64]| eval.field_nodes(p)[b.index()].x;
+    let za = ZeroSet::sample(&fa, domain, cx.dim, n);
+    let zb = ZeroSet::sample(&fb, domain, cx.dim, n);
+    if za.is_empty() || zb.is_empty() {
+        return None;
+    }
+    let h = za.resolution().max(zb.resolution());
+    let pa = za.points();
+    let pb = zb.points();
+    let mut inter: Vec<[f64; 3]> = pa.iter().filter(|p| zb.distance(&p[..]) <= h).copied().collect();
+    inter.extend(pb.iter().filter(|p| za.distance(&p[..]) <= h).copied());
+    let far = |p: &[f64; 3]| inter.iter().all(|q| dist(p, q) >= delta / 2.0);
+    let fa2: Vec<[f64; 3]> = pa.iter().filter(|p| far(p)).copied().collect();
+    let fb2: Vec<[f64; 3]> = pb.iter().filter(|p| far(p)).copied().collect();
+    let mut sigma = delta;
+    for p in &fa2 {
+        for q in &fb2 {
+            sigma = sigma.min(dist(p, q));
+        }
+    }
+    Some(Contact {
+        delta,
+        sigma,
+        samples: pa.len() + pb.len(),
+        resolution: h,
+    })
+}
+
+fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}

@@ -1,0 +1,123 @@
+//! `sdfc lint FILE... [--min-precision Q] [--max-lipschitz L] [--deny CODE|warnings]
+//! [--format human|json|sarif|github]`
+
+use std::path::{Path, PathBuf};
+
+use sdfc::diagnostic::ColorChoice;
+use sdfc::lint::{self, format, Config, Level};
+use sdfc::span::SourceMap;
+
+use crate::common;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    Human,
+    Json,
+    Sarif,
+    Github,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The `.sdf` files to lint.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Report a precision below Q (SDF004).
+    #[arg(long, value_name = "Q")]
+    pub min_precision: Option<f64>,
+    /// Report a Lipschitz bound above L (SDF001); default 1.
+    #[arg(long, value_name = "L")]
+    pub max_lipschitz: Option<f64>,
+    /// Treat a lint (code or name) as an error, or `warnings` for all; repeatable.
+    #[arg(long, value_name = "CODE|warnings")]
+    pub deny: Vec<String>,
+    /// Analyse the field divided by its Lipschitz bound when that exceeds 1.
+    #[arg(long)]
+    pub normalize: bool,
+    #[arg(long, value_enum, default_value_t = Format::Human)]
+    pub format: Format,
+}
+
+/// The `sdfc.toml` next to the file, else the one in the current directory.
+pub fn find_config(file: &Path) -> Option<PathBuf> {
+    let beside = file.parent().map(|d| d.join("sdfc.toml"));
+    beside
+        .filter(|p| p.is_file())
+        .or_else(|| Some(PathBuf::from("sdfc.toml")).filter(|p| p.is_file()))
+}
+
+/// The configuration for one file: defaults, then `sdfc.toml`, then flags.
+pub fn config_for(
+    file: &Path,
+    flags: &Args,
+) -> Result<Config, String> {
+    let mut config = Config::default();
+    if let Some(path) = find_config(file) {
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+        config
+            .apply_toml(&text)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let Some(q) = flags.min_precision {
+        config.min_precision = q;
+    }
+    if let Some(l) = flags.max_lipschitz {
+        config.max_lipschitz = l;
+    }
+    for d in &flags.deny {
+        config.deny(d).map_err(|e| e.to_string())?;
+    }
+    config.normalize |= flags.normalize;
+    Ok(config)
+}
+
+pub fn run(args: Args, color: ColorChoice) -> u8 {
+    let mut worst = common::OK;
+    let mut files = SourceMap::new();
+    let mut all = Vec::new();
+    let mut notes = Vec::new();
+    for path in &args.files {
+        let config = match config_for(path, &args) {
+            Ok(c) => c,
+            Err(msg) => {
+                eprintln!("error: {msg}");
+                return common::USAGE;
+            }
+        };
+        let scene = match common::load(&mut files, path, color) {
+            Ok(s) => s,
+            Err(code) => {
+                worst = worst.max(if code == common::FAILED { common::USAGE } else { code });
+                continue;
+            }
+        };
+        let analysis = sdfc::analysis::analyze(&scene, &lint::analysis_options(&config));
+        if let Some(n) = analysis.normalize {
+            notes.push(format!(
+                "{}: normalised: the field is divided by {} (rule {})",
+                path.display(),
+                n.divisor,
+                n.rule
+            ));
+        }
+        let text = files.text(scene.file).to_string();
+        let found = lint::lint(&scene, &analysis, &text, &config);
+        if found.iter().any(|f| f.level == Level::Error) {
+            worst = worst.max(common::FAILED);
+        }
+        all.extend(found);
+    }
+    match args.format {
+        Format::Human => {
+            eprint!("{}", format::human(&files, &all, color));
+            for n in &notes {
+                eprintln!("note: {n}");
+            }
+        }
+        Format::Json => println!("{:#}", format::json(&files, &all)),
+        Format::Sarif => println!("{:#}", format::sarif(&files, &all)),
+        Format::Github => print!("{}", format::github(&files, &all)),
+    }
+    worst
+}

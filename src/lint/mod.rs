@@ -1,0 +1,406 @@
+//! The linter: turns the analysis' facts into findings with stable codes.
+//!
+//! Lints read facts only ([`crate::analysis::Analysis`]) and the spans of the nodes they
+//! point at. Each finding says what to do. A comment `// sdfc: allow(CODE)` on the line of
+//! a finding or the line before suppresses it; thresholds come from [`Config`] (the CLI
+//! fills it from flags and from an `sdfc.toml` `[lint]` table). The codes are documented in
+//! `docs/lints.md`; [`CODES`] is the table they are rendered from.
+
+mod config;
+pub mod format;
+
+pub use config::{Config, ConfigError};
+
+use crate::analysis::{self, Analysis, Facts, Region, Status};
+use crate::ir::{NodeId, Op, Scene};
+use crate::span::Span;
+
+/// How serious a finding is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Level {
+    Warning,
+    Error,
+}
+
+impl Level {
+    pub fn name(self) -> &'static str {
+        match self {
+            Level::Warning => "warning",
+            Level::Error => "error",
+        }
+    }
+}
+
+/// One lint: a stable code, a stable name, its default level and what it means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Code {
+    pub code: &'static str,
+    pub name: &'static str,
+    pub level: Level,
+    pub summary: &'static str,
+}
+
+pub const NOT_A_BOUND: Code = Code {
+    code: "SDF001",
+    name: "not-a-distance-bound",
+    level: Level::Error,
+    summary: "the Lipschitz bound exceeds the limit: the tracer may step through the surface",
+};
+pub const LIPSCHITZ_UNKNOWN: Code = Code {
+    code: "SDF002",
+    name: "lipschitz-unknown",
+    level: Level::Warning,
+    summary: "no Lipschitz bound is known: the field is not known to be a distance bound",
+};
+pub const PRECISION_UNKNOWN: Code = Code {
+    code: "SDF003",
+    name: "precision-unknown",
+    level: Level::Warning,
+    summary: "no precision is known: no convergence guarantee for sphere tracing",
+};
+pub const PRECISION_LOW: Code = Code {
+    code: "SDF004",
+    name: "precision-below-threshold",
+    level: Level::Warning,
+    summary: "the precision is below the threshold: tracing may be slow",
+};
+pub const T1_UNBOUNDED: Code = Code {
+    code: "SDF005",
+    name: "theorem1-unbounded",
+    level: Level::Warning,
+    summary: "Theorem 1's boundedness condition is unmet: no precision for this CSG node",
+};
+pub const NEAR_TANGENT: Code = Code {
+    code: "SDF006",
+    name: "near-tangent-contact",
+    level: Level::Warning,
+    summary: "the operands meet at a small angle (estimated σ(δ)/δ small): the stiff case",
+};
+pub const REPEAT_CROSSES_CELL: Code = Code {
+    code: "SDF007",
+    name: "repetition-crosses-cell",
+    level: Level::Error,
+    summary: "a repeated shape reaches past its cell: the field overestimates the distance",
+};
+pub const UNGUARDED: Code = Code {
+    code: "SDF008",
+    name: "unguarded-operation",
+    level: Level::Warning,
+    summary: "a division, sqrt, log or normalize whose argument may be 0 or negative",
+};
+pub const F32_MAGNITUDE: Code = Code {
+    code: "SDF009",
+    name: "f32-hostile-magnitude",
+    level: Level::Warning,
+    summary: "features much smaller than the coordinates: f32 cannot resolve them",
+};
+pub const PARAM_RANGE: Code = Code {
+    code: "SDF010",
+    name: "param-range",
+    level: Level::Warning,
+    summary: "a parameter's range makes a finding fire that its default does not",
+};
+
+/// Every lint, in code order.
+pub const CODES: &[Code] = &[
+    NOT_A_BOUND,
+    LIPSCHITZ_UNKNOWN,
+    PRECISION_UNKNOWN,
+    PRECISION_LOW,
+    T1_UNBOUNDED,
+    NEAR_TANGENT,
+    REPEAT_CROSSES_CELL,
+    UNGUARDED,
+    F32_MAGNITUDE,
+    PARAM_RANGE,
+];
+
+/// Looks a lint up by code or name (case-insensitive).
+pub fn code(name: &str) -> Option<Code> {
+    CODES
+        .iter()
+        .copied()
+        .find(|c| c.code.eq_ignore_ascii_case(name) || c.name.eq_ignore_ascii_case(name))
+}
+
+/// One finding.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Finding {
+    pub code: Code,
+    /// The level after `deny` is applied.
+    pub level: Level,
+    pub message: String,
+    /// What to do about it.
+    pub help: String,
+    pub span: Span,
+    pub node: NodeId,
+}
+
+/// Runs every lint over a scene and its facts. `source` is the scene's file text (for
+/// suppression comments).
+pub fn lint(scene: &Scene, analysis: &Analysis, source: &str, config: &Config) -> Vec<Finding> {
+    let mut out = raw_findings(scene, analysis, config);
+    // rule: a finding that only the parameters' ranges cause is reported as SDF010.
+    if scene.params.iter().any(|p| p.range.is_some()) {
+        let mut fixed = scene.clone();
+        for p in &mut fixed.params {
+            p.range = None;
+        }
+        let fixed_analysis = analysis::analyze(&fixed, &analysis_options(config));
+        let at_default = raw_findings(&fixed, &fixed_analysis, config);
+        for f in &mut out {
+            let fires_anyway = at_default
+                .iter()
+                .any(|g| g.code == f.code && g.node == f.node);
+            if !fires_anyway {
+                f.message = format!(
+                    "{} (only over the parameters' ranges, not at their defaults)",
+                    f.message
+                );
+                f.help = format!(
+                    "{}; or narrow the range of {}",
+                    f.help,
+                    param_names(scene)
+                );
+                f.code = PARAM_RANGE;
+            }
+        }
+    }
+    let allowed = suppressions(source);
+    out.retain(|f| {
+        let line = line_of(source, f.span.start as usize);
+        let hit = |l: usize, c: &str| {
+            allowed
+                .iter()
+                .any(|(al, code)| *al == l && (code == c || code == "all"))
+        };
+        let suppressed = [f.code.code, f.code.name]
+            .iter()
+            .any(|c| hit(line, &c.to_ascii_lowercase()) || hit(line.saturating_sub(1), &c.to_ascii_lowercase()));
+        !suppressed && !config.is_allowed(f.code)
+    });
+    for f in &mut out {
+        f.level = config.level(f.code);
+    }
+    out.sort_by_key(|f| (f.span.start, f.code.code));
+    out
+}
+
+/// The analysis options a lint configuration implies.
+pub fn analysis_options(config: &Config) -> analysis::Options {
+    analysis::Options {
+        normalize: config.normalize,
+        ..analysis::Options::default()
+    }
+}
+
+fn param_names(scene: &Scene) -> String {
+    let names: Vec<String> = scene
+        .params
+        .iter()
+        .filter(|p| p.range.is_some())
+        .map(|p| format!("`{}`", p.name))
+        .collect();
+    names.join(", ")
+}
+
+fn finding(code: Code, scene: &Scene, node: NodeId, message: String, help: String) -> Finding {
+    Finding {
+        code,
+        level: code.level,
+        message,
+        help,
+        span: scene.field.graph.span(node),
+        node,
+    }
+}
+
+fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Finding> {
+    let mut out = Vec::new();
+    let root = analysis.result;
+    let f = analysis.scene();
+    let g = &scene.field.graph;
+    // The scene as a whole.
+    match f.lipschitz() {
+        Some(l) if l > config.max_lipschitz * (1.0 + 1e-9) => out.push(finding(
+            NOT_A_BOUND,
+            scene,
+            root,
+            format!(
+                "the field's Lipschitz bound is {} (rule {}), above {}",
+                short(l),
+                f.lipschitz_rule,
+                config.max_lipschitz
+            ),
+            format!("divide the field by {} or pass --normalize", short(l)),
+        )),
+        Some(_) => {}
+        None => out.push(finding(
+            LIPSCHITZ_UNKNOWN,
+            scene,
+            root,
+            "no Lipschitz bound is known for the field".into(),
+            lipschitz_help(analysis),
+        )),
+    }
+    match f.precision() {
+        None => out.push(finding(
+            PRECISION_UNKNOWN,
+            scene,
+            root,
+            "no precision is known for the field".into(),
+            "build it from exact primitives with isometries and disjoint unions, give the scene `bounds` so Theorem 1 can apply, or add `// sdfc: allow(SDF003)`".into(),
+        )),
+        Some(p) if p.value < config.min_precision => out.push(finding(
+            PRECISION_LOW,
+            scene,
+            root,
+            format!(
+                "the field's precision is {} {} (rule {}, {}), below {}",
+                short(p.value),
+                region_text(p.region),
+                p.rule,
+                status_text(p.status),
+                config.min_precision
+            ),
+            "separate tangent or overlapping operands, or lower --min-precision".into(),
+        )),
+        Some(_) => {}
+    }
+    for (id, node) in g.nodes() {
+        let nf = &analysis.facts[id.index()];
+        if let Some(reason) = nf.t1_unmet {
+            out.push(finding(
+                T1_UNBOUNDED,
+                scene,
+                id,
+                format!("Theorem 1 does not apply here: {reason}"),
+                "make one operand bounded (a bounded primitive, or intersect with a box) so the combination gets a precision".into(),
+            ));
+        }
+        if let Some(c) = nf.contact {
+            let ratio = c.sigma / c.delta;
+            if ratio < config.tangent_ratio {
+                out.push(finding(
+                    NEAR_TANGENT,
+                    scene,
+                    id,
+                    format!(
+                        "the operands meet almost tangentially: estimated σ(δ)/δ = {} at δ = {} ({} samples, resolution {})",
+                        short(ratio),
+                        short(c.delta),
+                        c.samples,
+                        short(c.resolution)
+                    ),
+                    "move the operands apart or make them cross at a larger angle; a tangential contact drives the precision to 0".into(),
+                ));
+            }
+        }
+        if let Some((e, half)) = nf.crosses_cell {
+            out.push(finding(
+                REPEAT_CROSSES_CELL,
+                scene,
+                id,
+                format!(
+                    "the repeated shape reaches {} from its cell's centre, past the half cell {}",
+                    short(e),
+                    short(half)
+                ),
+                format!("make the cell at least {} wide or the shape smaller", short(2.0 * e)),
+            ));
+        }
+        if let Some((h, inside)) = nf.hazard {
+            let wher = inside.map(|n| format!(" inside `{n}`")).unwrap_or_default();
+            out.push(finding(
+                UNGUARDED,
+                scene,
+                id,
+                format!("{}{}", h.describe(), wher),
+                "guard the argument (e.g. `max(x, 1e-6)`), or narrow the parameters' ranges".into(),
+            ));
+        }
+        if let (Op::Call(..), Some(dom)) = (&node.op, analysis.domain) {
+            if nf.diam_lo > 0.0 && nf.diam_lo < f64::MAX {
+                let mag = (0..scene.dim)
+                    .map(|k| dom.min[k].abs().max(dom.max[k].abs()))
+                    .fold(0.0, f64::max);
+                if nf.diam_lo < mag * config.f32_ratio {
+                    out.push(finding(
+                        F32_MAGNITUDE,
+                        scene,
+                        id,
+                        format!(
+                            "a feature of size {} among coordinates up to {}: f32 resolves about {} there",
+                            short(nf.diam_lo),
+                            short(mag),
+                            short(mag * f32::EPSILON as f64)
+                        ),
+                        "shrink the bounds around the features, or scale the scene up".into(),
+                    ));
+                }
+            }
+        }
+    }
+    out
+}
+
+fn lipschitz_help(analysis: &Analysis) -> String {
+    if analysis.domain.is_none() {
+        "give the scene `bounds` (nonlinear terms need a domain), or avoid discontinuous operations (floor, sign, select on the point)".into()
+    } else {
+        "avoid discontinuous operations (floor, mod, sign, a select on the point) and unbounded derivatives (sqrt near 0)".into()
+    }
+}
+
+pub(crate) fn short(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        let s = format!("{x:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+fn region_text(r: Region) -> String {
+    r.name()
+}
+
+fn status_text(s: Status) -> String {
+    match s {
+        Status::Proven => "proven".into(),
+        Status::Estimated { samples } => format!("estimated from {samples} samples"),
+    }
+}
+
+/// 1-based line of a byte offset.
+fn line_of(text: &str, offset: usize) -> usize {
+    let offset = offset.min(text.len());
+    text.as_bytes()[..offset].iter().filter(|&&b| b == b'\n').count() + 1
+}
+
+/// `(line, code)` for every `// sdfc: allow(a, b)` comment (codes lowercased).
+fn suppressions(text: &str) -> Vec<(usize, String)> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let Some(pos) = line.find("//") else { continue };
+        let comment = line[pos + 2..].trim_start();
+        let Some(rest) = comment.strip_prefix("sdfc:") else {
+            continue;
+        };
+        let rest = rest.trim_start();
+        let Some(rest) = rest.strip_prefix("allow(") else {
+            continue;
+        };
+        let Some(end) = rest.find(')') else { continue };
+        for c in rest[..end].split(',') {
+            out.push((i + 1, c.trim().to_ascii_lowercase()));
+        }
+    }
+    out
+}
+
+/// Whether facts make `f` a distance bound (for callers that want the verdict only).
+pub fn is_distance_bound(f: &Facts) -> bool {
+    f.lipschitz().is_some_and(|l| l <= 1.0 + 1e-9)
+}
