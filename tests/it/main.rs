@@ -1,6 +1,7 @@
 //! The integration tests: one binary, one module per area. Tests are data-driven: the
 //! programs live in `tests/data/`, the expectations beside them or in `snapshots/`.
 
+mod analysis;
 mod bad_input;
 mod cli;
 mod eval_data;

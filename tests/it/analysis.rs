@@ -1,0 +1,510 @@
+//! Soundness of the analysis by sampling: every claim the facts make is checked at sampled
+//! points against the f64 interpreter and a brute-force reference distance.
+//!
+//! - Lipschitz: for every node with a bound L, 300 random pairs across the domain and 300
+//!   pairs at most 1% of the domain's diagonal apart satisfy `|v(x) - v(y)| <= L |x - y|`
+//!   plus float slack `1e-9 (1 + |v|)` (vectors: Euclidean norm).
+//! - Ranges: every sampled lane value lies in the node's range (same slack).
+//! - Boxes: sampled points with `v <= 0` lie in `inside`, with `v >= 0` in `outside`;
+//!   reference zero points lie in `surface` (slack: the reference's resolution h).
+//! - Precision and closer factor, for proven claims: against the reference distance d
+//!   (`analysis::reference` over the domain grown by a quarter of its width on each side,
+//!   2D: 192 cells per axis, 3D: 36; h = cell diagonal + bisection tolerance) at 600
+//!   sampled points within the margin of the reference, `|v| <= L (d + h)` and `|v| >= q (d - h)` in the
+//!   claim's region. Nodes whose zero set the grid cannot see (no sign change) are skipped
+//!   for this check and counted.
+//!
+//! A failure here means a rule claims too much: fix or weaken the rule, never the slack.
+
+use sdfc::analysis::reference::ZeroSet;
+use sdfc::analysis::{self, eval::NodeEval, Facts, Region, Status};
+use sdfc::ir::{Aabb, Ty};
+
+use crate::support::load_text;
+
+/// A fixed-seed generator (xorshift64*), so failures reproduce.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed.max(1))
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    /// Uniform in [0, 1).
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+    pub fn pick(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+fn slack(v: f64) -> f64 {
+    1e-9 * (1.0 + v.abs())
+}
+
+fn in_box(b: &Aabb, p: &[f64], dim: usize, pad: f64) -> bool {
+    (0..dim).all(|k| p[k] >= b.min[k] - pad && p[k] <= b.max[k] + pad)
+}
+
+/// What one scene's check looked at.
+#[derive(Default, Debug)]
+pub struct Tally {
+    pub pairs: usize,
+    pub lipschitz_nodes: usize,
+    pub precision_nodes: usize,
+    pub invisible: usize,
+    pub distance_points: usize,
+}
+
+/// Checks every claim of the analysis of `src`; panics with the first violation.
+pub fn check(name: &str, src: &str) -> Tally {
+    let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let a = analysis::analyze(&scene, &analysis::Options::default());
+    let dom = scene.bounds.expect("test scenes have bounds");
+    let dim = scene.dim;
+    let ev = NodeEval::new(&scene);
+    let g = &scene.field.graph;
+    let mut rng = Rng::new(0x5d_f0c0 ^ name.len() as u64);
+    let mut tally = Tally::default();
+    let diag: f64 = (0..dim)
+        .map(|k| (dom.max[k] - dom.min[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let mut point = |rng: &mut Rng| -> Vec<f64> {
+        (0..dim).map(|k| rng.range(dom.min[k], dom.max[k])).collect()
+    };
+    let width = |f: &Facts| f.ty.width();
+    let norm_diff = |x: &glam::DVec4, y: &glam::DVec4, w: usize| -> f64 {
+        let d = *x - *y;
+        let a = d.to_array();
+        a[..w].iter().map(|v| v * v).sum::<f64>().sqrt()
+    };
+    // Pairs: far and near.
+    let mut samples: Vec<(Vec<f64>, Vec<glam::DVec4>)> = Vec::new();
+    for i in 0..600 {
+        let x = point(&mut rng);
+        let y: Vec<f64> = if i < 300 {
+            point(&mut rng)
+        } else {
+            // Near pairs stay in the domain: ranges and bounds hold over it.
+            x.iter()
+                .enumerate()
+                .map(|(k, c)| (c + rng.range(-0.006, 0.006) * diag).clamp(dom.min[k], dom.max[k]))
+                .collect()
+        };
+        let vx = ev.field_nodes(&x);
+        let vy = ev.field_nodes(&y);
+        let dxy = x.iter().zip(&y).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        for (id, node) in g.nodes() {
+            let f = a.node(id);
+            if node.ty == Ty::Bool {
+                continue;
+            }
+            let w = width(f);
+            if let Some(l) = f.lipschitz() {
+                let diff = norm_diff(&vx[id.index()], &vy[id.index()], w);
+                let mag = vx[id.index()].abs().max_element();
+                assert!(
+                    diff <= l * dxy + slack(mag),
+                    "{name}: node {id:?} ({:?}) claims L = {l} (rule {}) but |Δv| = {diff} over |Δx| = {dxy} at {x:?} / {y:?}",
+                    node.op,
+                    f.lipschitz_rule
+                );
+            }
+        }
+        tally.pairs += 1;
+        samples.push((x, vx));
+        samples.push((y, vy));
+    }
+    for (id, node) in g.nodes() {
+        if node.ty == Ty::Bool {
+            continue;
+        }
+        let f = a.node(id);
+        if f.lipschitz().is_some() {
+            tally.lipschitz_nodes += 1;
+        }
+        let w = width(f);
+        for (x, v) in &samples {
+            let lanes = v[id.index()].to_array();
+            for k in 0..w {
+                let r = f.range[k];
+                let s = slack(lanes[k]);
+                assert!(
+                    lanes[k] >= r.lo() - s && lanes[k] <= r.hi() + s || lanes[k].is_nan(),
+                    "{name}: node {id:?} ({:?}) lane {k} = {} outside its range {r} at {x:?}",
+                    node.op,
+                    lanes[k]
+                );
+            }
+            if node.ty == Ty::F32 {
+                let val = lanes[0];
+                if let Some(b) = f.inside.aabb {
+                    if val <= 0.0 {
+                        assert!(
+                            in_box(&b, x, dim, 1e-9),
+                            "{name}: node {id:?} is {val} <= 0 at {x:?} outside its inside box {b:?} (rule {})",
+                            f.inside.rule
+                        );
+                    }
+                }
+                if let Some(b) = f.outside.aabb {
+                    if val >= 0.0 {
+                        assert!(
+                            in_box(&b, x, dim, 1e-9),
+                            "{name}: node {id:?} is {val} >= 0 at {x:?} outside its outside box {b:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // Precision and closer factor against the reference distance, for the result and up to
+    // four more nodes with claims.
+    let mut checked = 0;
+    let result = scene.field.result;
+    let mut order: Vec<_> = g.nodes().map(|(id, _)| id).collect();
+    order.sort_by_key(|id| if *id == result { 0 } else { 1 });
+    for id in order {
+        let node = g.node(id);
+        let f = a.node(id);
+        if node.ty != Ty::F32 || f.is_constant() || checked >= 5 {
+            continue;
+        }
+        let prec = f.precision().filter(|p| p.status == Status::Proven);
+        let surface = f.surface.aabb;
+        if prec.is_none() && f.lipschitz().is_none() && surface.is_none() {
+            continue;
+        }
+        checked += 1;
+        // The reference covers the domain grown by a margin on every side: zeros outside it
+        // are at least `margin` from any domain point, so checks with d - h <= margin are
+        // valid even where the zero set leaves the domain.
+        let margin = 0.25 * (dom.max[0] - dom.min[0]);
+        let mut big = dom;
+        for k in 0..dim {
+            big.min[k] -= margin;
+            big.max[k] += margin;
+        }
+        let n = if dim == 2 { 192 } else { 36 };
+        let field = |p: &[f64]| ev.field_nodes(p)[id.index()].x;
+        let zs = ZeroSet::sample(&field, &big, dim, n);
+        if zs.is_empty() {
+            tally.invisible += 1;
+            continue;
+        }
+        let h = zs.resolution();
+        if let Some(b) = surface {
+            for z in zs.points() {
+                assert!(
+                    in_box(&b, &z, dim, h),
+                    "{name}: node {id:?}: zero point {z:?} outside its surface box {b:?} (rule {})",
+                    f.surface.rule
+                );
+            }
+        }
+        tally.precision_nodes += 1;
+        // Points: random, and near the surface (within a few cells), where precision bites.
+        let zpts = zs.points();
+        let mut pts: Vec<Vec<f64>> = (0..300).map(|_| point(&mut rng)).collect();
+        for _ in 0..300 {
+            let z = zpts[rng.pick(zpts.len())];
+            pts.push(
+                (0..dim)
+                    .map(|k| (z[k] + rng.range(-0.1, 0.1) * diag).clamp(dom.min[k], dom.max[k]))
+                    .collect(),
+            );
+        }
+        for x in &pts {
+            let v = field(x);
+            let d = zs.distance(x);
+            if d - h > margin {
+                continue;
+            }
+            if let Some(l) = f.lipschitz() {
+                assert!(
+                    v.abs() <= l * (d + h) + slack(v),
+                    "{name}: node {id:?}: |f| = {} > L (d + h) = {l} * ({d} + {h}) at {x:?}",
+                    v.abs()
+                );
+            }
+            if let Some(p) = prec {
+                let applies = match p.region {
+                    Region::Everywhere => true,
+                    Region::Outside => v > 0.0,
+                    Region::Inside => v < 0.0,
+                    Region::AwayFrom { delta } => d - h >= delta,
+                };
+                if applies {
+                    assert!(
+                        v.abs() >= p.value * (d - h) - slack(v),
+                        "{name}: node {id:?}: |f| = {} < q (d - h) = {} * ({d} - {h}) at {x:?} (rule {}, {:?})",
+                        v.abs(),
+                        p.value,
+                        p.rule,
+                        p.region
+                    );
+                }
+            }
+            tally.distance_points += 1;
+        }
+    }
+    tally
+}
+
+const B2: &str = "bounds box(vec2(-2.0), vec2(2.0));\n";
+const B3: &str = "bounds box(vec3(-2.0), vec3(2.0));\n";
+
+fn scene2(body: &str) -> String {
+    format!("{B2}scene(p: vec2) -> f32 {{ {body} }}")
+}
+
+fn scene3(body: &str) -> String {
+    format!("{B3}scene(p: vec3) -> f32 {{ {body} }}")
+}
+
+/// One small scene per library entry (the test below checks that every entry is used).
+fn entry_scenes() -> Vec<(&'static str, String)> {
+    vec![
+        ("sd_sphere", scene3("return sd_sphere(p - vec3(0.2, 0.1, 0.0), 0.9);")),
+        ("sd_box3", scene3("return sd_box(p, vec3(0.8, 0.5, 0.6));")),
+        ("sd_round_box3", scene3("return sd_round_box(p, vec3(0.8, 0.5, 0.6), 0.2);")),
+        ("sd_box_frame", scene3("return sd_box_frame(p, vec3(1.0, 0.8, 0.9), 0.1);")),
+        ("sd_torus", scene3("return sd_torus(p, vec2(0.9, 0.3));")),
+        ("sd_capped_torus", scene3("return sd_capped_torus(p, vec2(0.8660254, 0.5), 0.9, 0.25);")),
+        ("sd_link", scene3("return sd_link(p, 0.4, 0.6, 0.2);")),
+        ("sd_infinite_cylinder", scene3("return sd_infinite_cylinder(p, vec2(0.3, 0.0), 0.7);")),
+        ("sd_capped_cylinder", scene3("return sd_capped_cylinder(p, 0.8, 0.6);")),
+        ("sd_cone", scene3("return sd_cone(p - vec3(0.0, 0.8, 0.0), vec2(0.6, 0.8), 1.4);")),
+        ("sd_round_cone", scene3("return sd_round_cone(p, 0.6, 0.3, 1.0);")),
+        ("sd_capsule", scene3("return sd_capsule(p, vec3(-0.8, 0.0, 0.0), vec3(0.7, 0.5, 0.2), 0.3);")),
+        ("sd_vertical_capsule", scene3("return sd_vertical_capsule(p, 1.0, 0.4);")),
+        ("sd_plane3", scene3("return sd_plane(p, vec3(0.0, 0.6, 0.8), 0.3);")),
+        ("sd_hex_prism", scene3("return sd_hex_prism(p, vec2(0.7, 0.6));")),
+        ("sd_tri_prism", scene3("return sd_tri_prism(p, vec2(0.9, 0.6));")),
+        ("sd_octahedron", scene3("return sd_octahedron(p, 1.1);")),
+        ("sd_pyramid", scene3("return sd_pyramid(p, 1.2);")),
+        ("sd_ellipsoid", scene3("return sd_ellipsoid(p, vec3(1.0, 0.6, 0.8));")),
+        ("sd_circle", scene2("return sd_circle(p - vec2(0.3, -0.2), 0.8);")),
+        ("sd_box2", scene2("return sd_box(p, vec2(0.9, 0.4));")),
+        ("sd_round_box2", scene2("return sd_round_box(p, vec2(0.9, 0.5), 0.2);")),
+        ("sd_segment", scene2("return sd_segment(p, vec2(-0.8, -0.3), vec2(0.6, 0.7)) - 0.2;")),
+        ("sd_triangle", scene2("return sd_triangle(p, vec2(-0.9, -0.6), vec2(0.8, -0.5), vec2(0.1, 0.9));")),
+        ("sd_equilateral_triangle", scene2("return sd_equilateral_triangle(p, 0.9);")),
+        ("sd_hexagon", scene2("return sd_hexagon(p, 0.8);")),
+        ("sd_star5", scene2("return sd_star5(p, 1.0, 0.5);")),
+        ("sd_arc", scene2("return sd_arc(p, vec2(0.8660254, 0.5), 0.9, 0.15);")),
+        ("sd_rhombus", scene2("return sd_rhombus(p, vec2(1.0, 0.6));")),
+        ("sd_plane2", scene2("return sd_plane(p, vec2(0.6, 0.8), 0.2);")),
+        ("dot2", scene2("return sqrt(dot2(p)) - 0.7;")),
+        ("dot2_3", scene3("return sqrt(dot2(p)) - 0.7;")),
+        ("ndot", scene2("return ndot(p, vec2(0.5, 0.5)) + 0.1;")),
+        ("op_union", scene2("return op_union(sd_circle(p - vec2(-0.8, 0.0), 0.5), sd_circle(p - vec2(0.8, 0.0), 0.5));")),
+        ("op_intersect", scene2("return op_intersect(sd_circle(p - vec2(-0.3, 0.0), 0.8), sd_box(p, vec2(0.6, 0.6)));")),
+        ("op_subtract", scene2("return op_subtract(sd_box(p, vec2(1.0, 0.7)), sd_circle(p - vec2(0.5, 0.3), 0.5));")),
+        ("op_smooth_union", scene2("return op_smooth_union(sd_circle(p - vec2(-0.5, 0.0), 0.5), sd_circle(p - vec2(0.5, 0.0), 0.5), 0.3);")),
+        ("op_smooth_intersect", scene2("return op_smooth_intersect(sd_circle(p - vec2(-0.3, 0.0), 0.8), sd_circle(p - vec2(0.3, 0.0), 0.8), 0.3);")),
+        ("op_smooth_subtract", scene2("return op_smooth_subtract(sd_box(p, vec2(1.0, 0.7)), sd_circle(p - vec2(0.5, 0.3), 0.5), 0.2);")),
+        ("op_chamfer_union", scene2("return op_chamfer_union(sd_box(p - vec2(-0.4, 0.0), vec2(0.5, 0.3)), sd_box(p - vec2(0.3, 0.3), vec2(0.3, 0.6)), 0.2);")),
+        ("op_chamfer_intersect", scene2("return op_chamfer_intersect(sd_box(p, vec2(0.8, 0.8)), sd_circle(p - vec2(0.5, 0.0), 0.9), 0.2);")),
+        ("op_chamfer_subtract", scene2("return op_chamfer_subtract(sd_box(p, vec2(1.0, 0.8)), sd_circle(p - vec2(0.9, 0.5), 0.6), 0.2);")),
+        ("op_round", scene2("return op_round(sd_box(p, vec2(0.7, 0.4)), 0.2);")),
+        ("op_onion", scene2("return op_onion(sd_circle(p, 0.9), 0.1);")),
+        ("op_extrude", scene3("return op_extrude(p, sd_circle(p.xy, 0.8), 0.5);")),
+        ("translate", scene2("return sd_circle(translate(p, vec2(0.4, 0.2)), 0.6);")),
+        ("translate3", scene3("return sd_box(translate(p, vec3(0.4, 0.2, -0.1)), vec3(0.5, 0.4, 0.3));")),
+        ("rotate_x", scene3("return sd_box(rotate_x(p, 0.5), vec3(0.8, 0.4, 0.3));")),
+        ("rotate_y", scene3("return sd_box(rotate_y(p - vec3(0.2, 0.0, 0.0), 0.7), vec3(0.8, 0.4, 0.3));")),
+        ("rotate_z", scene3("return sd_box(rotate_z(p, -0.4), vec3(0.8, 0.4, 0.3));")),
+        ("rotate", scene2("return sd_box(rotate(p - vec2(0.2, 0.1), 0.6), vec2(0.9, 0.3));")),
+        ("rotate_axis", scene3("return sd_box(rotate_axis(p, vec3(0.0, 0.6, 0.8), 0.9), vec3(0.8, 0.4, 0.3));")),
+        ("scale", scene2("return 0.5 * sd_box(scale(p, 0.5), vec2(1.2, 0.8));")),
+        ("scale3", scene3("return 1.5 * sd_torus(scale(p, 1.5), vec2(0.6, 0.2));")),
+        ("mirror_x", scene2("return sd_circle(mirror_x(p) - vec2(0.7, 0.0), 0.5);")),
+        ("mirror_x3", scene3("return sd_sphere(mirror_x(p) - vec3(0.7, 0.0, 0.0), 0.5);")),
+        ("mirror_y", scene2("return sd_circle(mirror_y(p) - vec2(0.0, 0.7), 0.5);")),
+        ("mirror_y3", scene3("return sd_sphere(mirror_y(p) - vec3(0.0, 0.7, 0.0), 0.5);")),
+        ("mirror_z", scene3("return sd_sphere(mirror_z(p) - vec3(0.0, 0.0, 0.7), 0.5);")),
+        ("rep", scene2("return sd_circle(rep(p, vec2(1.0, 1.0)), 0.3);")),
+        ("rep3", scene3("return sd_sphere(rep(p, vec3(1.0, 1.0, 1.0)), 0.3);")),
+        ("rep_limited", scene2("return sd_circle(rep_limited(p, 0.8, vec2(1.0, 1.0)), 0.3);")),
+        ("rep_limited3", scene3("return sd_sphere(rep_limited(p, 0.8, vec3(1.0, 1.0, 1.0)), 0.3);")),
+        ("elongate", scene2("return sd_circle(elongate(p, vec2(0.5, 0.0)), 0.5);")),
+        ("elongate3", scene3("return sd_sphere(elongate(p, vec3(0.5, 0.2, 0.0)), 0.5);")),
+        ("revolve", scene3("return sd_circle(revolve(p, 0.8), 0.3);")),
+        ("twist", scene3("return sd_box(twist(p, 0.8), vec3(0.6, 1.0, 0.3));")),
+        ("bend", scene3("return sd_box(bend(p, 0.4), vec3(1.0, 0.2, 0.3));")),
+    ]
+}
+
+#[test]
+fn every_library_entry_is_sampled_and_sound() {
+    let scenes = entry_scenes();
+    for e in sdfc::stdlib::entries() {
+        assert!(
+            scenes.iter().any(|(_, src)| src.contains(&format!("{}(", e.name))),
+            "library entry `{}` has no soundness scene",
+            e.name
+        );
+    }
+    let mut total = Tally::default();
+    for (name, src) in &scenes {
+        let t = check(name, src);
+        total.pairs += t.pairs;
+        total.precision_nodes += t.precision_nodes;
+        total.distance_points += t.distance_points;
+        total.invisible += t.invisible;
+    }
+    eprintln!(
+        "entries: {} scenes, {} point pairs, {} nodes against the reference at {} points, {} invisible",
+        scenes.len(),
+        total.pairs,
+        total.precision_nodes,
+        total.distance_points,
+        total.invisible
+    );
+    assert!(total.precision_nodes >= scenes.len());
+}
+
+/// Random 2D CSG trees from a fixed seed.
+fn random_tree(rng: &mut Rng, depth: usize) -> String {
+    let num = |rng: &mut Rng, lo: f64, hi: f64| format!("{:.3}", rng.range(lo, hi));
+    if depth == 0 || rng.pick(3) == 0 {
+        let c = format!("vec2({}, {})", num(rng, -1.0, 1.0), num(rng, -1.0, 1.0));
+        let point = match rng.pick(5) {
+            0 => format!("p - {c}"),
+            1 => format!("rotate(p - {c}, {})", num(rng, -3.0, 3.0)),
+            2 => format!("translate(p, {c})"),
+            3 => format!("mirror_x(p) - {c}"),
+            _ => "p".to_string(),
+        };
+        return match rng.pick(6) {
+            0 => format!("sd_circle({point}, {})", num(rng, 0.2, 0.9)),
+            1 => format!("sd_box({point}, vec2({}, {}))", num(rng, 0.2, 0.8), num(rng, 0.2, 0.8)),
+            2 => {
+                let a: f64 = rng.range(0.0, 6.28);
+                format!("sd_plane({point}, vec2({}, {}), {})", a.cos(), a.sin(), num(rng, -0.5, 0.5))
+            }
+            3 => format!(
+                "(sd_segment({point}, vec2({}, {}), vec2({}, {})) - {})",
+                num(rng, -0.8, 0.0),
+                num(rng, -0.8, 0.8),
+                num(rng, 0.0, 0.8),
+                num(rng, -0.8, 0.8),
+                num(rng, 0.1, 0.3)
+            ),
+            4 => {
+                let s = num(rng, 0.5, 1.5);
+                format!("({s} * sd_circle(scale({point}, {s}), {}))", num(rng, 0.2, 0.6))
+            }
+            _ => format!("sd_round_box({point}, vec2({}, {}), 0.1)", num(rng, 0.3, 0.8), num(rng, 0.3, 0.8)),
+        };
+    }
+    let a = random_tree(rng, depth - 1);
+    let b = random_tree(rng, depth - 1);
+    match rng.pick(11) {
+        0 | 1 => format!("min({a}, {b})"),
+        2 | 3 => format!("max({a}, {b})"),
+        4 => format!("max({a}, -{b})"),
+        5 => format!("op_smooth_union({a}, {b}, {})", num(rng, 0.0, 0.4)),
+        6 => format!("op_chamfer_union({a}, {b}, {})", num(rng, 0.0, 0.3)),
+        7 => format!("op_round({a}, {})", num(rng, 0.0, 0.2)),
+        8 => format!("op_onion({a}, {})", num(rng, 0.05, 0.2)),
+        9 => format!("(2.0 * {a})"),
+        _ => format!("op_subtract({a}, {b})"),
+    }
+}
+
+#[test]
+fn random_csg_trees_are_sound() {
+    let mut rng = Rng::new(20_240_601);
+    let (mut proven, mut pairs, mut points) = (0, 0, 0);
+    for i in 0..24 {
+        let tree = random_tree(&mut rng, 3);
+        let src = scene2(&format!("return {tree};"));
+        let t = check(&format!("tree{i}"), &src);
+        pairs += t.pairs;
+        points += t.distance_points;
+        let s = load_text("t", &src).unwrap();
+        let a = analysis::analyze(&s, &analysis::Options::default());
+        if a.scene().precision().is_some_and(|p| p.status == Status::Proven) {
+            proven += 1;
+        }
+    }
+    eprintln!("trees: 24, {pairs} point pairs, {points} reference points, {proven} with a proven precision");
+    assert!(proven > 0);
+}
+
+#[test]
+fn exact_primitives_are_certified() {
+    for (name, src) in [
+        ("circle", scene2("return sd_circle(p - vec2(0.3, 0.1), 0.8);")),
+        ("box", scene3("return sd_box(rotate_y(p, 0.3), vec3(0.5, 0.6, 0.7));")),
+        ("scaled", scene2("return 0.5 * sd_box(scale(p, 0.5), vec2(1.0, 1.0));")),
+        ("extrude", scene3("return op_extrude(p, sd_circle(p.xy, 0.8), 0.5);")),
+    ] {
+        let scene = load_text(name, &src).unwrap();
+        let a = analysis::analyze(&scene, &analysis::Options::default());
+        assert_eq!(
+            a.scene().exactness(),
+            sdfc::stdlib::Exactness::Exact,
+            "{name}: {:?}",
+            a.scene()
+        );
+    }
+}
+
+#[test]
+fn disjoint_union_is_exact_and_overlap_is_exact_outside() {
+    let disjoint = scene2("return min(sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));");
+    let overlap = scene2("return min(sd_circle(p - vec2(-0.3, 0.0), 0.5), sd_circle(p - vec2(0.3, 0.0), 0.5));");
+    let e = |src: &str| {
+        let s = load_text("u", src).unwrap();
+        analysis::analyze(&s, &analysis::Options::default())
+            .scene()
+            .exactness()
+    };
+    assert_eq!(e(&disjoint), sdfc::stdlib::Exactness::Exact); // rule M2
+    assert_eq!(e(&overlap), sdfc::stdlib::Exactness::ExactOutside); // rule U1
+}
+
+#[test]
+fn theorem1_with_disjoint_surfaces_is_proven() {
+    // The union of the complement of one disc with another disc: {f >= 0} is the first
+    // disc (bounded), the surface boxes are disjoint, so S1 gives σ = min(δ, γ).
+    let src = scene2("return min(-sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));");
+    let s = load_text("t1", &src).unwrap();
+    let a = analysis::analyze(&s, &analysis::Options::default());
+    let p = a.scene().precision().expect("a precision");
+    assert_eq!(p.rule, "T1+S1");
+    assert_eq!(p.status, Status::Proven);
+    check("t1", &src);
+}
+
+#[test]
+fn normalisation_divides_by_the_lipschitz_bound() {
+    let src = scene2("return 2.5 * sd_circle(p, 0.8);");
+    let s = load_text("n", &src).unwrap();
+    let plain = analysis::analyze(&s, &analysis::Options::default());
+    assert!((plain.scene().lipschitz().unwrap() - 2.5).abs() < 1e-9);
+    let opts = analysis::Options {
+        normalize: true,
+        ..analysis::Options::default()
+    };
+    let a = analysis::analyze(&s, &opts);
+    let n = a.normalize.expect("a plan");
+    assert!((n.divisor - 2.5).abs() < 1e-9);
+    assert!(a.scene().lipschitz().unwrap() <= 1.0 + 1e-9);
+    assert_eq!(a.scene().normalized_by, Some(n.divisor));
+}
