@@ -40,7 +40,10 @@ impl Region {
             Region::Everywhere => "everywhere".into(),
             Region::Outside => "outside".into(),
             Region::Inside => "inside".into(),
-            Region::AwayFrom { delta } => format!("at least {delta} from the surface"),
+            Region::AwayFrom { delta } => {
+                let d = format!("{delta:.6}");
+                format!("at least {} from the surface", d.trim_end_matches('0').trim_end_matches('.'))
+            }
         }
     }
 }
@@ -73,6 +76,9 @@ impl BoxFact {
 pub struct Contact {
     pub delta: f64,
     pub sigma: f64,
+    /// The smallest acute angle (radians) between the zero sets at sampled contact points
+    /// (π/2 when none was sampled); for two planes σ(δ) = δ sin(angle / 2).
+    pub angle: f64,
     /// Surface sample points used.
     pub samples: usize,
     /// The reference's two-sided resolution.

@@ -50,7 +50,7 @@ impl Default for Options {
     fn default() -> Options {
         Options {
             delta: None,
-            grid_2d: 128,
+            grid_2d: 256,
             grid_3d: 20,
             normalize: false,
         }
@@ -105,12 +105,12 @@ pub(crate) struct Ctx<'s> {
     pub delta: f64,
     pub opts: &'s Options,
     pub eval: NodeEval<'s>,
-    witness_values: OnceCell<Vec<Vec<DVec4>>>,
+    witness_values: OnceCell<Vec<([f64; 3], Vec<DVec4>)>>,
 }
 
 impl Ctx<'_> {
     /// Node values of the field graph on a grid over the domain (the witness points).
-    fn witness_values(&self) -> &[Vec<DVec4>] {
+    fn witness_values(&self) -> &[([f64; 3], Vec<DVec4>)] {
         self.witness_values.get_or_init(|| {
             let Some(d) = self.domain else {
                 return Vec::new();
@@ -125,7 +125,7 @@ impl Ctx<'_> {
                             d.min[k] + (d.max[k] - d.min[k]) * (c as f64 + 0.5) / n as f64
                         };
                         let p = [t(i, 0), t(j, 1), if self.dim == 3 { t(k, 2) } else { 0.0 }];
-                        out.push(self.eval.field_nodes(&p[..self.dim]));
+                        out.push((p, self.eval.field_nodes(&p[..self.dim])));
                     }
                 }
             }
@@ -135,20 +135,62 @@ impl Ctx<'_> {
 
     /// Whether sampled points show `h` (min / max of the two nodes, b negated for a
     /// difference) both below and above zero by more than rounding could explain.
+    /// A thin solid can fall between grid points, so the lowest and highest grid points
+    /// start a pattern search before the answer is no.
     pub(crate) fn witnesses(&self, (a, b, kind): (NodeId, NodeId, t1::Kind)) -> bool {
-        let (mut neg, mut pos) = (false, false);
-        for v in self.witness_values() {
+        let h_of = |v: &[DVec4]| {
             let (x, y) = (v[a.index()].x, v[b.index()].x);
             let h = match kind {
                 t1::Kind::Union => x.min(y),
                 t1::Kind::Intersect => x.max(y),
                 t1::Kind::Subtract => x.max(-y),
             };
-            let margin = 1e-9 * (1.0 + x.abs() + y.abs());
-            neg |= h < -margin;
-            pos |= h > margin;
+            (h, 1e-9 * (1.0 + x.abs() + y.abs()))
+        };
+        let values = self.witness_values();
+        let (mut lo, mut hi) = ((f64::INFINITY, [0.0; 3]), (f64::NEG_INFINITY, [0.0; 3]));
+        for (p, v) in values {
+            let (h, _) = h_of(v);
+            if h < lo.0 {
+                lo = (h, *p);
+            }
+            if h > hi.0 {
+                hi = (h, *p);
+            }
         }
-        neg && pos
+        let Some(d) = self.domain else { return false };
+        let search = |start: [f64; 3], sign: f64| -> bool {
+            let mut p = start;
+            let mut step = (d.max[0] - d.min[0]) / 64.0;
+            let mut best = sign * h_of(&self.eval.field_nodes(&p[..self.dim])).0;
+            for _ in 0..200 {
+                let (h, m) = h_of(&self.eval.field_nodes(&p[..self.dim]));
+                if sign * h < -m {
+                    return true;
+                }
+                let mut moved = false;
+                for k in 0..self.dim {
+                    for s in [-1.0, 1.0] {
+                        let mut q = p;
+                        q[k] = (q[k] + s * step).clamp(d.min[k], d.max[k]);
+                        let hq = sign * h_of(&self.eval.field_nodes(&q[..self.dim])).0;
+                        if hq < best {
+                            best = hq;
+                            p = q;
+                            moved = true;
+                        }
+                    }
+                }
+                if !moved {
+                    step *= 0.5;
+                    if step < 1e-9 {
+                        break;
+                    }
+                }
+            }
+            false
+        };
+        search(lo.1, 1.0) && search(hi.1, -1.0)
     }
 }
 

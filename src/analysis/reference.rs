@@ -186,6 +186,11 @@ impl ZeroSet {
 
     /// Distance from `p` to the reference set (infinite when it is empty).
     pub fn distance(&self, p: &[f64]) -> f64 {
+        self.distance_upto(p, f64::INFINITY)
+    }
+
+    /// The distance when it is at most `limit`, else infinity (a shorter search).
+    pub fn distance_upto(&self, p: &[f64], limit: f64) -> f64 {
         if self.count == 0 {
             return f64::INFINITY;
         }
@@ -214,16 +219,20 @@ impl ZeroSet {
         let n = self.n as i64;
         for r in 0..=n {
             // Every piece outside ring r - 1 is at least (r - 1) cells away from q's cell.
-            if best <= outside.max((r - 1).max(0) as f64 * min_cell) {
+            let reach = outside.max((r - 1).max(0) as f64 * min_cell);
+            if best <= reach {
                 break;
+            }
+            if reach > limit {
+                return f64::INFINITY;
             }
             let zr = if self.dim == 3 { r } else { 0 };
             for dk in -zr..=zr {
                 for dj in -r..=r {
-                    for di in -r..=r {
-                        if di.abs() != r && dj.abs() != r && dk.abs() != r {
-                            continue;
-                        }
+                    // Only the ring's boundary: all of a row on the outer faces, else its ends.
+                    let full = dk.abs() == r || dj.abs() == r;
+                    let step = if full || r == 0 { 1 } else { 2 * r as usize };
+                    for di in (-r..=r).step_by(step) {
                         let (i, j, k) = (ci + di, cj + dj, ck + dk);
                         if i < 0 || j < 0 || k < 0 || i >= n || j >= n || k >= cells_z as i64 {
                             continue;
@@ -236,7 +245,11 @@ impl ZeroSet {
                 }
             }
         }
-        best
+        if best <= limit {
+            best
+        } else {
+            f64::INFINITY
+        }
     }
 }
 

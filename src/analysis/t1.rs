@@ -119,11 +119,39 @@ fn estimate_sigma(cx: &Ctx, domain: &crate::ir::Aabb, a: NodeId, b: NodeId, delt
     let h = za.resolution().max(zb.resolution());
     let pa = za.points();
     let pb = zb.points();
-    let mut inter: Vec<[f64; 3]> = pa.iter().filter(|p| zb.distance(&p[..]) <= h).copied().collect();
-    inter.extend(pb.iter().filter(|p| za.distance(&p[..]) <= h).copied());
+    let mut inter: Vec<[f64; 3]> = pa
+        .iter()
+        .filter(|p| zb.distance_upto(&p[..], h) <= h)
+        .copied()
+        .collect();
+    inter.extend(pb.iter().filter(|p| za.distance_upto(&p[..], h) <= h).copied());
     let far = |p: &[f64; 3]| inter.iter().all(|q| dist(p, q) >= delta / 2.0);
     let fa2: Vec<[f64; 3]> = pa.iter().filter(|p| far(p)).copied().collect();
     let fb2: Vec<[f64; 3]> = pb.iter().filter(|p| far(p)).copied().collect();
+    // The contact angle: the acute angle between the zero sets at the sampled contact
+    // points, from central differences of the operands.
+    let mut angle = std::f64::consts::FRAC_PI_2;
+    let stride = (inter.len() / 200).max(1);
+    for p in inter.iter().step_by(stride) {
+        let grad = |f: &dyn Fn(&[f64]) -> f64| -> [f64; 3] {
+            let mut g = [0.0; 3];
+            let e = 1e-6 * (1.0 + p.iter().map(|x| x.abs()).fold(0.0, f64::max));
+            for (k, gk) in g.iter_mut().enumerate().take(cx.dim) {
+                let (mut x0, mut x1) = (*p, *p);
+                x0[k] -= e;
+                x1[k] += e;
+                *gk = (f(&x1[..cx.dim]) - f(&x0[..cx.dim])) / (2.0 * e);
+            }
+            g
+        };
+        let (ga, gb) = (grad(&fa), grad(&fb));
+        let (na, nb) = (dist(&ga, &[0.0; 3]), dist(&gb, &[0.0; 3]));
+        if na > 1e-12 && nb > 1e-12 {
+            let c = ((ga[0] * gb[0] + ga[1] * gb[1] + ga[2] * gb[2]) / (na * nb)).clamp(-1.0, 1.0);
+            let alpha = c.acos();
+            angle = angle.min(alpha.min(std::f64::consts::PI - alpha));
+        }
+    }
     let mut sigma = delta;
     for p in &fa2 {
         for q in &fb2 {
@@ -133,6 +161,7 @@ fn estimate_sigma(cx: &Ctx, domain: &crate::ir::Aabb, a: NodeId, b: NodeId, delt
     Some(Contact {
         delta,
         sigma,
+        angle,
         samples: pa.len() + pb.len(),
         resolution: h,
     })

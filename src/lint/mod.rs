@@ -243,12 +243,12 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
             lipschitz_help(analysis),
         )),
     }
-    match f.precision() {
+    match f.precision().filter(|p| p.region != Region::Inside) {
         None => out.push(finding(
             PRECISION_UNKNOWN,
             scene,
             root,
-            "no precision is known for the field".into(),
+            "no precision is known for the field outside the solid, where the tracer runs".into(),
             "build it from exact primitives with isometries and disjoint unions, give the scene `bounds` so Theorem 1 can apply, or add `// sdfc: allow(SDF003)`".into(),
         )),
         Some(p) if p.value < config.min_precision => out.push(finding(
@@ -280,13 +280,15 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
         }
         if let Some(c) = nf.contact {
             let ratio = c.sigma / c.delta;
-            if ratio < config.tangent_ratio {
+            let planar = (c.angle / 2.0).sin();
+            if ratio < config.tangent_ratio || planar < config.tangent_ratio {
                 out.push(finding(
                     NEAR_TANGENT,
                     scene,
                     id,
                     format!(
-                        "the operands meet almost tangentially: estimated σ(δ)/δ = {} at δ = {} ({} samples, resolution {})",
+                        "the operands meet almost tangentially: estimated contact angle {}°, σ(δ)/δ = {} at δ = {} ({} samples, resolution {})",
+                        short(c.angle.to_degrees()),
                         short(ratio),
                         short(c.delta),
                         c.samples,

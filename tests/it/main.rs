@@ -7,4 +7,5 @@ mod cli;
 mod eval_data;
 mod frontend;
 mod fuzz;
+mod lint;
 mod support;

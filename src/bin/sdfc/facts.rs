@@ -76,7 +76,7 @@ pub fn facts_json(f: &Facts) -> Value {
         "surface": box_json(&f.surface),
         "range": range,
         "contact": f.contact.map(|c| json!({
-            "delta": c.delta, "sigma": c.sigma, "samples": c.samples,
+            "delta": c.delta, "sigma": c.sigma, "angle_degrees": c.angle.to_degrees(), "samples": c.samples,
             "resolution": c.resolution, "status": "estimated", "rule": "S2",
         })),
         "stretch": f.warp.map(|w| json!({

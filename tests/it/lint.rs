@@ -1,0 +1,164 @@
+//! Lint golden tests: each `tests/data/lint/sdfNNN_fire.sdf` must raise SDFNNN, each
+//! `sdfNNN_clean.sdf` and `sdfNNN_allowed.sdf` must not, and the JSON output of every file
+//! is locked by a snapshot. Thresholds come from `tests/data/lint/sdfc.toml`, as the CLI
+//! reads them. Also the `sdfc lint` / `sdfc facts` command lines: exit codes and formats.
+
+use std::path::Path;
+use std::process::Command;
+
+use sdfc::lint::{self, format, Config};
+use sdfc::span::SourceMap;
+
+use crate::support::*;
+
+fn config() -> Config {
+    let mut c = Config::default();
+    let text = std::fs::read_to_string(data_dir().join("lint/sdfc.toml")).expect("sdfc.toml");
+    c.apply_toml(&text).expect("valid sdfc.toml");
+    c
+}
+
+fn lint_file(path: &Path) -> (Vec<lint::Finding>, SourceMap) {
+    let text = std::fs::read_to_string(path).expect("read");
+    let mut files = SourceMap::new();
+    let (_, scene) = sdfc::load_into(&mut files, &display_name(path), &text);
+    let scene = scene.unwrap_or_else(|_| panic!("{} must load", path.display()));
+    let c = config();
+    let a = sdfc::analysis::analyze(&scene, &lint::analysis_options(&c));
+    (lint::lint(&scene, &a, &text, &c), files)
+}
+
+#[test]
+fn every_lint_code_has_a_firing_and_a_clean_case() {
+    let files = sdf_files(&data_dir().join("lint"));
+    for c in lint::CODES {
+        let stem = c.code.to_ascii_lowercase();
+        for kind in ["fire", "clean"] {
+            assert!(
+                files.iter().any(|f| f.ends_with(format!("{stem}_{kind}.sdf"))),
+                "no {stem}_{kind}.sdf"
+            );
+        }
+    }
+    for f in &files {
+        let name = f.file_stem().unwrap().to_string_lossy().to_string();
+        let (code, kind) = name.split_once('_').unwrap();
+        let (found, _) = lint_file(f);
+        let fired = found.iter().any(|x| x.code.code.eq_ignore_ascii_case(code));
+        match kind {
+            "fire" => assert!(fired, "{name} must raise {code}: {found:#?}"),
+            _ => assert!(!fired, "{name} must not raise {code}: {found:#?}"),
+        }
+    }
+}
+
+#[test]
+fn lint_json_matches_snapshots() {
+    insta::glob!("../data/lint", "*.sdf", |path| {
+        let (found, files) = lint_file(path);
+        insta::assert_snapshot!(format!("{:#}", format::json(&files, &found)));
+    });
+}
+
+#[test]
+fn sarif_and_github_outputs_are_well_formed() {
+    let (found, files) = lint_file(&data_dir().join("lint/sdf001_fire.sdf"));
+    let sarif = format::sarif(&files, &found);
+    assert_eq!(sarif["version"], "2.1.0");
+    let results = sarif["runs"][0]["results"].as_array().unwrap();
+    assert_eq!(results[0]["ruleId"], "SDF001");
+    assert_eq!(
+        results[0]["locations"][0]["physicalLocation"]["region"]["startLine"],
+        4
+    );
+    let gh = format::github(&files, &found);
+    assert!(
+        gh.starts_with("::error file=lint/sdf001_fire.sdf,line=4,col=12,"),
+        "{gh}"
+    );
+    assert!(gh.contains("divide the field by 2 or pass --normalize"), "{gh}");
+}
+
+#[test]
+fn normalisation_silences_not_a_bound() {
+    let mut c = config();
+    c.normalize = true;
+    let path = data_dir().join("lint/sdf001_fire.sdf");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let scene = sdfc::load("x", &text).unwrap();
+    let a = sdfc::analysis::analyze(&scene, &lint::analysis_options(&c));
+    assert_eq!(a.normalize.map(|n| n.divisor), Some(2.0));
+    let found = lint::lint(&scene, &a, &text, &c);
+    assert!(found.iter().all(|f| f.code.code != "SDF001"), "{found:#?}");
+}
+
+#[test]
+fn bad_configuration_is_an_error() {
+    let mut c = Config::default();
+    assert!(c.apply_toml("[lint]\nmin-precision = \"high\"").is_err());
+    assert!(c.apply_toml("[lint]\ndeny = [\"SDF999\"]").is_err());
+    assert!(c.apply_toml("[lint]\nfrobnicate = 1").is_err());
+    assert!(c.apply_toml("[lint]\ndeny = [\"near-tangent-contact\"]\nmax-lipschitz = 2").is_ok());
+    assert_eq!(c.max_lipschitz, 2.0);
+}
+
+fn sdfc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sdfc"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run sdfc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn lint_exit_codes() {
+    let d = data_dir().join("lint");
+    let p = |n: &str| d.join(n).display().to_string();
+    assert_eq!(sdfc(&["lint", &p("sdf001_clean.sdf")]).0, 0);
+    let (code, _, stderr) = sdfc(&["lint", &p("sdf001_fire.sdf")]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("error[SDF001]"), "{stderr}");
+    assert!(stderr.contains("--normalize"), "{stderr}");
+    // Warnings pass unless denied.
+    assert_eq!(sdfc(&["lint", &p("sdf003_fire.sdf")]).0, 0);
+    assert_eq!(sdfc(&["lint", "--deny", "warnings", &p("sdf003_fire.sdf")]).0, 1);
+    assert_eq!(sdfc(&["lint", "--deny", "SDF003", &p("sdf003_fire.sdf")]).0, 1);
+    assert_eq!(sdfc(&["lint", "--normalize", &p("sdf001_fire.sdf")]).0, 0);
+    assert_eq!(sdfc(&["lint", "--max-lipschitz", "2.5", &p("sdf001_fire.sdf")]).0, 0);
+    // Usage and input errors.
+    assert_eq!(sdfc(&["lint", "--deny", "nonsense", &p("sdf001_clean.sdf")]).0, 2);
+    assert_eq!(sdfc(&["lint", "/nonexistent.sdf"]).0, 2);
+    assert_eq!(sdfc(&["lint", &data_dir().join("err/type_mismatch.sdf").display().to_string()]).0, 2);
+    let (code, out, _) = sdfc(&["lint", "--format", "sarif", &p("sdf001_fire.sdf")]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("SARIF is JSON");
+    assert_eq!(v["version"], "2.1.0");
+    let (_, out, _) = sdfc(&["lint", "--format", "github", &p("sdf007_fire.sdf")]);
+    assert!(out.contains("::error file="), "{out}");
+}
+
+#[test]
+fn facts_json_has_the_documented_fields() {
+    let f = examples_dir().join("circle.sdf").display().to_string();
+    let (code, out, err) = sdfc(&["facts", "--format", "json", &f]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    let s = &v["scene"];
+    for key in ["lipschitz", "precision", "exactness", "inside", "outside", "surface"] {
+        assert!(s.get(key).is_some(), "missing {key}: {s}");
+    }
+    assert_eq!(s["exactness"], "exact");
+    assert_eq!(s["precision"]["value"], 1.0);
+    assert_eq!(s["precision"]["region"], "everywhere");
+    assert_eq!(s["precision"]["status"], "proven");
+    assert!(s["inside"]["min"].is_array());
+    assert!(s["outside"].is_null());
+    let (code, out, _) = sdfc(&["facts", &f]);
+    assert_eq!(code, 0);
+    assert!(out.starts_with("scene: exact;"), "{out}");
+}
