@@ -19,6 +19,7 @@ mod csg;
 pub mod eval;
 mod facts;
 pub mod interval;
+mod map;
 mod prims;
 pub mod reference;
 mod rules;
@@ -30,6 +31,7 @@ use glam::DVec4;
 
 pub use facts::{Affine, BoxFact, Contact, Facts, Hazard, Precision, Region, Status, Warp};
 pub use interval::Interval;
+pub use map::{precision_map, MapError, PrecisionMap};
 
 use crate::ir::{Aabb, NodeId, Scene};
 use eval::NodeEval;

@@ -26,6 +26,8 @@ pub struct ZeroSet {
     n: usize,
     /// Per cell, the reference pieces: segments in 2D, points (a == b) in 3D.
     buckets: Vec<Vec<([f64; 3], [f64; 3])>>,
+    /// Every piece, for far queries.
+    all: Vec<([f64; 3], [f64; 3])>,
     count: usize,
     resolution: f64,
 }
@@ -145,12 +147,14 @@ impl ZeroSet {
         }
         let diag = cell.iter().map(|c| c * c).sum::<f64>().sqrt();
         let max_edge = cell.iter().copied().fold(0.0, f64::max);
+        let all = buckets.iter().flatten().copied().collect();
         ZeroSet {
             dim,
             min: domain.min,
             cell,
             n,
             buckets,
+            all,
             count,
             resolution: diag + BISECT_TOL * max_edge * 2.0,
         }
@@ -218,6 +222,14 @@ impl ZeroSet {
         let mut best = f64::INFINITY;
         let n = self.n as i64;
         for r in 0..=n {
+            // A point far from every piece scans them all instead: a ring search would
+            // visit most cells.
+            if r > 6 {
+                for (a, c) in &self.all {
+                    best = best.min(segment_distance(&q, a, c));
+                }
+                break;
+            }
             // Every piece outside ring r - 1 is at least (r - 1) cells away from q's cell.
             let reach = outside.max((r - 1).max(0) as f64 * min_cell);
             if best <= reach {

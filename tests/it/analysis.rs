@@ -508,3 +508,32 @@ fn normalisation_divides_by_the_lipschitz_bound() {
     assert!(a.scene().lipschitz().unwrap() <= 1.0 + 1e-9);
     assert_eq!(a.scene().normalized_by, Some(n.divisor));
 }
+
+#[test]
+fn figure2_precision_map_measures_the_minimum_ratio() {
+    // The paper's Figure 2 setting: a disc united with a disc cut by a half-plane. The
+    // measured minimum of |f| / d (pixels with d > 2h) is a sampled upper estimate of the
+    // precision; the analysis proves none for this scene (the outer union's operand has
+    // only a regional, estimated T1 precision), so it must say unknown, not a number.
+    let path = crate::support::examples_dir().join("figure2.sdf");
+    let scene = crate::support::load_file(&path).unwrap();
+    let map = analysis::precision_map(&scene, 64).unwrap();
+    assert!(
+        (0.3..0.7).contains(&map.min_ratio),
+        "measured minimum ratio {}",
+        map.min_ratio
+    );
+    let a = analysis::analyze(&scene, &analysis::Options::default());
+    assert!(a.scene().precision().is_none_or(|p| p.region == Region::Inside));
+    // Where a precision is proven, the map never measures less (within the resolution).
+    let half = load_text("half", &scene2("return 0.5 * sd_circle(p, 0.8);")).unwrap();
+    let m = analysis::precision_map(&half, 64).unwrap();
+    let q = analysis::analyze(&half, &analysis::Options::default())
+        .scene()
+        .precision()
+        .unwrap()
+        .value;
+    assert!((q - 0.5).abs() < 1e-12);
+    // d_ref <= d + h and d_ref > 2h give |f| / d_ref >= q (1 - h / d_ref) > q / 2.
+    assert!(m.min_ratio >= 0.5 * q, "{} < {q} / 2", m.min_ratio);
+}

@@ -6,6 +6,7 @@ mod common;
 mod eval;
 mod facts;
 mod lint;
+mod precision_map;
 
 use std::process::ExitCode;
 
@@ -39,6 +40,9 @@ enum Command {
     Lint(lint::Args),
     /// Print the analysis' facts of a scene and of its named sub-expressions.
     Facts(facts::Args),
+    /// Draw a 2D scene's field, its reference distance and their ratio (the paper's
+    /// Figure 2) into a PNG, and print the measured minimum ratio.
+    PrecisionMap(precision_map::Args),
 }
 
 fn main() -> ExitCode {
@@ -60,6 +64,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => eval::run(args, color),
         Command::Lint(args) => lint::run(args, color),
         Command::Facts(args) => facts::run(args, color),
+        Command::PrecisionMap(args) => precision_map::run(args, color),
     };
     ExitCode::from(code)
 }

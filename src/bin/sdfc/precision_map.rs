@@ -1,0 +1,133 @@
+//! `sdfc precision-map FILE -o map.png [--size N]`: the paper's Figure 2 for a 2D scene.
+
+use std::path::PathBuf;
+
+use sdfc::analysis::{self, PrecisionMap};
+use sdfc::diagnostic::ColorChoice;
+use sdfc::span::SourceMap;
+
+use crate::common;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The 2D `.sdf` file (it needs `bounds`).
+    pub file: PathBuf,
+    /// The PNG to write: field, reference distance and ratio side by side.
+    #[arg(short = 'o', long = "output", value_name = "PNG")]
+    pub output: PathBuf,
+    /// Pixels per panel side.
+    #[arg(long, default_value_t = 256)]
+    pub size: usize,
+}
+
+/// A distance colour: orange outside, blue inside, with bands every `band`.
+fn distance_rgb(v: f64, band: f64) -> [u8; 3] {
+    let base = if v >= 0.0 { [0.9, 0.6, 0.3] } else { [0.4, 0.7, 0.85] };
+    let t = (v.abs() / band).fract();
+    let shade = 0.75 + 0.25 * (t * std::f64::consts::TAU).cos();
+    let fade = 1.0 - (-v.abs() * 4.0 / band).exp() * 0.8;
+    let near = v.abs() < band * 0.02;
+    if near {
+        return [255, 255, 255];
+    }
+    base.map(|c| (255.0 * c * shade * fade).clamp(0.0, 255.0) as u8)
+}
+
+/// Ratio colour: dark purple (0) through teal to yellow (>= 1); grey where undefined.
+fn ratio_rgb(r: f64) -> [u8; 3] {
+    if !r.is_finite() {
+        return [90, 90, 90];
+    }
+    let t = r.clamp(0.0, 1.0);
+    let stops = [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];
+    let x = t * 4.0;
+    let i = (x.floor() as usize).min(3);
+    let f = x - i as f64;
+    let mut out = [0u8; 3];
+    for k in 0..3 {
+        out[k] = (stops[i][k] * (1.0 - f) + stops[i + 1][k] * f) as u8;
+    }
+    out
+}
+
+fn image(m: &PrecisionMap) -> Vec<u8> {
+    let (w, h) = (m.width, m.height);
+    let gap = 4;
+    let total = 3 * w + 2 * gap;
+    let mut px = vec![255u8; total * h * 3];
+    let band = (m.domain.max[0] - m.domain.min[0]) / 8.0;
+    for row in 0..h {
+        for col in 0..w {
+            let i = row * w + col;
+            let panels = [
+                distance_rgb(m.field[i], band),
+                distance_rgb(m.reference[i], band),
+                ratio_rgb(m.ratio[i]),
+            ];
+            for (p, rgb) in panels.iter().enumerate() {
+                let x = p * (w + gap) + col;
+                let o = (row * total + x) * 3;
+                px[o..o + 3].copy_from_slice(rgb);
+            }
+        }
+    }
+    // Mark the minimum ratio with a red cross in the third panel.
+    let (mc, mr) = m.min_at;
+    for d in -6i64..=6 {
+        for (c, r) in [(mc as i64 + d, mr as i64), (mc as i64, mr as i64 + d)] {
+            if c >= 0 && r >= 0 && (c as usize) < w && (r as usize) < h {
+                let x = 2 * (w + gap) + c as usize;
+                let o = (r as usize * total + x) * 3;
+                px[o..o + 3].copy_from_slice(&[230, 20, 20]);
+            }
+        }
+    }
+    px
+}
+
+pub fn run(args: Args, color: ColorChoice) -> u8 {
+    let mut files = SourceMap::new();
+    let scene = match common::load(&mut files, &args.file, color) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
+    let map = match analysis::precision_map(&scene, args.size.clamp(16, 2048)) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return common::USAGE;
+        }
+    };
+    let facts = analysis::analyze(&scene, &analysis::Options::default());
+    let px = image(&map);
+    let total = 3 * map.width + 8;
+    let write = || -> Result<(), String> {
+        let file = std::fs::File::create(&args.output).map_err(|e| e.to_string())?;
+        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), total as u32, map.height as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().map_err(|e| e.to_string())?;
+        w.write_image_data(&px).map_err(|e| e.to_string())?;
+        Ok(())
+    };
+    if let Err(e) = write() {
+        eprintln!("error: cannot write `{}`: {e}", args.output.display());
+        return common::USAGE;
+    }
+    let proven = match facts.scene().precision() {
+        Some(p) => format!(
+            "{} {} (rule {}, {})",
+            p.value,
+            p.region.name(),
+            p.rule,
+            p.status.name()
+        ),
+        None => "unknown".to_string(),
+    };
+    println!(
+        "measured minimum ratio |f| / d: {:.4} at pixel {:?} ({} pixels with d > 2h, h = {:.4})",
+        map.min_ratio, map.min_at, map.samples, map.resolution
+    );
+    println!("precision from the analysis: {proven}");
+    common::OK
+}
