@@ -50,10 +50,14 @@ impl<'s> NodeEval<'s> {
                 Op::Param(i) => self.params.get(*i as usize).copied().unwrap_or_default(),
                 Op::Neg(a) => -buf[a.index()],
                 Op::Not(a) => lanes64::boolean(!lanes64::truth(buf[a.index()])),
-                Op::Binary(op, a, b) => lanes64::binary(*op, buf[a.index()], buf[b.index()], node.ty),
+                Op::Binary(op, a, b) => {
+                    lanes64::binary(*op, buf[a.index()], buf[b.index()], node.ty)
+                }
                 Op::Math(f, a) => {
-                    let vals: Vec<(DVec4, Ty)> =
-                        a.iter().map(|id| (buf[id.index()], g.node(*id).ty)).collect();
+                    let vals: Vec<(DVec4, Ty)> = a
+                        .iter()
+                        .map(|id| (buf[id.index()], g.node(*id).ty))
+                        .collect();
                     lanes64::math(*f, &vals, node.ty)
                 }
                 Op::Compose(parts) => {
@@ -64,7 +68,9 @@ impl<'s> NodeEval<'s> {
                     lanes64::compose(&vals, node.ty)
                 }
                 Op::Swizzle(a, s) => lanes64::swizzle(buf[a.index()], *s, node.ty),
-                Op::Select(c, a, b) => lanes64::select(buf[c.index()], buf[a.index()], buf[b.index()]),
+                Op::Select(c, a, b) => {
+                    lanes64::select(buf[c.index()], buf[a.index()], buf[b.index()])
+                }
                 Op::Call(f, a) => {
                     let vals: Vec<DVec4> = a.iter().map(|id| buf[id.index()]).collect();
                     let mut inner = Vec::new();

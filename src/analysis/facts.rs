@@ -9,7 +9,9 @@ use crate::stdlib::Exactness;
 pub enum Status {
     Proven,
     /// Estimated from `samples` sampled points: an upper estimate, never a certificate.
-    Estimated { samples: usize },
+    Estimated {
+        samples: usize,
+    },
 }
 
 impl Status {
@@ -42,7 +44,10 @@ impl Region {
             Region::Inside => "inside".into(),
             Region::AwayFrom { delta } => {
                 let d = format!("{delta:.6}");
-                format!("at least {} from the surface", d.trim_end_matches('0').trim_end_matches('.'))
+                format!(
+                    "at least {} from the surface",
+                    d.trim_end_matches('0').trim_end_matches('.')
+                )
             }
         }
     }

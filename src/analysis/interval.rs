@@ -27,6 +27,8 @@ fn up(x: f64) -> f64 {
     -down(-x)
 }
 
+// Named methods rather than operator traits: each rounds outward, which `+` would hide.
+#[allow(clippy::should_implement_trait)]
 impl Interval {
     /// Every real.
     pub const ENTIRE: Interval = Interval {
@@ -204,8 +206,7 @@ impl Interval {
     }
 
     pub fn sin(self) -> Interval {
-        self.sub(Interval::point(std::f64::consts::FRAC_PI_2))
-            .cos()
+        self.sub(Interval::point(std::f64::consts::FRAC_PI_2)).cos()
     }
 
     pub fn cos(self) -> Interval {
@@ -230,7 +231,7 @@ impl Interval {
                 }
             }
         }
-        // Libm's cos is within an ulp or so; widen by more than that.
+        // The platform's cos is within an ulp or so; widen by more than that.
         Interval::or_entire((lo - 1e-15).max(-1.0), (hi + 1e-15).min(1.0))
     }
 

@@ -14,6 +14,9 @@
 //!
 //! The one law: a fact never claims more than is true; unknown is an honest answer.
 
+// Index loops over lanes and coordinates read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 mod boxes;
 mod csg;
 pub mod eval;
@@ -201,11 +204,9 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
     let domain = scene.bounds.filter(|b| {
         (0..scene.dim).all(|k| b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] < b.max[k])
     });
-    let delta = opts.delta.unwrap_or_else(|| {
-        domain
-            .map(|d| 0.05 * boxes::diagonal(&d))
-            .unwrap_or(1e-3)
-    });
+    let delta = opts
+        .delta
+        .unwrap_or_else(|| domain.map(|d| 0.05 * boxes::diagonal(&d)).unwrap_or(1e-3));
     let cx = Ctx {
         scene,
         dim: scene.dim,

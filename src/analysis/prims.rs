@@ -46,7 +46,10 @@ fn shape_facts(shape: Shape, args: &[Facts], dim: usize) -> Option<(Option<Aabb>
         }
         Shape::RoundBox => {
             let (b, r) = (&args[0], iv(&args[1], 0));
-            let bmin = b.range[..dim].iter().map(|x| x.lo()).fold(f64::INFINITY, f64::min);
+            let bmin = b.range[..dim]
+                .iter()
+                .map(|x| x.lo())
+                .fold(f64::INFINITY, f64::min);
             if !all_nonneg(b) || r.lo() < 0.0 || r.hi() > bmin {
                 return None;
             }
@@ -74,7 +77,10 @@ fn shape_facts(shape: Shape, args: &[Facts], dim: usize) -> Option<(Option<Aabb>
             if h.lo() < 0.0 || r.lo() < 0.0 {
                 return None;
             }
-            (Some(sym([r.hi(), h.hi(), r.hi()])), 2.0 * r.lo().max(h.lo()))
+            (
+                Some(sym([r.hi(), h.hi(), r.hi()])),
+                2.0 * r.lo().max(h.lo()),
+            )
         }
         Shape::Capsule => {
             let (a, b, r) = (&args[0], &args[1], iv(&args[2], 0));
@@ -156,7 +162,7 @@ pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) {
     }
     // rule L7: the primitive is 1-Lipschitz; at w(p) its bound is the stretch of w.
     if let Some(lw) = w.lipschitz {
-        if f.lipschitz.is_none_or(|l| lw < l) {
+        if f.lipschitz.map_or(true, |l| lw < l) {
             f.lipschitz = Some(lw);
             f.lipschitz_rule = if lw == 1.0 { "P0" } else { "L7" };
         }

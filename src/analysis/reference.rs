@@ -90,7 +90,12 @@ impl ZeroSet {
                     // along each axis) would halve the work; every edge of the cell keeps
                     // the pieces in the cell, which the bucket search needs.
                     let corners: Vec<[usize; 3]> = if dim == 2 {
-                        vec![[ci, cj, 0], [ci + 1, cj, 0], [ci + 1, cj + 1, 0], [ci, cj + 1, 0]]
+                        vec![
+                            [ci, cj, 0],
+                            [ci + 1, cj, 0],
+                            [ci + 1, cj + 1, 0],
+                            [ci, cj + 1, 0],
+                        ]
                     } else {
                         let mut v = Vec::new();
                         for dk in 0..2 {
@@ -218,7 +223,10 @@ impl ZeroSet {
             outside += d * d;
         }
         let outside = outside.sqrt();
-        let min_cell = self.cell[..self.dim].iter().copied().fold(f64::INFINITY, f64::min);
+        let min_cell = self.cell[..self.dim]
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
         let mut best = f64::INFINITY;
         let n = self.n as i64;
         for r in 0..=n {
@@ -249,7 +257,8 @@ impl ZeroSet {
                         if i < 0 || j < 0 || k < 0 || i >= n || j >= n || k >= cells_z as i64 {
                             continue;
                         }
-                        let b = &self.buckets[((k as usize * self.n) + j as usize) * self.n + i as usize];
+                        let b = &self.buckets
+                            [((k as usize * self.n) + j as usize) * self.n + i as usize];
                         for (a, c) in b {
                             best = best.min(segment_distance(&q, a, c));
                         }

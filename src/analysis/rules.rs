@@ -21,7 +21,10 @@ pub(crate) fn body_facts(cx: &Ctx, body: &Body, args: &[Facts], top: bool) -> Ve
     let g = &body.graph;
     let mut out: Vec<Facts> = Vec::with_capacity(g.len());
     for (id, node) in g.nodes() {
-        let mut f = fit(node_facts(cx, &out, id, &node.op, node.ty, args, top), node.ty);
+        let mut f = fit(
+            node_facts(cx, &out, id, &node.op, node.ty, args, top),
+            node.ty,
+        );
         finish(cx, &mut f);
         if !matches!(node.op, Op::Call(..)) {
             // Facts copied from an argument (an `Arg`, `-a`) must not repeat its findings.
@@ -48,7 +51,9 @@ fn hazard(fs: &[Facts], op: &Op) -> Option<(Hazard, Option<&'static str>)> {
         Op::Math(MathFn::InverseSqrt, a) if used(at(&a[0])).iter().any(|r| r.lo() <= 0.0) => {
             Hazard::InverseSqrt
         }
-        Op::Math(MathFn::Log | MathFn::Log2, a) if used(at(&a[0])).iter().any(|r| r.lo() <= 0.0) => {
+        Op::Math(MathFn::Log | MathFn::Log2, a)
+            if used(at(&a[0])).iter().any(|r| r.lo() <= 0.0) =>
+        {
             Hazard::Log
         }
         Op::Math(MathFn::Normalize, a) if length_range(at(&a[0])).lo() <= 0.0 => Hazard::Normalize,
@@ -132,7 +137,11 @@ fn norm_sup(f: &Facts) -> f64 {
     if w == 1 {
         return f.range[0].mag();
     }
-    f.range[..w].iter().map(|r| r.mag().powi(2)).sum::<f64>().sqrt()
+    f.range[..w]
+        .iter()
+        .map(|r| r.mag().powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn zero_if_nan(x: f64) -> f64 {
@@ -173,7 +182,12 @@ fn all_deps(f: &Facts) -> u8 {
 }
 
 fn map_range(f: &Facts, op: impl Fn(Interval) -> Interval) -> [Interval; 4] {
-    [op(f.range[0]), op(f.range[1]), op(f.range[2]), op(f.range[3])]
+    [
+        op(f.range[0]),
+        op(f.range[1]),
+        op(f.range[2]),
+        op(f.range[3]),
+    ]
 }
 
 fn map_range2(a: &Facts, b: &Facts, op: impl Fn(Interval, Interval) -> Interval) -> [Interval; 4] {
@@ -210,7 +224,7 @@ fn set_lip(f: &mut Facts, l: Option<f64>, rule: &'static str) {
 /// Keeps the smaller of two sound Lipschitz bounds.
 fn refine_lip(f: &mut Facts, l: Option<f64>, rule: &'static str) {
     if let Some(l) = l.and_then(finite) {
-        if f.lipschitz.is_none_or(|old| l < old) {
+        if f.lipschitz.map_or(true, |old| l < old) {
             f.lipschitz = Some(l);
             f.lipschitz_rule = rule;
         }
@@ -428,7 +442,7 @@ fn neg(a: &Facts) -> Facts {
     }
     f.lipschitz_rule = if f.lipschitz.is_some() { "L4" } else { "-" };
     f.warp = a.warp; // -p is an isometry composed with a
-    // rule P5: the complement swaps the sides and the boxes.
+                     // rule P5: the complement swaps the sides and the boxes.
     f.q_out = a.q_in.map(|(q, _)| (q, "P5"));
     f.q_in = a.q_out.map(|(q, _)| (q, "P5"));
     f.inside = a.outside;
@@ -459,7 +473,11 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
                             aa.m[k][j] + bb.m[k][j]
                         };
                     }
-                    c[k] = if sub { aa.b[k].sub(bb.b[k]) } else { aa.b[k].add(bb.b[k]) };
+                    c[k] = if sub {
+                        aa.b[k].sub(bb.b[k])
+                    } else {
+                        aa.b[k].add(bb.b[k])
+                    };
                 }
                 f.affine = Some(Affine { m, b: c });
             }
@@ -485,7 +503,10 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
             let inf_b = if lanes(b.ty) == 1 {
                 b.range[0].mig()
             } else {
-                b.range[..lanes(b.ty)].iter().map(|r| r.mig()).fold(f64::INFINITY, f64::min)
+                b.range[..lanes(b.ty)]
+                    .iter()
+                    .map(|r| r.mig())
+                    .fold(f64::INFINITY, f64::min)
             };
             if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
                 if inf_b > 0.0 {
@@ -496,7 +517,11 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
                     } else {
                         (mul0(la, norm_sup(b)) + mul0(lb, norm_sup(a))) / (inf_b * inf_b)
                     };
-                    set_lip(&mut f, Some(zero_if_nan(l)), if lb == 0.0 { "L3" } else { "L6" });
+                    set_lip(
+                        &mut f,
+                        Some(zero_if_nan(l)),
+                        if lb == 0.0 { "L3" } else { "L6" },
+                    );
                 }
             }
             if let Some(c) = point_value(b).filter(|c| *c != 0.0) {
@@ -631,7 +656,15 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
         }
         Min | Max => {
             let b = ops[1];
-            f.range = map_range2(a, b, if m == Min { Interval::min } else { Interval::max });
+            f.range = map_range2(
+                a,
+                b,
+                if m == Min {
+                    Interval::min
+                } else {
+                    Interval::max
+                },
+            );
             set_lip(&mut f, lanewise_max_lip(a, b), "L4");
             if ty == Ty::F32 {
                 super::csg::min_max(&mut f, a, b, m == Min);
@@ -664,17 +697,28 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
             let mut r = Interval::point(0.0);
             for k in 0..w {
                 // dot(v, v) is a sum of squares.
-                r = r.add(if same { a.range[k].sqr() } else { a.range[k].mul(b.range[k]) });
+                r = r.add(if same {
+                    a.range[k].sqr()
+                } else {
+                    a.range[k].mul(b.range[k])
+                });
             }
             f.range = [r; 4];
             f.deps = [all_deps(a) | all_deps(b); 4];
             if let (Some(x), Some(y)) = (la, lip(b)) {
                 // rule L5 for the inner product (L8 when one side is constant).
                 let l = mul0(norm_sup(a), y) + mul0(norm_sup(b), x);
-                set_lip(&mut f, Some(zero_if_nan(l)), if x == 0.0 || y == 0.0 { "L8" } else { "L5" });
+                set_lip(
+                    &mut f,
+                    Some(zero_if_nan(l)),
+                    if x == 0.0 || y == 0.0 { "L8" } else { "L5" },
+                );
             }
             for (v, c) in [(a, b), (b, a)] {
-                if let (Some(va), true) = (&v.affine, c.is_constant() && c.range[..w].iter().all(|r| r.is_point())) {
+                if let (Some(va), true) = (
+                    &v.affine,
+                    c.is_constant() && c.range[..w].iter().all(|r| r.is_point()),
+                ) {
                     let mut row = [0.0; 3];
                     let mut off = Interval::point(0.0);
                     for k in 0..w {
@@ -712,7 +756,10 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
         }
         Exp => {
             f.range = map_range(a, Interval::exp);
-            let hi = a.range[..lanes(a.ty)].iter().map(|r| r.hi()).fold(f64::NEG_INFINITY, f64::max);
+            let hi = a.range[..lanes(a.ty)]
+                .iter()
+                .map(|r| r.hi())
+                .fold(f64::NEG_INFINITY, f64::max);
             set_lip(&mut f, la.map(|l| mul0(l, hi.exp())), "L6");
         }
         Log => {
@@ -725,11 +772,19 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
             }
         }
         Sin | Cos => {
-            f.range = map_range(a, if m == Sin { Interval::sin } else { Interval::cos });
+            f.range = map_range(
+                a,
+                if m == Sin {
+                    Interval::sin
+                } else {
+                    Interval::cos
+                },
+            );
             set_lip(&mut f, la, "L6"); // |sin'| <= 1
         }
         Atan => {
-            f.range = [Interval::new(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2).unwrap_or(Interval::ENTIRE); 4];
+            f.range = [Interval::new(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)
+                .unwrap_or(Interval::ENTIRE); 4];
             set_lip(&mut f, la, "L6");
         }
         Radians | Degrees => {
@@ -753,7 +808,14 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
             }
         }
         Floor | Ceil => {
-            f.range = map_range(a, if m == Floor { Interval::floor } else { Interval::ceil });
+            f.range = map_range(
+                a,
+                if m == Floor {
+                    Interval::floor
+                } else {
+                    Interval::ceil
+                },
+            );
         }
         Sign | Step => {
             f.range = [Interval::new(-1.0, 1.0).unwrap_or(Interval::ENTIRE); 4];
@@ -768,8 +830,14 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
             });
             if t.is_constant() {
                 if let (Some(x), Some(y)) = (la, lip(b)) {
-                    let tm = t.range[..lanes(t.ty)].iter().map(|r| r.mag()).fold(0.0, f64::max);
-                    let om = t.range[..lanes(t.ty)].iter().map(|r| one.sub(*r).mag()).fold(0.0, f64::max);
+                    let tm = t.range[..lanes(t.ty)]
+                        .iter()
+                        .map(|r| r.mag())
+                        .fold(0.0, f64::max);
+                    let om = t.range[..lanes(t.ty)]
+                        .iter()
+                        .map(|r| one.sub(*r).mag())
+                        .fold(0.0, f64::max);
                     set_lip(&mut f, Some(mul0(om, x) + mul0(tm, y)), "L3");
                 }
             }
@@ -896,7 +964,7 @@ pub(crate) fn finish(cx: &Ctx, f: &mut Facts) {
             None
         };
         let l = match sim {
-            Some(s) if s == 1.0 => 1.0,
+            Some(1.0) => 1.0,
             Some(s) => s * (1.0 + 1e-12),
             None => affine_lip(&a, w) * (1.0 + 1e-12),
         };
@@ -907,7 +975,11 @@ pub(crate) fn finish(cx: &Ctx, f: &mut Facts) {
                     lower: if s == 1.0 { 1.0 } else { s * (1.0 - 1e-12) },
                     bijective: w == cx.dim,
                     projection: w < cx.dim,
-                    rule: if (s - 1.0).abs() < SIM_TOL { "P1" } else { "M3" },
+                    rule: if (s - 1.0).abs() < SIM_TOL {
+                        "P1"
+                    } else {
+                        "M3"
+                    },
                 });
             }
         }
@@ -946,7 +1018,11 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
                 f.q_in = None;
                 f.regional = None;
                 let r = k.range[0].hi() * 0.25;
-                let b = if rule == OpRule::SmoothSubtract { neg(b) } else { b.clone() };
+                let b = if rule == OpRule::SmoothSubtract {
+                    neg(b)
+                } else {
+                    b.clone()
+                };
                 let inflate = |x: &Facts, q: Option<(f64, &str)>, bx: BoxFact| -> Option<Aabb> {
                     let _ = x;
                     Some(boxes::inflate(&bx.aabb?, r / q?.0))
@@ -1025,7 +1101,11 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
             if k.is_constant() {
                 let kk = k.range[0].mag();
                 // rule M8 / M8b: R bounds the radius about the axis over the domain.
-                let (a, b) = if rule == WarpRule::Twist { (0, 2) } else { (0, 1) };
+                let (a, b) = if rule == WarpRule::Twist {
+                    (0, 2)
+                } else {
+                    (0, 1)
+                };
                 let r = (p.range[a].mag().powi(2) + p.range[b].mag().powi(2)).sqrt();
                 let c = if rule == WarpRule::Twist {
                     (kk * r + (kk * kk * r * r + 4.0).sqrt()) / 2.0
@@ -1033,7 +1113,11 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
                     1.0 + kk * r
                 };
                 if c.is_finite() {
-                    refine_lip(f, lp.map(|l| l * c), if rule == WarpRule::Twist { "M8" } else { "M8b" });
+                    refine_lip(
+                        f,
+                        lp.map(|l| l * c),
+                        if rule == WarpRule::Twist { "M8" } else { "M8b" },
+                    );
                 }
             }
             f.warp = None;

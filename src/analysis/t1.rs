@@ -24,9 +24,8 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
     let Some(domain) = cx.domain else { return };
     // Hypotheses: both operands have global precision and L <= 1. A regional (T1 or U1)
     // precision cannot feed another T1: that is not proven.
-    let hyp = |x: &Facts| {
-        x.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9) && x.global_precision().is_some()
-    };
+    let hyp =
+        |x: &Facts| x.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9) && x.global_precision().is_some();
     if !hyp(a.1) || !hyp(b.1) {
         return;
     }
@@ -43,13 +42,15 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
         }
         let Some(sb) = x.surface.aabb else { continue };
         let diam = boxes::diagonal(&sb);
-        if best.is_none_or(|(_, d)| diam < d) {
+        if best.map_or(true, |(_, d)| diam < d) {
             best = Some((x, diam));
         }
     }
     let Some((f, diam_hi)) = best else {
         h.t1_unmet = Some(match kind {
-            Kind::Union => "neither operand has a bounded outside {f >= 0} with a known surface size",
+            Kind::Union => {
+                "neither operand has a bounded outside {f >= 0} with a known surface size"
+            }
             _ => "neither operand has a bounded solid {f <= 0} with a known surface size",
         });
         return;
@@ -78,11 +79,7 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
         match estimate_sigma(cx, &domain, a.0, b.0, delta) {
             Some(c) => {
                 h.contact = Some(c);
-                (
-                    c.sigma,
-                    Status::Estimated { samples: c.samples },
-                    "T1+S2",
-                )
+                (c.sigma, Status::Estimated { samples: c.samples }, "T1+S2")
             }
             None => return,
         }
@@ -106,8 +103,18 @@ fn h_id(_cx: &Ctx, a: NodeId, b: NodeId, kind: Kind) -> (NodeId, NodeId, Kind) {
 /// rule S2: σ(δ) estimated from the sampled zero sets F of a and G of b. Points of F within
 /// the reference resolution of G stand for F ∩ G; σ is the distance between the parts of F
 /// and G farther than δ/2 from them, capped at δ. An upper estimate, never a certificate.
-fn estimate_sigma(cx: &Ctx, domain: &crate::ir::Aabb, a: NodeId, b: NodeId, delta: f64) -> Option<Contact> {
-    let n = if cx.dim == 2 { cx.opts.grid_2d } else { cx.opts.grid_3d };
+fn estimate_sigma(
+    cx: &Ctx,
+    domain: &crate::ir::Aabb,
+    a: NodeId,
+    b: NodeId,
+    delta: f64,
+) -> Option<Contact> {
+    let n = if cx.dim == 2 {
+        cx.opts.grid_2d
+    } else {
+        cx.opts.grid_3d
+    };
     let eval = &cx.eval;
     let fa = |p: &[f64]| eval.field_nodes(p)[a.index()].x;
     let fb = |p: &[f64]| eval.field_nodes(p)[b.index()].x;
@@ -124,7 +131,11 @@ fn estimate_sigma(cx: &Ctx, domain: &crate::ir::Aabb, a: NodeId, b: NodeId, delt
         .filter(|p| zb.distance_upto(&p[..], h) <= h)
         .copied()
         .collect();
-    inter.extend(pb.iter().filter(|p| za.distance_upto(&p[..], h) <= h).copied());
+    inter.extend(
+        pb.iter()
+            .filter(|p| za.distance_upto(&p[..], h) <= h)
+            .copied(),
+    );
     let far = |p: &[f64; 3]| inter.iter().all(|q| dist(p, q) >= delta / 2.0);
     let fa2: Vec<[f64; 3]> = pa.iter().filter(|p| far(p)).copied().collect();
     let fb2: Vec<[f64; 3]> = pb.iter().filter(|p| far(p)).copied().collect();

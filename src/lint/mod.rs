@@ -157,11 +157,7 @@ pub fn lint(scene: &Scene, analysis: &Analysis, source: &str, config: &Config) -
                     "{} (only over the parameters' ranges, not at their defaults)",
                     f.message
                 );
-                f.help = format!(
-                    "{}; or narrow the range of {}",
-                    f.help,
-                    param_names(scene)
-                );
+                f.help = format!("{}; or narrow the range of {}", f.help, param_names(scene));
                 f.code = PARAM_RANGE;
             }
         }
@@ -174,9 +170,10 @@ pub fn lint(scene: &Scene, analysis: &Analysis, source: &str, config: &Config) -
                 .iter()
                 .any(|(al, code)| *al == l && (code == c || code == "all"))
         };
-        let suppressed = [f.code.code, f.code.name]
-            .iter()
-            .any(|c| hit(line, &c.to_ascii_lowercase()) || hit(line.saturating_sub(1), &c.to_ascii_lowercase()));
+        let suppressed = [f.code.code, f.code.name].iter().any(|c| {
+            hit(line, &c.to_ascii_lowercase())
+                || hit(line.saturating_sub(1), &c.to_ascii_lowercase())
+        });
         !suppressed && !config.is_allowed(f.code)
     });
     for f in &mut out {
@@ -308,7 +305,10 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                     short(e),
                     short(half)
                 ),
-                format!("make the cell at least {} wide or the shape smaller", short(2.0 * e)),
+                format!(
+                    "make the cell at least {} wide or the shape smaller",
+                    short(2.0 * e)
+                ),
             ));
         }
         if let Some((h, inside)) = nf.hazard {
@@ -378,7 +378,11 @@ fn status_text(s: Status) -> String {
 /// 1-based line of a byte offset.
 fn line_of(text: &str, offset: usize) -> usize {
     let offset = offset.min(text.len());
-    text.as_bytes()[..offset].iter().filter(|&&b| b == b'\n').count() + 1
+    text.as_bytes()[..offset]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
 }
 
 /// `(line, code)` for every `// sdfc: allow(a, b)` comment (codes lowercased).

@@ -16,6 +16,8 @@
 //!
 //! A failure here means a rule claims too much: fix or weaken the rule, never the slack.
 
+#![allow(clippy::needless_range_loop)]
+
 use sdfc::analysis::reference::ZeroSet;
 use sdfc::analysis::{self, eval::NodeEval, Facts, Region, Status};
 use sdfc::ir::{Aabb, Ty};
@@ -81,8 +83,10 @@ pub fn check(name: &str, src: &str) -> Tally {
         .map(|k| (dom.max[k] - dom.min[k]).powi(2))
         .sum::<f64>()
         .sqrt();
-    let mut point = |rng: &mut Rng| -> Vec<f64> {
-        (0..dim).map(|k| rng.range(dom.min[k], dom.max[k])).collect()
+    let point = |rng: &mut Rng| -> Vec<f64> {
+        (0..dim)
+            .map(|k| rng.range(dom.min[k], dom.max[k]))
+            .collect()
     };
     let width = |f: &Facts| f.ty.width();
     let norm_diff = |x: &glam::DVec4, y: &glam::DVec4, w: usize| -> f64 {
@@ -105,7 +109,12 @@ pub fn check(name: &str, src: &str) -> Tally {
         };
         let vx = ev.field_nodes(&x);
         let vy = ev.field_nodes(&y);
-        let dxy = x.iter().zip(&y).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        let dxy = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
         for (id, node) in g.nodes() {
             let f = a.node(id);
             if node.ty == Ty::Bool {
@@ -353,7 +362,9 @@ fn every_library_entry_is_sampled_and_sound() {
     let scenes = entry_scenes();
     for e in sdfc::stdlib::entries() {
         assert!(
-            scenes.iter().any(|(_, src)| src.contains(&format!("{}(", e.name))),
+            scenes
+                .iter()
+                .any(|(_, src)| src.contains(&format!("{}(", e.name))),
             "library entry `{}` has no soundness scene",
             e.name
         );
@@ -391,10 +402,19 @@ fn random_tree(rng: &mut Rng, depth: usize) -> String {
         };
         return match rng.pick(6) {
             0 => format!("sd_circle({point}, {})", num(rng, 0.2, 0.9)),
-            1 => format!("sd_box({point}, vec2({}, {}))", num(rng, 0.2, 0.8), num(rng, 0.2, 0.8)),
+            1 => format!(
+                "sd_box({point}, vec2({}, {}))",
+                num(rng, 0.2, 0.8),
+                num(rng, 0.2, 0.8)
+            ),
             2 => {
-                let a: f64 = rng.range(0.0, 6.28);
-                format!("sd_plane({point}, vec2({}, {}), {})", a.cos(), a.sin(), num(rng, -0.5, 0.5))
+                let a: f64 = rng.range(0.0, std::f64::consts::TAU);
+                format!(
+                    "sd_plane({point}, vec2({}, {}), {})",
+                    a.cos(),
+                    a.sin(),
+                    num(rng, -0.5, 0.5)
+                )
             }
             3 => format!(
                 "(sd_segment({point}, vec2({}, {}), vec2({}, {})) - {})",
@@ -406,9 +426,16 @@ fn random_tree(rng: &mut Rng, depth: usize) -> String {
             ),
             4 => {
                 let s = num(rng, 0.5, 1.5);
-                format!("({s} * sd_circle(scale({point}, {s}), {}))", num(rng, 0.2, 0.6))
+                format!(
+                    "({s} * sd_circle(scale({point}, {s}), {}))",
+                    num(rng, 0.2, 0.6)
+                )
             }
-            _ => format!("sd_round_box({point}, vec2({}, {}), 0.1)", num(rng, 0.3, 0.8), num(rng, 0.3, 0.8)),
+            _ => format!(
+                "sd_round_box({point}, vec2({}, {}), 0.1)",
+                num(rng, 0.3, 0.8),
+                num(rng, 0.3, 0.8)
+            ),
         };
     }
     let a = random_tree(rng, depth - 1);
@@ -438,7 +465,10 @@ fn random_csg_trees_are_sound() {
         points += t.distance_points;
         let s = load_text("t", &src).unwrap();
         let a = analysis::analyze(&s, &analysis::Options::default());
-        if a.scene().precision().is_some_and(|p| p.status == Status::Proven) {
+        if a.scene()
+            .precision()
+            .is_some_and(|p| p.status == Status::Proven)
+        {
             proven += 1;
         }
     }
@@ -449,10 +479,22 @@ fn random_csg_trees_are_sound() {
 #[test]
 fn exact_primitives_are_certified() {
     for (name, src) in [
-        ("circle", scene2("return sd_circle(p - vec2(0.3, 0.1), 0.8);")),
-        ("box", scene3("return sd_box(rotate_y(p, 0.3), vec3(0.5, 0.6, 0.7));")),
-        ("scaled", scene2("return 0.5 * sd_box(scale(p, 0.5), vec2(1.0, 1.0));")),
-        ("extrude", scene3("return op_extrude(p, sd_circle(p.xy, 0.8), 0.5);")),
+        (
+            "circle",
+            scene2("return sd_circle(p - vec2(0.3, 0.1), 0.8);"),
+        ),
+        (
+            "box",
+            scene3("return sd_box(rotate_y(p, 0.3), vec3(0.5, 0.6, 0.7));"),
+        ),
+        (
+            "scaled",
+            scene2("return 0.5 * sd_box(scale(p, 0.5), vec2(1.0, 1.0));"),
+        ),
+        (
+            "extrude",
+            scene3("return op_extrude(p, sd_circle(p.xy, 0.8), 0.5);"),
+        ),
     ] {
         let scene = load_text(name, &src).unwrap();
         let a = analysis::analyze(&scene, &analysis::Options::default());
@@ -467,8 +509,12 @@ fn exact_primitives_are_certified() {
 
 #[test]
 fn disjoint_union_is_exact_and_overlap_is_exact_outside() {
-    let disjoint = scene2("return min(sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));");
-    let overlap = scene2("return min(sd_circle(p - vec2(-0.3, 0.0), 0.5), sd_circle(p - vec2(0.3, 0.0), 0.5));");
+    let disjoint = scene2(
+        "return min(sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));",
+    );
+    let overlap = scene2(
+        "return min(sd_circle(p - vec2(-0.3, 0.0), 0.5), sd_circle(p - vec2(0.3, 0.0), 0.5));",
+    );
     let e = |src: &str| {
         let s = load_text("u", src).unwrap();
         analysis::analyze(&s, &analysis::Options::default())
@@ -483,7 +529,9 @@ fn disjoint_union_is_exact_and_overlap_is_exact_outside() {
 fn theorem1_with_disjoint_surfaces_is_proven() {
     // The union of the complement of one disc with another disc: {f >= 0} is the first
     // disc (bounded), the surface boxes are disjoint, so S1 gives σ = min(δ, γ).
-    let src = scene2("return min(-sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));");
+    let src = scene2(
+        "return min(-sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));",
+    );
     let s = load_text("t1", &src).unwrap();
     let a = analysis::analyze(&s, &analysis::Options::default());
     let p = a.scene().precision().expect("a precision");
@@ -524,7 +572,10 @@ fn figure2_precision_map_measures_the_minimum_ratio() {
         map.min_ratio
     );
     let a = analysis::analyze(&scene, &analysis::Options::default());
-    assert!(a.scene().precision().is_none_or(|p| p.region == Region::Inside));
+    assert!(a
+        .scene()
+        .precision()
+        .map_or(true, |p| p.region == Region::Inside));
     // Where a precision is proven, the map never measures less (within the resolution).
     let half = load_text("half", &scene2("return 0.5 * sd_circle(p, 0.8);")).unwrap();
     let m = analysis::precision_map(&half, 64).unwrap();

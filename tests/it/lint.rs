@@ -35,7 +35,9 @@ fn every_lint_code_has_a_firing_and_a_clean_case() {
         let stem = c.code.to_ascii_lowercase();
         for kind in ["fire", "clean"] {
             assert!(
-                files.iter().any(|f| f.ends_with(format!("{stem}_{kind}.sdf"))),
+                files
+                    .iter()
+                    .any(|f| f.ends_with(format!("{stem}_{kind}.sdf"))),
                 "no {stem}_{kind}.sdf"
             );
         }
@@ -76,7 +78,10 @@ fn sarif_and_github_outputs_are_well_formed() {
         gh.starts_with("::error file=lint/sdf001_fire.sdf,line=4,col=12,"),
         "{gh}"
     );
-    assert!(gh.contains("divide the field by 2 or pass --normalize"), "{gh}");
+    assert!(
+        gh.contains("divide the field by 2 or pass --normalize"),
+        "{gh}"
+    );
 }
 
 #[test]
@@ -98,7 +103,9 @@ fn bad_configuration_is_an_error() {
     assert!(c.apply_toml("[lint]\nmin-precision = \"high\"").is_err());
     assert!(c.apply_toml("[lint]\ndeny = [\"SDF999\"]").is_err());
     assert!(c.apply_toml("[lint]\nfrobnicate = 1").is_err());
-    assert!(c.apply_toml("[lint]\ndeny = [\"near-tangent-contact\"]\nmax-lipschitz = 2").is_ok());
+    assert!(c
+        .apply_toml("[lint]\ndeny = [\"near-tangent-contact\"]\nmax-lipschitz = 2")
+        .is_ok());
     assert_eq!(c.max_lipschitz, 2.0);
 }
 
@@ -126,14 +133,36 @@ fn lint_exit_codes() {
     assert!(stderr.contains("--normalize"), "{stderr}");
     // Warnings pass unless denied.
     assert_eq!(sdfc(&["lint", &p("sdf003_fire.sdf")]).0, 0);
-    assert_eq!(sdfc(&["lint", "--deny", "warnings", &p("sdf003_fire.sdf")]).0, 1);
-    assert_eq!(sdfc(&["lint", "--deny", "SDF003", &p("sdf003_fire.sdf")]).0, 1);
+    assert_eq!(
+        sdfc(&["lint", "--deny", "warnings", &p("sdf003_fire.sdf")]).0,
+        1
+    );
+    assert_eq!(
+        sdfc(&["lint", "--deny", "SDF003", &p("sdf003_fire.sdf")]).0,
+        1
+    );
     assert_eq!(sdfc(&["lint", "--normalize", &p("sdf001_fire.sdf")]).0, 0);
-    assert_eq!(sdfc(&["lint", "--max-lipschitz", "2.5", &p("sdf001_fire.sdf")]).0, 0);
+    assert_eq!(
+        sdfc(&["lint", "--max-lipschitz", "2.5", &p("sdf001_fire.sdf")]).0,
+        0
+    );
     // Usage and input errors.
-    assert_eq!(sdfc(&["lint", "--deny", "nonsense", &p("sdf001_clean.sdf")]).0, 2);
+    assert_eq!(
+        sdfc(&["lint", "--deny", "nonsense", &p("sdf001_clean.sdf")]).0,
+        2
+    );
     assert_eq!(sdfc(&["lint", "/nonexistent.sdf"]).0, 2);
-    assert_eq!(sdfc(&["lint", &data_dir().join("err/type_mismatch.sdf").display().to_string()]).0, 2);
+    assert_eq!(
+        sdfc(&[
+            "lint",
+            &data_dir()
+                .join("err/type_mismatch.sdf")
+                .display()
+                .to_string()
+        ])
+        .0,
+        2
+    );
     let (code, out, _) = sdfc(&["lint", "--format", "sarif", &p("sdf001_fire.sdf")]);
     assert_eq!(code, 1);
     let v: serde_json::Value = serde_json::from_str(&out).expect("SARIF is JSON");
@@ -149,7 +178,14 @@ fn facts_json_has_the_documented_fields() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
     let s = &v["scene"];
-    for key in ["lipschitz", "precision", "exactness", "inside", "outside", "surface"] {
+    for key in [
+        "lipschitz",
+        "precision",
+        "exactness",
+        "inside",
+        "outside",
+        "surface",
+    ] {
         assert!(s.get(key).is_some(), "missing {key}: {s}");
     }
     assert_eq!(s["exactness"], "exact");

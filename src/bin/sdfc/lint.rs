@@ -47,10 +47,7 @@ pub fn find_config(file: &Path) -> Option<PathBuf> {
 }
 
 /// The configuration for one file: defaults, then `sdfc.toml`, then flags.
-pub fn config_for(
-    file: &Path,
-    flags: &Args,
-) -> Result<Config, String> {
+pub fn config_for(file: &Path, flags: &Args) -> Result<Config, String> {
     let mut config = Config::default();
     if let Some(path) = find_config(file) {
         let text = std::fs::read_to_string(&path)
@@ -88,7 +85,11 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         let scene = match common::load(&mut files, path, color) {
             Ok(s) => s,
             Err(code) => {
-                worst = worst.max(if code == common::FAILED { common::USAGE } else { code });
+                worst = worst.max(if code == common::FAILED {
+                    common::USAGE
+                } else {
+                    code
+                });
                 continue;
             }
         };

@@ -22,7 +22,11 @@ pub struct Args {
 
 /// A distance colour: orange outside, blue inside, with bands every `band`.
 fn distance_rgb(v: f64, band: f64) -> [u8; 3] {
-    let base = if v >= 0.0 { [0.9, 0.6, 0.3] } else { [0.4, 0.7, 0.85] };
+    let base = if v >= 0.0 {
+        [0.9, 0.6, 0.3]
+    } else {
+        [0.4, 0.7, 0.85]
+    };
     let t = (v.abs() / band).fract();
     let shade = 0.75 + 0.25 * (t * std::f64::consts::TAU).cos();
     let fade = 1.0 - (-v.abs() * 4.0 / band).exp() * 0.8;
@@ -39,7 +43,13 @@ fn ratio_rgb(r: f64) -> [u8; 3] {
         return [90, 90, 90];
     }
     let t = r.clamp(0.0, 1.0);
-    let stops = [[68.0, 1.0, 84.0], [59.0, 82.0, 139.0], [33.0, 145.0, 140.0], [94.0, 201.0, 98.0], [253.0, 231.0, 37.0]];
+    let stops = [
+        [68.0, 1.0, 84.0],
+        [59.0, 82.0, 139.0],
+        [33.0, 145.0, 140.0],
+        [94.0, 201.0, 98.0],
+        [253.0, 231.0, 37.0],
+    ];
     let x = t * 4.0;
     let i = (x.floor() as usize).min(3);
     let f = x - i as f64;
@@ -103,7 +113,11 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     let total = 3 * map.width + 8;
     let write = || -> Result<(), String> {
         let file = std::fs::File::create(&args.output).map_err(|e| e.to_string())?;
-        let mut enc = png::Encoder::new(std::io::BufWriter::new(file), total as u32, map.height as u32);
+        let mut enc = png::Encoder::new(
+            std::io::BufWriter::new(file),
+            total as u32,
+            map.height as u32,
+        );
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         let mut w = enc.write_header().map_err(|e| e.to_string())?;
