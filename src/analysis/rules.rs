@@ -355,7 +355,14 @@ fn node_facts(
                 }
                 f.affine = Some(Affine { m, b: bb });
             }
-            set_lip(&mut f, lip(a), "L8"); // rule L8: a component or sub-vector
+            // rule L8: a component or sub-vector; a lane picked m times scales by sqrt(m).
+            let lanes_picked = s.lanes();
+            let most = (0..4u8)
+                .map(|l| lanes_picked.iter().filter(|&&x| x & 3 == l).count())
+                .max()
+                .unwrap_or(1)
+                .max(1);
+            set_lip(&mut f, lip(a).map(|l| l * (most as f64).sqrt()), "L8");
             f
         }
         Op::Select(c, a, b) => {

@@ -353,6 +353,7 @@ fn entry_scenes() -> Vec<(&'static str, String)> {
         ("elongate3", scene3("return sd_sphere(elongate(p, vec3(0.5, 0.2, 0.0)), 0.5);")),
         ("revolve", scene3("return sd_circle(revolve(p, 0.8), 0.3);")),
         ("twist", scene3("return sd_box(twist(p, 0.8), vec3(0.6, 1.0, 0.3));")),
+        ("swizzle_repeat", scene2("return length(p.xx) - 0.5 + 0.0 * length(vec3(p.y, p.y, p.x));")),
         ("bend", scene3("return sd_box(bend(p, 0.4), vec3(1.0, 0.2, 0.3));")),
     ]
 }
