@@ -6,8 +6,9 @@
 //!    Never fails; syntax errors come back as diagnostics beside a partial tree.
 //! 2. [`sema::lower_file`]: names, types and lowering in one walk, producing the scene IR
 //!    ([`ir::Scene`]) with user functions inlined, constants folded and nodes hash-consed.
-//! 3. Consumers of the IR: the CPU interpreter ([`interp`]), and later the analysis, the
-//!    shader lowering and the REPL.
+//! 3. Consumers of the IR: the CPU interpreter ([`interp`]), the analysis ([`analysis`]:
+//!    facts of the precision calculus in a side table) and the linter over those facts
+//!    ([`lint`]); later the shader lowering and the REPL.
 //!
 //! [`load`] runs steps 1 and 2. The library does no I/O and does not panic on user input:
 //! every failure is a [`Diagnostics`] value with source spans.
