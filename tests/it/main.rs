@@ -1,6 +1,7 @@
 //! The integration tests: one binary, one module per area. Tests are data-driven: the
 //! programs live in `tests/data/`, the expectations beside them or in `snapshots/`.
 
+mod analysis;
 mod bad_input;
 mod cli;
 mod codegen;
@@ -9,6 +10,7 @@ mod frontend;
 mod fuzz;
 #[cfg(feature = "gpu")]
 mod gpu;
+mod lint;
 mod render;
 mod stiff;
 mod support;

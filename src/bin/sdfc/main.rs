@@ -5,6 +5,9 @@ mod check;
 mod common;
 mod compile;
 mod eval;
+mod facts;
+mod lint;
+mod precision_map;
 mod render;
 mod report;
 
@@ -42,6 +45,16 @@ enum Command {
     Render(render::Args),
     /// Measure tracing settings (ε, step limits, variants, f32 and f64) against a reference.
     Report(report::Args),
+    /// Lint scenes: precision, distance-bound and robustness findings.
+    ///
+    /// Exit status: 0 when nothing at or above the deny level fires, 1 when something does,
+    /// 2 on usage errors or unreadable or invalid files.
+    Lint(lint::Args),
+    /// Print the analysis' facts of a scene and of its named sub-expressions.
+    Facts(facts::Args),
+    /// Draw a 2D scene's field, its reference distance and their ratio (the paper's
+    /// Figure 2) into a PNG, and print the measured minimum ratio.
+    PrecisionMap(precision_map::Args),
 }
 
 fn main() -> ExitCode {
@@ -64,6 +77,9 @@ fn main() -> ExitCode {
         Command::Compile(args) => compile::run(args, color),
         Command::Render(args) => render::run(args, color),
         Command::Report(args) => report::run(args, color),
+        Command::Lint(args) => lint::run(args, color),
+        Command::Facts(args) => facts::run(args, color),
+        Command::PrecisionMap(args) => precision_map::run(args, color),
     };
     ExitCode::from(code)
 }
