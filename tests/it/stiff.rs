@@ -187,3 +187,38 @@ fn stiff_corpus() {
     }
     println!("f32 against f64, plain tracing, ε = 1e-3, 256 steps, {SIZE}x{SIZE}:\n{table}");
 }
+
+/// Each stiff case's first line, `// lint: CODES` (or `(none)`), is the exact set of lint
+/// codes the linter reports for it.
+#[test]
+fn the_linter_flags_what_the_corpus_says() {
+    let mut failures = Vec::new();
+    for path in crate::support::sdf_files(&crate::support::data_dir().join("stiff")) {
+        let text = std::fs::read_to_string(&path).expect("read");
+        let Some(first) = text.lines().next().and_then(|l| l.strip_prefix("// lint:")) else {
+            failures.push(format!("{}: no `// lint:` line", path.display()));
+            continue;
+        };
+        let mut want: Vec<&str> = first
+            .split_whitespace()
+            .filter(|c| *c != "(none)")
+            .collect();
+        want.sort_unstable();
+        let scene = crate::support::load_file(&path).expect("loads");
+        let config = sdfc::lint::Config::default();
+        let analysis = sdfc::analysis::analyze(&scene, &sdfc::lint::analysis_options(&config));
+        let mut got: Vec<&str> = sdfc::lint::lint(&scene, &analysis, &text, &config)
+            .iter()
+            .map(|f| f.code.code)
+            .collect();
+        got.sort_unstable();
+        got.dedup();
+        if got != want {
+            failures.push(format!(
+                "{}: expected {want:?}, the linter says {got:?}",
+                path.display()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

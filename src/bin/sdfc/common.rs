@@ -199,6 +199,22 @@ pub fn parse_precision(text: Option<&str>) -> Result<Option<sdfc::interp::trace:
     }))
 }
 
+/// The precision the analysis proves for the scene's field, when it proves one on both sides
+/// of the surface and the field is a distance bound (the certified stop needs both).
+pub fn proven_precision(scene: &sdfc::Scene) -> Option<sdfc::interp::trace::Precision> {
+    let analysis = sdfc::analysis::analyze(scene, &sdfc::analysis::Options::default());
+    let facts = analysis.scene();
+    let lipschitz = facts.lipschitz?;
+    let ((q_in, rule_in), (q_out, rule_out)) = (facts.q_in?, facts.q_out?);
+    (lipschitz <= 1.0 && q_in > 0.0 && q_out > 0.0).then(|| sdfc::interp::trace::Precision {
+        inside: q_in.min(1.0),
+        outside: q_out.min(1.0),
+        source: format!(
+            "proven by the analysis (inside: rule {rule_in}, outside: rule {rule_out})"
+        ),
+    })
+}
+
 /// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename. Prints
 /// the problem and returns `Err(USAGE)` when it cannot.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), u8> {

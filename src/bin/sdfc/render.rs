@@ -100,7 +100,15 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         Err(code) => return code,
     };
     let precision = match common::parse_precision(args.assume_precision.as_deref()) {
-        Ok(p) => p,
+        // Without a precision vouched for, use the one the analysis proves, if any.
+        Ok(p) => p.or_else(|| {
+            matches!(
+                args.variant,
+                VariantArg::Certified | VariantArg::OverRelaxed
+            )
+            .then(|| common::proven_precision(&scene))
+            .flatten()
+        }),
         Err(code) => return code,
     };
     if !(args.epsilon.is_finite() && args.epsilon > 0.0) {

@@ -59,7 +59,8 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         Err(code) => return code,
     };
     let precision = match common::parse_precision(args.assume_precision.as_deref()) {
-        Ok(p) => p,
+        // Without a precision vouched for, use the one the analysis proves, if any.
+        Ok(p) => p.or_else(|| common::proven_precision(&scene)),
         Err(code) => return code,
     };
     let opts = ReportOptions {
