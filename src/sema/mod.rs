@@ -49,6 +49,46 @@ pub fn lower_file(file: FileId, tree: &ast::File) -> Result<Scene, Vec<Diagnosti
     }
 }
 
+/// One expression lowered on its own, by [`lower_expression`].
+#[derive(Clone, Debug)]
+pub struct Expression {
+    /// A body without arguments; its `ret` is the expression's type.
+    pub body: Body,
+    /// The library functions the body calls, as in [`Scene::functions`].
+    pub functions: Vec<ir::Function>,
+    /// Every param of the file, as in [`Scene::params`].
+    pub params: Vec<ir::ParamInfo>,
+}
+
+/// Checks and lowers one expression in the scope of a file's top-level items (for the REPL).
+///
+/// The expression sees the file's functions, constants and params but no point. The file's
+/// params are checked; its entry points, functions, `bounds` and `camera` are not (lower the
+/// file with [`lower_file`] for that).
+pub fn lower_expression(
+    file: FileId,
+    tree: &ast::File,
+    expr: &Expr,
+) -> Result<Expression, Vec<Diagnostic>> {
+    let prelude = match prelude() {
+        Ok(p) => p,
+        Err(diags) => return Err(diags.clone()),
+    };
+    let mut cx = Lower::new(file, prelude);
+    cx.declare(tree);
+    let body = cx.expression_body(expr);
+    let mut diags = cx.diags;
+    diags.sort_by_key(|d| d.span().map(|s| (s.file != file, s.start, s.end)));
+    match body {
+        Some(body) if !diags.iter().any(Diagnostic::is_error) => Ok(Expression {
+            body,
+            functions: cx.functions,
+            params: cx.params,
+        }),
+        _ => Err(diags),
+    }
+}
+
 // ---------------------------------------------------------------------------------------
 // The standard library, parsed once.
 
@@ -129,6 +169,14 @@ type Lowered = Result<NodeId, Poisoned>;
 enum Binding {
     Node(NodeId),
     Poisoned,
+}
+
+/// The entry points and singleton items of a file, found by `Lower::declare`.
+struct Entries<'a> {
+    scene: Option<&'a ast::FnDecl>,
+    color: Option<&'a ast::FnDecl>,
+    bounds: Option<&'a ast::BoundsDecl>,
+    camera: Option<&'a ast::CameraDecl>,
 }
 
 #[derive(Clone, Copy)]
@@ -240,6 +288,70 @@ impl<'a> Lower<'a> {
     // -- items --------------------------------------------------------------------------
 
     fn program(&mut self, tree: &'a ast::File) -> Option<Scene> {
+        let Entries {
+            scene: scene_decl,
+            color: color_decl,
+            bounds,
+            camera,
+        } = self.declare(tree);
+        let scene_decl = match scene_decl {
+            Some(s) => s,
+            None => {
+                let d = Diagnostic::error("E0202", "the program has no `scene`")
+                    .at(
+                        Span::new(self.file, 0, 0),
+                        "expected `scene(p: vec3) -> f32 { ... }` somewhere in this file",
+                    )
+                    .note("every program needs an entry point, e.g. `scene(p: vec3) -> f32 { return sd_sphere(p, 1.0); }`");
+                self.report(d);
+                // Still check the functions.
+                self.check_unused_fns(tree);
+                return None;
+            }
+        };
+        let dim = self.scene_signature(scene_decl);
+        let field = dim.and_then(|dim| {
+            let point = if dim == 2 { Ty::Vec2 } else { Ty::Vec3 };
+            self.entry_body(scene_decl, &[point], Ty::F32)
+        });
+        let color = color_decl.and_then(|c| {
+            if dim == Some(2) {
+                let d = Diagnostic::error("E0204", "a 2D scene has no `color` function")
+                    .at(c.name.span, "remove it, or make the scene 3D");
+                self.report(d);
+                return None;
+            }
+            self.entry_signature(
+                c,
+                &[Ty::Vec3, Ty::Vec3],
+                Ty::Vec3,
+                "color(p: vec3, n: vec3) -> vec3",
+            )
+            .then(|| self.entry_body(c, &[Ty::Vec3, Ty::Vec3], Ty::Vec3))
+            .flatten()
+        });
+        self.check_unused_fns(tree);
+        let dim = dim?;
+        let bounds = bounds.and_then(|b| self.bounds(b, dim));
+        let camera = camera.and_then(|c| self.camera(c, dim));
+        let field = field?;
+        if color_decl.is_some() && color.is_none() {
+            return None;
+        }
+        Some(Scene {
+            file: self.file,
+            dim,
+            field,
+            color,
+            functions: std::mem::take(&mut self.functions),
+            params: std::mem::take(&mut self.params),
+            bounds,
+            camera,
+        })
+    }
+
+    /// Registers the file's top-level names and lowers its params; returns the entries.
+    fn declare(&mut self, tree: &'a ast::File) -> Entries<'a> {
         let mut scene_decl: Option<&'a ast::FnDecl> = None;
         let mut color_decl: Option<&'a ast::FnDecl> = None;
         let mut bounds: Option<&'a ast::BoundsDecl> = None;
@@ -321,60 +433,29 @@ impl<'a> Lower<'a> {
             debug_assert_eq!(i, self.params.len());
             self.params.push(info);
         }
-
-        let scene_decl = match scene_decl {
-            Some(s) => s,
-            None => {
-                let d = Diagnostic::error("E0202", "the program has no `scene`")
-                    .at(
-                        Span::new(self.file, 0, 0),
-                        "expected `scene(p: vec3) -> f32 { ... }` somewhere in this file",
-                    )
-                    .note("every program needs an entry point, e.g. `scene(p: vec3) -> f32 { return sd_sphere(p, 1.0); }`");
-                self.report(d);
-                // Still check the functions.
-                self.check_unused_fns(tree);
-                return None;
-            }
-        };
-        let dim = self.scene_signature(scene_decl);
-        let field = dim.and_then(|dim| {
-            let point = if dim == 2 { Ty::Vec2 } else { Ty::Vec3 };
-            self.entry_body(scene_decl, &[point], Ty::F32)
-        });
-        let color = color_decl.and_then(|c| {
-            if dim == Some(2) {
-                let d = Diagnostic::error("E0204", "a 2D scene has no `color` function")
-                    .at(c.name.span, "remove it, or make the scene 3D");
-                self.report(d);
-                return None;
-            }
-            self.entry_signature(
-                c,
-                &[Ty::Vec3, Ty::Vec3],
-                Ty::Vec3,
-                "color(p: vec3, n: vec3) -> vec3",
-            )
-            .then(|| self.entry_body(c, &[Ty::Vec3, Ty::Vec3], Ty::Vec3))
-            .flatten()
-        });
-        self.check_unused_fns(tree);
-        let dim = dim?;
-        let bounds = bounds.and_then(|b| self.bounds(b, dim));
-        let camera = camera.and_then(|c| self.camera(c, dim));
-        let field = field?;
-        if color_decl.is_some() && color.is_none() {
-            return None;
-        }
-        Some(Scene {
-            file: self.file,
-            dim,
-            field,
-            color,
-            functions: std::mem::take(&mut self.functions),
-            params: std::mem::take(&mut self.params),
+        Entries {
+            scene: scene_decl,
+            color: color_decl,
             bounds,
             camera,
+        }
+    }
+
+    /// Lowers one expression into a body of its own, with no arguments (for the REPL).
+    fn expression_body(&mut self, e: &'a Expr) -> Option<Body> {
+        let saved_graph = std::mem::take(&mut self.graph);
+        let saved_memo = std::mem::take(&mut self.inline_memo);
+        let result = self.expr(e);
+        self.inline_memo = saved_memo;
+        let graph = std::mem::replace(&mut self.graph, saved_graph);
+        let result = result.ok()?;
+        let ret = graph.node(result).ty;
+        let (graph, result) = graph.compact(result);
+        Some(Body {
+            graph,
+            args: Vec::new(),
+            ret,
+            result,
         })
     }
 

@@ -28,7 +28,31 @@ pub const MAX_SOURCE_BYTES: usize = 4 << 20;
 /// Parses one file. Never fails: syntax errors come back as diagnostics beside a tree in
 /// which the broken parts are `Error` nodes.
 pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
-    let empty = ast::File { items: Vec::new() };
+    let (tree, diagnostics) = run(file, text, |recovered, deep, lexer| {
+        grammar::FileParser::new().parse(file, recovered, deep, lexer)
+    });
+    (tree.unwrap_or(ast::File { items: Vec::new() }), diagnostics)
+}
+
+/// Parses one expression on its own (for the REPL). Never fails: after a syntax error the
+/// expression is (or contains) an `Error` node.
+pub fn parse_expr(file: FileId, text: &str) -> (Expr, Vec<Diagnostic>) {
+    let (expr, diagnostics) = run(file, text, |recovered, deep, lexer| {
+        grammar::ExprParser::new().parse(file, recovered, deep, lexer)
+    });
+    let whole = Span::new(file, 0, text.len());
+    (expr.unwrap_or(Expr::error(whole)), diagnostics)
+}
+
+type Recovered<'s> = Vec<ErrorRecovery<usize, Token<'s>, LexError>>;
+type Parsed<'s, T> = Result<T, ParseError<usize, Token<'s>, LexError>>;
+
+/// Runs one of the generated parsers and turns every error into a diagnostic.
+fn run<'s, T>(
+    file: FileId,
+    text: &'s str,
+    parser: impl FnOnce(&mut Recovered<'s>, &mut Vec<Span>, &mut Lexer<'s>) -> Parsed<'s, T>,
+) -> (Option<T>, Vec<Diagnostic>) {
     if text.len() > MAX_SOURCE_BYTES {
         let d = Diagnostic::error(
             "E0001",
@@ -39,12 +63,12 @@ pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
             ),
         )
         .at(Span::new(file, 0, 0), "file starts here");
-        return (empty, vec![d]);
+        return (None, vec![d]);
     }
     let mut recovered = Vec::new();
     let mut deep = Vec::new();
     let mut lexer = Lexer::new(text);
-    let result = grammar::FileParser::new().parse(file, &mut recovered, &mut deep, &mut lexer);
+    let result = parser(&mut recovered, &mut deep, &mut lexer);
     let mut diagnostics: Vec<Diagnostic> = lexer
         .errors
         .iter()
@@ -55,13 +79,13 @@ pub fn parse(file: FileId, text: &str) -> (ast::File, Vec<Diagnostic>) {
         .iter()
         .any(|e| matches!(e, LexError::TooDeep { .. }));
     let tree = match result {
-        Ok(tree) => tree,
+        Ok(tree) => Some(tree),
         Err(e) => {
             recovered.push(ErrorRecovery {
                 error: e,
                 dropped_tokens: Vec::new(),
             });
-            empty
+            None
         }
     };
     if let Some(&span) = deep.first() {
