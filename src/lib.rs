@@ -6,8 +6,8 @@
 //!    Never fails; syntax errors come back as diagnostics beside a partial tree.
 //! 2. [`sema::lower_file`]: names, types and lowering in one walk, producing the scene IR
 //!    ([`ir::Scene`]) with user functions inlined, constants folded and nodes hash-consed.
-//! 3. Consumers of the IR: the CPU interpreter ([`interp`]), and later the analysis, the
-//!    shader lowering and the REPL.
+//! 3. Consumers of the IR: the CPU interpreter ([`interp`]), the REPL core ([`repl`]), and
+//!    later the analysis and the shader lowering.
 //!
 //! [`load`] runs steps 1 and 2. The library does no I/O and does not panic on user input:
 //! every failure is a [`Diagnostics`] value with source spans.
@@ -25,6 +25,7 @@
 pub mod diagnostic;
 pub mod interp;
 pub mod ir;
+pub mod repl;
 pub mod sema;
 pub mod span;
 pub mod stdlib;

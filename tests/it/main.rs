@@ -6,4 +6,5 @@ mod cli;
 mod eval_data;
 mod frontend;
 mod fuzz;
+mod repl;
 mod support;

@@ -4,6 +4,7 @@
 mod check;
 mod common;
 mod eval;
+mod repl;
 
 use std::process::ExitCode;
 
@@ -30,6 +31,11 @@ enum Command {
     Check(check::Args),
     /// Print the field's value at points, one per line.
     Eval(eval::Args),
+    /// An interactive session: evaluate expressions, keep definitions, inspect a scene.
+    ///
+    /// Reads commands line by line, printing only the answers, when standard input is not
+    /// a terminal. Exit status: 0, or 1 when an input failed in that mode.
+    Repl(repl::Args),
 }
 
 fn main() -> ExitCode {
@@ -49,6 +55,7 @@ fn main() -> ExitCode {
     let code = match cli.command {
         Command::Check(args) => check::run(args, color),
         Command::Eval(args) => eval::run(args, color),
+        Command::Repl(args) => repl::run(args, cli.color),
     };
     ExitCode::from(code)
 }
