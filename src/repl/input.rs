@@ -36,6 +36,23 @@ pub fn is_complete(text: &str) -> bool {
     depth <= 0
 }
 
+/// Whether `text` holds nothing but whitespace and comments.
+pub(crate) fn is_blank(text: &str) -> bool {
+    let mut rest = text.trim_start();
+    loop {
+        if let Some(after) = rest.strip_prefix("//") {
+            rest = after.find('\n').map_or("", |i| &after[i..]).trim_start();
+        } else if let Some(after) = rest.strip_prefix("/*") {
+            match after.find("*/") {
+                Some(i) => rest = after[i + 2..].trim_start(),
+                None => return false,
+            }
+        } else {
+            return rest.is_empty();
+        }
+    }
+}
+
 /// The whitespace-separated words of `text[from..]`, each with its byte offset in `text`.
 pub(crate) fn words(text: &str, from: usize) -> Vec<(usize, &str)> {
     let mut out = Vec::new();
@@ -105,5 +122,8 @@ mod tests {
         assert_eq!(blank("let x = é;", 8, Some(10..11)), "        é ");
         assert_eq!(first_word("  fn f()"), "fn");
         assert_eq!(first_word(":load"), "");
+        assert!(is_blank("  // a comment\n /* another */ "));
+        assert!(!is_blank("// a comment\n1.0"));
+        assert!(!is_blank("/* open"));
     }
 }

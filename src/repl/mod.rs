@@ -223,7 +223,7 @@ impl Session {
     /// Answers one complete input (see [`is_complete`]): an expression, a definition or a
     /// command.
     pub fn handle(&mut self, input: &str) -> Reply {
-        if input.trim().is_empty() {
+        if input::is_blank(input) {
             return Reply::default();
         }
         self.n_inputs += 1;

@@ -206,3 +206,73 @@ fn terminal_session() {
     assert!(history.contains("twice(2.5)"), "history: {history}");
     let _ = std::fs::remove_dir_all(&home);
 }
+
+const PIECES: &[&str] = &[
+    ":eval",
+    ":type",
+    ":set",
+    ":render",
+    ":load",
+    ":reload",
+    ":help",
+    ":trace",
+    "let",
+    "fn",
+    "const",
+    "param",
+    "scene",
+    "bounds",
+    "box",
+    "x",
+    "p",
+    "radius",
+    "ball",
+    "sd_sphere",
+    "vec2",
+    "vec3",
+    "(",
+    ")",
+    "{",
+    "}",
+    ",",
+    ";",
+    ":",
+    "=",
+    "->",
+    "+",
+    "-",
+    "/",
+    ".",
+    "1.0",
+    "0",
+    "-1",
+    "1e9",
+    "nan",
+    "f32",
+    "vec3",
+    "true",
+    "return",
+    "1 2 3",
+    " ",
+    "\n",
+    "é",
+    "//",
+    "/*",
+];
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 128, .. Default::default() })]
+
+    /// Any input, after a file is loaded, gets a reply and never a panic; the session
+    /// still answers afterwards.
+    #[test]
+    fn any_input_gets_a_reply(pieces in proptest::collection::vec(0..PIECES.len(), 0..12)) {
+        let input: String = pieces.iter().map(|&i| PIECES[i]).collect::<Vec<_>>().join(" ");
+        let mut s = session();
+        let loaded = s.handle(":load scene.sdf");
+        proptest::prop_assert!(!loaded.is_error, "{}", loaded.text);
+        let _ = s.handle(&input);
+        let after = s.handle("1.0 + 1.0");
+        proptest::prop_assert_eq!(after.text, "2.0 : f32\n");
+    }
+}
