@@ -3,6 +3,7 @@
 
 mod check;
 mod common;
+mod compile;
 mod eval;
 mod repl;
 
@@ -31,6 +32,11 @@ enum Command {
     Check(check::Args),
     /// Print the field's value at points, one per line.
     Eval(eval::Args),
+    /// Compile a scene to a WGSL or GLSL shader.
+    ///
+    /// Exit status: 0 on success, 1 when the file has errors or cannot be compiled, 2 on
+    /// usage errors or unreadable or unwritable files.
+    Compile(compile::Args),
     /// An interactive session: evaluate expressions, keep definitions, inspect a scene.
     ///
     /// Reads commands line by line, printing only the answers, when standard input is not
@@ -55,6 +61,7 @@ fn main() -> ExitCode {
     let code = match cli.command {
         Command::Check(args) => check::run(args, color),
         Command::Eval(args) => eval::run(args, color),
+        Command::Compile(args) => compile::run(args, color),
         Command::Repl(args) => repl::run(args, cli.color),
     };
     ExitCode::from(code)
