@@ -66,15 +66,17 @@ ray-traced picture). The window is the scene's `bounds`, or -2 to 2 without them
     },
     Command {
         name: "wgsl",
-        usage: ":wgsl",
+        usage: ":wgsl [STAGE]",
         summary: "the scene compiled to WGSL",
-        details: "Not available yet: it needs the shader code generator, which is not built in yet.",
+        details: "STAGE is `fragment` (the default: a sphere tracer, or the field of a 2D scene), \
+`vertex` (a full-screen triangle) or `compute` (the field at a buffer of points). Params \
+are uniforms in the shader; values from `:set` do not change it.",
     },
     Command {
         name: "glsl",
-        usage: ":glsl",
+        usage: ":glsl [STAGE]",
         summary: "the scene compiled to GLSL",
-        details: "Not available yet: it needs the shader code generator, which is not built in yet.",
+        details: "As `:wgsl`: GLSL ES 3.00 for `fragment` and `vertex`, GLSL 4.50 for `compute`.",
     },
     Command {
         name: "set",

@@ -23,6 +23,7 @@ mod render;
 
 use std::collections::HashMap;
 
+use crate::codegen;
 use crate::diagnostic::{self, ColorChoice, Diagnostic};
 use crate::interp::{Evaluator32, Evaluator64};
 use crate::ir::{Node, Op, Scene, Swizzle, Ty, F64};
@@ -167,12 +168,7 @@ struct Definition {
 type Answer = Result<String, Vec<Diagnostic>>;
 
 /// Commands that need a part of sdfc still being built, and that part.
-const WAITING: &[(&str, &str)] = &[
-    ("facts", "the analysis"),
-    ("trace", "the tracer"),
-    ("wgsl", "the shader code generator"),
-    ("glsl", "the shader code generator"),
-];
+const WAITING: &[(&str, &str)] = &[("facts", "the analysis"), ("trace", "the tracer")];
 
 impl Session {
     /// A session with nothing loaded, reading files for `:load` through `read`.
@@ -308,6 +304,8 @@ impl Session {
             "eval" => self.eval_at(file, input, name_end, here)?,
             "render" => self.render(file, input, name_end, here)?,
             "set" => self.set(file, input, name_end, here)?,
+            "wgsl" => self.shader(file, input, name_end, here, codegen::Target::Wgsl)?,
+            "glsl" => self.shader(file, input, name_end, here, codegen::Target::Glsl)?,
             "quit" | "q" => {
                 return Ok(Reply {
                     quit: true,
@@ -430,6 +428,38 @@ impl Session {
         Ok(self.with_field(&scene, |field| {
             render::distance_map(&scene, field, width, height, tolerance, color)
         }))
+    }
+
+    /// `:wgsl [STAGE]`, `:glsl [STAGE]`: the scene through `codegen::compile`.
+    fn shader(
+        &self,
+        file: FileId,
+        input: &str,
+        from: usize,
+        here: Span,
+        target: codegen::Target,
+    ) -> Answer {
+        let words = input::words(input, from);
+        let stage = match words.as_slice() {
+            [] | [(_, "fragment")] => codegen::Stage::Fragment,
+            [(_, "vertex")] => codegen::Stage::Vertex,
+            [(_, "compute")] => codegen::Stage::Compute,
+            _ => {
+                let name = if target == codegen::Target::Wgsl {
+                    "wgsl"
+                } else {
+                    "glsl"
+                };
+                return Err(vec![usage(here, name)]);
+            }
+        };
+        let scene = self.scene(file, here)?;
+        match codegen::compile(&scene, &codegen::Options { target, stage }) {
+            Ok(output) => Ok(output.code.trim_end().to_string()),
+            Err(e) => Err(vec![
+                Diagnostic::error("R0007", e.to_string()).at(here, "while compiling the scene")
+            ]),
+        }
     }
 
     /// `:set`, `:set OPTION VALUE`, `:set PARAM V...`
