@@ -275,7 +275,7 @@ impl Session {
         let name = &input[start + 1..name_end];
         let here = Span::new(file, start, name_end);
         let text = match name {
-            "help" | "h" | "?" => self.help(file, input, name_end)?,
+            "help" | "h" => self.help(file, input, name_end)?,
             "load" => {
                 let path = input[name_end..].trim();
                 if path.is_empty() {
