@@ -111,12 +111,13 @@ fn sdfc_repl(args: &[&str], stdin: &str, dir: &Path) -> (i32, String, String) {
         .stderr(Stdio::piped())
         .spawn()
         .expect("run sdfc repl");
-    child
+    // The session may end before it reads everything (`:quit`, a file that does not
+    // load), and then the write fails with a broken pipe: that is no failure here.
+    let _ = child
         .stdin
         .take()
         .expect("stdin")
-        .write_all(stdin.as_bytes())
-        .expect("write stdin");
+        .write_all(stdin.as_bytes());
     let out = child.wait_with_output().expect("wait");
     (
         out.status.code().unwrap_or(-1),
