@@ -51,9 +51,13 @@ The session's definitions stay, and still replace the file's items of the same n
     },
     Command {
         name: "trace",
-        usage: ":trace OX OY OZ DX DY DZ",
+        usage: ":trace OX OY OZ DX DY DZ [VARIANT]",
         summary: "sphere-trace one ray: hit, t, steps, why it stopped, the distances",
-        details: "Not available yet: it needs the tracer, which is not built in yet.",
+        details: "Traces from the origin O along the direction D (normalised; `:trace OX OY DX DY` in \
+2D) with the interpreter's tracer, at the session's precision, with ε the tolerance of \
+`:set tolerance` and at most 256 steps. It prints whether the ray hit, t, the steps, why it \
+stopped, the stop point, and the field at every evaluation along the ray. VARIANT is \
+`plain` (the default), `certified`, `over-relaxed` or `reference`.",
     },
     Command {
         name: "render",

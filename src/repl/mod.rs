@@ -20,6 +20,7 @@
 mod help;
 mod input;
 mod render;
+mod trace;
 
 use std::collections::HashMap;
 
@@ -168,7 +169,7 @@ struct Definition {
 type Answer = Result<String, Vec<Diagnostic>>;
 
 /// Commands that need a part of sdfc still being built, and that part.
-const WAITING: &[(&str, &str)] = &[("facts", "the analysis"), ("trace", "the tracer")];
+const WAITING: &[(&str, &str)] = &[("facts", "the analysis")];
 
 impl Session {
     /// A session with nothing loaded, reading files for `:load` through `read`.
@@ -303,6 +304,7 @@ impl Session {
             }
             "eval" => self.eval_at(file, input, name_end, here)?,
             "render" => self.render(file, input, name_end, here)?,
+            "trace" => self.trace(file, input, name_end, here)?,
             "set" => self.set(file, input, name_end, here)?,
             "wgsl" => self.shader(file, input, name_end, here, codegen::Target::Wgsl)?,
             "glsl" => self.shader(file, input, name_end, here, codegen::Target::Glsl)?,
@@ -428,6 +430,63 @@ impl Session {
         Ok(self.with_field(&scene, |field| {
             render::distance_map(&scene, field, width, height, tolerance, color)
         }))
+    }
+
+    /// `:trace OX OY [OZ] DX DY [DZ] [VARIANT]`: one ray through the interpreter's tracer.
+    fn trace(&self, file: FileId, input: &str, from: usize, here: Span) -> Answer {
+        use crate::interp::trace::{Ray, TraceOptions, Variant};
+        let words = input::words(input, from);
+        let scene = self.scene(file, here)?;
+        let dim = scene.dim;
+        let (numbers, variant) = match words.len() {
+            n if n == 2 * dim => (&words[..], Variant::Plain),
+            n if n == 2 * dim + 1 => {
+                let (at, name) = words[n - 1];
+                let Some(v) = Variant::from_name(name) else {
+                    let names: Vec<&str> = Variant::ALL.iter().map(|v| v.name()).collect();
+                    return Err(vec![Diagnostic::error(
+                        "R0002",
+                        format!("`{name}` is not a tracing variant"),
+                    )
+                    .at(Span::new(file, at, at + name.len()), "not a variant")
+                    .note(format!("the variants are {}", names.join(", ")))]);
+                };
+                (&words[..n - 1], v)
+            }
+            _ => {
+                return Err(vec![usage(here, "trace").note(format!(
+                    "the scene is {dim}D: give {dim} numbers for the origin and {dim} for the direction"
+                ))])
+            }
+        };
+        let mut v = [0.0; 6];
+        for (slot, &(at, word)) in v.iter_mut().zip(numbers) {
+            *slot = coordinate(file, at, word)?;
+        }
+        let (origin, dir) = if dim == 2 {
+            ([v[0], v[1], 0.0], [v[2], v[3], 0.0])
+        } else {
+            ([v[0], v[1], v[2]], [v[3], v[4], v[5]])
+        };
+        if dir.iter().all(|&x| x == 0.0) {
+            return Err(vec![Diagnostic::error("R0002", "the direction is zero")
+                .at(
+                    Span::new(file, numbers[dim].0, input.trim_end().len()),
+                    "give a direction that is not zero",
+                )]);
+        }
+        let opts = TraceOptions {
+            variant,
+            epsilon: self.options.tolerance,
+            ..TraceOptions::default()
+        };
+        let ray = Ray { origin, dir };
+        let params = self.param_overrides(&scene);
+        let traced = match self.options.precision {
+            Precision::F64 => trace::run(&scene, Evaluator64::new(&scene), &params, &opts, &ray),
+            Precision::F32 => trace::run(&scene, Evaluator32::new(&scene), &params, &opts, &ray),
+        };
+        Ok(trace::describe(&traced, dim, self.options.precision))
     }
 
     /// `:wgsl [STAGE]`, `:glsl [STAGE]`: the scene through `codegen::compile`.
@@ -835,18 +894,23 @@ impl Session {
         Value { ty, lanes }
     }
 
+    /// The values `:set` gave the scene's params, by index.
+    fn param_overrides(&self, scene: &Scene) -> Vec<(usize, [f64; 4])> {
+        scene
+            .params
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| self.param_values.get(&p.name).map(|v| (i, *v)))
+            .collect()
+    }
+
     /// Runs `f` with the scene's field at the session's precision and param values.
     fn with_field<R>(
         &self,
         scene: &Scene,
         f: impl FnOnce(&mut dyn FnMut(&[f64]) -> f64) -> R,
     ) -> R {
-        let values: Vec<(usize, [f64; 4])> = scene
-            .params
-            .iter()
-            .enumerate()
-            .filter_map(|(i, p)| self.param_values.get(&p.name).map(|v| (i, *v)))
-            .collect();
+        let values = self.param_overrides(scene);
         match self.options.precision {
             Precision::F64 => {
                 let mut ev = Evaluator64::new(scene);

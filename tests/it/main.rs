@@ -7,5 +7,10 @@ mod codegen;
 mod eval_data;
 mod frontend;
 mod fuzz;
+#[cfg(feature = "gpu")]
+mod gpu;
+mod render;
 mod repl;
+mod stiff;
 mod support;
+mod trace;

@@ -5,7 +5,9 @@ mod check;
 mod common;
 mod compile;
 mod eval;
+mod render;
 mod repl;
+mod report;
 
 use std::process::ExitCode;
 
@@ -37,6 +39,10 @@ enum Command {
     /// Exit status: 0 on success, 1 when the file has errors or cannot be compiled, 2 on
     /// usage errors or unreadable or unwritable files.
     Compile(compile::Args),
+    /// Sphere-trace a scene into a PNG (2D scenes: the distance field).
+    Render(render::Args),
+    /// Measure tracing settings (ε, step limits, variants, f32 and f64) against a reference.
+    Report(report::Args),
     /// An interactive session: evaluate expressions, keep definitions, inspect a scene.
     ///
     /// Reads commands line by line, printing only the answers, when standard input is not
@@ -62,6 +68,8 @@ fn main() -> ExitCode {
         Command::Check(args) => check::run(args, color),
         Command::Eval(args) => eval::run(args, color),
         Command::Compile(args) => compile::run(args, color),
+        Command::Render(args) => render::run(args, color),
+        Command::Report(args) => report::run(args, color),
         Command::Repl(args) => repl::run(args, cli.color),
     };
     ExitCode::from(code)
