@@ -6,9 +6,10 @@
 //!    Never fails; syntax errors come back as diagnostics beside a partial tree.
 //! 2. [`sema::lower_file`]: names, types and lowering in one walk, producing the scene IR
 //!    ([`ir::Scene`]) with user functions inlined, constants folded and nodes hash-consed.
-//! 3. Consumers of the IR: the CPU interpreter ([`interp`]), the analysis ([`analysis`]:
-//!    facts of the precision calculus in a side table) and the linter over those facts
-//!    ([`lint`]); later the shader lowering and the REPL.
+//! 3. Consumers of the IR: the CPU interpreter ([`interp`]: evaluator, tape, tracer,
+//!    renders, reports), the analysis ([`analysis`]: facts of the precision calculus in a
+//!    side table), the linter over those facts ([`lint`]), the shader lowering
+//!    ([`codegen`]) with its GPU runner ([`gpu`]), and the REPL core ([`repl`]).
 //!
 //! [`load`] runs steps 1 and 2. The library does no I/O and does not panic on user input:
 //! every failure is a [`Diagnostics`] value with source spans.
@@ -31,6 +32,7 @@ pub mod gpu;
 pub mod interp;
 pub mod ir;
 pub mod lint;
+pub mod repl;
 pub mod sema;
 pub mod span;
 pub mod stdlib;

@@ -12,6 +12,7 @@ mod fuzz;
 mod gpu;
 mod lint;
 mod render;
+mod repl;
 mod stiff;
 mod support;
 mod tape;

@@ -9,6 +9,7 @@ mod facts;
 mod lint;
 mod precision_map;
 mod render;
+mod repl;
 mod report;
 
 use std::process::ExitCode;
@@ -55,6 +56,11 @@ enum Command {
     /// Draw a 2D scene's field, its reference distance and their ratio (the paper's
     /// Figure 2) into a PNG, and print the measured minimum ratio.
     PrecisionMap(precision_map::Args),
+    /// An interactive session: evaluate expressions, keep definitions, inspect a scene.
+    ///
+    /// Reads commands line by line, printing only the answers, when standard input is not
+    /// a terminal. Exit status: 0, or 1 when an input failed in that mode.
+    Repl(repl::Args),
 }
 
 fn main() -> ExitCode {
@@ -80,6 +86,7 @@ fn main() -> ExitCode {
         Command::Lint(args) => lint::run(args, color),
         Command::Facts(args) => facts::run(args, color),
         Command::PrecisionMap(args) => precision_map::run(args, color),
+        Command::Repl(args) => repl::run(args, cli.color),
     };
     ExitCode::from(code)
 }
