@@ -19,6 +19,7 @@
 
 mod boxes;
 mod csg;
+mod describe;
 pub mod eval;
 mod facts;
 pub mod interval;
@@ -32,6 +33,7 @@ use std::cell::OnceCell;
 
 use glam::DVec4;
 
+pub use describe::{describe, exactness_name};
 pub use facts::{Affine, BoxFact, Contact, Facts, Hazard, Precision, Region, Status, Warp};
 pub use interval::Interval;
 pub use map::{precision_map, MapError, PrecisionMap};

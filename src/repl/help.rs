@@ -40,7 +40,7 @@ The session's definitions stay, and still replace the file's items of the same n
         name: "facts",
         usage: ":facts [NAME]",
         summary: "the analysis facts, with the rule behind each",
-        details: "Not available yet: it needs the analysis, which is not built in yet.",
+        details: "`:facts` shows the scene's facts (exactness, Lipschitz bound, precision with its region, boxes), each with the rule of the precision calculus behind it and whether it is proven or estimated; `:facts NAME` shows those of a `let` of the scene.",
     },
     Command {
         name: "eval",

@@ -168,9 +168,6 @@ struct Definition {
 
 type Answer = Result<String, Vec<Diagnostic>>;
 
-/// Commands that need a part of sdfc still being built, and that part.
-const WAITING: &[(&str, &str)] = &[("facts", "the analysis")];
-
 impl Session {
     /// A session with nothing loaded, reading files for `:load` through `read`.
     pub fn new(read: ReadFile) -> Session {
@@ -306,6 +303,7 @@ impl Session {
             "render" => self.render(file, input, name_end, here)?,
             "trace" => self.trace(file, input, name_end, here)?,
             "set" => self.set(file, input, name_end, here)?,
+            "facts" => self.facts(file, input, name_end, here)?,
             "wgsl" => self.shader(file, input, name_end, here, codegen::Target::Wgsl)?,
             "glsl" => self.shader(file, input, name_end, here, codegen::Target::Glsl)?,
             "quit" | "q" => {
@@ -315,13 +313,6 @@ impl Session {
                 })
             }
             _ => {
-                if let Some((_, part)) = WAITING.iter().find(|(n, _)| *n == name) {
-                    return Err(vec![Diagnostic::error(
-                        "R0009",
-                        format!("`:{name}` needs {part}, which is not built in yet"),
-                    )
-                    .at(here, "not available in this version")]);
-                }
                 return Err(vec![Diagnostic::error(
                     "R0001",
                     format!("unknown command `:{name}`"),
@@ -490,6 +481,41 @@ impl Session {
     }
 
     /// `:wgsl [STAGE]`, `:glsl [STAGE]`: the scene through `codegen::compile`.
+    /// `:facts [NAME]`: the analysis facts of the scene, or of a named sub-expression
+    /// (a `let` of the scene), each with the rule behind it.
+    fn facts(&self, file: FileId, input: &str, from: usize, here: Span) -> Answer {
+        let words = input::words(input, from);
+        let scene = self.scene(file, here)?;
+        let analysis = crate::analysis::analyze(&scene, &crate::analysis::Options::default());
+        let g = &scene.field.graph;
+        match words.as_slice() {
+            [] => {
+                let mut out = crate::analysis::describe("scene", analysis.scene());
+                let names: Vec<&str> = g.nodes().filter_map(|(id, _)| g.name(id)).collect();
+                if !names.is_empty() {
+                    out.push_str(&format!(
+                        "\n(named: {}; `:facts NAME` shows one)",
+                        names.join(", ")
+                    ));
+                }
+                Ok(out)
+            }
+            [(at, name)] => {
+                let found = g.nodes().find(|(id, _)| g.name(*id) == Some(*name));
+                match found {
+                    Some((id, _)) => Ok(crate::analysis::describe(name, analysis.node(id))),
+                    None => Err(vec![Diagnostic::error(
+                        "R0010",
+                        format!("the scene has no sub-expression named `{name}`"),
+                    )
+                    .at(Span::new(file, *at, *at + name.len()), "not a `let` of the scene")
+                    .note("only `let` names of the scene's own body are kept; library internals are not")]),
+                }
+            }
+            _ => Err(vec![usage(here, "facts")]),
+        }
+    }
+
     fn shader(
         &self,
         file: FileId,

@@ -70,7 +70,7 @@ pub fn facts_json(f: &Facts) -> Value {
         "lipschitz": f.lipschitz().map(num).unwrap_or(Value::Null),
         "lipschitz_rule": f.lipschitz_rule,
         "precision": precision,
-        "exactness": exactness_name(f),
+        "exactness": analysis::exactness_name(f),
         "inside": box_json(&f.inside),
         "outside": box_json(&f.outside),
         "surface": box_json(&f.surface),
@@ -85,18 +85,6 @@ pub fn facts_json(f: &Facts) -> Value {
         })),
         "normalized_by": f.normalized_by,
     })
-}
-
-fn exactness_name(f: &Facts) -> &'static str {
-    use sdfc::stdlib::Exactness::*;
-    match f.exactness() {
-        Exact => "exact",
-        ExactOutside => "exact-outside",
-        ExactInside => "exact-inside",
-        Bound => "bound",
-        NotABound => "not-known-to-be-a-bound",
-        NotAField => "not-a-field",
-    }
 }
 
 /// The named sub-expressions: `let` names bound to nodes of the field graph.
@@ -120,42 +108,6 @@ pub fn document(scene: &sdfc::Scene, a: &Analysis) -> Value {
     })
 }
 
-fn human_line(name: &str, f: &Facts) -> String {
-    let l = match f.lipschitz() {
-        Some(l) => format!("L <= {} ({})", sdfc_short(l), f.lipschitz_rule),
-        None => "L unknown".into(),
-    };
-    let p = match f.precision() {
-        Some(p) => format!(
-            "precision >= {} {} ({}, {})",
-            sdfc_short(p.value),
-            p.region.name(),
-            p.rule,
-            match p.status {
-                Status::Proven => "proven".to_string(),
-                Status::Estimated { samples } => format!("estimated, {samples} samples"),
-            }
-        ),
-        None => "precision unknown".into(),
-    };
-    let b = |x: &BoxFact| match x.aabb {
-        Some(a) => format!("[{:?} .. {:?}]", a.min, a.max),
-        None => "unbounded".into(),
-    };
-    format!(
-        "{name}: {}; {l}; {p}\n    inside {}; outside {}; surface {}",
-        exactness_name(f),
-        b(&f.inside),
-        b(&f.outside),
-        b(&f.surface)
-    )
-}
-
-fn sdfc_short(x: f64) -> String {
-    let s = format!("{x:.6}");
-    s.trim_end_matches('0').trim_end_matches('.').to_string()
-}
-
 pub fn run(args: Args, color: ColorChoice) -> u8 {
     let mut files = SourceMap::new();
     let scene = match common::load(&mut files, &args.file, color) {
@@ -170,7 +122,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     match args.format {
         Format::Json => println!("{:#}", document(&scene, &a)),
         Format::Human => {
-            let mut out = human_line("scene", a.scene());
+            let mut out = analysis::describe("scene", a.scene());
             if let Some(n) = a.normalize {
                 out.push_str(&format!(
                     "\n    normalised: divided by {} (rule {})",
@@ -179,7 +131,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             }
             for (name, id) in named(&scene) {
                 out.push('\n');
-                out.push_str(&human_line(&name, a.node(id)));
+                out.push_str(&analysis::describe(&name, a.node(id)));
             }
             println!("{out}");
         }
