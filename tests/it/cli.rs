@@ -1,21 +1,6 @@
 //! The `sdfc` binary as a user runs it: exit codes, output streams, bad files.
 
-use std::process::Command;
-
 use crate::support::*;
-
-fn sdfc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_sdfc"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run sdfc");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn path(p: &std::path::Path) -> String {
     p.display().to_string()

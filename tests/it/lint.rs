@@ -4,7 +4,6 @@
 //! reads them. Also the `sdfc lint` / `sdfc facts` command lines: exit codes and formats.
 
 use std::path::Path;
-use std::process::Command;
 
 use sdfc::lint::{self, format, Config};
 use sdfc::span::SourceMap;
@@ -107,19 +106,6 @@ fn bad_configuration_is_an_error() {
         .apply_toml("[lint]\ndeny = [\"near-tangent-contact\"]\nmax-lipschitz = 2")
         .is_ok());
     assert_eq!(c.max_lipschitz, 2.0);
-}
-
-fn sdfc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_sdfc"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run sdfc");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -5,8 +5,6 @@
 //! `tests/data/golden/*.png`; `UPDATE_GOLDEN=1 cargo test --test it golden` rewrites them
 //! (look at them before committing).
 
-use std::process::Command;
-
 use sdfc::interp::image::{decode_png, encode_png, Image};
 use sdfc::interp::render::{render, RenderError, RenderOptions, View};
 use sdfc::interp::report::{format_report, pareto_front, plot, report, Format, ReportOptions};
@@ -241,19 +239,6 @@ fn report_rows_are_internally_consistent() {
             assert!(text.contains("unknown"), "{text}");
         }
     }
-}
-
-fn sdfc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_sdfc"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run sdfc");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -46,3 +46,17 @@ pub fn load_text(name: &str, text: &str) -> Result<sdfc::Scene, String> {
     let (_, result) = sdfc::load_into(&mut files, name, text);
     result.map_err(|d| render(&files, &d.0, ColorChoice::Never))
 }
+
+/// Runs the `sdfc` binary without colour: exit code, stdout, stderr.
+pub fn sdfc(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sdfc"))
+        .args(args)
+        .env("NO_COLOR", "1")
+        .output()
+        .expect("run sdfc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
