@@ -38,7 +38,7 @@ pub use facts::{Affine, BoxFact, Contact, Facts, Hazard, Precision, Region, Stat
 pub use interval::Interval;
 pub use map::{precision_map, MapError, PrecisionMap};
 
-use crate::ir::{Aabb, NodeId, Scene};
+use crate::ir::{Aabb, BinaryOp, Node, NodeId, Op, Scene, Ty, F64};
 use eval::NodeEval;
 
 /// How the analysis samples and what it reports.
@@ -102,6 +102,44 @@ pub fn normalize(facts: &Facts) -> Option<Normalize> {
         divisor: l,
         rule: "P4",
     })
+}
+
+/// The scene whose field is `k * field`, with `k` the largest `f32` at or below
+/// `1 / plan.divisor`: what `sdfc compile --normalize` and `sdfc render --normalize` run.
+/// Rounding `k` down keeps the product a distance bound in both precisions (the constant
+/// is read as f64 by the reference and rounded once to f32 by the shader and the f32
+/// evaluator, and both roundings give the same value).
+pub fn normalized_scene(scene: &Scene, plan: &Normalize) -> Scene {
+    let mut out = scene.clone();
+    let k = scale_below(plan.divisor);
+    let field = &mut out.field;
+    let span = field.graph.span(field.result);
+    let c = field.graph.add(
+        Node {
+            op: Op::Const(F64(k)),
+            ty: Ty::F32,
+        },
+        span,
+    );
+    let scaled = field.graph.add(
+        Node {
+            op: Op::Binary(BinaryOp::Mul, field.result, c),
+            ty: Ty::F32,
+        },
+        span,
+    );
+    field.result = scaled;
+    out
+}
+
+/// The largest f32 value at or below `1 / divisor` (for `divisor > 1`).
+fn scale_below(divisor: f64) -> f64 {
+    let exact = 1.0 / divisor;
+    let mut k = exact as f32;
+    if f64::from(k) > exact && k > 0.0 {
+        k = f32::from_bits(k.to_bits() - 1);
+    }
+    f64::from(k)
 }
 
 /// What the rules share while they walk one scene.

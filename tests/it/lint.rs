@@ -96,6 +96,60 @@ fn normalisation_silences_not_a_bound() {
     assert!(found.iter().all(|f| f.code.code != "SDF001"), "{found:#?}");
 }
 
+/// The normalised scene (what `sdfc compile --normalize` emits) is `k * f` with `k <= 1/L`,
+/// its own analysis proves it a distance bound with no plan, and the shader's header says so.
+#[test]
+fn normalised_scene_is_a_distance_bound() {
+    let path = data_dir().join("lint/sdf001_fire.sdf");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let scene = sdfc::load("x", &text).unwrap();
+    let opts = sdfc::analysis::Options {
+        normalize: true,
+        ..Default::default()
+    };
+    let plan = sdfc::analysis::analyze(&scene, &opts)
+        .normalize
+        .expect("a plan");
+    let scaled = sdfc::analysis::normalized_scene(&scene, &plan);
+    let again = sdfc::analysis::analyze(&scaled, &opts);
+    assert!(again.normalize.is_none());
+    let l = again.scene().lipschitz().expect("a proven bound");
+    assert!(l <= 1.0 && l > 0.99, "{l}");
+    for p in [[0.0, 0.0], [0.3, -1.2], [1.9, 1.9]] {
+        let f = sdfc::interp::eval_f64(&scene, &p).unwrap();
+        let g = sdfc::interp::eval_f64(&scaled, &p).unwrap();
+        assert!(
+            g.abs() <= f.abs() / 2.0 && (g - f / 2.0).abs() < 1e-7,
+            "{f} {g}"
+        );
+    }
+    let (code, out, err) = sdfc(&[
+        "compile",
+        "--normalize",
+        "--target",
+        "wgsl",
+        &path.display().to_string(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let line = out.lines().nth(1).unwrap_or("");
+    assert_eq!(
+        line,
+        "// Normalised: the field is divided by 2 (rule P4), its proven Lipschitz bound."
+    );
+    // A field that is already a distance bound is left alone, with a note.
+    let clean = data_dir().join("lint/sdf001_clean.sdf");
+    let (code, out, err) = sdfc(&[
+        "compile",
+        "--normalize",
+        "--target",
+        "glsl",
+        &clean.display().to_string(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.contains("Normalised"), "{out}");
+    assert!(err.contains("left the field as it is"), "{err}");
+}
+
 #[test]
 fn bad_configuration_is_an_error() {
     let mut c = Config::default();
