@@ -53,19 +53,9 @@ impl<'s> NodeEval<'s> {
                 Op::Binary(op, a, b) => {
                     lanes64::binary(*op, buf[a.index()], buf[b.index()], node.ty)
                 }
-                Op::Math(f, a) => {
-                    let vals: Vec<(DVec4, Ty)> = a
-                        .iter()
-                        .map(|id| (buf[id.index()], g.node(*id).ty))
-                        .collect();
-                    lanes64::math(*f, &vals, node.ty)
-                }
+                Op::Math(f, a) => with_args(a, buf, g, |vals| lanes64::math(*f, vals, node.ty)),
                 Op::Compose(parts) => {
-                    let vals: Vec<(DVec4, Ty)> = parts
-                        .iter()
-                        .map(|id| (buf[id.index()], g.node(*id).ty))
-                        .collect();
-                    lanes64::compose(&vals, node.ty)
+                    with_args(parts, buf, g, |vals| lanes64::compose(vals, node.ty))
                 }
                 Op::Swizzle(a, s) => lanes64::swizzle(buf[a.index()], *s, node.ty),
                 Op::Select(c, a, b) => {
@@ -80,5 +70,28 @@ impl<'s> NodeEval<'s> {
             buf.push(v);
         }
         buf.get(body.result.index()).copied().unwrap_or_default()
+    }
+}
+
+/// Calls `k` with the argument values and types of a node, on the stack for up to four
+/// arguments (the common case: no allocation per node and point).
+fn with_args(
+    ids: &[crate::ir::NodeId],
+    buf: &[DVec4],
+    g: &crate::ir::Graph,
+    k: impl FnOnce(&[(DVec4, Ty)]) -> DVec4,
+) -> DVec4 {
+    if ids.len() <= 4 {
+        let mut vals = [(DVec4::ZERO, Ty::F32); 4];
+        for (slot, id) in vals.iter_mut().zip(ids) {
+            *slot = (buf[id.index()], g.node(*id).ty);
+        }
+        k(&vals[..ids.len()])
+    } else {
+        let vals: Vec<(DVec4, Ty)> = ids
+            .iter()
+            .map(|id| (buf[id.index()], g.node(*id).ty))
+            .collect();
+        k(&vals)
     }
 }

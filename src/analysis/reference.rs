@@ -3,8 +3,9 @@
 //! The domain is cut into `n` cells per axis and the field is sampled at the cell corners.
 //! Every cell edge whose ends have opposite signs holds a zero, found by bisection to
 //! [`BISECT_TOL`]. In 2D the crossings of each cell are joined into segments (marching
-//! squares); in 3D the crossings are the reference points. Both are bucketed by cell, and a
-//! query searches rings of cells outward.
+//! squares), bucketed by cell, and a query searches rings of cells outward. In 3D the
+//! crossings are dense surface samples, and a query finds the nearest one in a k-d tree
+//! ([`KdTree`]); both searches are exact for the pieces they hold.
 //!
 //! Resolution: every reference point lies in a cell that holds a zero of f, and every zero
 //! of f in a cell with a sign change on an edge is in a cell with reference points, so the
@@ -26,8 +27,10 @@ pub struct ZeroSet {
     n: usize,
     /// Per cell, the reference pieces: segments in 2D, points (a == b) in 3D.
     buckets: Vec<Vec<([f64; 3], [f64; 3])>>,
-    /// Every piece, for far queries.
+    /// Every piece, for far queries (2D).
     all: Vec<([f64; 3], [f64; 3])>,
+    /// The surface samples (3D).
+    tree: Option<KdTree>,
     count: usize,
     resolution: f64,
 }
@@ -61,8 +64,13 @@ impl ZeroSet {
         let cells_z = if dim == 3 { n } else { 1 };
         let mut buckets = vec![Vec::new(); n * n * cells_z];
         let mut count = 0;
-        let bisect = |a: [f64; 3], b: [f64; 3], fa: f64| -> [f64; 3] {
-            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        // A zero on the edge a-b (fa, fb of opposite signs, or one of them 0), to within
+        // BISECT_TOL of the edge: the bracket [lo, hi] always has the sign of fa at lo and
+        // the other sign (or 0) at hi. False-position guesses, each checked by evaluating a
+        // bracket of width BISECT_TOL around it, alternate with bisection steps, so the
+        // bracket at least halves every second step and a near-linear field ends in a few
+        // evaluations.
+        let bisect = |a: [f64; 3], b: [f64; 3], fa: f64, fb: f64| -> [f64; 3] {
             let at = |t: f64| {
                 let mut p = [0.0; 3];
                 for k in 0..3 {
@@ -70,25 +78,97 @@ impl ZeroSet {
                 }
                 p
             };
+            if fa == 0.0 {
+                return a;
+            }
+            if fb == 0.0 {
+                return b;
+            }
+            let lo_side = |fm: f64| (fm < 0.0) == (fa < 0.0) && fm != 0.0;
+            let (mut lo, mut hi) = (0.0f64, 1.0f64);
+            let (mut flo, mut fhi) = (fa, fb);
+            let mut guess = true;
             while hi - lo > BISECT_TOL {
-                let mid = 0.5 * (lo + hi);
-                let fm = f(&at(mid)[..dim]);
-                if (fm < 0.0) == (fa < 0.0) && fm != 0.0 {
-                    lo = mid;
+                let t = flo / (flo - fhi);
+                if guess && t.is_finite() {
+                    let g = lo + (hi - lo) * t.clamp(0.0, 1.0);
+                    let (g0, g1) = (
+                        (g - 0.5 * BISECT_TOL).max(lo),
+                        (g + 0.5 * BISECT_TOL).min(hi),
+                    );
+                    let f0 = f(&at(g0)[..dim]);
+                    if lo_side(f0) {
+                        lo = g0;
+                        flo = f0;
+                        let f1 = f(&at(g1)[..dim]);
+                        if lo_side(f1) {
+                            lo = g1;
+                            flo = f1;
+                        } else {
+                            hi = g1;
+                            fhi = f1;
+                        }
+                    } else {
+                        hi = g0;
+                        fhi = f0;
+                    }
                 } else {
-                    hi = mid;
+                    let mid = 0.5 * (lo + hi);
+                    let fm = f(&at(mid)[..dim]);
+                    if lo_side(fm) {
+                        lo = mid;
+                        flo = fm;
+                    } else {
+                        hi = mid;
+                        fhi = fm;
+                    }
                 }
+                guess = !guess;
             }
             at(0.5 * (lo + hi))
         };
         let crosses = |fa: f64, fb: f64| (fa < 0.0) != (fb < 0.0) || fa == 0.0 || fb == 0.0;
+        // Each grid edge is bisected once (from its lower corner, along `axis`) and its
+        // crossing shared by the 2 (2D) or 4 (3D) cells around it.
+        let mut crossing: [Vec<Option<[f64; 3]>>; 3] = Default::default();
+        for (axis, slot) in crossing.iter_mut().enumerate().take(dim) {
+            *slot = vec![None; vals.len()];
+            for k in 0..nz {
+                for j in 0..m {
+                    for i in 0..m {
+                        let lo = [i, j, k];
+                        let mut hi = lo;
+                        hi[axis] += 1;
+                        if hi[axis] >= m {
+                            continue;
+                        }
+                        let fa = vals[vid(lo[0], lo[1], lo[2])];
+                        let fb = vals[vid(hi[0], hi[1], hi[2])];
+                        if crosses(fa, fb) {
+                            slot[vid(i, j, k)] = Some(bisect(corner(lo), corner(hi), fa, fb));
+                        }
+                    }
+                }
+            }
+        }
+        let edge_point = |a: [usize; 3], b: [usize; 3]| -> Option<[f64; 3]> {
+            let (lo, axis) = (0..3).find_map(|k| {
+                if a[k] < b[k] {
+                    Some((a, k))
+                } else if b[k] < a[k] {
+                    Some((b, k))
+                } else {
+                    None
+                }
+            })?;
+            crossing[axis][vid(lo[0], lo[1], lo[2])]
+        };
         for ck in 0..cells_z {
             for cj in 0..n {
                 for ci in 0..n {
                     let mut pts = Vec::new();
-                    // The cell's edges, once each for the edges this cell owns (the lower ones
-                    // along each axis) would halve the work; every edge of the cell keeps
-                    // the pieces in the cell, which the bucket search needs.
+                    // Every edge of the cell puts its crossing in the cell, which the
+                    // bucket search and the marching squares need.
                     let corners: Vec<[usize; 3]> = if dim == 2 {
                         vec![
                             [ci, cj, 0],
@@ -126,11 +206,8 @@ impl ZeroSet {
                         ]
                     };
                     for (a, b) in edges {
-                        let (ia, ib) = (corners[a], corners[b]);
-                        let fa = vals[vid(ia[0], ia[1], ia[2])];
-                        let fb = vals[vid(ib[0], ib[1], ib[2])];
-                        if crosses(fa, fb) {
-                            pts.push(bisect(corner(ia), corner(ib), fa));
+                        if let Some(z) = edge_point(corners[a], corners[b]) {
+                            pts.push(z);
                         }
                     }
                     let bucket = &mut buckets[(ck * n + cj) * n + ci];
@@ -152,7 +229,13 @@ impl ZeroSet {
         }
         let diag = cell.iter().map(|c| c * c).sum::<f64>().sqrt();
         let max_edge = cell.iter().copied().fold(0.0, f64::max);
-        let all = buckets.iter().flatten().copied().collect();
+        let (all, tree) = if dim == 3 {
+            // Each crossing once (the buckets hold it once per cell around its edge).
+            let pts = crossing.iter().flatten().flatten().copied().collect();
+            (Vec::new(), Some(KdTree::new(pts)))
+        } else {
+            (buckets.iter().flatten().copied().collect(), None)
+        };
         ZeroSet {
             dim,
             min: domain.min,
@@ -160,6 +243,7 @@ impl ZeroSet {
             n,
             buckets,
             all,
+            tree,
             count,
             resolution: diag + BISECT_TOL * max_edge * 2.0,
         }
@@ -206,6 +290,9 @@ impl ZeroSet {
         let mut q = [0.0; 3];
         for (k, slot) in q.iter_mut().enumerate().take(self.dim) {
             *slot = p.get(k).copied().unwrap_or(0.0);
+        }
+        if let Some(tree) = &self.tree {
+            return tree.nearest_upto(&q, limit);
         }
         let cells_z = if self.dim == 3 { self.n } else { 1 };
         let idx = |k: usize| -> i64 {
@@ -270,6 +357,108 @@ impl ZeroSet {
             best
         } else {
             f64::INFINITY
+        }
+    }
+}
+
+/// A k-d tree over points in 3D for exact nearest-point queries.
+///
+/// The points are stored in one array arranged as an implicit balanced tree: a range's
+/// middle element splits it on the axis along which the range spreads most, with the
+/// smaller coordinates before it and the larger after. Building is O(n log² n), a query
+/// visits O(log n) ranges for points spread over a surface.
+#[derive(Clone, Debug)]
+pub struct KdTree {
+    pts: Vec<[f64; 3]>,
+    /// The split axis of the range whose middle element is at this index.
+    axis: Vec<u8>,
+}
+
+/// Ranges this short are scanned instead of split.
+const LEAF: usize = 8;
+
+impl KdTree {
+    pub fn new(mut pts: Vec<[f64; 3]>) -> KdTree {
+        let mut axis = vec![0u8; pts.len()];
+        let mut stack = vec![(0usize, pts.len())];
+        while let Some((lo, hi)) = stack.pop() {
+            if hi - lo <= LEAF {
+                continue;
+            }
+            let range = &mut pts[lo..hi];
+            let mut spread = [0.0f64; 3];
+            for (k, s) in spread.iter_mut().enumerate() {
+                let (mn, mx) = range
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+                        (a.0.min(p[k]), a.1.max(p[k]))
+                    });
+                *s = mx - mn;
+            }
+            let ax = (0..3)
+                .max_by(|&a, &b| spread[a].total_cmp(&spread[b]))
+                .unwrap_or(0);
+            let mid = (hi - lo) / 2;
+            range.select_nth_unstable_by(mid, |a, b| a[ax].total_cmp(&b[ax]));
+            axis[lo + mid] = ax as u8;
+            stack.push((lo, lo + mid));
+            stack.push((lo + mid + 1, hi));
+        }
+        KdTree { pts, axis }
+    }
+
+    pub fn len(&self) -> usize {
+        self.pts.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pts.is_empty()
+    }
+
+    /// The distance from `q` to the nearest point (infinite when there is none).
+    pub fn nearest(&self, q: &[f64; 3]) -> f64 {
+        self.nearest_upto(q, f64::INFINITY)
+    }
+
+    /// The nearest distance when it is at most `limit`, else infinity.
+    pub fn nearest_upto(&self, q: &[f64; 3], limit: f64) -> f64 {
+        let mut best = if limit.is_finite() {
+            // A hair above the limit squared, so a point at exactly `limit` is found.
+            limit * limit * (1.0 + 1e-12)
+        } else {
+            f64::INFINITY
+        };
+        self.search(q, 0, self.pts.len(), &mut best);
+        let d = best.sqrt();
+        if d <= limit {
+            d
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    fn search(&self, q: &[f64; 3], lo: usize, hi: usize, best: &mut f64) {
+        let d2 = |p: &[f64; 3]| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>();
+        if hi - lo <= LEAF {
+            for p in &self.pts[lo..hi] {
+                *best = best.min(d2(p));
+            }
+            return;
+        }
+        let mid = lo + (hi - lo) / 2;
+        let p = &self.pts[mid];
+        *best = best.min(d2(p));
+        let ax = self.axis[mid] as usize;
+        let diff = q[ax] - p[ax];
+        let (near, far) = if diff < 0.0 {
+            ((lo, mid), (mid + 1, hi))
+        } else {
+            ((mid + 1, hi), (lo, mid))
+        };
+        self.search(q, near.0, near.1, best);
+        // Every point of the far side is at least |diff| away along the split axis.
+        if diff * diff <= *best {
+            self.search(q, far.0, far.1, best);
         }
     }
 }
