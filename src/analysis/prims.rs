@@ -1,12 +1,13 @@
-//! The exact primitives the library declares (rule P0), composed with their point argument
-//! (rules L7, P1, M3), and the exact extrusion (rule M6).
+//! The primitives the library declares (rule P0 for the exact ones, P0 outside only for the
+//! exact-outside ones, boxes only for those whose sign alone is right), composed with their
+//! point argument (rules L7, P1, M3), and the exact extrusion (rule M6).
 
 use super::boxes;
 use super::facts::{BoxFact, Facts};
 use super::interval::Interval;
 use super::Ctx;
 use crate::ir::{Aabb, Ty};
-use crate::stdlib::Shape;
+use crate::stdlib::{Shape, ShapeClaim};
 
 fn iv(f: &Facts, lane: usize) -> Interval {
     f.range[lane]
@@ -21,6 +22,56 @@ fn sym(ext: [f64; 3]) -> Aabb {
         min: [-ext[0], -ext[1], -ext[2]],
         max: ext,
     }
+}
+
+/// `[min, max]` per axis, widened by a relative hair for the rounding of the formulas'
+/// constants (2D shapes leave z at 0).
+fn padded(min: [f64; 3], max: [f64; 3]) -> Aabb {
+    let pad = |x: f64| x.abs() * 1e-9 + 1e-12;
+    Aabb {
+        min: min.map(|x| x - pad(x)),
+        max: max.map(|x| x + pad(x)),
+    }
+}
+
+/// Whether the lanes of `v` form a unit vector (within rounding).
+fn unit(v: &Facts, dim: usize) -> bool {
+    let mut s = Interval::point(0.0);
+    for r in &v.range[..dim] {
+        s = s.add(r.sqr());
+    }
+    s.lo() >= 1.0 - 1e-9 && s.hi() <= 1.0 + 1e-9
+}
+
+/// The squared length of `b - a` is at least this (per-lane magnitudes of the difference).
+fn len2_lo(a: &Facts, b: &Facts, dim: usize) -> f64 {
+    (0..dim)
+        .map(|k| b.range[k].sub(a.range[k]).mig().powi(2))
+        .sum()
+}
+
+/// An arc of radius `ra` around +y with half-aperture t (`sc` = (sin t, cos t)) offset by
+/// `rb`: valid when the offset is within the arc's reach (ra for t <= π/2, ra sin t beyond),
+/// where `d - rb` is exact inside too. Returns the box half-width in x and the y range.
+fn arc_facts(sc: &Facts, ra: Interval, rb: Interval) -> Option<(f64, f64, f64)> {
+    let (sx, sy) = (iv(sc, 0), iv(sc, 1));
+    if !unit(sc, 2) || sx.lo() < 0.0 || ra.lo() < 0.0 || rb.lo() < 0.0 || rb.hi() > ra.lo() {
+        return None;
+    }
+    if sy.lo() < 0.0 && rb.hi() > ra.mul(sx).lo() {
+        return None;
+    }
+    // The arc's points are ra (sin φ, cos φ) for |φ| <= t.
+    let half_x = if sy.lo() >= 0.0 {
+        ra.mul(sx).hi()
+    } else {
+        ra.hi()
+    };
+    Some((
+        half_x + rb.hi(),
+        ra.mul(sy).lo() - rb.hi(),
+        ra.hi() + rb.hi(),
+    ))
 }
 
 /// The primitive's validity, box in its own coordinates (`None`: unbounded) and a lower
@@ -133,10 +184,186 @@ fn shape_facts(shape: Shape, args: &[Facts], dim: usize) -> Option<(Option<Aabb>
             }
             (Some(bx), len2.sqrt())
         }
+        Shape::Triangle => {
+            let (a, b, c) = (&args[0], &args[1], &args[2]);
+            // The formula's orientation: cross(p1 - p0, p0 - p2) must keep one sign.
+            let (e0, e2) = (
+                [b.range[0].sub(a.range[0]), b.range[1].sub(a.range[1])],
+                [a.range[0].sub(c.range[0]), a.range[1].sub(c.range[1])],
+            );
+            let cross = e0[0].mul(e2[1]).sub(e0[1].mul(e2[0]));
+            let edges = [len2_lo(a, b, 2), len2_lo(b, c, 2), len2_lo(c, a, 2)];
+            if cross.contains_zero() || edges.iter().any(|&l| l < 1e-30) {
+                return None;
+            }
+            let mut lo = [0.0; 3];
+            let mut hi = [0.0; 3];
+            for k in 0..2 {
+                lo[k] = a.range[k].lo().min(b.range[k].lo()).min(c.range[k].lo());
+                hi[k] = a.range[k].hi().max(b.range[k].hi()).max(c.range[k].hi());
+            }
+            let longest = edges.iter().copied().fold(0.0, f64::max).sqrt();
+            (Some(padded(lo, hi)), longest)
+        }
+        Shape::EquilateralTriangle => {
+            let r = iv(&args[0], 0);
+            if r.lo() < 0.0 {
+                return None;
+            }
+            let k = 3f64.sqrt();
+            let bx = padded([-r.hi(), -r.hi() / k, 0.0], [r.hi(), 2.0 * r.hi() / k, 0.0]);
+            (Some(bx), 2.0 * r.lo())
+        }
+        Shape::Hexagon => {
+            let r = iv(&args[0], 0);
+            if r.lo() < 0.0 {
+                return None;
+            }
+            let c = 2.0 * r.hi() / 3f64.sqrt();
+            (
+                Some(padded([-c, -r.hi(), 0.0], [c, r.hi(), 0.0])),
+                4.0 * r.lo() / 3f64.sqrt() * (1.0 - 1e-12),
+            )
+        }
+        Shape::Star5 => {
+            let (r, rf) = (iv(&args[0], 0), iv(&args[1], 0));
+            if r.lo() <= 0.0 || rf.lo() <= 0.0 || rf.hi() > 1.0 {
+                return None;
+            }
+            // Tips at radius r (one on +y, the lowest at -54°, the widest at ±18°); inner
+            // corners at rf r, the lowest on -y.
+            let x = 0.951_056_516_295_153_6 * r.hi();
+            let y = rf.hi().max(0.809_016_994_374_947_5) * r.hi();
+            // Two tips 144° apart: 2 r sin 72°.
+            (Some(padded([-x, -y, 0.0], [x, r.hi(), 0.0])), 1.9 * r.lo())
+        }
+        Shape::Arc => {
+            let (ra, rb) = (iv(&args[1], 0), iv(&args[2], 0));
+            let (x, ylo, yhi) = arc_facts(&args[0], ra, rb)?;
+            (Some(padded([-x, ylo, 0.0], [x, yhi, 0.0])), 2.0 * rb.lo())
+        }
+        Shape::Rhombus => {
+            let b = &args[0];
+            let (bx, by) = (iv(b, 0), iv(b, 1));
+            if bx.lo() <= 0.0 || by.lo() <= 0.0 || bx.lo().powi(2) + by.lo().powi(2) < 1e-30 {
+                return None;
+            }
+            (
+                Some(padded([-bx.hi(), -by.hi(), 0.0], [bx.hi(), by.hi(), 0.0])),
+                2.0 * bx.lo().max(by.lo()),
+            )
+        }
+        Shape::BoxFrame => {
+            let (b, e) = (&args[0], iv(&args[1], 0));
+            // Per axis the folded coordinate is the exact 1D distance outside the bars'
+            // extent (also when 2e > b and they merge), so each bar term is exact outside,
+            // and so is their union (rule U1); inside they are bounds. The box is b
+            // whatever e is.
+            if !all_nonneg(b) || e.lo() < 0.0 {
+                return None;
+            }
+            let ext = [b.range[0].hi(), b.range[1].hi(), b.range[2].hi()];
+            let lo = b.range[..3].iter().map(|x| x.lo()).fold(0.0, f64::max);
+            (Some(padded(ext.map(|x| -x), ext)), 2.0 * lo)
+        }
+        Shape::CappedTorus => {
+            let (ra, rb) = (iv(&args[1], 0), iv(&args[2], 0));
+            let (x, ylo, yhi) = arc_facts(&args[0], ra, rb)?;
+            let z = rb.hi();
+            (Some(padded([-x, ylo, -z], [x, yhi, z])), 2.0 * rb.lo())
+        }
+        Shape::Link => {
+            let (le, r1, r2) = (iv(&args[0], 0), iv(&args[1], 0), iv(&args[2], 0));
+            if le.lo() < 0.0 || r1.lo() < 0.0 || r2.lo() < 0.0 || r2.hi() > r1.lo() {
+                return None;
+            }
+            let x = r1.add(r2).hi();
+            let y = le.add(r1).add(r2).hi();
+            let z = r2.hi();
+            (
+                Some(padded([-x, -y, -z], [x, y, z])),
+                2.0 * le.add(r1).add(r2).lo(),
+            )
+        }
+        Shape::Cone => {
+            let (c, h) = (&args[0], iv(&args[1], 0));
+            let (cx, cy) = (iv(c, 0), iv(c, 1));
+            // The formula's guards (max(_, 1e-30)) must not bite.
+            if cx.lo() <= 0.0 || cy.lo() < 1e-30 || h.lo() < 1e-15 {
+                return None;
+            }
+            let radius = h.mul(cx.div(cy));
+            if radius.lo() < 1e-30 {
+                return None;
+            }
+            let r = radius.hi();
+            (
+                Some(padded([-r, -h.hi(), -r], [r, 0.0, r])),
+                (2.0 * radius.lo()).max(h.lo()),
+            )
+        }
+        Shape::RoundCone => {
+            let (r1, r2, h) = (iv(&args[0], 0), iv(&args[1], 0), iv(&args[2], 0));
+            if r1.lo() < 0.0 || r2.lo() < 0.0 || h.lo() < 1e-30 || r1.sub(r2).mag() >= h.lo() {
+                return None;
+            }
+            let r = r1.hi().max(r2.hi());
+            (
+                Some(padded([-r, -r1.hi(), -r], [r, h.add(r2).hi(), r])),
+                h.add(r1).add(r2).lo(),
+            )
+        }
+        Shape::Octahedron => {
+            let s = iv(&args[0], 0);
+            if s.lo() < 0.0 {
+                return None;
+            }
+            (Some(padded([-s.hi(); 3], [s.hi(); 3])), 2.0 * s.lo())
+        }
+        Shape::Pyramid => {
+            let h = iv(&args[0], 0);
+            if h.lo() <= 0.0 {
+                return None;
+            }
+            // The base's diagonal is sqrt(2).
+            (Some(padded([-0.5, 0.0, -0.5], [0.5, h.hi(), 0.5])), 1.414)
+        }
+        Shape::HexPrism => {
+            let (a, l) = (iv(&args[0], 0), iv(&args[0], 1));
+            if a.lo() < 0.0 || l.lo() < 0.0 {
+                return None;
+            }
+            let c = 2.0 * a.hi() / 3f64.sqrt();
+            (
+                Some(padded([-c, -a.hi(), -l.hi()], [c, a.hi(), l.hi()])),
+                (4.0 * a.lo() / 3f64.sqrt() * (1.0 - 1e-12)).max(2.0 * l.lo()),
+            )
+        }
+        Shape::TriPrism => {
+            let (a, l) = (iv(&args[0], 0), iv(&args[0], 1));
+            if a.lo() < 0.0 || l.lo() < 0.0 {
+                return None;
+            }
+            let x = 0.866_025_403_784_438_6 * a.hi();
+            (
+                Some(padded([-x, -0.5 * a.hi(), -l.hi()], [x, a.hi(), l.hi()])),
+                (1.732 * a.lo()).max(2.0 * l.lo()),
+            )
+        }
+        Shape::Ellipsoid => {
+            let r = &args[0];
+            if r.range[..3].iter().any(|x| x.lo() < 1e-15) {
+                return None;
+            }
+            let ext = [r.range[0].hi(), r.range[1].hi(), r.range[2].hi()];
+            let lo = r.range[..3].iter().map(|x| x.lo()).fold(0.0, f64::max);
+            (Some(padded(ext.map(|x| -x), ext)), 2.0 * lo)
+        }
     })
 }
 
-/// rule P0 with L7 / P1 / M3: an exact primitive evaluated at `w(p)`.
+/// rule P0 with L7 / P1 / M3: a known primitive evaluated at `w(p)`, claiming what its
+/// [`Shape::claim`] allows.
 pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) {
     let (w, rest) = match ops.split_first() {
         Some(x) => x,
@@ -160,8 +387,9 @@ pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) {
             }
         }
     }
+    let claim = shape.claim();
     // rule L7: the primitive is 1-Lipschitz; at w(p) its bound is the stretch of w.
-    if let Some(lw) = w.lipschitz {
+    if let (Some(lw), true) = (w.lipschitz, claim != ShapeClaim::SignOnly) {
         if f.lipschitz.map_or(true, |l| lw < l) {
             f.lipschitz = Some(lw);
             f.lipschitz_rule = if lw == 1.0 { "P0" } else { "L7" };
@@ -181,13 +409,21 @@ pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) {
     } else {
         rule
     };
-    f.q_out = Some((warp.lower, rule));
-    f.q_in = Some((warp.lower, rule));
+    match claim {
+        ShapeClaim::Exact => {
+            f.q_out = Some((warp.lower, rule));
+            f.q_in = Some((warp.lower, rule));
+            f.regional = None;
+        }
+        // Inside, the body's own facts stand (a union of exact bars is only a bound there).
+        ShapeClaim::ExactOutside => f.q_out = Some((warp.lower, rule)),
+        // No distance claim: only the boxes below, which need nothing but the sign.
+        ShapeClaim::SignOnly => {}
+    }
     if shape == Shape::Segment {
         // An unsigned distance has no inside: the inside bound holds vacuously.
         f.q_in = Some((1.0, rule));
     }
-    f.regional = None;
     let lw = w.lipschitz.unwrap_or(f64::INFINITY);
     f.diam_lo = if lw > 0.0 { diam_lo / lw } else { 0.0 };
     // Boxes: the preimage of the primitive's box under an affine similarity.

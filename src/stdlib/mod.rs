@@ -78,9 +78,10 @@ pub struct Entry {
 pub enum EntryFacts {
     /// Nothing beyond what the body gives under the generic rules.
     Generic,
-    /// An exact primitive (rule P0): 1-Lipschitz with precision 1 everywhere while its
-    /// non-point arguments are constant in the point and in the range the shape allows;
-    /// its boxes are functions of those arguments.
+    /// A primitive the analysis knows: while its non-point arguments are constant in the
+    /// point and in the range the shape allows, it claims what [`Shape::claim`] says (for
+    /// most shapes rule P0: exact, 1-Lipschitz with precision 1 everywhere), and its boxes
+    /// are functions of those arguments.
     Primitive(Shape),
     /// An operator on distances with its own rule.
     Operator(OpRule),
@@ -88,7 +89,7 @@ pub enum EntryFacts {
     Transform(WarpRule),
 }
 
-/// Exact primitives whose boxes and validity conditions the analysis knows.
+/// Primitives whose claims, boxes and validity conditions the analysis knows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Shape {
     /// `length(p) - r`, r >= 0.
@@ -111,6 +112,63 @@ pub enum Shape {
     HalfSpace,
     /// The unsigned distance to the segment a-b.
     Segment,
+    /// Corners p0, p1, p2 with a non-zero signed area.
+    Triangle,
+    /// Side 2r, r >= 0.
+    EquilateralTriangle,
+    /// Apothem r >= 0.
+    Hexagon,
+    /// Outer radius r > 0, inner corners at rf * r with 0 < rf <= 1.
+    Star5,
+    /// `sc` a unit vector with sc.x >= 0 (half-aperture t in [0, π]), 0 <= rb <= the
+    /// reach of the arc (ra, or ra sin t when t > π/2), so the inside is exact too.
+    Arc,
+    /// Half-diagonals b > 0.
+    Rhombus,
+    /// Half-extents b >= 0, e >= 0: a union of bars, exact outside only.
+    BoxFrame,
+    /// As [`Shape::Arc`], in 3D.
+    CappedTorus,
+    /// le >= 0, 0 <= r2 <= r1 (the reach of the stadium curve is r1).
+    Link,
+    /// `c = (sin t, cos t)` with both lanes > 0 (only their ratio is used), h > 0.
+    Cone,
+    /// r1, r2 >= 0 with |r1 - r2| < h.
+    RoundCone,
+    /// s >= 0.
+    Octahedron,
+    /// h > 0 (the base is the unit square).
+    Pyramid,
+    /// Apothem h.x >= 0, half-length h.y >= 0.
+    HexPrism,
+    /// Circumradius h.x >= 0, half-length h.y >= 0.
+    TriPrism,
+    /// Semi-axes r > 0: the sign is right (`f <= 0` exactly on the solid), nothing more.
+    Ellipsoid,
+}
+
+/// What a known primitive's formula is, for arguments in the range its shape allows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ShapeClaim {
+    /// The exact signed distance (rule P0): 1-Lipschitz, precision 1 on both sides.
+    Exact,
+    /// 1-Lipschitz and exact outside (rule P0 on that side); a distance bound inside with no
+    /// precision claimed.
+    ExactOutside,
+    /// The sign only: `f <= 0` exactly on the solid, so its boxes hold; no Lipschitz bound
+    /// and no precision are claimed.
+    SignOnly,
+}
+
+impl Shape {
+    /// What the analysis may claim for this shape (checked by the sampling tests).
+    pub fn claim(self) -> ShapeClaim {
+        match self {
+            Shape::BoxFrame => ShapeClaim::ExactOutside,
+            Shape::Ellipsoid => ShapeClaim::SignOnly,
+            _ => ShapeClaim::Exact,
+        }
+    }
 }
 
 /// Operators whose facts do not follow from their bodies under the generic rules.

@@ -54,7 +54,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A triangle with corners `p0`, `p1`, `p2` (either winding).",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Triangle),
         source: r#"fn sd_triangle(p: vec2, p0: vec2, p1: vec2, p2: vec2) -> f32 {
     let e0 = p1 - p0;
     let e1 = p2 - p1;
@@ -78,7 +78,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "An equilateral triangle of side 2`r` centred (centroid) at the origin, pointing up: corners (+-r, -r/sqrt(3)) and (0, 2r/sqrt(3)).",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::EquilateralTriangle),
         source: r#"fn sd_equilateral_triangle(p: vec2, r: f32) -> f32 {
     let k = 1.7320508075688772;
     let a = vec2(abs(p.x) - r, p.y + r / k);
@@ -92,7 +92,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A regular hexagon centred at the origin with apothem (inradius) `r`: flat edges at y = +-r, corners on the x axis at +-2r/sqrt(3).",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Hexagon),
         source: r#"fn sd_hexagon(p: vec2, r: f32) -> f32 {
     let k = vec3(-0.86602540378443865, 0.5, 0.57735026918962576);
     let a = abs(p);
@@ -106,7 +106,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A five-pointed star centred at the origin with a point at (0, r): outer radius `r`, inner (concave) corners at radius rf * r.",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Star5),
         source: r#"fn sd_star5(p: vec2, r: f32, rf: f32) -> f32 {
     let k1 = vec2(0.80901699437494742, -0.58778525229247313);
     let k2 = vec2(-k1.x, k1.y);
@@ -124,7 +124,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A circular arc of radius `ra` symmetric about +y with half-aperture angle t, `sc` = (sin t, cos t), thickened by `rb` (round ends).",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Arc),
         source: r#"fn sd_arc(p: vec2, sc: vec2, ra: f32, rb: f32) -> f32 {
     let q = vec2(abs(p.x), p.y);
     return select(sc.y * q.x > sc.x * q.y, length(q - sc * ra), abs(length(q) - ra)) - rb;
@@ -135,7 +135,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive2,
         doc: "A rhombus centred at the origin with corners (+-b.x, 0) and (0, +-b.y).",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Rhombus),
         source: r#"fn sd_rhombus(p: vec2, b: vec2) -> f32 {
     let q = abs(p);
     let h = clamp(ndot(b - 2.0 * q, b) / max(dot(b, b), 1e-30), -1.0, 1.0);

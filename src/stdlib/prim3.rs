@@ -42,7 +42,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "The 12 edges of the box with outer half-extents `b`, as square bars 2`e` thick lying inside the box (`e` is half the bar thickness).",
         // A union of bars: exact outside, only a bound inside where the bars meet.
         exactness: Exactness::ExactOutside,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::BoxFrame),
         source: r#"fn sd_box_frame(p: vec3, b: vec3, e: f32) -> f32 {
     let q = abs(p) - b;
     let w = abs(q + e) - e;
@@ -68,7 +68,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A piece of torus in the xy plane (around the z axis), major radius `ra`, tube radius `rb`, cut to the arc of half-aperture angle t around +y, `sc` = (sin t, cos t); the tube ends are round.",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::CappedTorus),
         source: r#"fn sd_capped_torus(p: vec3, sc: vec2, ra: f32, rb: f32) -> f32 {
     let q = vec3(abs(p.x), p.y, p.z);
     let k = select(sc.y * q.x > sc.x * q.y, dot(q.xy, sc), length(q.xy));
@@ -80,7 +80,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A chain link in the xy plane: two half tori of major radius `r1` joined by straight pieces of half-length `le` along y, tube radius `r2`.",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Link),
         source: r#"fn sd_link(p: vec3, le: f32, r1: f32, r2: f32) -> f32 {
     let q = vec3(p.x, max(abs(p.y) - le, 0.0), p.z);
     return length(vec2(length(q.xy) - r1, q.z)) - r2;
@@ -110,7 +110,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A solid cone with its apex at the origin opening downwards along -y, height `h` (base disc at y = -h), half-angle t at the apex, `c` = (sin t, cos t).",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Cone),
         source: r#"fn sd_cone(p: vec3, c: vec2, h: f32) -> f32 {
     let q = h * vec2(c.x / max(c.y, 1e-30), -1.0);
     let w = vec2(length(p.xz), p.y);
@@ -127,7 +127,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "The convex hull of a sphere of radius `r1` at the origin and a sphere of radius `r2` at (0, h, 0) (requires |r1 - r2| < h).",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::RoundCone),
         source: r#"fn sd_round_cone(p: vec3, r1: f32, r2: f32, h: f32) -> f32 {
     let b = (r1 - r2) / max(h, 1e-30);
     let a = sqrt(max(1.0 - b * b, 0.0));
@@ -176,7 +176,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "A hexagonal prism along z: a regular hexagon in the xy plane with apothem `h.x` (flat edges at y = +-h.x, corners on the x axis), extruded to |z| <= h.y.",
         // The exact 2D hexagon extruded exactly (not the cheap max-of-planes bound).
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::HexPrism),
         source: r#"fn sd_hex_prism(p: vec3, h: vec2) -> f32 {
     let k = vec3(-0.86602540378443865, 0.5, 0.57735026918962576);
     let a = abs(p);
@@ -192,7 +192,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "A triangular prism along z: an equilateral triangle in the xy plane centred at the origin with a corner at (0, h.x) (circumradius `h.x`, inradius h.x / 2), extruded to |z| <= h.y.",
         // The exact 2D equilateral triangle extruded exactly (not the cheap max-of-planes bound).
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::TriPrism),
         source: r#"fn sd_tri_prism(p: vec3, h: vec2) -> f32 {
     let k = 1.7320508075688772;
     let r = 0.86602540378443865 * h.x;
@@ -208,7 +208,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "A regular octahedron |x| + |y| + |z| <= s (corners at distance `s` on the axes).",
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Octahedron),
         source: r#"fn sd_octahedron(p: vec3, s: f32) -> f32 {
     let a = abs(p);
     let m = a.x + a.y + a.z - s;
@@ -224,7 +224,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "A square pyramid: base the unit square |x|, |z| <= 0.5 in the plane y = 0, apex at (0, h, 0).",
         // The catalogue formula for the slanted faces, plus the base (which it leaves out).
         exactness: Exactness::Exact,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Pyramid),
         source: r#"fn sd_pyramid(p: vec3, h: f32) -> f32 {
     let a = abs(p.xz);
     if p.y < 0.0 { return length(vec3(max(a.x - 0.5, 0.0), p.y, max(a.y - 0.5, 0.0))); }
@@ -246,7 +246,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Primitive3,
         doc: "An axis-aligned ellipsoid centred at the origin with semi-axes `r`; an approximation with the correct sign and zero set, not a distance bound.",
         exactness: Exactness::NotABound,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Primitive(Shape::Ellipsoid),
         source: r#"fn sd_ellipsoid(p: vec3, r: vec3) -> f32 {
     let k0 = length(p / r);
     let k1 = length(p / (r * r));
