@@ -1,17 +1,65 @@
 //! The picture of the paper's Figure 2 as numbers: the field, the reference distance and
-//! their ratio on a grid over a 2D scene's bounds. The minimum ratio is a sampled (upper)
-//! estimate of the precision; the CLI draws it (`sdfc precision-map`).
+//! their ratio on a grid over a 2D scene's bounds, or over a plane slice of a 3D scene's
+//! bounds. The minimum ratio is a sampled (upper) estimate of the precision; the CLI draws
+//! it (`sdfc precision-map`).
+//!
+//! For a slice the reference is the 3D distance to the 3D zero set (its nearest point may
+//! lie off the slice), not the distance to the curve the slice cuts out.
 
 use super::eval::NodeEval;
 use super::reference::ZeroSet;
 use crate::ir::{Aabb, Scene};
+
+/// A plane `axis = value` through a 3D scene (axis 0, 1, 2 for x, y, z).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Slice {
+    pub axis: usize,
+    pub value: f64,
+}
+
+impl Slice {
+    /// The default slice of a 3D scene: the plane z = 0.
+    pub const Z0: Slice = Slice {
+        axis: 2,
+        value: 0.0,
+    };
+
+    /// Parses `x=V`, `y=V` or `z=V`.
+    pub fn parse(text: &str) -> Option<Slice> {
+        let (name, value) = text.split_once('=')?;
+        let axis = match name.trim() {
+            "x" => 0,
+            "y" => 1,
+            "z" => 2,
+            _ => return None,
+        };
+        let value: f64 = value.trim().parse().ok()?;
+        value.is_finite().then_some(Slice { axis, value })
+    }
+
+    /// The picture's axes (right, up): the other two coordinates in order.
+    pub fn plane_axes(self) -> (usize, usize) {
+        match self.axis {
+            0 => (1, 2),
+            1 => (0, 2),
+            _ => (0, 1),
+        }
+    }
+
+    pub fn name(self) -> String {
+        format!("{}={}", ["x", "y", "z"][self.axis.min(2)], self.value)
+    }
+}
 
 /// Field, reference distance and ratio per pixel, row-major from the top row.
 #[derive(Clone, Debug)]
 pub struct PrecisionMap {
     pub width: usize,
     pub height: usize,
+    /// The picture's rectangle in its own (right, up) coordinates, in lanes 0 and 1.
     pub domain: Aabb,
+    /// The slice of a 3D scene the picture shows (`None`: a 2D scene).
+    pub slice: Option<Slice>,
     pub field: Vec<f64>,
     /// Signed reference distance (the sign of the field).
     pub reference: Vec<f64>,
@@ -27,37 +75,75 @@ pub struct PrecisionMap {
 }
 
 /// Why a map cannot be drawn.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum MapError {
-    #[error("precision maps are drawn for 2D scenes")]
-    NotTwoD,
+    #[error("a 2D scene is drawn whole: it has no slice")]
+    SliceOf2d,
+    #[error("the slice {0} lies outside the scene's bounds")]
+    SliceOutside(String),
     #[error("the scene has no `bounds` to draw")]
     NoBounds,
     #[error("the field has no visible zero set in the bounds")]
     NoSurface,
 }
 
-/// Samples the scene on `size` x `size` pixels; the reference uses `3 * size` cells.
+/// Samples a 2D scene on `size` x `size` pixels (the reference uses `3 * size` cells per
+/// axis), or a 3D scene on its z = 0 slice ([`precision_map_slice`]).
 pub fn precision_map(scene: &Scene, size: usize) -> Result<PrecisionMap, MapError> {
-    if scene.dim != 2 {
-        return Err(MapError::NotTwoD);
-    }
+    let slice = (scene.dim == 3).then_some(Slice::Z0);
+    precision_map_slice(scene, size, slice)
+}
+
+/// Cells per axis of the 3D reference for a picture of `size` pixels.
+fn cells_3d(size: usize) -> usize {
+    (size / 2).clamp(24, 128)
+}
+
+/// As [`precision_map`], on the given slice of a 3D scene (`None` for a 2D scene). The 3D
+/// reference samples the whole (grown) bounds on `size / 2` cells per axis, between 24 and
+/// 128.
+pub fn precision_map_slice(
+    scene: &Scene,
+    size: usize,
+    slice: Option<Slice>,
+) -> Result<PrecisionMap, MapError> {
     let dom = scene.bounds.ok_or(MapError::NoBounds)?;
+    let dim = scene.dim;
+    let slice = match (dim, slice) {
+        (2, Some(_)) => return Err(MapError::SliceOf2d),
+        (2, None) => None,
+        (_, s) => Some(s.unwrap_or(Slice::Z0)),
+    };
+    if let Some(s) = slice {
+        if s.value < dom.min[s.axis] || s.value > dom.max[s.axis] {
+            return Err(MapError::SliceOutside(s.name()));
+        }
+    }
     let ev = NodeEval::new(scene);
     let f = |p: &[f64]| ev.field(p);
     // The reference covers the bounds grown by a quarter on each side, so zeros just
     // outside the picture still count.
     let mut big = dom;
-    for k in 0..2 {
+    for k in 0..dim {
         let m = 0.25 * (dom.max[k] - dom.min[k]);
         big.min[k] -= m;
         big.max[k] += m;
     }
-    let zs = ZeroSet::sample(&f, &big, 2, 3 * size);
+    let cells = if dim == 2 { 3 * size } else { cells_3d(size) };
+    let zs = ZeroSet::sample(&f, &big, dim, cells);
     if zs.is_empty() {
         return Err(MapError::NoSurface);
     }
     let h = zs.resolution();
+    let (u, v) = slice.map_or((0, 1), |s| s.plane_axes());
+    let mut picture = Aabb {
+        min: [0.0; 3],
+        max: [0.0; 3],
+    };
+    picture.min[0] = dom.min[u];
+    picture.max[0] = dom.max[u];
+    picture.min[1] = dom.min[v];
+    picture.max[1] = dom.max[v];
     let n = size.max(2);
     let mut field = Vec::with_capacity(n * n);
     let mut reference = Vec::with_capacity(n * n);
@@ -65,13 +151,19 @@ pub fn precision_map(scene: &Scene, size: usize) -> Result<PrecisionMap, MapErro
     let (mut min_ratio, mut min_at, mut samples) = (f64::INFINITY, (0, 0), 0);
     for row in 0..n {
         for col in 0..n {
-            let x = dom.min[0] + (dom.max[0] - dom.min[0]) * (col as f64 + 0.5) / n as f64;
-            let y = dom.max[1] - (dom.max[1] - dom.min[1]) * (row as f64 + 0.5) / n as f64;
-            let v = f(&[x, y]);
-            let d = zs.distance(&[x, y]);
-            field.push(v);
-            reference.push(if v < 0.0 { -d } else { d });
-            let r = if d > 2.0 * h { v.abs() / d } else { f64::NAN };
+            let x = dom.min[u] + (dom.max[u] - dom.min[u]) * (col as f64 + 0.5) / n as f64;
+            let y = dom.max[v] - (dom.max[v] - dom.min[v]) * (row as f64 + 0.5) / n as f64;
+            let mut p = [0.0; 3];
+            p[u] = x;
+            p[v] = y;
+            if let Some(s) = slice {
+                p[s.axis] = s.value;
+            }
+            let val = f(&p[..dim]);
+            let d = zs.distance(&p[..dim]);
+            field.push(val);
+            reference.push(if val < 0.0 { -d } else { d });
+            let r = if d > 2.0 * h { val.abs() / d } else { f64::NAN };
             if r.is_finite() {
                 samples += 1;
                 if r < min_ratio {
@@ -85,7 +177,8 @@ pub fn precision_map(scene: &Scene, size: usize) -> Result<PrecisionMap, MapErro
     Ok(PrecisionMap {
         width: n,
         height: n,
-        domain: dom,
+        domain: picture,
+        slice,
         field,
         reference,
         ratio,

@@ -36,7 +36,7 @@ use glam::DVec4;
 pub use describe::{describe, exactness_name};
 pub use facts::{Affine, BoxFact, Contact, Facts, Hazard, Precision, Region, Status, Warp};
 pub use interval::Interval;
-pub use map::{precision_map, MapError, PrecisionMap};
+pub use map::{precision_map, precision_map_slice, MapError, PrecisionMap, Slice};
 
 use crate::ir::{Aabb, NodeId, Scene};
 use eval::NodeEval;

@@ -291,7 +291,7 @@ fn entry_scenes() -> Vec<(&'static str, String)> {
         ("sd_round_box3", scene3("return sd_round_box(p, vec3(0.8, 0.5, 0.6), 0.2);")),
         ("sd_box_frame", scene3("return sd_box_frame(p, vec3(1.0, 0.8, 0.9), 0.1);")),
         ("sd_torus", scene3("return sd_torus(p, vec2(0.9, 0.3));")),
-        ("sd_capped_torus", scene3("return sd_capped_torus(p, vec2(0.8660254, 0.5), 0.9, 0.25);")),
+        ("sd_capped_torus", scene3("return sd_capped_torus(p, vec2(0.8660254037844386, 0.5), 0.9, 0.25);")),
         ("sd_link", scene3("return sd_link(p, 0.4, 0.6, 0.2);")),
         ("sd_infinite_cylinder", scene3("return sd_infinite_cylinder(p, vec2(0.3, 0.0), 0.7);")),
         ("sd_capped_cylinder", scene3("return sd_capped_cylinder(p, 0.8, 0.6);")),
@@ -313,7 +313,7 @@ fn entry_scenes() -> Vec<(&'static str, String)> {
         ("sd_equilateral_triangle", scene2("return sd_equilateral_triangle(p, 0.9);")),
         ("sd_hexagon", scene2("return sd_hexagon(p, 0.8);")),
         ("sd_star5", scene2("return sd_star5(p, 1.0, 0.5);")),
-        ("sd_arc", scene2("return sd_arc(p, vec2(0.8660254, 0.5), 0.9, 0.15);")),
+        ("sd_arc", scene2("return sd_arc(p, vec2(0.8660254037844386, 0.5), 0.9, 0.15);")),
         ("sd_rhombus", scene2("return sd_rhombus(p, vec2(1.0, 0.6));")),
         ("sd_plane2", scene2("return sd_plane(p, vec2(0.6, 0.8), 0.2);")),
         ("dot2", scene2("return sqrt(dot2(p)) - 0.7;")),
@@ -588,4 +588,383 @@ fn figure2_precision_map_measures_the_minimum_ratio() {
     assert!((q - 0.5).abs() < 1e-12);
     // d_ref <= d + h and d_ref > 2h give |f| / d_ref >= q (1 - h / d_ref) > q / 2.
     assert!(m.min_ratio >= 0.5 * q, "{} < {q} / 2", m.min_ratio);
+}
+
+/// Scenes that push the declared primitives to the edges of their validity conditions and
+/// through isometries, so each claim (exactness, boxes through a preimage) is sampled where
+/// it is hardest.
+fn edge_scenes() -> Vec<(&'static str, String)> {
+    vec![
+        // Clockwise corners, moved and turned.
+        ("triangle_cw", scene2("return sd_triangle(rotate(p - vec2(0.2, -0.1), 0.7), vec2(0.1, 0.9), vec2(0.8, -0.5), vec2(-0.9, -0.6));")),
+        ("equilateral_moved", scene2("return sd_equilateral_triangle(rotate(p, 2.0) - vec2(0.1, 0.2), 1.1);")),
+        ("hexagon_turned", scene2("return sd_hexagon(rotate(p, 0.4), 1.0);")),
+        ("star_fat", scene2("return sd_star5(rotate(p, 0.3), 1.2, 1.0);")),
+        // Sharper tips and corners than these hide zeros from the reference grid (a wedge
+        // thinner than a cell has no sign change on an edge), so the scenes stay above that.
+        ("star_thin", scene2("return sd_star5(p, 1.1, 0.45);")),
+        // Half-aperture 120°: the reach is ra sin t = 0.69; rb just below it.
+        ("arc_wide", scene2("return sd_arc(p, vec2(0.8660254037844386, -0.5), 0.8, 0.65);")),
+        ("arc_thick", scene2("return sd_arc(p - vec2(0.0, -0.3), vec2(0.6, 0.8), 0.7, 0.6);")),
+        ("rhombus_turned", scene2("return sd_rhombus(rotate(p, 0.5), vec2(1.2, 0.6));")),
+        ("box_frame_turned", scene3("return sd_box_frame(rotate_y(p, 0.5), vec3(0.9, 0.7, 0.8), 0.2);")),
+        // Bars thicker than half the box merge; still exact outside.
+        ("box_frame_merged", scene3("return sd_box_frame(p, vec3(0.5, 0.9, 0.9), 0.3);")),
+        ("capped_torus_wide", scene3("return sd_capped_torus(rotate_x(p, 0.6), vec2(0.8660254037844386, -0.5), 0.9, 0.4);")),
+        ("link_torus", scene3("return sd_link(rotate_z(p, 0.3), 0.0, 0.7, 0.45);")),
+        ("cone_flat", scene3("return sd_cone(p - vec3(0.0, 0.5, 0.0), vec2(0.8, 0.6), 0.8);")),
+        ("round_cone_up", scene3("return sd_round_cone(p - vec3(0.0, -0.8, 0.0), 0.2, 0.7, 1.0);")),
+        ("octahedron_turned", scene3("return sd_octahedron(rotate_x(rotate_y(p, 0.7), 0.4), 1.3);")),
+        ("pyramid_tall", scene3("return sd_pyramid(p - vec3(0.0, -0.7, 0.0), 1.4);")),
+        ("hex_prism_long", scene3("return sd_hex_prism(rotate_y(p, 0.8), vec2(0.5, 1.2));")),
+        ("tri_prism_turned", scene3("return sd_tri_prism(rotate_x(p, 0.4) - vec3(0.1, 0.0, 0.0), vec2(1.2, 0.4));")),
+        ("ellipsoid_flat", scene3("return sd_ellipsoid(rotate_y(p, 0.4), vec3(1.4, 0.3, 0.7));")),
+    ]
+}
+
+#[test]
+fn declared_primitives_are_sound_at_their_edges() {
+    let mut total = Tally::default();
+    for (name, src) in edge_scenes() {
+        let t = check(name, &src);
+        total.distance_points += t.distance_points;
+        total.precision_nodes += t.precision_nodes;
+    }
+    eprintln!(
+        "edge scenes: {} nodes against the reference at {} points",
+        total.precision_nodes, total.distance_points
+    );
+}
+
+/// The facts of the first call of library entry `entry` in `src`.
+fn call_facts(src: &str, entry: usize) -> Option<Facts> {
+    let scene = load_text("call", src).ok()?;
+    let a = analysis::analyze(&scene, &analysis::Options::default());
+    let g = &scene.field.graph;
+    let found = g.nodes().find_map(|(id, node)| match &node.op {
+        sdfc::ir::Op::Call(func, _) if scene.function(*func).entry == entry => {
+            Some(a.node(id).clone())
+        }
+        _ => None,
+    });
+    found
+}
+
+#[test]
+fn declared_primitives_claim_what_their_shape_says() {
+    // Every primitive with a declared shape is analysed, in its soundness scenes, to the
+    // class its shape claims: the sampling above then checks that very claim.
+    use sdfc::stdlib::{EntryFacts, Kind, Shape, ShapeClaim};
+    // The entry's own scenes (named after it) and the edge scenes; other scenes may call
+    // it through a fold, which rightly loses precision.
+    let own = |scene: &str, entry: &str| scene.trim_end_matches(['2', '3']) == entry;
+    let mut scenes: Vec<(&str, String, bool)> = entry_scenes()
+        .into_iter()
+        .map(|(n, s)| (n, s, false))
+        .collect();
+    scenes.extend(edge_scenes().into_iter().map(|(n, s)| (n, s, true)));
+    for (index, e) in sdfc::stdlib::entries().enumerate() {
+        let EntryFacts::Primitive(shape) = e.facts else {
+            continue;
+        };
+        let header = if e.kind == Kind::Primitive3 { B3 } else { B2 };
+        let mut seen = 0;
+        for (name, src, edge) in &scenes {
+            if !(*edge || own(name, e.name))
+                || !src.starts_with(header)
+                || !src.contains(&format!("{}(", e.name))
+            {
+                continue;
+            }
+            let f = call_facts(src, index).unwrap_or_else(|| panic!("{name}: no call"));
+            let want = match (shape, shape.claim()) {
+                (Shape::Segment, _) => sdfc::stdlib::Exactness::Exact,
+                (_, ShapeClaim::Exact) => sdfc::stdlib::Exactness::Exact,
+                (_, ShapeClaim::ExactOutside) => sdfc::stdlib::Exactness::ExactOutside,
+                (_, ShapeClaim::SignOnly) => sdfc::stdlib::Exactness::NotABound,
+            };
+            assert_eq!(f.exactness(), want, "{name}: {f:?}");
+            let unbounded = matches!(shape, Shape::HalfSpace | Shape::InfiniteCylinder);
+            assert_eq!(
+                f.inside.aabb.is_none(),
+                unbounded,
+                "{name}: inside box {:?}",
+                f.inside
+            );
+            assert!(
+                unbounded || f.diam_lo > 0.0,
+                "{name}: no lower bound on the surface's size"
+            );
+            if shape.claim() == ShapeClaim::SignOnly {
+                assert!(f.precision().is_none() && f.lipschitz().map_or(true, |l| l > 1.0));
+            }
+            seen += 1;
+        }
+        assert!(seen > 0, "`{}` has no scene exercising its claim", e.name);
+    }
+}
+
+#[test]
+fn arguments_outside_a_shapes_conditions_claim_nothing_more() {
+    use sdfc::stdlib::Exactness;
+    let index = |name: &str| {
+        sdfc::stdlib::entries()
+            .position(|e| e.name == name)
+            .expect("entry")
+    };
+    for (name, src) in [
+        // Degenerate corners: the formula is 0 everywhere.
+        (
+            "sd_triangle",
+            scene2("return sd_triangle(p, vec2(-1.0, 0.0), vec2(0.0, 0.0), vec2(1.0, 0.0));"),
+        ),
+        // The tube is thicker than the arc's reach: only a bound inside.
+        (
+            "sd_arc",
+            scene2("return sd_arc(p, vec2(0.8660254037844386, -0.5), 0.8, 0.75);"),
+        ),
+        (
+            "sd_capped_torus",
+            scene3("return sd_capped_torus(p, vec2(0.6, 0.8), 0.5, 0.6);"),
+        ),
+        ("sd_link", scene3("return sd_link(p, 0.3, 0.4, 0.5);")),
+        // One ball holds the other.
+        (
+            "sd_round_cone",
+            scene3("return sd_round_cone(p, 0.9, 0.2, 0.5);"),
+        ),
+        // Bars of negative thickness.
+        (
+            "sd_box_frame",
+            scene3("return sd_box_frame(p, vec3(0.5, 0.9, 0.9), -0.1);"),
+        ),
+        ("sd_star5", scene2("return sd_star5(p, 1.0, 1.3);")),
+        (
+            "sd_rhombus",
+            scene2("return sd_rhombus(p, vec2(1.0, 0.0));"),
+        ),
+    ] {
+        let f = call_facts(&src, index(name)).expect("call");
+        assert_ne!(f.exactness(), Exactness::Exact, "{name}: {src}");
+        assert!(
+            f.precision()
+                .map_or(true, |p| p.region != Region::Everywhere),
+            "{name}: a global precision {:?}",
+            f.precision()
+        );
+    }
+}
+
+#[test]
+fn kd_tree_finds_the_brute_force_nearest_point() {
+    use sdfc::analysis::reference::KdTree;
+    let mut rng = Rng::new(77);
+    // Points on a sphere and a plane patch (surface-like), plus duplicates.
+    let mut pts = Vec::new();
+    for _ in 0..3000 {
+        let (u, v) = (rng.range(0.0, std::f64::consts::TAU), rng.range(-1.0, 1.0));
+        let s = (1.0 - v * v).sqrt();
+        pts.push([0.7 * s * u.cos(), 0.7 * s * u.sin(), 0.7 * v]);
+        pts.push([rng.range(-2.0, 2.0), -1.0, rng.range(-2.0, 2.0)]);
+    }
+    pts.extend_from_within(..50);
+    let tree = KdTree::new(pts.clone());
+    assert_eq!(tree.len(), pts.len());
+    for i in 0..2000 {
+        let q = [
+            rng.range(-3.0, 3.0),
+            rng.range(-3.0, 3.0),
+            rng.range(-3.0, 3.0),
+        ];
+        let brute = pts
+            .iter()
+            .map(|p| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt())
+            .fold(f64::INFINITY, f64::min);
+        let got = tree.nearest(&q);
+        assert!(
+            (got - brute).abs() <= 1e-12,
+            "query {i} at {q:?}: {got} vs {brute}"
+        );
+        // A limit below the distance answers "farther"; at or above it, the distance.
+        assert_eq!(tree.nearest_upto(&q, brute * 0.99), f64::INFINITY);
+        assert!((tree.nearest_upto(&q, brute * 1.01) - brute).abs() <= 1e-12);
+    }
+    assert_eq!(KdTree::new(Vec::new()).nearest(&[0.0; 3]), f64::INFINITY);
+}
+
+#[test]
+fn three_d_zero_set_distance_is_the_nearest_sample() {
+    // The 3D reference answers with its nearest surface sample, and stays within h of the
+    // true distance to a sphere.
+    let dom = Aabb {
+        min: [-1.5; 3],
+        max: [1.5; 3],
+    };
+    let f = |p: &[f64]| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() - 0.8;
+    let zs = ZeroSet::sample(&f, &dom, 3, 30);
+    let pts = zs.points();
+    let h = zs.resolution();
+    let mut rng = Rng::new(5);
+    for _ in 0..500 {
+        let q = [
+            rng.range(-2.0, 2.0),
+            rng.range(-2.0, 2.0),
+            rng.range(-2.0, 2.0),
+        ];
+        let brute = pts
+            .iter()
+            .map(|p| (0..3).map(|k| (p[k] - q[k]).powi(2)).sum::<f64>().sqrt())
+            .fold(f64::INFINITY, f64::min);
+        let d = zs.distance(&q);
+        assert!((d - brute).abs() <= 1e-12);
+        let truth = f(&q).abs();
+        assert!((d - truth).abs() <= h, "{d} vs {truth} (h = {h})");
+    }
+}
+
+#[test]
+fn slice_maps_measure_against_the_3d_distance() {
+    let path = crate::support::data_dir().join("analysis/offset_sphere.sdf");
+    let scene = crate::support::load_file(&path).unwrap();
+    let map = analysis::precision_map(&scene, 96).unwrap();
+    assert_eq!(map.slice, Some(analysis::Slice::Z0));
+    let h = map.resolution;
+    // The field is the exact 3D distance: the reference agrees within h at every pixel
+    // (a reference within the slice would be off by up to 0.28 here).
+    for (f, d) in map.field.iter().zip(&map.reference) {
+        assert!((f - d).abs() <= h, "field {f} vs reference {d} (h = {h})");
+    }
+    assert!(
+        map.min_ratio > 0.8 && map.min_ratio < 1.0 + 1e-9,
+        "{}",
+        map.min_ratio
+    );
+    // Another plane, and the errors.
+    let y = analysis::precision_map_slice(&scene, 48, analysis::Slice::parse("y=0.5")).unwrap();
+    assert_eq!(y.slice.map(|s| s.axis), Some(1));
+    assert!(matches!(
+        analysis::precision_map_slice(&scene, 48, analysis::Slice::parse("z=3")),
+        Err(analysis::MapError::SliceOutside(_))
+    ));
+    let flat = load_text("flat", &scene2("return sd_circle(p, 0.5);")).unwrap();
+    assert_eq!(
+        analysis::precision_map_slice(&flat, 48, Some(analysis::Slice::Z0)).unwrap_err(),
+        analysis::MapError::SliceOf2d
+    );
+}
+
+#[test]
+fn precision_map_cli_draws_a_3d_slice() {
+    use crate::support::sdfc as run;
+    let file = crate::support::data_dir().join("analysis/offset_sphere.sdf");
+    let file = file.to_str().unwrap();
+    let dir = std::env::temp_dir().join(format!("sdfc-pmap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("slice.png");
+    let out_s = out.to_str().unwrap();
+    let (code, stdout, stderr) = run(&[
+        "precision-map",
+        file,
+        "-o",
+        out_s,
+        "--size",
+        "48",
+        "--slice",
+        "z=0.25",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("slice z=0.25"), "{stdout}");
+    assert!(stdout.contains("measured minimum ratio"), "{stdout}");
+    let img = sdfc::interp::image::decode_png(&std::fs::read(&out).unwrap()).unwrap();
+    assert_eq!((img.width(), img.height()), (3 * 48 + 8, 48));
+    // The minimum is marked in red in the ratio panel.
+    let red = (0..48)
+        .flat_map(|y| (0..48).map(move |x| (x, y)))
+        .any(|(x, y)| img.get(2 * (48 + 4) + x, y) == Some([230, 20, 20]));
+    assert!(red, "no minimum marker");
+    // Default slice z = 0 for a 3D scene; errors exit 2.
+    let (code, stdout, _) = run(&["precision-map", file, "-o", out_s, "--size", "32"]);
+    assert_eq!(code, 0);
+    assert!(stdout.contains("slice z=0 "), "{stdout}");
+    for bad in ["z=5", "w=1", "z=abc"] {
+        let (code, _, stderr) = run(&["precision-map", file, "-o", out_s, "--slice", bad]);
+        assert_eq!(code, 2, "--slice {bad}: {stderr}");
+    }
+    let flat = crate::support::examples_dir().join("figure2.sdf");
+    let (code, _, stderr) = run(&[
+        "precision-map",
+        flat.to_str().unwrap(),
+        "-o",
+        out_s,
+        "--slice",
+        "z=0",
+    ]);
+    assert_eq!(code, 2, "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn exact_3d_primitives_agree_with_a_fine_reference() {
+    // The suite's 3D reference is coarse (h ≈ 0.29); here the 3D primitives declared with
+    // their facts after the first sampling suite are checked again on their own surface box,
+    // where every zero is in the sampled region, at about a third of that resolution.
+    use sdfc::stdlib::Exactness;
+    let names = [
+        "sd_box_frame(",
+        "sd_capped_torus(",
+        "sd_link(",
+        "sd_cone(",
+        "sd_round_cone(",
+        "sd_octahedron(",
+        "sd_pyramid(",
+        "sd_hex_prism(",
+        "sd_tri_prism(",
+        // Claims only its sign: checked here only if it ever claims more.
+        "sd_ellipsoid(",
+    ];
+    let scenes: Vec<(&str, String)> = entry_scenes().into_iter().chain(edge_scenes()).collect();
+    let mut checked = 0;
+    for (name, src) in &scenes {
+        if !src.starts_with(B3) || !names.iter().any(|n| src.contains(n)) {
+            continue;
+        }
+        let scene = load_text(name, src).unwrap();
+        let a = analysis::analyze(&scene, &analysis::Options::default());
+        let f = a.scene();
+        let (exact_in, exact_out) = match f.exactness() {
+            Exactness::Exact => (true, true),
+            Exactness::ExactOutside => (false, true),
+            _ => continue,
+        };
+        let Some(sb) = f.surface.aabb else { continue };
+        let mut bx = sb;
+        for k in 0..3 {
+            bx.min[k] -= 0.3;
+            bx.max[k] += 0.3;
+        }
+        let ev = NodeEval::new(&scene);
+        let field = |p: &[f64]| ev.field(p);
+        let zs = ZeroSet::sample(&field, &bx, 3, 40);
+        let h = zs.resolution();
+        let mut rng = Rng::new(name.len() as u64 + 11);
+        for _ in 0..400 {
+            let x: Vec<f64> = (0..3).map(|k| rng.range(bx.min[k], bx.max[k])).collect();
+            let v = field(&x);
+            let d = zs.distance(&x);
+            assert!(
+                v.abs() <= d + h + slack(v),
+                "{name}: |f| = {} > d + h = {d} + {h} at {x:?}",
+                v.abs()
+            );
+            if (v > 0.0 && exact_out) || (v < 0.0 && exact_in) {
+                assert!(
+                    v.abs() >= d - h - slack(v),
+                    "{name}: |f| = {} < d - h = {d} - {h} at {x:?}",
+                    v.abs()
+                );
+            }
+        }
+        checked += 1;
+    }
+    assert!(checked > 2 * (names.len() - 1), "{checked} scenes checked");
 }

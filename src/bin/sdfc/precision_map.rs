@@ -1,16 +1,19 @@
-//! `sdfc precision-map FILE -o map.png [--size N]`: the paper's Figure 2 for a 2D scene.
+//! `sdfc precision-map FILE -o map.png [--size N] [--slice z=0]`: the paper's Figure 2 for a
+//! 2D scene, or for a plane slice of a 3D scene (default z = 0) with the 3D reference
+//! distance.
 
 use std::path::PathBuf;
 
-use sdfc::analysis::{self, PrecisionMap};
+use sdfc::analysis::{self, PrecisionMap, Slice};
 use sdfc::diagnostic::ColorChoice;
+use sdfc::interp::image::{encode_png, Image};
 use sdfc::span::SourceMap;
 
 use crate::common;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The 2D `.sdf` file (it needs `bounds`).
+    /// The `.sdf` file (it needs `bounds`).
     pub file: PathBuf,
     /// The PNG to write: field, reference distance and ratio side by side.
     #[arg(short = 'o', long = "output", value_name = "PNG")]
@@ -18,6 +21,14 @@ pub struct Args {
     /// Pixels per panel side.
     #[arg(long, default_value_t = 256)]
     pub size: usize,
+    /// For a 3D scene, the plane to draw: `x=V`, `y=V` or `z=V` (default `z=0`). The
+    /// reference distance is still the 3D distance to the surface.
+    #[arg(long, value_name = "AXIS=V", value_parser = parse_slice)]
+    pub slice: Option<Slice>,
+}
+
+fn parse_slice(text: &str) -> Result<Slice, String> {
+    Slice::parse(text).ok_or_else(|| format!("`{text}` is not `x=V`, `y=V` or `z=V`"))
 }
 
 /// A distance colour: orange outside, blue inside, with bands every `band`.
@@ -60,11 +71,12 @@ fn ratio_rgb(r: f64) -> [u8; 3] {
     out
 }
 
-fn image(m: &PrecisionMap) -> Vec<u8> {
+const GAP: usize = 4;
+
+fn image(m: &PrecisionMap) -> Image {
     let (w, h) = (m.width, m.height);
-    let gap = 4;
-    let total = 3 * w + 2 * gap;
-    let mut px = vec![255u8; total * h * 3];
+    let total = 3 * w + 2 * GAP;
+    let mut img = Image::new(total, h, [255, 255, 255]);
     let band = (m.domain.max[0] - m.domain.min[0]) / 8.0;
     for row in 0..h {
         for col in 0..w {
@@ -75,9 +87,7 @@ fn image(m: &PrecisionMap) -> Vec<u8> {
                 ratio_rgb(m.ratio[i]),
             ];
             for (p, rgb) in panels.iter().enumerate() {
-                let x = p * (w + gap) + col;
-                let o = (row * total + x) * 3;
-                px[o..o + 3].copy_from_slice(rgb);
+                img.set((p * (w + GAP) + col) as i64, row as i64, *rgb);
             }
         }
     }
@@ -86,13 +96,11 @@ fn image(m: &PrecisionMap) -> Vec<u8> {
     for d in -6i64..=6 {
         for (c, r) in [(mc as i64 + d, mr as i64), (mc as i64, mr as i64 + d)] {
             if c >= 0 && r >= 0 && (c as usize) < w && (r as usize) < h {
-                let x = 2 * (w + gap) + c as usize;
-                let o = (r as usize * total + x) * 3;
-                px[o..o + 3].copy_from_slice(&[230, 20, 20]);
+                img.set((2 * (w + GAP)) as i64 + c, r, [230, 20, 20]);
             }
         }
     }
-    px
+    img
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
@@ -101,7 +109,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let map = match analysis::precision_map(&scene, args.size.clamp(16, 2048)) {
+    let map = match analysis::precision_map_slice(&scene, args.size.clamp(16, 2048), args.slice) {
         Ok(m) => m,
         Err(e) => {
             eprintln!("error: {e}");
@@ -109,24 +117,15 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
     };
     let facts = analysis::analyze(&scene, &analysis::Options::default());
-    let px = image(&map);
-    let total = 3 * map.width + 8;
-    let write = || -> Result<(), String> {
-        let file = std::fs::File::create(&args.output).map_err(|e| e.to_string())?;
-        let mut enc = png::Encoder::new(
-            std::io::BufWriter::new(file),
-            total as u32,
-            map.height as u32,
-        );
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut w = enc.write_header().map_err(|e| e.to_string())?;
-        w.write_image_data(&px).map_err(|e| e.to_string())?;
-        Ok(())
+    let bytes = match encode_png(&image(&map)) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("error: cannot encode the picture: {e}");
+            return common::USAGE;
+        }
     };
-    if let Err(e) = write() {
-        eprintln!("error: cannot write `{}`: {e}", args.output.display());
-        return common::USAGE;
+    if let Err(code) = common::write_atomic(&args.output, &bytes) {
+        return code;
     }
     let proven = match facts.scene().precision() {
         Some(p) => format!(
@@ -138,6 +137,12 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         ),
         None => "unknown".to_string(),
     };
+    if let Some(s) = map.slice {
+        println!(
+            "slice {} (reference: the 3D distance to the surface)",
+            s.name()
+        );
+    }
     println!(
         "measured minimum ratio |f| / d: {:.4} at pixel {:?} ({} pixels with d > 2h, h = {:.4})",
         map.min_ratio, map.min_at, map.samples, map.resolution
