@@ -1,22 +1,31 @@
 //! A hash-consed arena of nodes.
 
-use std::collections::HashMap;
+use std::hash::BuildHasher;
 
+use super::hash::{FastBuild, FastMap};
 use super::{fold, Node, NodeId, Op};
 use crate::span::Span;
 
 /// The most nodes one graph may hold; lowering reports an error past it.
 pub const MAX_NODES: usize = 1_000_000;
 
+/// No node: ends a chain in [`Graph::same_hash`].
+const NONE: u32 = u32::MAX;
+
 /// Nodes in creation order, deduplicated: adding a node equal to an existing one returns
 /// the existing id. Adding also folds constants and simple identities, so the graph never
 /// holds `1.0 + 2.0` or `x * 1.0`.
+///
+/// The deduplication table holds ids, not copies of the nodes: it maps a node's hash to the
+/// newest node with that hash, and `same_hash` chains each node to the previous one with
+/// the same hash (a chain longer than one means two different nodes collided).
 #[derive(Clone, Debug, Default)]
 pub struct Graph {
     nodes: Vec<Node>,
     spans: Vec<Span>,
-    names: HashMap<NodeId, String>,
-    dedup: HashMap<Node, NodeId>,
+    names: FastMap<NodeId, String>,
+    by_hash: FastMap<u64, u32>,
+    same_hash: Vec<u32>,
 }
 
 impl Graph {
@@ -35,14 +44,21 @@ impl Graph {
 
     /// Adds without folding (still deduplicated).
     pub(crate) fn insert(&mut self, node: Node, span: Span) -> NodeId {
-        if let Some(&id) = self.dedup.get(&node) {
-            return id;
+        let hash = FastBuild::default().hash_one(&node);
+        let newest = self.by_hash.get(&hash).copied().unwrap_or(NONE);
+        let mut at = newest;
+        while at != NONE {
+            if self.nodes[at as usize] == node {
+                return NodeId(at);
+            }
+            at = self.same_hash[at as usize];
         }
-        let id = NodeId(u32::try_from(self.nodes.len()).unwrap_or(u32::MAX));
-        self.nodes.push(node.clone());
+        let id = u32::try_from(self.nodes.len()).unwrap_or(NONE);
+        self.nodes.push(node);
         self.spans.push(span);
-        self.dedup.insert(node, id);
-        id
+        self.same_hash.push(newest);
+        self.by_hash.insert(hash, id);
+        NodeId(id)
     }
 
     pub fn node(&self, id: NodeId) -> &Node {

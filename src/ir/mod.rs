@@ -11,6 +11,7 @@
 
 pub(crate) mod fold;
 mod graph;
+pub(crate) mod hash;
 
 pub use fold::const_value;
 pub use graph::{Graph, MAX_NODES};

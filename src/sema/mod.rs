@@ -16,10 +16,11 @@
 mod builtins;
 mod suggest;
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::sync::OnceLock;
 
 use crate::diagnostic::Diagnostic;
+use crate::ir::hash::{FastMap, FastSet};
 use crate::ir::{self, BinaryOp, Body, FuncId, Graph, MathFn, Node, NodeId, Op, Scene, Ty, F64};
 use crate::span::{FileId, Span};
 use crate::stdlib;
@@ -171,6 +172,30 @@ enum Binding {
     Poisoned,
 }
 
+/// One local scope: its bindings in order, and the latest binding of each name, so a
+/// lookup costs the same in a block of ten `let`s as in one of a hundred thousand.
+#[derive(Debug, Default)]
+struct Scope<'a> {
+    /// Every binding in order (a name bound twice appears twice), for suggestions.
+    order: Vec<&'a str>,
+    latest: FastMap<&'a str, Binding>,
+}
+
+impl<'a> Scope<'a> {
+    fn bind(&mut self, name: &'a str, binding: Binding) {
+        self.order.push(name);
+        self.latest.insert(name, binding);
+    }
+
+    fn get(&self, name: &str) -> Option<Binding> {
+        self.latest.get(name).copied()
+    }
+
+    fn names(&self) -> impl Iterator<Item = &'a str> + '_ {
+        self.order.iter().copied()
+    }
+}
+
 /// The entry points and singleton items of a file, found by `Lower::declare`.
 struct Entries<'a> {
     scene: Option<&'a ast::FnDecl>,
@@ -199,26 +224,26 @@ impl Global<'_> {
 struct Lower<'a> {
     file: FileId,
     prelude: &'static Prelude,
-    globals: HashMap<&'a str, Global<'a>>,
+    globals: FastMap<&'a str, Global<'a>>,
     graph: Graph,
     /// Local scopes of the function being lowered, innermost last.
-    scopes: Vec<Vec<(&'a str, Binding)>>,
+    scopes: Vec<Scope<'a>>,
     /// Whether the code being lowered is library code (sees no user globals).
     in_stdlib: bool,
     /// User functions being inlined, outermost first, with their call spans.
     inline_stack: Vec<(&'a str, Span)>,
-    inline_memo: HashMap<(*const ast::FnDecl, Vec<NodeId>), NodeId>,
-    used_fns: HashSet<*const ast::FnDecl>,
+    inline_memo: FastMap<(*const ast::FnDecl, Vec<NodeId>), NodeId>,
+    used_fns: FastSet<*const ast::FnDecl>,
     functions: Vec<ir::Function>,
-    func_of_entry: HashMap<usize, FuncId>,
-    entries_in_progress: HashSet<usize>,
-    const_values: HashMap<*const ast::ConstDecl, Option<([f64; 4], Ty)>>,
+    func_of_entry: FastMap<usize, FuncId>,
+    entries_in_progress: FastSet<usize>,
+    const_values: FastMap<*const ast::ConstDecl, Option<([f64; 4], Ty)>>,
     params: Vec<ir::ParamInfo>,
     too_large: bool,
     /// User function calls lowered so far (memoised ones included), to bound the work.
     inline_calls: usize,
     diags: Vec<Diagnostic>,
-    seen: HashSet<(Option<Span>, &'static str, String)>,
+    seen: FastSet<(Option<Span>, &'static str, String)>,
 }
 
 fn node(op: Op, ty: Ty) -> Node {
@@ -230,22 +255,22 @@ impl<'a> Lower<'a> {
         Lower {
             file,
             prelude,
-            globals: HashMap::new(),
+            globals: FastMap::default(),
             graph: Graph::new(),
             scopes: Vec::new(),
             in_stdlib: false,
             inline_stack: Vec::new(),
-            inline_memo: HashMap::new(),
-            used_fns: HashSet::new(),
+            inline_memo: FastMap::default(),
+            used_fns: FastSet::default(),
             functions: Vec::new(),
-            func_of_entry: HashMap::new(),
-            entries_in_progress: HashSet::new(),
-            const_values: HashMap::new(),
+            func_of_entry: FastMap::default(),
+            entries_in_progress: FastSet::default(),
+            const_values: FastMap::default(),
             params: Vec::new(),
             too_large: false,
             inline_calls: 0,
             diags: Vec::new(),
-            seen: HashSet::new(),
+            seen: FastSet::default(),
         }
     }
 
@@ -541,11 +566,11 @@ impl<'a> Lower<'a> {
         let saved_graph = std::mem::take(&mut self.graph);
         let saved_memo = std::mem::take(&mut self.inline_memo);
         let saved_scopes = std::mem::take(&mut self.scopes);
-        let mut scope = Vec::new();
+        let mut scope = Scope::default();
         let mut arg_list = Vec::new();
         for (i, ((name, _), &ty)) in f.params.iter().zip(args).enumerate() {
             let id = self.graph.insert(node(Op::Arg(i as u32), ty), name.span);
-            scope.push((name.name.as_str(), Binding::Node(id)));
+            scope.bind(name.name.as_str(), Binding::Node(id));
             arg_list.push((name.name.clone(), ty));
         }
         self.scopes.push(scope);
@@ -845,7 +870,7 @@ impl<'a> Lower<'a> {
 
     /// Lowers `block.stmts[from..]` and the tail, in a new scope.
     fn block(&mut self, block: &'a ast::Block, mode: BlockMode, from: usize) -> Lowered {
-        self.scopes.push(Vec::new());
+        self.scopes.push(Scope::default());
         let r = self.stmts(block, mode, from);
         self.scopes.pop();
         r
@@ -897,7 +922,7 @@ impl<'a> Lower<'a> {
                         Err(Poisoned) => Binding::Poisoned,
                     };
                     if let Some(scope) = self.scopes.last_mut() {
-                        scope.push((name.name.as_str(), binding));
+                        scope.bind(name.name.as_str(), binding);
                     }
                 }
                 Stmt::Return { value, span } => {
@@ -926,7 +951,7 @@ impl<'a> Lower<'a> {
                     // do not report them again.
                     poisoned = true;
                     if let Some(scope) = self.scopes.last_mut() {
-                        scope.push(("*", Binding::Poisoned));
+                        scope.bind("*", Binding::Poisoned);
                     }
                 }
             }
@@ -1162,15 +1187,14 @@ impl<'a> Lower<'a> {
 
     fn name(&mut self, name: &str, span: Span) -> Lowered {
         for scope in self.scopes.iter().rev() {
-            if let Some((_, b)) = scope.iter().rev().find(|(n, _)| *n == name) {
-                return match *b {
+            if let Some(b) = scope.get(name) {
+                return match b {
                     Binding::Node(id) => Ok(id),
                     Binding::Poisoned => Err(Poisoned),
                 };
             }
         }
-        if self.scopes.iter().flatten().any(|(n, _)| *n == "*") && !self.globals.contains_key(name)
-        {
+        if self.scopes.iter().any(|s| s.get("*").is_some()) && !self.globals.contains_key(name) {
             return Err(Poisoned);
         }
         if !self.in_stdlib {
@@ -1195,7 +1219,7 @@ impl<'a> Lower<'a> {
         }
         let mut d = Diagnostic::error("E0100", format!("unknown name `{name}`"))
             .at(span, "not found in this scope");
-        let locals: Vec<&str> = self.scopes.iter().flatten().map(|(n, _)| *n).collect();
+        let locals: Vec<&str> = self.scopes.iter().flat_map(Scope::names).collect();
         let globals: Vec<&str> = if self.in_stdlib {
             Vec::new()
         } else {
@@ -1378,7 +1402,6 @@ impl<'a> Lower<'a> {
             }
         }
         if let Some(entries) = self.prelude.by_name.get(name) {
-            let all: Vec<&stdlib::Entry> = stdlib::entries().collect();
             let matching = entries.iter().copied().find(|&i| {
                 let d = &self.prelude.decls[i];
                 d.params.len() == tys.len()
@@ -1412,7 +1435,7 @@ impl<'a> Lower<'a> {
                 for s in sigs {
                     d = d.note(format!("expected `{s}`"));
                 }
-                if let Some(e) = all.get(entries[0]) {
+                if let Some(e) = stdlib::entries().nth(entries[0]) {
                     d = d.note(e.doc.to_string());
                 }
                 self.report(d);
@@ -1440,7 +1463,7 @@ impl<'a> Lower<'a> {
                     .map(|(n, _)| *n),
             );
         }
-        let is_local = self.scopes.iter().flatten().any(|(n, _)| *n == name);
+        let is_local = self.scopes.iter().any(|s| s.get(name).is_some());
         let mut d = if is_local {
             Diagnostic::error("E0107", format!("`{name}` is a value, not a function"))
                 .at(callee.span, "cannot be called")
@@ -1566,12 +1589,10 @@ impl<'a> Lower<'a> {
             return Ok(id);
         }
         let saved_scopes = std::mem::take(&mut self.scopes);
-        let scope = f
-            .params
-            .iter()
-            .zip(&args)
-            .map(|((n, _), &a)| (n.name.as_str(), Binding::Node(a)))
-            .collect();
+        let mut scope = Scope::default();
+        for ((n, _), &a) in f.params.iter().zip(&args) {
+            scope.bind(n.name.as_str(), Binding::Node(a));
+        }
         self.scopes.push(scope);
         self.inline_stack.push((name, callee.span));
         let ret = self.type_ref(&f.ret);
