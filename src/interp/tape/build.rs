@@ -1,11 +1,10 @@
 //! Compiling a scene's field to a [`Program`]: the walk over the IR that inlines calls,
 //! splits values into lanes and folds constants, then scheduling and register allocation.
 
-use std::collections::HashMap;
-
 use super::{
     binary, boolean, truth, unary, Binary, Instr, Mode, Opcode, Output, Program, Real, Unary,
 };
+use crate::ir::hash::FastMap;
 use crate::ir::{BinaryOp, Body, MathFn, Op, Scene, Ty};
 
 /// A scalar while compiling: an SSA value (the point's coordinates are 0, 1 and 2; the
@@ -19,19 +18,48 @@ enum S {
 /// A value's four lanes.
 type Lanes = [S; 4];
 
+/// An `S` in 32 bits (the top bit marks an immediate), as the instruction list and the
+/// table of common subexpressions hold it: half the memory of `S`, which matters once a
+/// scene has hundreds of thousands of instructions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Packed(u32);
+
+const IMM_BIT: u32 = 1 << 31;
+
+impl Packed {
+    fn new(s: S) -> Packed {
+        match s {
+            S::Val(v) => Packed(v),
+            S::Imm(k) => Packed(k | IMM_BIT),
+        }
+    }
+
+    fn get(self) -> S {
+        if self.0 & IMM_BIT != 0 {
+            S::Imm(self.0 & !IMM_BIT)
+        } else {
+            S::Val(self.0)
+        }
+    }
+}
+
+/// An SSA instruction: its opcode and operands.
+type Code = (Opcode, [Packed; 3]);
+
 const N_INPUTS: u32 = 3;
 
 struct Builder<'s, R> {
     scene: &'s Scene,
-    /// SSA instructions; operands are `S` (an unused operand is `S::Imm(0)`).
-    code: Vec<(Opcode, [S; 3])>,
+    /// SSA instructions (an unused operand is `S::Imm(0)`).
+    code: Vec<Code>,
     /// Per SSA value: it is never `-0.0` (so adding `+0.0` to it changes nothing).
     no_neg_zero: Vec<bool>,
     imms: Vec<R>,
     /// Per immediate: a constant (not a param), so it may be folded.
     is_const: Vec<bool>,
-    consts: HashMap<u64, u32>,
-    cse: HashMap<(Opcode, [S; 3]), S>,
+    consts: FastMap<u64, u32>,
+    /// The SSA value computed by each instruction in `code`.
+    cse: FastMap<Code, u32>,
     params: Vec<Lanes>,
     param_slots: Vec<[Option<u32>; 4]>,
 }
@@ -43,8 +71,8 @@ pub(super) fn compile<R: Real>(scene: &Scene) -> Program<R> {
         no_neg_zero: vec![false; N_INPUTS as usize],
         imms: Vec::new(),
         is_const: Vec::new(),
-        consts: HashMap::new(),
-        cse: HashMap::new(),
+        consts: FastMap::default(),
+        cse: FastMap::default(),
         params: Vec::new(),
         param_slots: Vec::new(),
     };
@@ -102,14 +130,16 @@ impl<R: Real> Builder<'_, R> {
     }
 
     fn push(&mut self, op: Opcode, args: [S; 3], no_neg_zero: bool) -> S {
-        if let Some(&s) = self.cse.get(&(op, args)) {
-            return s;
+        let code = (op, args.map(Packed::new));
+        if let Some(&v) = self.cse.get(&code) {
+            return S::Val(v);
         }
-        let s = S::Val(N_INPUTS + self.code.len() as u32);
-        self.code.push((op, args));
+        let v = N_INPUTS + self.code.len() as u32;
+        debug_assert!(v < IMM_BIT && (self.imms.len() as u32) < IMM_BIT);
+        self.code.push(code);
         self.no_neg_zero.push(no_neg_zero);
-        self.cse.insert((op, args), s);
-        s
+        self.cse.insert(code, v);
+        S::Val(v)
     }
 
     /// A register holding `s`.
@@ -460,13 +490,16 @@ impl<R: Real> Builder<'_, R> {
     }
 
     /// Drops dead instructions and allocates registers by liveness.
-    fn finish(self, result: S) -> Program<R> {
+    fn finish(mut self, result: S) -> Program<R> {
+        // The tables for sharing are done with; free them before the schedule's own.
+        self.cse = FastMap::default();
+        self.consts = FastMap::default();
         let n_vals = N_INPUTS as usize + self.code.len();
-        let vals_of = |args: &[S; 3]| {
+        let vals_of = |args: &[Packed; 3]| {
             let mut out = [None; 3];
             for (o, a) in out.iter_mut().zip(args) {
-                if let S::Val(v) = a {
-                    *o = Some(*v as usize);
+                if let S::Val(v) = a.get() {
+                    *o = Some(v as usize);
                 }
             }
             out
@@ -531,7 +564,7 @@ impl<R: Real> Builder<'_, R> {
             let (op, args) = &self.code[k];
             let out = alloc(&mut free);
             reg_of[n_in + k] = out;
-            let operand = |s: S| match s {
+            let operand = |s: Packed| match s.get() {
                 S::Val(v) => reg_of[v as usize],
                 S::Imm(k) => k,
             };
