@@ -213,13 +213,10 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
         if let Some(n) = g.name(id) {
             fb.name(h, n);
         }
-        let d = 1 + node
-            .op
-            .args()
-            .iter()
-            .map(|a| depth[a.index()])
-            .max()
-            .unwrap_or(0);
+        let mut deepest = 0;
+        node.op
+            .each_arg(|a| deepest = deepest.max(depth[a.index()]));
+        let d = 1 + deepest;
         if d > MAX_INLINE_DEPTH {
             fb.name(h, "v");
         }

@@ -9,28 +9,36 @@ use crate::span::Span;
 /// The most nodes one graph may hold; lowering reports an error past it.
 pub const MAX_NODES: usize = 1_000_000;
 
-/// No node: ends a chain in [`Graph::same_hash`].
+/// No node, no name: ends a chain in `Graph::same_hash`, marks a node without a name.
 const NONE: u32 = u32::MAX;
 
 /// Nodes in creation order, deduplicated: adding a node equal to an existing one returns
 /// the existing id. Adding also folds constants and simple identities, so the graph never
 /// holds `1.0 + 2.0` or `x * 1.0`.
 ///
-/// The deduplication table holds ids, not copies of the nodes: it maps a node's hash to the
+/// The deduplication index holds ids, not copies of the nodes: it maps a node's hash to the
 /// newest node with that hash, and `same_hash` chains each node to the previous one with
-/// the same hash (a chain longer than one means two different nodes collided).
+/// the same hash (a chain longer than one means two different nodes collided). A compacted
+/// graph is unique by construction and builds its index only if a node is added to it.
 #[derive(Clone, Debug, Default)]
 pub struct Graph {
     nodes: Vec<Node>,
     spans: Vec<Span>,
-    names: FastMap<NodeId, String>,
+    /// Per node, its index in `name_text`, or `NONE`.
+    name_of: Vec<u32>,
+    name_text: Vec<Box<str>>,
     by_hash: FastMap<u64, u32>,
     same_hash: Vec<u32>,
+    /// Whether `by_hash` and `same_hash` cover every node.
+    indexed: bool,
 }
 
 impl Graph {
     pub fn new() -> Graph {
-        Graph::default()
+        Graph {
+            indexed: true,
+            ..Graph::default()
+        }
     }
 
     /// Adds a node (or finds its equal, or a simpler equivalent) and returns its id.
@@ -42,9 +50,29 @@ impl Graph {
         self.insert(node, span)
     }
 
+    fn hash(node: &Node) -> u64 {
+        FastBuild::default().hash_one(node)
+    }
+
+    /// Builds the deduplication index of a graph made without one.
+    fn index(&mut self) {
+        self.by_hash = FastMap::default();
+        self.by_hash.reserve(self.nodes.len());
+        self.same_hash.clear();
+        self.same_hash.reserve(self.nodes.len());
+        for (i, node) in self.nodes.iter().enumerate() {
+            let newest = self.by_hash.insert(Self::hash(node), i as u32);
+            self.same_hash.push(newest.unwrap_or(NONE));
+        }
+        self.indexed = true;
+    }
+
     /// Adds without folding (still deduplicated).
     pub(crate) fn insert(&mut self, node: Node, span: Span) -> NodeId {
-        let hash = FastBuild::default().hash_one(&node);
+        if !self.indexed {
+            self.index();
+        }
+        let hash = Self::hash(&node);
         let newest = self.by_hash.get(&hash).copied().unwrap_or(NONE);
         let mut at = newest;
         while at != NONE {
@@ -56,6 +84,7 @@ impl Graph {
         let id = u32::try_from(self.nodes.len()).unwrap_or(NONE);
         self.nodes.push(node);
         self.spans.push(span);
+        self.name_of.push(NONE);
         self.same_hash.push(newest);
         self.by_hash.insert(hash, id);
         NodeId(id)
@@ -71,14 +100,20 @@ impl Graph {
 
     /// The `let` name first bound to this node, for readable output.
     pub fn name(&self, id: NodeId) -> Option<&str> {
-        self.names.get(&id).map(String::as_str)
+        let k = *self.name_of.get(id.index())?;
+        self.name_text.get(k as usize).map(|s| &**s)
     }
 
     pub fn set_name(&mut self, id: NodeId, name: &str) {
         if matches!(self.node(id).op, Op::Const(_) | Op::Bool(_) | Op::Arg(_)) {
             return;
         }
-        self.names.entry(id).or_insert_with(|| name.to_string());
+        if let Some(slot) = self.name_of.get_mut(id.index()) {
+            if *slot == NONE {
+                *slot = self.name_text.len() as u32;
+                self.name_text.push(name.into());
+            }
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -101,13 +136,24 @@ impl Graph {
     /// every finished body is compacted so consumers see only what the result needs.
     pub fn compact(&self, root: NodeId) -> (Graph, NodeId) {
         let live = self.live(root);
-        let mut map: Vec<Option<NodeId>> = vec![None; self.nodes.len()];
-        let mut out = Graph::new();
+        let n_live = live.iter().filter(|&&l| l).count();
+        let mut map: Vec<u32> = vec![NONE; self.nodes.len()];
+        // The live nodes of a deduplicated graph, renumbered, are still pairwise distinct,
+        // so they are pushed as they are; the index is built if a node is added later.
+        let mut out = Graph {
+            nodes: Vec::with_capacity(n_live),
+            spans: Vec::with_capacity(n_live),
+            name_of: Vec::with_capacity(n_live),
+            ..Graph::default()
+        };
         for (i, node) in self.nodes.iter().enumerate() {
             if !live[i] {
                 continue;
             }
-            let remap = |id: &NodeId| map[id.index()].unwrap_or(*id);
+            let remap = |id: &NodeId| match map[id.index()] {
+                NONE => *id,
+                new => NodeId(new),
+            };
             let op = match &node.op {
                 Op::Neg(a) => Op::Neg(remap(a)),
                 Op::Not(a) => Op::Not(remap(a)),
@@ -119,13 +165,22 @@ impl Graph {
                 Op::Call(f, args) => Op::Call(*f, args.iter().map(remap).collect()),
                 leaf => leaf.clone(),
             };
-            let id = out.insert(Node { op, ty: node.ty }, self.spans[i]);
-            if let Some(name) = self.names.get(&NodeId(i as u32)) {
-                out.names.entry(id).or_insert_with(|| name.clone());
-            }
-            map[i] = Some(id);
+            let id = out.nodes.len() as u32;
+            out.nodes.push(Node { op, ty: node.ty });
+            out.spans.push(self.spans[i]);
+            out.name_of.push(match self.name_of[i] {
+                NONE => NONE,
+                k => {
+                    out.name_text.push(self.name_text[k as usize].clone());
+                    (out.name_text.len() - 1) as u32
+                }
+            });
+            map[i] = id;
         }
-        let root = map.get(root.index()).copied().flatten().unwrap_or(root);
+        let root = match map.get(root.index()) {
+            Some(&new) if new != NONE => NodeId(new),
+            _ => root,
+        };
         (out, root)
     }
 
@@ -137,9 +192,7 @@ impl Graph {
         }
         for i in (0..self.nodes.len()).rev() {
             if live[i] {
-                for a in self.nodes[i].op.args() {
-                    live[a.index()] = true;
-                }
+                self.nodes[i].op.each_arg(|a| live[a.index()] = true);
             }
         }
         live

@@ -310,6 +310,27 @@ impl Op {
             Op::Math(_, args) | Op::Compose(args) | Op::Call(_, args) => args.to_vec(),
         }
     }
+
+    /// Calls `f` on each node this operation reads, in [`Op::args`] order, without
+    /// collecting them.
+    pub fn each_arg(&self, mut f: impl FnMut(NodeId)) {
+        match self {
+            Op::Const(_) | Op::Bool(_) | Op::Arg(_) | Op::Param(_) => {}
+            Op::Neg(a) | Op::Not(a) | Op::Swizzle(a, _) => f(*a),
+            Op::Binary(_, a, b) => {
+                f(*a);
+                f(*b);
+            }
+            Op::Select(c, a, b) => {
+                f(*c);
+                f(*a);
+                f(*b);
+            }
+            Op::Math(_, args) | Op::Compose(args) | Op::Call(_, args) => {
+                args.iter().copied().for_each(f)
+            }
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
