@@ -20,7 +20,13 @@ impl Rng {
 
     /// A number printed with three decimals, as the source will contain it.
     fn num(&mut self, lo: f64, hi: f64) -> f64 {
-        (self.range(lo, hi) * 1000.0).round() / 1000.0
+        self.num_to(lo, hi, 3)
+    }
+
+    /// A number rounded to `decimals` places.
+    fn num_to(&mut self, lo: f64, hi: f64, decimals: usize) -> f64 {
+        let scale = 10f64.powi(decimals as i32);
+        (self.range(lo, hi) * scale).round() / scale
     }
 }
 
@@ -59,32 +65,45 @@ pub fn sphere_union_source(spheres: &[Sphere]) -> String {
 /// moved and some rotated), combined pairwise by union, intersection, subtraction and
 /// smooth union, as a balanced tree of `let`s.
 pub fn csg_source(n_prims: usize, seed: u64) -> String {
+    csg_source_decimals(n_prims, seed, 3)
+}
+
+/// [`csg_source`] with every generated number written to `decimals` places. With three,
+/// large scenes repeat many constants, which the IR shares (hash-consing), so the IR grows
+/// more slowly than the source; with six, nearly every constant is new and the IR, the
+/// source and the calls all grow in step.
+pub fn csg_source_decimals(n_prims: usize, seed: u64, decimals: usize) -> String {
+    let d = decimals;
     let mut rng = Rng(seed);
     let mut src = String::from("scene(p: vec3) -> f32 {\n");
     let mut names: Vec<String> = Vec::new();
     for i in 0..n_prims {
-        let (cx, cy, cz) = (rng.num(-3.0, 3.0), rng.num(-3.0, 3.0), rng.num(-3.0, 3.0));
-        let q = format!("(p - vec3({cx:.3}, {cy:.3}, {cz:.3}))");
+        let (cx, cy, cz) = (
+            rng.num_to(-3.0, 3.0, d),
+            rng.num_to(-3.0, 3.0, d),
+            rng.num_to(-3.0, 3.0, d),
+        );
+        let q = format!("(p - vec3({cx:.d$}, {cy:.d$}, {cz:.d$}))");
         let prim = match rng.next() % 4 {
-            0 => format!("sd_sphere({q}, {:.3})", rng.num(0.1, 0.6)),
+            0 => format!("sd_sphere({q}, {:.d$})", rng.num_to(0.1, 0.6, d)),
             1 => format!(
-                "sd_box(rotate_y({q}, {:.3}), vec3({:.3}, {:.3}, {:.3}))",
-                rng.num(0.0, 3.1),
-                rng.num(0.1, 0.5),
-                rng.num(0.1, 0.5),
-                rng.num(0.1, 0.5)
+                "sd_box(rotate_y({q}, {:.d$}), vec3({:.d$}, {:.d$}, {:.d$}))",
+                rng.num_to(0.0, 3.1, d),
+                rng.num_to(0.1, 0.5, d),
+                rng.num_to(0.1, 0.5, d),
+                rng.num_to(0.1, 0.5, d)
             ),
             2 => format!(
-                "sd_torus({q}, vec2({:.3}, {:.3}))",
-                rng.num(0.3, 0.6),
-                rng.num(0.05, 0.2)
+                "sd_torus({q}, vec2({:.d$}, {:.d$}))",
+                rng.num_to(0.3, 0.6, d),
+                rng.num_to(0.05, 0.2, d)
             ),
             _ => format!(
-                "sd_capsule({q}, vec3(0.0), vec3({:.3}, {:.3}, {:.3}), {:.3})",
-                rng.num(-0.5, 0.5),
-                rng.num(-0.5, 0.5),
-                rng.num(-0.5, 0.5),
-                rng.num(0.05, 0.2)
+                "sd_capsule({q}, vec3(0.0), vec3({:.d$}, {:.d$}, {:.d$}), {:.d$})",
+                rng.num_to(-0.5, 0.5, d),
+                rng.num_to(-0.5, 0.5, d),
+                rng.num_to(-0.5, 0.5, d),
+                rng.num_to(0.05, 0.2, d)
             ),
         };
         src.push_str(&format!("    let a{i} = {prim};\n"));
@@ -98,7 +117,10 @@ pub fn csg_source(n_prims: usize, seed: u64) -> String {
             let e = match pair {
                 [a, b] => match rng.next() % 4 {
                     0 => format!("op_union({a}, {b})"),
-                    1 => format!("op_smooth_union({a}, {b}, {:.3})", rng.num(0.05, 0.3)),
+                    1 => format!(
+                        "op_smooth_union({a}, {b}, {:.d$})",
+                        rng.num_to(0.05, 0.3, d)
+                    ),
                     2 => format!("op_intersect({a}, {b})"),
                     _ => format!("op_subtract({a}, {b})"),
                 },
