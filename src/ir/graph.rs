@@ -1,5 +1,6 @@
 //! A hash-consed arena of nodes.
 
+use std::collections::hash_map::Entry;
 use std::hash::BuildHasher;
 
 use super::hash::{FastBuild, FastMap};
@@ -72,21 +73,27 @@ impl Graph {
         if !self.indexed {
             self.index();
         }
-        let hash = Self::hash(&node);
-        let newest = self.by_hash.get(&hash).copied().unwrap_or(NONE);
-        let mut at = newest;
-        while at != NONE {
-            if self.nodes[at as usize] == node {
-                return NodeId(at);
-            }
-            at = self.same_hash[at as usize];
-        }
         let id = u32::try_from(self.nodes.len()).unwrap_or(NONE);
+        let newest = match self.by_hash.entry(Self::hash(&node)) {
+            Entry::Vacant(e) => {
+                e.insert(id);
+                NONE
+            }
+            Entry::Occupied(mut e) => {
+                let mut at = *e.get();
+                while at != NONE {
+                    if self.nodes[at as usize] == node {
+                        return NodeId(at);
+                    }
+                    at = self.same_hash[at as usize];
+                }
+                e.insert(id)
+            }
+        };
         self.nodes.push(node);
         self.spans.push(span);
         self.name_of.push(NONE);
         self.same_hash.push(newest);
-        self.by_hash.insert(hash, id);
         NodeId(id)
     }
 

@@ -1,6 +1,8 @@
 //! Compiling a scene's field to a [`Program`]: the walk over the IR that inlines calls,
 //! splits values into lanes and folds constants, then scheduling and register allocation.
 
+use std::collections::hash_map::Entry;
+
 use super::{
     binary, boolean, truth, unary, Binary, Instr, Mode, Opcode, Output, Program, Real, Unary,
 };
@@ -131,14 +133,16 @@ impl<R: Real> Builder<'_, R> {
 
     fn push(&mut self, op: Opcode, args: [S; 3], no_neg_zero: bool) -> S {
         let code = (op, args.map(Packed::new));
-        if let Some(&v) = self.cse.get(&code) {
-            return S::Val(v);
-        }
         let v = N_INPUTS + self.code.len() as u32;
+        match self.cse.entry(code) {
+            Entry::Occupied(e) => return S::Val(*e.get()),
+            Entry::Vacant(e) => {
+                e.insert(v);
+            }
+        }
         debug_assert!(v < IMM_BIT && (self.imms.len() as u32) < IMM_BIT);
         self.code.push(code);
         self.no_neg_zero.push(no_neg_zero);
-        self.cse.insert(code, v);
         S::Val(v)
     }
 
