@@ -11,6 +11,7 @@
 
 pub(crate) mod fold;
 mod graph;
+pub(crate) mod hash;
 
 pub use fold::const_value;
 pub use graph::{Graph, MAX_NODES};
@@ -307,6 +308,27 @@ impl Op {
             Op::Binary(_, a, b) => vec![*a, *b],
             Op::Select(c, a, b) => vec![*c, *a, *b],
             Op::Math(_, args) | Op::Compose(args) | Op::Call(_, args) => args.to_vec(),
+        }
+    }
+
+    /// Calls `f` on each node this operation reads, in [`Op::args`] order, without
+    /// collecting them.
+    pub fn each_arg(&self, mut f: impl FnMut(NodeId)) {
+        match self {
+            Op::Const(_) | Op::Bool(_) | Op::Arg(_) | Op::Param(_) => {}
+            Op::Neg(a) | Op::Not(a) | Op::Swizzle(a, _) => f(*a),
+            Op::Binary(_, a, b) => {
+                f(*a);
+                f(*b);
+            }
+            Op::Select(c, a, b) => {
+                f(*c);
+                f(*a);
+                f(*b);
+            }
+            Op::Math(_, args) | Op::Compose(args) | Op::Call(_, args) => {
+                args.iter().copied().for_each(f)
+            }
         }
     }
 }
