@@ -89,3 +89,28 @@ fn eval_takes_parameters() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A reader that stops early (`sdfc facts x.sdf | head -1`) ends the run quietly: status
+/// 0 and no panic message, whichever command was writing.
+#[test]
+fn closed_stdout_is_not_a_crash() {
+    use std::process::{Command, Stdio};
+    let file = path(&examples_dir().join("snowman.sdf"));
+    for args in [
+        vec!["facts", file.as_str()],
+        vec!["facts", "--format", "json", file.as_str()],
+        vec!["compile", "--target", "wgsl", file.as_str()],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_sdfc"))
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("run sdfc");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("wait");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert_eq!(out.status.code(), Some(0), "{args:?}: {stderr}");
+    }
+}

@@ -107,7 +107,11 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             stdout
                 .write_all(out.code.as_bytes())
                 .and_then(|()| stdout.flush())
-                .map_err(|e| format!("cannot write to standard output: {e}"))
+                .or_else(|e| match e.kind() {
+                    // The reader stopped early (`| head`): not an error of ours.
+                    std::io::ErrorKind::BrokenPipe => Ok(()),
+                    _ => Err(format!("cannot write to standard output: {e}")),
+                })
         }
     };
     if let Err(msg) = written {
