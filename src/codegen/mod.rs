@@ -10,6 +10,7 @@
 mod builder;
 mod entry;
 mod lower;
+mod skip;
 
 use std::fmt::Write as _;
 
@@ -42,6 +43,17 @@ pub enum Stage {
 pub struct Options {
     pub target: Target,
     pub stage: Stage,
+}
+
+/// Options beyond [`Options`], off by default (`Default` gives the plain output).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Extras {
+    /// Guard the field's top union operands with `if dist_to_box < best { ... }` (rule K1;
+    /// intersections dually), from the analysis' boxes: the value stays a distance bound, and
+    /// equals the plain field where the skipped operands are exact outside. A scene without
+    /// a bounded operand, or with a parameter without a declared range, is compiled plain and
+    /// the header says why. The boxes assume params stay within their declared ranges.
+    pub skip_bounded: bool,
 }
 
 /// Shader source text.
@@ -123,7 +135,16 @@ pub enum CodegenError {
 
 /// Compiles a scene to shader source.
 pub fn compile(scene: &Scene, options: &Options) -> Result<Output, CodegenError> {
-    let (mut module, layout) = build_module(scene, options)?;
+    compile_with(scene, options, &Extras::default())
+}
+
+/// [`compile`] with [`Extras`].
+pub fn compile_with(
+    scene: &Scene,
+    options: &Options,
+    extras: &Extras,
+) -> Result<Output, CodegenError> {
+    let (mut module, layout) = build_module(scene, options, extras)?;
     validate(&module)?;
     naga::compact::compact(&mut module, naga::compact::KeepUnused::No);
     let info = validate(&module)?;
@@ -131,6 +152,11 @@ pub fn compile(scene: &Scene, options: &Options) -> Result<Output, CodegenError>
         .functions
         .iter()
         .filter(|(_, f)| !matches!(f.name.as_deref(), Some(SDF_NAME | COLOR_NAME)))
+        .filter(|(_, f)| {
+            !f.name
+                .as_deref()
+                .is_some_and(|n| n.starts_with(PART_PREFIX))
+        })
         .count();
     let mut code = match options.target {
         Target::Wgsl => {
@@ -179,6 +205,8 @@ pub fn compile(scene: &Scene, options: &Options) -> Result<Output, CodegenError>
 
 const SDF_NAME: &str = "scene_sdf";
 const COLOR_NAME: &str = "scene_color";
+/// The operand functions of the `skip_bounded` option: `scene_part_0`, ...
+const PART_PREFIX: &str = "scene_part_";
 
 /// What the header comment reports besides the module itself.
 struct Layout {
@@ -189,6 +217,8 @@ struct Layout {
     params_size: u32,
     camera: crate::ir::Camera,
     dim: usize,
+    /// What the `skip_bounded` option did, when asked for.
+    skip: Option<String>,
 }
 
 fn error_chain(e: &dyn std::error::Error) -> String {
@@ -238,7 +268,11 @@ fn round_up(x: u32, to: u32) -> u32 {
     x.div_ceil(to) * to
 }
 
-fn build_module(scene: &Scene, options: &Options) -> Result<(Module, Layout), CodegenError> {
+fn build_module(
+    scene: &Scene,
+    options: &Options,
+    extras: &Extras,
+) -> Result<(Module, Layout), CodegenError> {
     let stage = options.stage;
     let mut module = Module::default();
     let types = Types::new(&mut module);
@@ -345,7 +379,41 @@ fn build_module(scene: &Scene, options: &Options) -> Result<(Module, Layout), Co
         functions: &functions,
         params: params.map(|g| (g, slots.as_slice())),
     };
-    let sdf = lower::lower_body(&env, SDF_NAME, &scene.field)?;
+    let mut skip_note = None;
+    let plan = if extras.skip_bounded {
+        match skip::plan(scene) {
+            Ok(plan) => Some(plan),
+            Err(why) => {
+                skip_note = Some(format!("skip_bounded: not applied: {why}."));
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let sdf = match &plan {
+        None => lower::lower_body(&env, SDF_NAME, &scene.field)?,
+        Some(plan) => {
+            let mut parts = Vec::with_capacity(plan.leaves.len());
+            for (k, id) in plan.leaves.iter().enumerate() {
+                let body = crate::interp::skip::sub_body(scene, *id);
+                let part = lower::lower_body(&env, &format!("{PART_PREFIX}{k}"), &body)?;
+                parts.push(module.functions.append(part, Span::UNDEFINED));
+            }
+            skip_note = Some(format!(
+                "skip_bounded: `{SDF_NAME}` evaluates {} operand(s) only where their bounding \
+                 box is nearer than the best value so far (rule K1); {}. The boxes assume the \
+                 params stay within their declared ranges.",
+                plan.leaves.len(),
+                if plan.exact {
+                    "every skipped operand is exact on its side, so values are unchanged"
+                } else {
+                    "not every skipped operand is proven exact there: values are distance bounds"
+                }
+            ));
+            skip::guarded_sdf(&types, SDF_NAME, scene.dim, plan, &parts)
+        }
+    };
     let color = color
         .map(|body| lower::lower_body(&env, COLOR_NAME, body))
         .transpose()?;
@@ -382,6 +450,7 @@ fn build_module(scene: &Scene, options: &Options) -> Result<(Module, Layout), Co
             params_size,
             camera,
             dim: scene.dim,
+            skip: skip_note,
         },
     ))
 }
@@ -494,6 +563,9 @@ fn header(
     }
     if !any {
         let _ = writeln!(h, "// no uniforms or buffers");
+    }
+    if let Some(note) = &layout.skip {
+        let _ = writeln!(h, "// {note}");
     }
     if options.stage == Stage::Fragment && layout.dim == 2 {
         let _ = writeln!(

@@ -8,9 +8,11 @@ mod eval;
 pub mod image;
 pub mod render;
 pub mod report;
+pub mod skip;
 pub mod tape;
 pub mod trace;
 pub mod value;
+pub mod wavefront;
 
 pub use eval::{Evaluator32, Evaluator64};
 pub use tape::{Tape, Workspace32, Workspace64};

@@ -1,4 +1,10 @@
-//! The CPU renderer: one sphere-traced ray per pixel, rows in parallel (rayon).
+//! The CPU renderer: one sphere-traced ray per pixel, in parallel (rayon).
+//!
+//! By default ([`Tracing::Wavefront`]) the frame is cut into bands of rows, the bands are
+//! spread over the cores, and each band's rays march together through the batched tape
+//! ([`super::wavefront`]), which gives the scalar tracer's results exactly.
+//! [`Tracing::Scalar`] traces one ray at a time through the reference evaluator, and
+//! [`Engine::skip_bounded`] adds K1 bounding-box skipping ([`super::skip`]).
 //!
 //! 3D scenes are traced from the scene's camera, or from a default framing of its bounds
 //! (or from (0, 0, 5) towards the origin), and shown as a shaded image, a heat map of the
@@ -10,8 +16,10 @@
 use rayon::prelude::*;
 
 use crate::interp::image::{heat, to_u8, Image};
+use crate::interp::skip::SkipField;
 use crate::interp::trace::{normalize3, FieldEval, Ray, RayHit, Real, Stop, TraceOptions, Tracer};
-use crate::interp::{Evaluator32, Evaluator64};
+use crate::interp::wavefront::{WaveReal, Wavefront};
+use crate::interp::{Evaluator32, Evaluator64, Tape};
 use crate::ir::{Camera, Scene};
 
 /// What a render shows.
@@ -58,6 +66,27 @@ impl Default for RenderOptions {
             params: Vec::new(),
         }
     }
+}
+
+/// How a frame's rays are traced.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Tracing {
+    /// One ray at a time through the reference evaluator: the reference.
+    Scalar,
+    /// Bands of rays marched together through the batched tape; the same results.
+    #[default]
+    Wavefront,
+}
+
+/// How a render runs (not what it shows): the tracing engine and K1 skipping.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Engine {
+    pub tracing: Tracing,
+    /// Skip union operands whose box is farther than the best value (rule K1), and the
+    /// dual for intersections, while marching (wavefront only; normals evaluate the whole
+    /// field). Images are unchanged where the skipped operands are exact outside; elsewhere
+    /// the value is still a distance bound. Off by default.
+    pub skip_bounded: bool,
 }
 
 /// Why a render could not be made.
@@ -248,6 +277,16 @@ pub fn trace_frame(
     opts: &RenderOptions,
     progress: Option<&(dyn Fn() + Sync)>,
 ) -> Result<(Frame, Vec<String>), RenderError> {
+    trace_frame_with(scene, opts, &Engine::default(), progress)
+}
+
+/// [`trace_frame`] with a chosen engine.
+pub fn trace_frame_with(
+    scene: &Scene,
+    opts: &RenderOptions,
+    engine: &Engine,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> Result<(Frame, Vec<String>), RenderError> {
     check_size(opts)?;
     if scene.dim != 3 {
         return Err(RenderError::ViewNeeds3D { view: "traced" });
@@ -262,7 +301,7 @@ pub fn trace_frame(
             &topts,
             &rays,
             opts,
-            false,
+            (false, engine),
             progress,
         )
     } else {
@@ -272,7 +311,7 @@ pub fn trace_frame(
             &topts,
             &rays,
             opts,
-            false,
+            (false, engine),
             progress,
         )
     };
@@ -288,6 +327,16 @@ pub fn trace_frame(
 pub fn render(
     scene: &Scene,
     opts: &RenderOptions,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> Result<Rendered, RenderError> {
+    render_with(scene, opts, &Engine::default(), progress)
+}
+
+/// [`render`] with a chosen engine.
+pub fn render_with(
+    scene: &Scene,
+    opts: &RenderOptions,
+    engine: &Engine,
     progress: Option<&(dyn Fn() + Sync)>,
 ) -> Result<Rendered, RenderError> {
     check_size(opts)?;
@@ -323,7 +372,7 @@ pub fn render(
             &topts,
             &rays,
             opts,
-            true,
+            (true, engine),
             progress,
         )
     } else {
@@ -333,7 +382,7 @@ pub fn render(
             &topts,
             &rays,
             opts,
-            true,
+            (true, engine),
             progress,
         )
     };
@@ -413,10 +462,41 @@ fn rows_3d<E: FieldEval, F: Fn() -> E + Sync>(
     topts: &TraceOptions,
     rays: &CameraRays,
     opts: &RenderOptions,
-    shade: bool,
+    (shade, engine): (bool, &Engine),
     progress: Option<&(dyn Fn() + Sync)>,
-) -> (Vec<Row>, Vec<String>) {
-    let notes = Tracer::new(scene, make(), topts).notes().to_vec();
+) -> (Vec<Row>, Vec<String>)
+where
+    E::R: WaveReal,
+{
+    let mut notes = Tracer::new(scene, make(), topts).notes().to_vec();
+    if engine.tracing == Tracing::Wavefront {
+        let mut tape = Tape::new(scene);
+        for (i, v) in &opts.params {
+            tape.set_param(*i, *v);
+        }
+        let skip = if engine.skip_bounded {
+            let skip = SkipField::analyse(scene, &opts.params);
+            notes.push(skip_note(skip.as_ref()));
+            skip
+        } else {
+            None
+        };
+        let rows = rows_wavefront(
+            scene,
+            &make,
+            topts,
+            rays,
+            opts,
+            shade,
+            progress,
+            &tape,
+            skip.as_ref(),
+        );
+        return (rows, notes);
+    }
+    if engine.skip_bounded {
+        notes.push("bounding-box skipping needs the wavefront tracer; the scalar tracer evaluates every operand".into());
+    }
     let (w, h) = (opts.width, opts.height);
     let rows = (0..h)
         .into_par_iter()
@@ -428,7 +508,12 @@ fn rows_3d<E: FieldEval, F: Fn() -> E + Sync>(
                         let ray = rays.ray(x, y, w, h);
                         let hit = tracer.trace(&ray);
                         let c = if shade {
-                            shade_pixel(tracer, &ray, &hit, opts.view)
+                            let n = if needs_normal(opts.view, &hit) {
+                                tracer.normal_tetra(hit.point)
+                            } else {
+                                None
+                            };
+                            shade_pixel(tracer, &ray, &hit, opts.view, n)
                         } else {
                             [0; 3]
                         };
@@ -445,6 +530,104 @@ fn rows_3d<E: FieldEval, F: Fn() -> E + Sync>(
     (rows, notes)
 }
 
+/// What the render notes about K1 skipping.
+fn skip_note(skip: Option<&SkipField>) -> String {
+    match skip {
+        None => "bounding-box skipping (K1): the field's top is no union or intersection with a \
+                 bounded operand (or a param lies outside its range); nothing is skipped"
+            .into(),
+        Some(s) if s.is_exact() => format!(
+            "bounding-box skipping (K1): {} operand(s) with boxes, all exact on the skipped \
+             side, so the image is unchanged",
+            s.skippable()
+        ),
+        Some(s) => format!(
+            "bounding-box skipping (K1): {} operand(s) with boxes, not all proven exact on \
+             the skipped side: values there are still distance bounds, the image may differ",
+            s.skippable()
+        ),
+    }
+}
+
+/// Rays per band of rows the wavefront tracer marches together.
+const BAND_RAYS: usize = 4096;
+
+/// The wavefront path: bands of rows over the cores, each band's rays marched together.
+#[allow(clippy::too_many_arguments)]
+fn rows_wavefront<E: FieldEval, F: Fn() -> E + Sync>(
+    scene: &Scene,
+    make: &F,
+    topts: &TraceOptions,
+    rays: &CameraRays,
+    opts: &RenderOptions,
+    shade: bool,
+    progress: Option<&(dyn Fn() + Sync)>,
+    tape: &Tape,
+    skip: Option<&SkipField>,
+) -> Vec<Row>
+where
+    E::R: WaveReal,
+{
+    let (w, h) = (opts.width, opts.height);
+    let band = (BAND_RAYS / w.max(1)).clamp(1, h.max(1));
+    let bands: Vec<Vec<Row>> = (0..h.div_ceil(band))
+        .into_par_iter()
+        .map_init(
+            || {
+                (
+                    Tracer::new(scene, make(), topts),
+                    Wavefront::new(tape, skip),
+                )
+            },
+            |(tracer, wave), b| {
+                let (y0, y1) = (b * band, ((b + 1) * band).min(h));
+                let band_rays: Vec<Ray> = (y0..y1)
+                    .flat_map(|y| (0..w).map(move |x| rays.ray(x, y, w, h)))
+                    .collect();
+                let hits = wave.trace(tracer, &band_rays);
+                let mut normals = vec![None; hits.len()];
+                if shade {
+                    let want: Vec<usize> = (0..hits.len())
+                        .filter(|&i| needs_normal(opts.view, &hits[i]))
+                        .collect();
+                    let points: Vec<[f64; 3]> = want.iter().map(|&i| hits[i].point).collect();
+                    for (i, n) in want.into_iter().zip(wave.normals(tracer, &points)) {
+                        normals[i] = n;
+                    }
+                }
+                let mut rows: Vec<Row> = Vec::with_capacity(y1 - y0);
+                for (r, chunk) in band_rays.chunks(w.max(1)).enumerate() {
+                    let row = chunk
+                        .iter()
+                        .enumerate()
+                        .map(|(x, ray)| {
+                            let i = r * w + x;
+                            let hit = hits[i];
+                            let c = if shade {
+                                shade_pixel(tracer, ray, &hit, opts.view, normals[i])
+                            } else {
+                                [0; 3]
+                            };
+                            (hit, c)
+                        })
+                        .collect();
+                    rows.push(row);
+                    if let Some(p) = progress {
+                        p();
+                    }
+                }
+                rows
+            },
+        )
+        .collect();
+    bands.into_iter().flatten().collect()
+}
+
+/// Whether a pixel's colour needs the normal at its hit.
+fn needs_normal(view: View, hit: &RayHit) -> bool {
+    hit.hit && matches!(view, View::Normals | View::Shaded)
+}
+
 const LIGHT: [f64; 3] = [0.48, 0.75, 0.45];
 const NEUTRAL: [f64; 3] = [0.80, 0.78, 0.74];
 
@@ -454,11 +637,14 @@ fn background(dir: [f64; 3]) -> [f64; 3] {
     std::array::from_fn(|i| lo[i] + (hi[i] - lo[i]) * s)
 }
 
+/// A pixel's colour; `normal` is [`Tracer::normal_tetra`] at the hit where
+/// [`needs_normal`] says so.
 fn shade_pixel<E: FieldEval>(
     tracer: &mut Tracer<E>,
     ray: &Ray,
     hit: &RayHit,
     view: View,
+    normal: Option<[f64; 3]>,
 ) -> [u8; 3] {
     let dir = normalize3(ray.dir).unwrap_or([0.0, 0.0, -1.0]);
     match view {
@@ -472,9 +658,7 @@ fn shade_pixel<E: FieldEval>(
             }
         }
         View::Normals | View::Shaded => {
-            let n = tracer
-                .normal_tetra(hit.point)
-                .unwrap_or_else(|| dir.map(|x| -x));
+            let n = normal.unwrap_or_else(|| dir.map(|x| -x));
             if view == View::Normals {
                 return to_u8(n.map(|x| 0.5 + 0.5 * x));
             }

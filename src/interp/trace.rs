@@ -428,8 +428,24 @@ impl<E: FieldEval> Tracer<E> {
         self.eval.field(&q[..self.dim]).to_f64()
     }
 
-    /// Traces one ray.
+    /// Traces one ray (the scalar reference driver: one field evaluation at a time).
     pub fn trace(&mut self, ray: &Ray) -> RayHit {
+        let mut st = match self.start(ray) {
+            Ok(st) => st,
+            Err(miss) => return miss,
+        };
+        loop {
+            let p = self.point(&st.ray, st.t);
+            let f = self.eval.field(&p[..self.dim]);
+            if let Some(hit) = self.advance(&mut st, f) {
+                return self.finish(&st, hit);
+            }
+        }
+    }
+
+    /// Sets up a ray for marching: normalises its direction and clips it to the bounds.
+    /// `Err` is a ray that misses before any evaluation.
+    pub fn start(&self, ray: &Ray) -> Result<RayState<E::R>, RayHit> {
         let dir = normalize3(ray.dir).unwrap_or([0.0, 0.0, -1.0]);
         let ray = Ray {
             origin: ray.origin,
@@ -442,20 +458,52 @@ impl<E: FieldEval> Tracer<E> {
                     t0 = lo.max(0.0);
                     t1 = hi.min(self.opts.t_max);
                 }
-                _ => return self.miss(&ray, 0.0, 0, 0.0, Stop::LeftBounds),
+                _ => return Err(self.miss(&ray, 0.0, 0, 0.0, Stop::LeftBounds)),
             }
         }
         if t0 > t1 {
-            return self.miss(&ray, t0, 0, 0.0, Stop::LeftBounds);
+            return Err(self.miss(&ray, t0, 0, 0.0, Stop::LeftBounds));
         }
-        match self.variant {
-            Variant::OverRelaxed => self.march_relaxed(&ray, t0, t1),
-            Variant::Reference => {
-                let hit = self.march(&ray, t0, t1, false);
-                self.refine(&ray, hit, t0, t1)
-            }
-            Variant::Certified => self.march(&ray, t0, t1, true),
-            Variant::Plain => self.march(&ray, t0, t1, false),
+        let zero = E::R::from_f64(0.0);
+        Ok(RayState {
+            ray,
+            t0,
+            t1,
+            t: E::R::from_f64(t0),
+            t_end: E::R::from_f64(t1),
+            side: E::R::from_f64(1.0),
+            last: zero,
+            steps: 0,
+            omega: E::R::from_f64(self.omega),
+            prev_radius: zero,
+            step: zero,
+        })
+    }
+
+    /// The point at which the field must be evaluated next for this ray (`dim` coordinates
+    /// are used).
+    pub fn next_point(&self, st: &RayState<E::R>) -> [E::R; 3] {
+        self.point(&st.ray, st.t)
+    }
+
+    /// One step of the march, given the field `f` at [`Tracer::next_point`]: `Some` when the
+    /// ray stopped (for the reference variant, before refinement: see [`Tracer::finish`]).
+    /// The scalar and the wavefront tracer both step through here, so they agree exactly.
+    pub fn advance(&self, st: &mut RayState<E::R>, f: E::R) -> Option<RayHit> {
+        if self.variant == Variant::OverRelaxed {
+            self.advance_relaxed(st, f)
+        } else {
+            self.advance_plain(st, f, self.variant == Variant::Certified)
+        }
+    }
+
+    /// What a stopped ray finally reports: the reference variant refines a hit by bisection
+    /// (scalar evaluations); every other variant returns `hit` as it is.
+    pub fn finish(&mut self, st: &RayState<E::R>, hit: RayHit) -> RayHit {
+        if self.variant == Variant::Reference {
+            self.refine(&st.ray, hit, st.t0, st.t1)
+        } else {
+            hit
         }
     }
 
@@ -516,99 +564,77 @@ impl<E: FieldEval> Tracer<E> {
         }
     }
 
-    /// Plain (and certified) marching from `t0` until the stop test, `t1`, or the step limit.
-    fn march(&mut self, ray: &Ray, t0: f64, t1: f64, certified: bool) -> RayHit {
-        let t_end = E::R::from_f64(t1);
-        let mut t = E::R::from_f64(t0);
-        let mut side = E::R::from_f64(1.0);
-        let mut last = E::R::from_f64(0.0);
-        for steps in 0..=self.opts.max_steps {
-            let f = self.eval_at(ray, t);
-            if !f.is_finite() {
-                return self.miss(ray, t.to_f64(), steps, last.to_f64(), Stop::NonFinite);
-            }
-            last = f;
-            if steps == 0 && f.to_f64() < 0.0 {
-                side = E::R::from_f64(-1.0);
-            }
-            if self.stop_test(ray, t, f, certified) {
-                return self.hit(ray, t, steps, f);
-            }
-            if steps == self.opts.max_steps {
-                break;
-            }
-            let next = t + side * f;
-            if next > t_end {
-                return self.miss(ray, t1, steps + 1, f.to_f64(), Stop::LeftBounds);
-            }
-            if next == t {
-                return self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::Stalled);
-            }
-            t = next;
+    /// Plain (and certified) marching: step by `s f` until the stop test, `t1`, or the step
+    /// limit.
+    fn advance_plain(&self, st: &mut RayState<E::R>, f: E::R, certified: bool) -> Option<RayHit> {
+        let ray = &st.ray;
+        let (t, steps) = (st.t, st.steps);
+        if !f.is_finite() {
+            return Some(self.miss(ray, t.to_f64(), steps, st.last.to_f64(), Stop::NonFinite));
         }
-        self.miss(
-            ray,
-            t.to_f64(),
-            self.opts.max_steps,
-            last.to_f64(),
-            Stop::StepLimit,
-        )
+        st.last = f;
+        if steps == 0 && f.to_f64() < 0.0 {
+            st.side = E::R::from_f64(-1.0);
+        }
+        if self.stop_test(ray, t, f, certified) {
+            return Some(self.hit(ray, t, steps, f));
+        }
+        if steps == self.opts.max_steps {
+            return Some(self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::StepLimit));
+        }
+        let next = t + st.side * f;
+        if next > st.t_end {
+            return Some(self.miss(ray, st.t1, steps + 1, f.to_f64(), Stop::LeftBounds));
+        }
+        if next == t {
+            return Some(self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::Stalled));
+        }
+        st.t = next;
+        st.steps += 1;
+        None
     }
 
     /// Over-relaxed sphere tracing (Keinert et al. 2014): steps of ω f while consecutive
     /// unbounding spheres overlap; on the first gap, step back and continue with ω = 1.
-    fn march_relaxed(&mut self, ray: &Ray, t0: f64, t1: f64) -> RayHit {
-        let zero = E::R::from_f64(0.0);
-        let t_end = E::R::from_f64(t1);
-        let mut omega = E::R::from_f64(self.omega);
+    fn advance_relaxed(&self, st: &mut RayState<E::R>, f: E::R) -> Option<RayHit> {
         let one = E::R::from_f64(1.0);
-        let mut t = E::R::from_f64(t0);
-        let mut side = one;
-        let (mut prev_radius, mut step) = (zero, zero);
-        let mut last = zero;
-        for steps in 0..=self.opts.max_steps {
-            let f = self.eval_at(ray, t);
-            if !f.is_finite() {
-                return self.miss(ray, t.to_f64(), steps, last.to_f64(), Stop::NonFinite);
-            }
-            last = f;
-            if steps == 0 && f.to_f64() < 0.0 {
-                side = -one;
-            }
-            let signed = side * f;
-            let radius = signed.abs();
-            let failed = omega > one && radius + prev_radius < step;
-            if failed {
-                // The spheres at the last two points do not overlap: the surface may lie in
-                // the gap. Go back to the last safe point and stop relaxing.
-                step = step - omega * step;
-                omega = one;
-            } else {
-                if self.stop_test(ray, t, f, false) {
-                    return self.hit(ray, t, steps, f);
-                }
-                step = signed * omega;
-            }
-            prev_radius = radius;
-            if steps == self.opts.max_steps {
-                break;
-            }
-            let next = t + step;
-            if next > t_end {
-                return self.miss(ray, t1, steps + 1, f.to_f64(), Stop::LeftBounds);
-            }
-            if next == t {
-                return self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::Stalled);
-            }
-            t = next;
+        let ray = &st.ray;
+        let (t, steps) = (st.t, st.steps);
+        if !f.is_finite() {
+            return Some(self.miss(ray, t.to_f64(), steps, st.last.to_f64(), Stop::NonFinite));
         }
-        self.miss(
-            ray,
-            t.to_f64(),
-            self.opts.max_steps,
-            last.to_f64(),
-            Stop::StepLimit,
-        )
+        st.last = f;
+        if steps == 0 && f.to_f64() < 0.0 {
+            st.side = -one;
+        }
+        let signed = st.side * f;
+        let radius = signed.abs();
+        let failed = st.omega > one && radius + st.prev_radius < st.step;
+        if failed {
+            // The spheres at the last two points do not overlap: the surface may lie in
+            // the gap. Go back to the last safe point and stop relaxing.
+            st.step = st.step - st.omega * st.step;
+            st.omega = one;
+        } else {
+            if self.stop_test(ray, t, f, false) {
+                return Some(self.hit(ray, t, steps, f));
+            }
+            st.step = signed * st.omega;
+        }
+        st.prev_radius = radius;
+        if steps == self.opts.max_steps {
+            return Some(self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::StepLimit));
+        }
+        let next = t + st.step;
+        if next > st.t_end {
+            return Some(self.miss(ray, st.t1, steps + 1, f.to_f64(), Stop::LeftBounds));
+        }
+        if next == t {
+            return Some(self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::Stalled));
+        }
+        st.t = next;
+        st.steps += 1;
+        None
     }
 
     /// The reference: after marching, find a sign change next to the stop point and bisect
@@ -694,27 +720,70 @@ impl<E: FieldEval> Tracer<E> {
         if self.dim != 3 {
             return self.normal_central(p);
         }
+        let points = self.tetra_points(p);
+        let values = points.map(|q| self.field_at(q));
+        tetra_normal(values)
+    }
+
+    /// The four points [`Tracer::normal_tetra`] evaluates the field at (3D scenes), so a
+    /// batched evaluator can compute the same normal with [`tetra_normal`].
+    pub fn tetra_points(&self, p: [f64; 3]) -> [[f64; 3]; 4] {
         let h = self.normal_step(p);
-        let ks = [
-            [1.0, -1.0, -1.0],
-            [-1.0, -1.0, 1.0],
-            [-1.0, 1.0, -1.0],
-            [1.0, 1.0, 1.0],
-        ];
-        let mut g = [0.0; 3];
-        for k in ks {
-            let f = self.field_at([p[0] + k[0] * h, p[1] + k[1] * h, p[2] + k[2] * h]);
-            for i in 0..3 {
-                g[i] += k[i] * f;
-            }
-        }
-        normalize3(g)
+        TETRA.map(|k| [p[0] + k[0] * h, p[1] + k[1] * h, p[2] + k[2] * h])
+    }
+
+    /// The scene's dimension.
+    pub fn dim(&self) -> usize {
+        self.dim
     }
 
     /// A difference step large enough that rounding does not swamp the difference.
     fn normal_step(&self, p: [f64; 3]) -> f64 {
         let scale = p.iter().fold(1.0f64, |m, x| m.max(x.abs()));
         (0.5 * self.opts.epsilon).max(4.0 * E::R::EPS.sqrt() * scale)
+    }
+}
+
+const TETRA: [[f64; 3]; 4] = [
+    [1.0, -1.0, -1.0],
+    [-1.0, -1.0, 1.0],
+    [-1.0, 1.0, -1.0],
+    [1.0, 1.0, 1.0],
+];
+
+/// The tetrahedron normal from the field (as f64) at [`Tracer::tetra_points`], in order.
+pub fn tetra_normal(values: [f64; 4]) -> Option<[f64; 3]> {
+    let mut g = [0.0; 3];
+    for (k, f) in TETRA.iter().zip(values) {
+        for i in 0..3 {
+            g[i] += k[i] * f;
+        }
+    }
+    normalize3(g)
+}
+
+/// The marching state of one ray between two field evaluations (see [`Tracer::start`] and
+/// [`Tracer::advance`]).
+#[derive(Clone, Copy, Debug)]
+pub struct RayState<R> {
+    /// The ray, its direction normalised.
+    pub ray: Ray,
+    t0: f64,
+    t1: f64,
+    t: R,
+    t_end: R,
+    side: R,
+    last: R,
+    steps: u32,
+    omega: R,
+    prev_radius: R,
+    step: R,
+}
+
+impl<R: Real> RayState<R> {
+    /// Moves made so far.
+    pub fn steps(&self) -> u32 {
+        self.steps
     }
 }
 

@@ -38,6 +38,10 @@ pub struct Args {
     /// Report the output's size and the number of library functions on standard error.
     #[arg(long)]
     pub verbose: bool,
+    /// Guard the field's top union operands with `if dist_to_box < best` (rule K1; the
+    /// header says whether it applied and whether values are unchanged).
+    #[arg(long = "skip-bounded")]
+    pub skip_bounded: bool,
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
@@ -57,7 +61,10 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             StageArg::Compute => Stage::Compute,
         },
     };
-    let out = match codegen::compile(&scene, &options) {
+    let extras = codegen::Extras {
+        skip_bounded: args.skip_bounded,
+    };
+    let out = match codegen::compile_with(&scene, &options, &extras) {
         Ok(out) => out,
         Err(e) => {
             eprintln!("error: {}: {e}", args.file.display());

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use sdfc::diagnostic::ColorChoice;
 use sdfc::interp::image::encode_png;
-use sdfc::interp::render::{render, RenderOptions, View};
+use sdfc::interp::render::{render_with, Engine, RenderOptions, Tracing, View};
 use sdfc::interp::trace::{Stop, TraceOptions, Variant};
 use sdfc::span::SourceMap;
 
@@ -81,6 +81,20 @@ pub struct Args {
     /// shader on a GPU (shaded view; f32; plain tracing with ε = 1e-3 and 256 steps).
     #[arg(long, value_enum, default_value_t = Backend::Cpu)]
     pub backend: Backend,
+    /// The CPU tracer: rays marched together through the batched tape, or one at a time
+    /// through the reference evaluator (the same results, slower).
+    #[arg(long, value_enum, default_value_t = TracerArg::Wavefront)]
+    pub tracer: TracerArg,
+    /// Skip union operands whose bounding box is farther than the best value so far (rule
+    /// K1; the image is unchanged where they are exact outside, the notes say whether).
+    #[arg(long = "skip-bounded")]
+    pub skip_bounded: bool,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TracerArg {
+    Wavefront,
+    Scalar,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -151,7 +165,14 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
     };
     let start = Instant::now();
-    let result = render(&scene, &opts, Some(&tick));
+    let engine = Engine {
+        tracing: match args.tracer {
+            TracerArg::Wavefront => Tracing::Wavefront,
+            TracerArg::Scalar => Tracing::Scalar,
+        },
+        skip_bounded: args.skip_bounded,
+    };
+    let result = render_with(&scene, &opts, &engine, Some(&tick));
     let secs = start.elapsed().as_secs_f64();
     if let Some(b) = &bar {
         b.finish_and_clear();
@@ -189,11 +210,15 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
                 .filter(|(_, c)| *c > 0)
                 .map(|(s, c)| format!("{} {c}", s.name()))
                 .collect();
+            let steps: u64 = frame.rays.iter().map(|r| u64::from(r.steps)).sum();
+            let per_s = |x: f64| x / secs.max(1e-9) / 1e6;
             eprintln!(
-                "rendered {}x{} in {secs:.3} s ({prec}, {}, ε = {:e}): {:.1}% hit, {:.2} steps \
-                 per pixel (max {}); {}",
+                "rendered {}x{} in {secs:.3} s ({:.2} MP/s, {:.1} M steps/s; {prec}, {}, ε = {:e}): \
+                 {:.1}% hit, {:.2} steps per pixel (max {}); {}",
                 opts.width,
                 opts.height,
+                per_s(n),
+                per_s(steps as f64),
                 opts.trace.variant.name(),
                 opts.trace.epsilon,
                 100.0 * frame.hits() as f64 / n,
