@@ -116,6 +116,8 @@ pub fn sub_body(scene: &Scene, id: NodeId) -> Body {
 pub struct SkipField {
     root: Node,
     tapes: Vec<Tape>,
+    /// Where the facts hold (the analysis domain); points outside it skip nothing.
+    domain: Option<Aabb>,
     skippable: usize,
     exact: bool,
 }
@@ -141,6 +143,7 @@ impl SkipField {
         Some(SkipField {
             root: plan.root,
             tapes,
+            domain: analysis.domain,
             skippable: plan.skippable,
             exact: plan.exact,
         })
@@ -191,6 +194,12 @@ impl SkipField {
             &mut scratch,
         );
         out.copy_from_slice(&vals);
+    }
+
+    fn in_domain(&self, p: &[f64; 3], dim: usize) -> bool {
+        self.domain.map_or(true, |d| {
+            (0..dim.min(3)).all(|k| p[k] >= d.min[k] && p[k] <= d.max[k])
+        })
     }
 
     /// `node` at the points `idx` (indices into `pts`), into `out` (one per index). A group
@@ -249,6 +258,10 @@ impl SkipField {
                     idx.iter()
                         .map(|&k| {
                             let p = point_of(pts, k as usize, dim);
+                            if !self.in_domain(&p, dim) {
+                                // The facts say nothing here: never skip.
+                                return f64::NEG_INFINITY;
+                            }
                             let d = box_distance(&b, &p, dim);
                             let scale = p.iter().fold(1.0f64, |m, x| m.max(x.abs())) + d;
                             d - tol * scale

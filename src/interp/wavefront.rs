@@ -120,7 +120,8 @@ impl<'a, R: WaveReal> Wavefront<'a, R> {
             .collect()
     }
 
-    /// The tetrahedron normal at each point, equal to [`Tracer::normal_tetra`] there (3D).
+    /// The tetrahedron normal at each point, equal to [`Tracer::normal_tetra`] there (3D;
+    /// with a skip field only where it [changes no value](SkipField::is_exact)).
     pub fn normals<E: FieldEval<R = R>>(
         &mut self,
         tracer: &mut Tracer<E>,
@@ -139,7 +140,9 @@ impl<'a, R: WaveReal> Wavefront<'a, R> {
                 self.zs.push(<R as trace::Real>::from_f64(q[2]));
             }
         }
-        self.eval_gathered(3, true);
+        // A skip field that changes no value gives the same normals for less work.
+        let whole = !self.skip.is_some_and(SkipField::is_exact);
+        self.eval_gathered(3, whole);
         self.fs
             .chunks_exact(4)
             .map(|v| tetra_normal([0, 1, 2, 3].map(|i| trace::Real::to_f64(v[i]))))

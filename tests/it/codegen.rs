@@ -504,3 +504,98 @@ fn every_library_function_lowers_to_valid_shaders() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+#[test]
+fn skip_bounded_guards_unions_and_leaves_the_default_output_alone() {
+    use sdfc::codegen::{compile_with, Extras};
+    let on = Extras { skip_bounded: true };
+    for f in corpus() {
+        let scene = load_file(&f).expect("loads");
+        for target in TARGETS {
+            for stage in [Stage::Fragment, Stage::Compute] {
+                let opts = Options { target, stage };
+                let plain = compile(&scene, &opts).expect("compiles");
+                let same = compile_with(&scene, &opts, &Extras::default()).expect("compiles");
+                assert_eq!(plain, same, "{}: the default changed", display_name(&f));
+                // Validated by naga inside `compile_with`; an error here is a bad module.
+                let guarded = compile_with(&scene, &opts, &on).unwrap_or_else(|e| {
+                    panic!("{} ({target:?}, {stage:?}): {e}", display_name(&f))
+                });
+                assert!(
+                    guarded.code.contains("skip_bounded: "),
+                    "{}: the header does not say what the option did",
+                    display_name(&f)
+                );
+            }
+        }
+    }
+    let crowd = load_file(&example("crowd.sdf")).expect("loads");
+    let opts = Options {
+        target: Target::Wgsl,
+        stage: Stage::Fragment,
+    };
+    let plain = compile(&crowd, &opts).expect("compiles");
+    let guarded = compile_with(&crowd, &opts, &on).expect("compiles");
+    assert!(guarded.code.contains("fn scene_part_0"), "{}", guarded.code);
+    assert!(guarded.code.contains("values are unchanged"));
+    assert!(!plain.code.contains("scene_part_"));
+    assert_eq!(
+        plain.functions, guarded.functions,
+        "parts are not library functions"
+    );
+    // A single primitive has no union to guard.
+    let sphere = load_file(&example("sphere.sdf")).expect("loads");
+    let out = compile_with(&sphere, &opts, &on).expect("compiles");
+    assert!(
+        out.code.contains("skip_bounded: not applied"),
+        "{}",
+        out.code
+    );
+}
+
+#[test]
+fn skip_bounded_glsl_passes_glslang_validator() {
+    use sdfc::codegen::{compile_with, Extras};
+    let found = Command::new("glslangValidator")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            panic!(
+                "glslangValidator is not on PATH (install glslang-tools); CI must run this test"
+            );
+        }
+        eprintln!("SKIP: glslangValidator is not on PATH; skip_bounded GLSL was NOT validated");
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("sdfc-glslang-k1-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let mut failures = Vec::new();
+    for name in ["crowd.sdf", "snowman.sdf", "gallery.sdf", "logo.sdf"] {
+        let scene = load_file(&example(name)).expect("loads");
+        for (stage, ext) in [(Stage::Fragment, "frag"), (Stage::Compute, "comp")] {
+            let opts = Options {
+                target: Target::Glsl,
+                stage,
+            };
+            let code = compile_with(&scene, &opts, &Extras { skip_bounded: true })
+                .expect("compiles")
+                .code;
+            let path = dir.join(format!("{name}.{ext}"));
+            std::fs::write(&path, &code).expect("write shader");
+            let result = Command::new("glslangValidator")
+                .arg(&path)
+                .output()
+                .expect("run glslangValidator");
+            if !result.status.success() {
+                failures.push(format!(
+                    "{name} ({ext}):\n{}",
+                    String::from_utf8_lossy(&result.stdout)
+                ));
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -347,3 +347,61 @@ fn render_and_report_from_the_command_line() {
     assert_eq!(sdfc(&["report", &sphere, "--assume-precision", "2"]).0, 2);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn k1_skipping_leaves_renders_of_exact_operands_unchanged() {
+    use sdfc::interp::render::{render_with, Engine, Tracing};
+    let scene = load_file(&examples_dir().join("crowd.sdf")).expect("loads");
+    for view in [View::Shaded, View::Steps, View::Normals] {
+        for f32 in [false, true] {
+            let opts = RenderOptions {
+                width: 40,
+                height: 32,
+                view,
+                f32,
+                ..RenderOptions::default()
+            };
+            let engine = |skip_bounded| Engine {
+                tracing: Tracing::Wavefront,
+                skip_bounded,
+            };
+            let plain = render_with(&scene, &opts, &engine(false), None).expect("renders");
+            let skipped = render_with(&scene, &opts, &engine(true), None).expect("renders");
+            assert!(
+                skipped
+                    .notes
+                    .iter()
+                    .any(|n| n.contains("image is unchanged")),
+                "{:?}",
+                skipped.notes
+            );
+            assert_eq!(
+                plain.frame, skipped.frame,
+                "{view:?} f32={f32}: traces differ"
+            );
+            assert!(
+                plain.image == skipped.image,
+                "{view:?} f32={f32}: pixels differ"
+            );
+        }
+    }
+}
+
+#[test]
+fn render_reports_throughput_and_the_skip_note() {
+    let out = std::env::temp_dir().join(format!("sdfc-k1-{}.png", std::process::id()));
+    let path = examples_dir().join("crowd.sdf");
+    let (code, _, err) = sdfc(&[
+        "render",
+        path.to_str().expect("utf-8 path"),
+        "-o",
+        out.to_str().expect("utf-8 path"),
+        "--width",
+        "16",
+        "--skip-bounded",
+    ]);
+    let _ = std::fs::remove_file(&out);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("MP/s") && err.contains("M steps/s"), "{err}");
+    assert!(err.contains("bounding-box skipping (K1)"), "{err}");
+}

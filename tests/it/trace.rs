@@ -369,3 +369,159 @@ fn over_relaxation_matches_the_reference_on_exact_scenes() {
         );
     }
 }
+
+/// Whether the f32 tape is bit-for-bit the f32 reference evaluator here (x86 with SSE2, see
+/// `interp::tape`); elsewhere only the f64 traces are compared exactly.
+const F32_EXACT: bool = cfg!(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2"
+));
+
+#[test]
+fn the_wavefront_tracer_traces_exactly_as_the_scalar_tracer() {
+    use sdfc::interp::render::{trace_frame_with, Engine, Tracing};
+    let mut scenes: Vec<_> = sdf_files(&examples_dir());
+    scenes.extend(sdf_files(&data_dir().join("stiff")));
+    let mut compared = 0;
+    for path in scenes {
+        let scene = load_file(&path).expect("loads");
+        if scene.dim != 3 {
+            continue;
+        }
+        // A precision the certified variant can run with (these are test settings, not
+        // claims about the scenes).
+        let q = Precision {
+            inside: 0.5,
+            outside: 0.5,
+            source: "assumed by the test".into(),
+        };
+        for variant in Variant::ALL {
+            for f32 in [false, true] {
+                if f32 && !F32_EXACT {
+                    continue;
+                }
+                let ro = RenderOptions {
+                    width: 14,
+                    height: 12,
+                    f32,
+                    trace: TraceOptions {
+                        variant,
+                        max_steps: 128,
+                        precision: Some(q.clone()),
+                        ..TraceOptions::default()
+                    },
+                    ..RenderOptions::default()
+                };
+                let engine = |tracing| Engine {
+                    tracing,
+                    skip_bounded: false,
+                };
+                let (scalar, n1) =
+                    trace_frame_with(&scene, &ro, &engine(Tracing::Scalar), None).expect("traces");
+                let (wave, n2) = trace_frame_with(&scene, &ro, &engine(Tracing::Wavefront), None)
+                    .expect("traces");
+                assert_eq!(n1, n2);
+                for (i, (a, b)) in scalar.rays.iter().zip(&wave.rays).enumerate() {
+                    assert_eq!(
+                        a,
+                        b,
+                        "{} {variant:?} f32={f32}: pixel {i} differs",
+                        display_name(&path)
+                    );
+                }
+                assert_eq!(scalar, wave);
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared >= 40, "only {compared} frames compared");
+}
+
+/// Points spread over a scene's bounds (a fixed sequence, the same on every run).
+fn points_in(b: &Aabb, n: usize) -> Vec<[f64; 3]> {
+    let mut s = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| std::array::from_fn(|k| b.min[k] + (b.max[k] - b.min[k]) * next()))
+        .collect()
+}
+
+/// The K1 field and the whole tape at `pts`, in f64.
+fn skip_and_whole(scene: &sdfc::Scene, pts: &[[f64; 3]]) -> (Vec<f64>, Vec<f64>, bool) {
+    use sdfc::interp::skip::SkipField;
+    use sdfc::interp::{Tape, Workspace64};
+    let skip = SkipField::analyse(scene, &[]).expect("a union with boxes");
+    let tape = Tape::new(scene);
+    let [xs, ys, zs]: [Vec<f64>; 3] = std::array::from_fn(|k| pts.iter().map(|p| p[k]).collect());
+    let mut ws = Workspace64::new();
+    let mut k1 = vec![0.0; pts.len()];
+    skip.eval(&mut ws, scene.dim, [&xs, &ys, &zs], &mut k1);
+    let mut whole = vec![0.0; pts.len()];
+    tape.eval_f64(&mut ws, &xs, &ys, &zs, &mut whole)
+        .expect("evaluates");
+    (k1, whole, skip.is_exact())
+}
+
+#[test]
+fn k1_skipping_changes_no_value_where_the_operands_are_exact_outside() {
+    // A hundred objects, each a union of exact primitives: exact outside (rule U1).
+    let scene = load_file(&examples_dir().join("crowd.sdf")).expect("loads");
+    let b = scene.bounds.expect("bounds");
+    let pts = points_in(&b, 4000);
+    let (k1, whole, exact) = skip_and_whole(&scene, &pts);
+    assert!(exact, "every operand of crowd.sdf is proven exact outside");
+    for (i, (a, w)) in k1.iter().zip(&whole).enumerate() {
+        assert_eq!(a.to_bits(), w.to_bits(), "at {:?}: K1 {a} vs {w}", pts[i]);
+    }
+}
+
+#[test]
+fn k1_values_are_distance_bounds_where_operands_are_not_exact() {
+    // Half an exact sphere is a distance bound with precision 1/2 (rule P4), not exact: K1
+    // may return a value above the union's there, but never above the distance.
+    let src = std::fs::read_to_string(data_dir().join("ok/k1_spheres.sdf")).expect("reads");
+    let scene = load_text("k1_spheres.sdf", &src).expect("loads");
+    let centres: [([f64; 3], f64); 4] = [
+        ([-2.0, 0.0, 0.0], 0.5),
+        ([2.0, 0.0, 0.0], 0.7),
+        ([0.0, 2.0, 0.5], 0.4),
+        ([0.0, -2.0, -0.5], 0.6),
+    ];
+    let dist = |p: [f64; 3]| {
+        centres
+            .iter()
+            .map(|(c, r)| {
+                let d: f64 = (0..3).map(|k| (p[k] - c[k]).powi(2)).sum();
+                d.sqrt() - r
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let b = scene.bounds.expect("bounds");
+    let pts = points_in(&b, 4000);
+    let (k1, whole, exact) = skip_and_whole(&scene, &pts);
+    assert!(!exact, "half spheres are not exact outside");
+    let mut raised = 0;
+    for (i, p) in pts.iter().enumerate() {
+        let (v, w, d) = (k1[i], whole[i], dist(*p));
+        // Skipping drops operands of a min: never below the whole field.
+        assert!(v >= w, "at {p:?}: K1 {v} below the field {w}");
+        // Still a bound: |v| <= the distance to the union's surface (same sign).
+        assert!(
+            v.abs() <= d.abs() + 1e-12,
+            "at {p:?}: K1 {v} exceeds distance {d}"
+        );
+        assert_eq!(v < 0.0, w < 0.0, "at {p:?}: K1 {v} changed side ({w})");
+        if v > w {
+            raised += 1;
+        }
+    }
+    assert!(
+        raised > 0,
+        "the test should reach points where K1 skipped a smaller value"
+    );
+}

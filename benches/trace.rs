@@ -1,0 +1,149 @@
+//! Tracer speed: 512x512 shaded f64 renders of examples with the wavefront tracer (the
+//! default) and the scalar reference tracer, and K1 bounding-box skipping on the
+//! many-object scene `examples/crowd.sdf`; megapixels and tracer steps per second, on all
+//! cores (rayon).
+//!
+//! `cargo bench --bench trace` prints one line per render. The scalar tracer is slow, so it
+//! renders a 128x128 frame and its rate is reported per pixel like the others. Each figure
+//! is the best of `--runs N` (default 3) renders, taken in alternation with the others.
+//! `--size N` changes the wavefront frame size.
+
+use std::path::Path;
+use std::time::Instant;
+
+use sdfc::interp::render::{render_with, Engine, RenderOptions, Tracing};
+use sdfc::interp::skip::SkipField;
+use sdfc::interp::Tape;
+
+fn load(name: &str) -> sdfc::Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(name);
+    let text = std::fs::read_to_string(&path).expect("reads the example");
+    sdfc::load(name, &text).expect("the example loads")
+}
+
+struct Run {
+    secs: f64,
+    pixels: usize,
+    steps: u64,
+    image: Vec<u8>,
+}
+
+fn render(scene: &sdfc::Scene, size: usize, engine: &Engine) -> Run {
+    let opts = RenderOptions {
+        width: size,
+        height: size,
+        ..RenderOptions::default()
+    };
+    let start = Instant::now();
+    let r = render_with(scene, &opts, engine, None).expect("renders");
+    let secs = start.elapsed().as_secs_f64();
+    let frame = r.frame.expect("a 3D scene");
+    Run {
+        secs,
+        pixels: size * size,
+        steps: frame.rays.iter().map(|h| u64::from(h.steps)).sum(),
+        image: r.image.rgb().to_vec(),
+    }
+}
+
+fn arg(name: &str, default: usize) -> usize {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+fn line(label: &str, run: &Run) {
+    println!(
+        "{label:<34} {:>5}x{:<5} {:>8.3} s {:>8.3} MP/s {:>8.2} M steps/s",
+        (run.pixels as f64).sqrt() as usize,
+        (run.pixels as f64).sqrt() as usize,
+        run.secs,
+        run.pixels as f64 / run.secs / 1e6,
+        run.steps as f64 / run.secs / 1e6
+    );
+}
+
+fn best(runs: Vec<Run>) -> Run {
+    runs.into_iter()
+        .min_by(|a, b| a.secs.total_cmp(&b.secs))
+        .expect("at least one run")
+}
+
+fn main() {
+    let runs = arg("--runs", 3).max(1);
+    let size = arg("--size", 512);
+    let wave = Engine::default();
+    let scalar = Engine {
+        tracing: Tracing::Scalar,
+        skip_bounded: false,
+    };
+    let skip = Engine {
+        tracing: Tracing::Wavefront,
+        skip_bounded: true,
+    };
+    println!(
+        "{} threads; best of {runs}; f64, plain tracing, ε = 1e-3, 256 steps",
+        rayon::current_num_threads()
+    );
+    for name in [
+        "snowman.sdf",
+        "gallery.sdf",
+        "pillars.sdf",
+        "material.sdf",
+        "crowd.sdf",
+    ] {
+        let scene = load(name);
+        let (mut w, mut s) = (Vec::new(), Vec::new());
+        for _ in 0..runs {
+            w.push(render(&scene, size, &wave));
+            s.push(render(&scene, 128, &scalar));
+        }
+        let (w, s) = (best(w), best(s));
+        line(&format!("{name} wavefront"), &w);
+        line(&format!("{name} scalar"), &s);
+        println!(
+            "{:<34} {:.1}x the scalar tracer's pixel rate",
+            "",
+            (w.pixels as f64 / w.secs) / (s.pixels as f64 / s.secs)
+        );
+    }
+    // K1 on the many-object scene, alternating with the plain wavefront.
+    let scene = load("crowd.sdf");
+    let start = Instant::now();
+    let tape = Tape::new(&scene);
+    let tape_ms = start.elapsed().as_secs_f64() * 1e3;
+    let start = Instant::now();
+    let field = SkipField::analyse(&scene, &[]).expect("crowd.sdf has a union with boxes");
+    let skip_ms = start.elapsed().as_secs_f64() * 1e3;
+    println!(
+        "crowd.sdf: tape of {} f64 instructions built in {tape_ms:.1} ms; analysis and {} \
+         leaf tapes for K1 in {skip_ms:.1} ms ({} operands with boxes, exact: {})",
+        tape.program64().instrs().len(),
+        field.leaves(),
+        field.skippable(),
+        field.is_exact()
+    );
+    let (mut w, mut k) = (Vec::new(), Vec::new());
+    for _ in 0..runs {
+        w.push(render(&scene, size, &wave));
+        k.push(render(&scene, size, &skip));
+    }
+    let (w, k) = (best(w), best(k));
+    line("crowd.sdf wavefront", &w);
+    line("crowd.sdf wavefront + K1 skipping", &k);
+    println!(
+        "{:<34} K1 speedup {:.2}x; images {}",
+        "",
+        w.secs / k.secs,
+        if w.image == k.image {
+            "identical"
+        } else {
+            "DIFFER"
+        }
+    );
+}
