@@ -443,12 +443,29 @@ fn group_kind(scene: &Scene, id: NodeId) -> Option<Kind> {
     group_of(scene, id).map(|(k, _)| k)
 }
 
+/// Below this many IR nodes (library bodies counted), a nested group of the same kind is
+/// kept as one operand: evaluating it whole is cheaper than testing boxes for its parts.
+const SMALL: usize = 96;
+
+/// The IR nodes `id` depends on, counting each library call with its body's nodes.
+fn cost(scene: &Scene, id: NodeId) -> usize {
+    let g = &scene.field.graph;
+    let live = g.live(id);
+    g.nodes()
+        .filter(|(n, _)| live[n.index()])
+        .map(|(_, node)| match &node.op {
+            Op::Call(f, _) => 1 + scene.function(*f).body.graph.len(),
+            _ => 1,
+        })
+        .sum()
+}
+
 /// The operands of the flattened group of `kind` rooted at `id`, in order.
-fn operands(scene: &Scene, id: NodeId, kind: Kind, out: &mut Vec<NodeId>) {
+fn operands(scene: &Scene, id: NodeId, kind: Kind, root: bool, out: &mut Vec<NodeId>) {
     match group_of(scene, id) {
-        Some((k, [a, b])) if k == kind => {
-            operands(scene, a, kind, out);
-            operands(scene, b, kind, out);
+        Some((k, [a, b])) if k == kind && (root || cost(scene, id) >= SMALL) => {
+            operands(scene, a, kind, false, out);
+            operands(scene, b, kind, false, out);
         }
         _ => out.push(id),
     }
@@ -464,7 +481,7 @@ fn build(
     exact: &mut bool,
 ) -> Node {
     let mut ops = Vec::new();
-    operands(scene, id, kind, &mut ops);
+    operands(scene, id, kind, true, &mut ops);
     let children = ops
         .into_iter()
         .map(|op| {
