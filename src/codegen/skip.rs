@@ -212,7 +212,7 @@ fn round_out(x: f64, down: bool) -> f32 {
     // One f32 step in the wanted direction.
     let bits = f.to_bits();
     let toward_neg = down;
-    let next = if f == 0.0 {
+    if f == 0.0 {
         if toward_neg {
             f32::from_bits(0x8000_0001)
         } else {
@@ -222,6 +222,5 @@ fn round_out(x: f64, down: bool) -> f32 {
         f32::from_bits(bits + 1)
     } else {
         f32::from_bits(bits - 1)
-    };
-    next
+    }
 }

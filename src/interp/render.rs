@@ -469,7 +469,11 @@ where
     E::R: WaveReal,
 {
     let mut notes = Tracer::new(scene, make(), topts).notes().to_vec();
-    if engine.tracing == Tracing::Wavefront {
+    // The f32 tape equals the f32 reference evaluator bit for bit only where glam's vector
+    // type is the SSE2 one (see `tape`); elsewhere f32 frames keep the scalar tracer, so
+    // the default never changes a picture.
+    let exact = E::R::NAME == "f64" || F32_TAPE_EXACT;
+    if engine.tracing == Tracing::Wavefront && exact {
         let mut tape = Tape::new(scene);
         for (i, v) in &opts.params {
             tape.set_param(*i, *v);
@@ -529,6 +533,12 @@ where
         .collect();
     (rows, notes)
 }
+
+/// Whether the f32 tape is bit-for-bit the f32 reference evaluator on this target.
+const F32_TAPE_EXACT: bool = cfg!(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2"
+));
 
 /// What the render notes about K1 skipping.
 fn skip_note(skip: Option<&SkipField>) -> String {

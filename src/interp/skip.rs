@@ -182,17 +182,7 @@ impl SkipField {
         let n = out.len();
         let idx: Vec<u32> = (0..n as u32).collect();
         let mut vals = vec![<R as tape::Real>::ZERO; n];
-        let mut scratch = Scratch::default();
-        self.eval_node(
-            &self.root,
-            None,
-            ws,
-            dim,
-            pts,
-            &idx,
-            &mut vals,
-            &mut scratch,
-        );
+        self.eval_node(&self.root, None, ws, dim, pts, &idx, &mut vals);
         out.copy_from_slice(&vals);
     }
 
@@ -215,7 +205,6 @@ impl SkipField {
         pts: [&[R]; 3],
         idx: &[u32],
         out: &mut [R],
-        scratch: &mut Scratch<R>,
     ) {
         match node {
             Node::Leaf(_, i) => {
@@ -231,7 +220,7 @@ impl SkipField {
                     _ if *kind == Kind::Union => out.fill(inf),
                     _ => out.fill(-inf),
                 }
-                self.eval_group(*kind, children, ws, dim, pts, idx, out, scratch)
+                self.eval_group(*kind, children, ws, dim, pts, idx, out)
             }
         }
     }
@@ -246,25 +235,31 @@ impl SkipField {
         pts: [&[R]; 3],
         idx: &[u32],
         out: &mut [R],
-        scratch: &mut Scratch<R>,
     ) {
         let n = idx.len();
         let tol = 64.0 * <R as trace::Real>::EPS;
+        // Each point once in f64, with its rounding scale; `None` outside the domain, where
+        // the facts say nothing and nothing is skipped.
+        let ps: Vec<Option<([f64; 3], f64)>> = idx
+            .iter()
+            .map(|&k| {
+                let p = point_of(pts, k as usize, dim);
+                self.in_domain(&p, dim)
+                    .then(|| (p, p.iter().fold(1.0f64, |m, x| m.max(x.abs()))))
+            })
+            .collect();
         // Box distances (taken short by the margin) of every point to every boxed child.
         let dist: Vec<Option<Vec<f64>>> = children
             .iter()
             .map(|c| {
                 c.bx.map(|b| {
-                    idx.iter()
-                        .map(|&k| {
-                            let p = point_of(pts, k as usize, dim);
-                            if !self.in_domain(&p, dim) {
-                                // The facts say nothing here: never skip.
-                                return f64::NEG_INFINITY;
+                    ps.iter()
+                        .map(|q| match q {
+                            Some((p, scale)) => {
+                                let d = box_distance(&b, p, dim);
+                                d - tol * (scale + d)
                             }
-                            let d = box_distance(&b, &p, dim);
-                            let scale = p.iter().fold(1.0f64, |m, x| m.max(x.abs())) + d;
-                            d - tol * scale
+                            None => f64::NEG_INFINITY,
                         })
                         .collect()
                 })
@@ -292,7 +287,7 @@ impl SkipField {
             }
             for c in 0..children.len() {
                 let sel: Vec<usize> = (0..n).filter(|&j| nearest[j] == Some(c)).collect();
-                self.eval_child(kind, &children[c], &sel, ws, dim, pts, idx, out, scratch);
+                self.eval_child(kind, &children[c], &sel, ws, dim, pts, idx, out);
                 for j in sel {
                     done[c * n + j] = true;
                 }
@@ -315,7 +310,7 @@ impl SkipField {
                     !skip
                 })
                 .collect();
-            self.eval_child(kind, child, &sel, ws, dim, pts, idx, out, scratch);
+            self.eval_child(kind, child, &sel, ws, dim, pts, idx, out);
         }
     }
 
@@ -331,7 +326,6 @@ impl SkipField {
         pts: [&[R]; 3],
         idx: &[u32],
         out: &mut [R],
-        scratch: &mut Scratch<R>,
     ) {
         if sel.is_empty() {
             return;
@@ -347,7 +341,6 @@ impl SkipField {
             pts,
             &sub,
             &mut vals,
-            scratch,
         );
         for (&j, &v) in sel.iter().zip(&vals) {
             // As the tape's `min` and `max`: the new operand wins only when strictly better.
@@ -356,19 +349,6 @@ impl SkipField {
                 Kind::Union => tape::binary(tape::Binary::Min, b, v),
                 Kind::Intersect => tape::binary(tape::Binary::Max, b, v),
             };
-        }
-        let _ = scratch;
-    }
-}
-
-struct Scratch<R> {
-    _r: std::marker::PhantomData<R>,
-}
-
-impl<R> Default for Scratch<R> {
-    fn default() -> Self {
-        Scratch {
-            _r: std::marker::PhantomData,
         }
     }
 }
@@ -390,11 +370,12 @@ fn point_of<R: SkipReal>(pts: [&[R]; 3], k: usize, dim: usize) -> [f64; 3] {
 
 /// The Euclidean distance from `p` to the box (0 inside), over the first `dim` axes.
 pub fn box_distance(b: &Aabb, p: &[f64; 3], dim: usize) -> f64 {
-    let mut s = 0.0;
-    for k in 0..dim.min(3) {
-        let d = (b.min[k] - p[k]).max(p[k] - b.max[k]).max(0.0);
-        s += d * d;
-    }
+    let s: f64 = (0..dim.min(3))
+        .map(|k| {
+            let d = (b.min[k] - p[k]).max(p[k] - b.max[k]).max(0.0);
+            d * d
+        })
+        .sum();
     s.sqrt()
 }
 
