@@ -525,3 +525,29 @@ fn k1_values_are_distance_bounds_where_operands_are_not_exact() {
         "the test should reach points where K1 skipped a smaller value"
     );
 }
+
+#[test]
+fn k1_skips_intersection_operands_outside_their_outside_box() {
+    // A slab with three spherical holes: `max(slab, -sphere)` with each `-sphere` exact,
+    // negative outside its ball's box. Where the point is outside that box and the best
+    // value is at least minus the distance to it, the hole cannot raise the value.
+    let src = "bounds box(vec3(-3.0), vec3(3.0));\n\
+        scene(p: vec3) -> f32 {\n\
+            let slab = sd_box(p, vec3(2.5, 0.5, 2.5));\n\
+            let a = -sd_sphere(p - vec3(-1.5, 0.0, 0.0), 0.4);\n\
+            let b = -sd_sphere(p - vec3(1.5, 0.0, 0.0), 0.4);\n\
+            let c = -sd_sphere(p - vec3(0.0, 0.0, 1.5), 0.4);\n\
+            return max(max(slab, a), max(b, c));\n\
+        }\n";
+    let scene = load_text("holes.sdf", src).expect("loads");
+    use sdfc::interp::skip::SkipField;
+    // The holes' pair `max(b, c)` is one operand (small), with an `outside` box.
+    let skip = SkipField::analyse(&scene, &[]).expect("the holes have outside boxes");
+    assert!(skip.skippable() >= 1, "{}", skip.skippable());
+    let pts = points_in(&scene.bounds.expect("bounds"), 4000);
+    let (k1, whole, exact) = skip_and_whole(&scene, &pts);
+    assert!(exact, "each hole is exact inside");
+    for (i, (a, w)) in k1.iter().zip(&whole).enumerate() {
+        assert_eq!(a.to_bits(), w.to_bits(), "at {:?}: K1 {a} vs {w}", pts[i]);
+    }
+}
