@@ -43,6 +43,10 @@ pub struct Args {
     /// shader's field is a distance bound; the header says by how much.
     #[arg(long)]
     pub normalize: bool,
+    /// Guard the field's top union operands with `if dist_to_box < best` (rule K1; the
+    /// header says whether it applied and whether values are unchanged).
+    #[arg(long = "skip-bounded")]
+    pub skip_bounded: bool,
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
@@ -89,7 +93,10 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             StageArg::Compute => Stage::Compute,
         },
     };
-    let mut out = match codegen::compile(&scene, &options) {
+    let extras = codegen::Extras {
+        skip_bounded: args.skip_bounded,
+    };
+    let mut out = match codegen::compile_with(&scene, &options, &extras) {
         Ok(out) => out,
         Err(e) => {
             eprintln!("error: {}: {e}", args.file.display());
