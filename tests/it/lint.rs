@@ -136,6 +136,22 @@ fn normalised_scene_is_a_distance_bound() {
         line,
         "// Normalised: the field is divided by 2 (rule P4), its proven Lipschitz bound."
     );
+    let png = std::env::temp_dir().join(format!("sdfc-normalised-{}.png", std::process::id()));
+    let (code, _, err) = sdfc(&[
+        "render",
+        "--normalize",
+        "--width",
+        "16",
+        &path.display().to_string(),
+        "-o",
+        &png.display().to_string(),
+    ]);
+    let _ = std::fs::remove_file(&png);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("note: normalised: the field is divided by 2"),
+        "{err}"
+    );
     // A field that is already a distance bound is left alone, with a note.
     let clean = data_dir().join("lint/sdf001_clean.sdf");
     let (code, out, err) = sdfc(&[

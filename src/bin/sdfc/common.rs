@@ -3,7 +3,9 @@
 use std::io::IsTerminal;
 use std::path::Path;
 
+use sdfc::analysis;
 use sdfc::diagnostic::{self, ColorChoice, Diagnostic, Severity};
+use sdfc::ir::Scene;
 use sdfc::span::{FileId, SourceMap, Span};
 
 /// Exit status: success.
@@ -230,4 +232,31 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), u8> {
         return Err(USAGE);
     }
     Ok(())
+}
+
+/// `--normalize`: the scene divided by its proven Lipschitz bound when that exceeds 1
+/// (rule P4), with a sentence saying so; otherwise the scene as it is, after a note on
+/// standard error saying why.
+pub fn normalize(scene: &Scene, file: &Path) -> (Scene, Option<String>) {
+    let opts = analysis::Options {
+        normalize: true,
+        ..analysis::Options::default()
+    };
+    let a = analysis::analyze(scene, &opts);
+    if let Some(plan) = a.normalize {
+        let note = format!(
+            "the field is divided by {} (rule {}), its proven Lipschitz bound",
+            plan.divisor, plan.rule
+        );
+        return (analysis::normalized_scene(scene, &plan), Some(note));
+    }
+    let why = match a.scene().lipschitz() {
+        Some(l) => format!("its proven Lipschitz bound is {l}, at most 1"),
+        None => "its Lipschitz bound is unknown".to_string(),
+    };
+    eprintln!(
+        "{}: note: --normalize left the field as it is: {why}",
+        file.display()
+    );
+    (scene.clone(), None)
 }

@@ -3,7 +3,6 @@
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-use sdfc::analysis;
 use sdfc::codegen::{self, Stage, Target};
 use sdfc::diagnostic::ColorChoice;
 use sdfc::span::SourceMap;
@@ -55,33 +54,13 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let mut note = None;
-    if args.normalize {
-        let opts = analysis::Options {
-            normalize: true,
-            ..analysis::Options::default()
-        };
-        let a = analysis::analyze(&scene, &opts);
-        match a.normalize {
-            Some(plan) => {
-                scene = analysis::normalized_scene(&scene, &plan);
-                note = Some(format!(
-                    "// Normalised: the field is divided by {} (rule {}), its proven Lipschitz bound.",
-                    plan.divisor, plan.rule
-                ));
-            }
-            None => {
-                let why = match a.scene().lipschitz() {
-                    Some(l) => format!("its proven Lipschitz bound is {l}, at most 1"),
-                    None => "its Lipschitz bound is unknown".to_string(),
-                };
-                eprintln!(
-                    "{}: note: --normalize left the field as it is: {why}",
-                    args.file.display()
-                );
-            }
-        }
-    }
+    let note = if args.normalize {
+        let (scaled, note) = common::normalize(&scene, &args.file);
+        scene = scaled;
+        note
+    } else {
+        None
+    };
     let options = codegen::Options {
         target: match args.target {
             TargetArg::Wgsl => Target::Wgsl,
@@ -104,7 +83,8 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
     };
     if let Some(note) = note {
-        out.code = with_header_line(&out.code, &note);
+        let line = format!("// Normalised: {note}.");
+        out.code = with_header_line(&out.code, &line);
         out.bytes = out.code.len();
     }
     let written = match &args.output {

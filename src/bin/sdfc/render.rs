@@ -89,6 +89,10 @@ pub struct Args {
     /// K1; the image is unchanged where they are exact outside, the notes say whether).
     #[arg(long = "skip-bounded")]
     pub skip_bounded: bool,
+    /// Trace the field divided by its proven Lipschitz bound when that exceeds 1 (rule P4),
+    /// as `sdfc compile --normalize` emits it.
+    #[arg(long)]
+    pub normalize: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -105,10 +109,17 @@ pub enum Backend {
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
     let mut files = SourceMap::new();
-    let scene = match common::load(&mut files, &args.file, color) {
+    let mut scene = match common::load(&mut files, &args.file, color) {
         Ok(s) => s,
         Err(code) => return code,
     };
+    if args.normalize {
+        let (scaled, note) = common::normalize(&scene, &args.file);
+        scene = scaled;
+        if let Some(note) = note {
+            eprintln!("note: normalised: {note}");
+        }
+    }
     let params = match common::parse_params(&scene, &args.params) {
         Ok(p) => p,
         Err(code) => return code,
