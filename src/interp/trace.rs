@@ -583,11 +583,18 @@ impl<E: FieldEval> Tracer<E> {
             return Some(self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::StepLimit));
         }
         let next = t + st.side * f;
+        self.move_to(st, next, f)
+    }
+
+    /// The end of every step: move the ray to `next`, or stop it when that leaves the
+    /// bounds or does not move it at all (the step rounded to nothing).
+    fn move_to(&self, st: &mut RayState<E::R>, next: E::R, f: E::R) -> Option<RayHit> {
+        let (t, steps) = (st.t, st.steps);
         if next > st.t_end {
-            return Some(self.miss(ray, st.t1, steps + 1, f.to_f64(), Stop::LeftBounds));
+            return Some(self.miss(&st.ray, st.t1, steps + 1, f.to_f64(), Stop::LeftBounds));
         }
         if next == t {
-            return Some(self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::Stalled));
+            return Some(self.miss(&st.ray, t.to_f64(), steps, f.to_f64(), Stop::Stalled));
         }
         st.t = next;
         st.steps += 1;
@@ -626,15 +633,7 @@ impl<E: FieldEval> Tracer<E> {
             return Some(self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::StepLimit));
         }
         let next = t + st.step;
-        if next > st.t_end {
-            return Some(self.miss(ray, st.t1, steps + 1, f.to_f64(), Stop::LeftBounds));
-        }
-        if next == t {
-            return Some(self.miss(ray, t.to_f64(), steps, f.to_f64(), Stop::Stalled));
-        }
-        st.t = next;
-        st.steps += 1;
-        None
+        self.move_to(st, next, f)
     }
 
     /// The reference: after marching, find a sign change next to the stop point and bisect

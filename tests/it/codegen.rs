@@ -200,17 +200,7 @@ fn glsl_bindings_follow_the_wgsl_ones() {
 
 #[test]
 fn glsl_output_passes_glslang_validator() {
-    let found = Command::new("glslangValidator")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!(
-                "glslangValidator is not on PATH (install glslang-tools); CI must run this test"
-            );
-        }
-        eprintln!("SKIP: glslangValidator is not on PATH; GLSL output was NOT validated (apt-get install glslang-tools)");
+    if !glslang_found("GLSL output") {
         return;
     }
     // Every fragment shader; the vertex shader (which does not depend on the scene) once;
@@ -556,17 +546,7 @@ fn skip_bounded_guards_unions_and_leaves_the_default_output_alone() {
 #[test]
 fn skip_bounded_glsl_passes_glslang_validator() {
     use sdfc::codegen::{compile_with, Extras};
-    let found = Command::new("glslangValidator")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        if std::env::var("CI").is_ok_and(|v| v == "true") {
-            panic!(
-                "glslangValidator is not on PATH (install glslang-tools); CI must run this test"
-            );
-        }
-        eprintln!("SKIP: glslangValidator is not on PATH; skip_bounded GLSL was NOT validated");
+    if !glslang_found("skip_bounded GLSL") {
         return;
     }
     let dir = std::env::temp_dir().join(format!("sdfc-glslang-k1-{}", std::process::id()));
@@ -598,4 +578,21 @@ fn skip_bounded_glsl_passes_glslang_validator() {
     }
     let _ = std::fs::remove_dir_all(&dir);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Whether `glslangValidator` is on PATH; without it the caller skips, saying what went
+/// unvalidated, except under CI, which must run the check.
+fn glslang_found(what: &str) -> bool {
+    let found = Command::new("glslangValidator")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        assert!(
+            !std::env::var("CI").is_ok_and(|v| v == "true"),
+            "glslangValidator is not on PATH (install glslang-tools); CI must run this test"
+        );
+        eprintln!("SKIP: glslangValidator is not on PATH; {what} was NOT validated (apt-get install glslang-tools)");
+    }
+    found
 }
