@@ -5,7 +5,8 @@
 //! `cargo bench --bench eval` runs the criterion groups, then prints a summary in
 //! nanoseconds per operation per point, where an operation is one tape instruction (the
 //! tape's length in that precision), so the evaluators are compared on the same work.
-//! `cargo bench --bench eval -- --summary` prints only the summary.
+//! `cargo bench --bench eval -- --summary` prints only the summary; `-- --quick` only its
+//! tape and closure columns.
 
 mod common;
 
@@ -16,7 +17,7 @@ use criterion::{BenchmarkId, Criterion, Throughput};
 use sdfc::interp::tape::{Real, Tape, Workspace};
 use sdfc::interp::{Evaluator32, Evaluator64};
 
-/// Points per measured call: 16 batches.
+/// Points per measured call.
 const N_POINTS: usize = 4096;
 
 struct Case {
@@ -162,77 +163,129 @@ fn ns_per_point(mut f: impl FnMut()) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// `a` and `b` timed in alternation, so that both see the same load on a shared machine;
-/// the best of several rounds of each, in ns per point.
-fn race(mut a: impl FnMut(), mut b: impl FnMut()) -> (f64, f64) {
-    a();
-    b();
-    let mut best = (f64::INFINITY, f64::INFINITY);
+/// The functions timed in alternation, so that all see the same load on a shared
+/// machine; the best of several rounds of each, in ns per point.
+fn race(fs: &mut [&mut dyn FnMut()]) -> Vec<f64> {
+    for f in fs.iter_mut() {
+        f();
+    }
+    let mut best = vec![f64::INFINITY; fs.len()];
     for _ in 0..9 {
-        best.0 = best.0.min(time_once(&mut a));
-        best.1 = best.1.min(time_once(&mut b));
+        for (b, f) in best.iter_mut().zip(fs.iter_mut()) {
+            *b = b.min(time_once(f));
+        }
     }
     best
 }
 
-fn summary(cases: &[Case]) {
+/// The tape fused, the tape unfused and (for the sphere union) the closure, raced.
+fn tape_times<R: Real>(case: &Case, p: &Points<R>) -> (f64, f64, Option<f64>) {
+    let mut ws = Workspace::new();
+    let mut ws2 = Workspace::new();
+    let mut out = vec![R::ZERO; N_POINTS];
+    let mut out2 = vec![R::ZERO; N_POINTS];
+    let mut out3 = vec![R::ZERO; N_POINTS];
+    let mut fused = || tape_eval(&case.tape, &mut ws, p, black_box(&mut out));
+    let mut unfused = || {
+        case.tape
+            .eval_unfused(&mut ws2, &p.xs, &p.ys, &p.zs, black_box(&mut out2))
+            .expect("lengths match")
+    };
+    match &case.spheres {
+        Some(s) => {
+            let s = sphere_tuples::<R>(s);
+            let mut closure = || closure_union(&s, &p.xs, &p.ys, &p.zs, black_box(&mut out3));
+            let t = race(&mut [&mut fused, &mut unfused, &mut closure]);
+            (t[0], t[1], Some(t[2]))
+        }
+        None => {
+            let t = race(&mut [&mut fused, &mut unfused]);
+            (t[0], t[1], None)
+        }
+    }
+}
+
+/// `quick`: the tapes and the closure only (the reference evaluator takes most of the time).
+fn summary(cases: &[Case], quick: bool) {
     let (p64, p32) = (points::<f64>(), points::<f32>());
     let mut out64 = vec![0.0f64; N_POINTS];
     let mut out32 = vec![0.0f32; N_POINTS];
     println!();
-    println!("single thread, {N_POINTS} points per call; op = one tape instruction");
+    println!("single thread, {N_POINTS} points per call; op = one tape instruction (unfused)");
     println!(
-        "{:<10} {:>4} {:>6} {:>5} | {:>12} {:>12} {:>12} | {:>8} {:>10}",
-        "scene", "prec", "ops", "regs", "ref ns/op/pt", "tape", "closure", "speedup", "vs closure"
+        "{:<9} {:>4} {:>5} {:>5} {:>4} | {:>7} {:>8} {:>7} {:>7} | {:>7} {:>7} {:>7}",
+        "scene",
+        "prec",
+        "ops",
+        "steps",
+        "regs",
+        "ref",
+        "unfused",
+        "tape",
+        "closure",
+        "speedup",
+        "fusing",
+        "vs clos"
     );
+    println!("{:<31} | ns per op per point{:<14} |", "", "");
     for case in cases {
-        let mut ws64 = Workspace::new();
-        let mut ws32 = Workspace::new();
-        let ops64 = case.tape.program64().instrs().len() as f64;
-        let ops32 = case.tape.program32().instrs().len() as f64;
-        let r64 = ns_per_point(|| reference64(&case.scene, &p64, black_box(&mut out64)));
-        let r32 = ns_per_point(|| reference32(&case.scene, &p32, black_box(&mut out32)));
-        let mut tape64 = || tape_eval(&case.tape, &mut ws64, &p64, black_box(&mut out64));
-        let mut tape32 = || tape_eval(&case.tape, &mut ws32, &p32, black_box(&mut out32));
-        let (t64, c64, t32, c32) = match &case.spheres {
-            Some(s) => {
-                let (s64, s32) = (sphere_tuples::<f64>(s), sphere_tuples::<f32>(s));
-                let mut o64 = vec![0.0f64; N_POINTS];
-                let mut o32 = vec![0.0f32; N_POINTS];
-                let (t64, c64) = race(&mut tape64, || {
-                    closure_union(&s64, &p64.xs, &p64.ys, &p64.zs, black_box(&mut o64))
-                });
-                let (t32, c32) = race(&mut tape32, || {
-                    closure_union(&s32, &p32.xs, &p32.ys, &p32.zs, black_box(&mut o32))
-                });
-                (t64, Some(c64), t32, Some(c32))
-            }
-            None => (
-                ns_per_point(&mut tape64),
-                None,
-                ns_per_point(&mut tape32),
-                None,
-            ),
+        let (r64, r32) = if quick {
+            (f64::NAN, f64::NAN)
+        } else {
+            (
+                ns_per_point(|| reference64(&case.scene, &p64, black_box(&mut out64))),
+                ns_per_point(|| reference32(&case.scene, &p32, black_box(&mut out32))),
+            )
         };
+        let (t64, u64_, c64) = tape_times(case, &p64);
+        let (t32, u32_, c32) = tape_times(case, &p32);
+        let (g64, g32) = (case.tape.program64(), case.tape.program32());
         let rows = [
-            ("f64", ops64, case.tape.program64().n_regs(), r64, t64, c64),
-            ("f32", ops32, case.tape.program32().n_regs(), r32, t32, c32),
+            (
+                "f64",
+                g64.instrs().len(),
+                g64.steps().len(),
+                g64.steps_n_regs(),
+                r64,
+                u64_,
+                t64,
+                c64,
+            ),
+            (
+                "f32",
+                g32.instrs().len(),
+                g32.steps().len(),
+                g32.steps_n_regs(),
+                r32,
+                u32_,
+                t32,
+                c32,
+            ),
         ];
-        for (prec, ops, regs, r, t, c) in rows {
+        for (prec, ops, steps, regs, r, u, t, c) in rows {
+            let per_op = |x: f64| x / ops as f64;
             let (closure, ratio) = match c {
-                Some(c) => (format!("{:.4}", c / ops), format!("{:.2}x", t / c)),
+                Some(c) => (format!("{:.4}", per_op(c)), format!("{:.2}x", t / c)),
                 None => ("-".into(), "-".into()),
             };
+            let speedup = if quick {
+                "-".to_string()
+            } else {
+                format!("{:.0}x", r / t)
+            };
             println!(
-                "{:<10} {:>4} {:>6} {:>5} | {:>12.4} {:>12.4} {:>12} | {:>7.1}x {:>10}",
+                "{:<9} {:>4} {:>5} {:>5} {:>4} | {:>7.3} {:>8.4} {:>7.4} {:>7} | {:>7} {:>6.2}x {:>7}",
                 case.name,
                 prec,
                 ops,
+                steps,
                 regs,
-                r / ops,
-                t / ops,
+                per_op(r),
+                per_op(u),
+                per_op(t),
                 closure,
-                r / t,
+                speedup,
+                u / t,
                 ratio
             );
         }
@@ -241,7 +294,8 @@ fn summary(cases: &[Case]) {
 
 fn main() {
     let cases = cases();
-    let summary_only = std::env::args().any(|a| a == "--summary");
+    let quick = std::env::args().any(|a| a == "--quick");
+    let summary_only = quick || std::env::args().any(|a| a == "--summary");
     if !summary_only {
         let mut c = Criterion::default()
             .sample_size(10)
@@ -251,5 +305,5 @@ fn main() {
         bench(&mut c, &cases);
         c.final_summary();
     }
-    summary(&cases);
+    summary(&cases, quick);
 }

@@ -31,6 +31,9 @@ use crate::interp::EvalError;
 use crate::ir::Scene;
 
 mod build;
+mod fuse;
+
+pub use fuse::{Comb, Step};
 
 /// Points per batch: every register is a slice of this many values.
 pub const BATCH: usize = 256;
@@ -414,11 +417,13 @@ pub struct Program<R> {
     instrs: Vec<Instr>,
     imms: Vec<R>,
     n_regs: usize,
-    /// The registers the point's coordinates are copied into (`None`: unused).
-    inputs: [Option<u32>; 3],
-    output: Output,
     /// For each param, the immediates holding its components (`None`: no such component).
     params: Vec<[Option<u32>; 4]>,
+    /// `instrs` as steps, with the registers they need.
+    plain: fuse::Allocated,
+    /// What the evaluator runs: the same computation with common chains fused, and its
+    /// own registers.
+    fused: fuse::Allocated,
 }
 
 impl<R: Real> Program<R> {
@@ -430,22 +435,37 @@ impl<R: Real> Program<R> {
         self.n_regs
     }
 
-    /// Evaluates at most [`BATCH`] points.
-    fn run_batch(&self, ws: &mut Workspace<R>, inputs: [&[R]; 3], out: &mut [R]) {
+    /// The fused form the evaluator runs: as many steps as passes over a batch.
+    pub fn steps(&self) -> &[Step] {
+        &self.fused.steps
+    }
+
+    /// The registers the fused form needs.
+    pub fn steps_n_regs(&self) -> usize {
+        self.fused.n_regs
+    }
+
+    /// Evaluates at most [`BATCH`] points, fused or not.
+    fn run_batch(&self, fused: bool, ws: &mut Workspace<R>, inputs: [&[R]; 3], out: &mut [R]) {
         let n = out.len();
-        ws.ensure(self.n_regs);
+        let f = if fused { &self.fused } else { &self.plain };
+        ws.ensure(f.n_regs);
         let regs = &mut ws.regs;
-        for (reg, xs) in self.inputs.iter().zip(inputs) {
+        for (reg, xs) in f.inputs.iter().zip(inputs) {
             if let Some(r) = reg {
                 regs[*r as usize][..n].copy_from_slice(&xs[..n]);
             }
         }
-        for ins in &self.instrs {
-            let mut o = std::mem::take(&mut regs[ins.out as usize]);
-            exec(ins, &self.imms, regs, &mut o[..n], n);
-            regs[ins.out as usize] = o;
+        for step in &f.steps {
+            let out = fuse::step_out(step) as usize;
+            let mut o = std::mem::take(&mut regs[out]);
+            match step {
+                Step::Op(ins) => exec(ins, &self.imms, regs, &mut o[..n], n),
+                _ => exec_fused(step, &self.imms, regs, &mut o[..n], n),
+            }
+            regs[out] = o;
         }
-        match self.output {
+        match f.output {
             Output::Reg(r) => out.copy_from_slice(&regs[r as usize][..n]),
             Output::Imm(k) => out.fill(self.imms[k as usize]),
         }
@@ -518,6 +538,106 @@ fn exec<R: Real>(ins: &Instr, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize
             let (c, a, b) = (reg(ins.a), reg(ins.b), reg(ins.c));
             for (((o, &c), &a), &b) in o.iter_mut().zip(c).zip(a).zip(b) {
                 *o = if truth(c) { a } else { b };
+            }
+        }
+    }
+}
+
+/// `o[i] = comb(v(i))` for every point.
+#[inline(always)]
+fn with_comb<R: Real>(comb: Comb, regs: &[Vec<R>], o: &mut [R], v: impl Fn(usize) -> R) {
+    let n = o.len();
+    match comb {
+        Comb::None => {
+            for (i, o) in o.iter_mut().enumerate() {
+                *o = v(i);
+            }
+        }
+        Comb::Min { reg, reg_first } | Comb::Max { reg, reg_first } => {
+            let c = &regs[reg as usize][..n];
+            let op = match comb {
+                Comb::Min { .. } => Binary::Min,
+                _ => Binary::Max,
+            };
+            // Four loops, so that each has its operation and operand order fixed.
+            match (op, reg_first) {
+                (Binary::Min, true) => {
+                    for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                        *o = binary(Binary::Min, c, v(i));
+                    }
+                }
+                (Binary::Min, false) => {
+                    for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                        *o = binary(Binary::Min, v(i), c);
+                    }
+                }
+                (_, true) => {
+                    for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                        *o = binary(Binary::Max, c, v(i));
+                    }
+                }
+                (_, false) => {
+                    for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                        *o = binary(Binary::Max, v(i), c);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// One fused step over `o.len()` points; `o` is the output register (taken out of `regs`).
+#[inline(never)]
+fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize) {
+    let reg = |r: u32| &regs[r as usize][..n];
+    match *step {
+        Step::Op(ins) => exec(&ins, imms, regs, o, n),
+        Step::SubSq { a, k, .. } => {
+            let (a, k) = (reg(a), imms[k as usize]);
+            map1(o, a, |x| {
+                let t = x - k;
+                t * t
+            });
+        }
+        Step::Dist {
+            n: lanes,
+            x,
+            k,
+            post,
+            comb,
+            ..
+        } => {
+            let k = k.map(|k| imms[k as usize]);
+            let post = imms[post as usize];
+            let (x0, x1) = (reg(x[0]), reg(x[1]));
+            if lanes == 2 {
+                with_comb(comb, regs, o, |i| {
+                    let (a, b) = (x0[i] - k[0], x1[i] - k[1]);
+                    (a * a + b * b).sqrt() - post
+                });
+            } else {
+                let x2 = reg(x[2]);
+                with_comb(comb, regs, o, |i| {
+                    let (a, b, c) = (x0[i] - k[0], x1[i] - k[1], x2[i] - k[2]);
+                    (a * a + b * b + c * c).sqrt() - post
+                });
+            }
+        }
+        Step::Lin2 {
+            a,
+            ka,
+            b,
+            kb,
+            sub,
+            comb,
+            ..
+        } => {
+            let (a, b) = (reg(a), reg(b));
+            let (ka, kb) = (imms[ka as usize], imms[kb as usize]);
+            if sub {
+                with_comb(comb, regs, o, |i| a[i] * ka - b[i] * kb);
+            } else {
+                with_comb(comb, regs, o, |i| a[i] * ka + b[i] * kb);
             }
         }
     }
@@ -622,7 +742,7 @@ impl Tape {
             .for_each_init(Workspace::new, |ws, (i, chunk)| {
                 let r = i * BATCH..i * BATCH + chunk.len();
                 let z = zs.map_or(&xs[r.clone()], |z| &z[r.clone()]);
-                prog.run_batch(ws, [&xs[r.clone()], &ys[r.clone()], z], chunk);
+                prog.run_batch(true, ws, [&xs[r.clone()], &ys[r.clone()], z], chunk);
             });
         Ok(())
     }
@@ -636,12 +756,37 @@ impl Tape {
         zs: &[R],
         out: &mut [R],
     ) -> Result<(), EvalError> {
+        self.eval_with(true, ws, xs, ys, zs, out)
+    }
+
+    /// As [`Self::eval`], running the tape's instructions one by one instead of its fused
+    /// steps (the same results): what fusing gains, measured.
+    pub fn eval_unfused<R: Real>(
+        &self,
+        ws: &mut Workspace<R>,
+        xs: &[R],
+        ys: &[R],
+        zs: &[R],
+        out: &mut [R],
+    ) -> Result<(), EvalError> {
+        self.eval_with(false, ws, xs, ys, zs, out)
+    }
+
+    fn eval_with<R: Real>(
+        &self,
+        fused: bool,
+        ws: &mut Workspace<R>,
+        xs: &[R],
+        ys: &[R],
+        zs: &[R],
+        out: &mut [R],
+    ) -> Result<(), EvalError> {
         let zs = self.check_lengths(xs, ys, zs, out.len())?;
         let prog = R::program(self);
         for (i, chunk) in out.chunks_mut(BATCH).enumerate() {
             let r = i * BATCH..i * BATCH + chunk.len();
             let z = zs.map_or(&xs[r.clone()], |z| &z[r.clone()]);
-            prog.run_batch(ws, [&xs[r.clone()], &ys[r.clone()], z], chunk);
+            prog.run_batch(fused, ws, [&xs[r.clone()], &ys[r.clone()], z], chunk);
         }
         Ok(())
     }

@@ -124,17 +124,21 @@ fn compare(name: &str, scene: &sdfc::Scene, params: &[[f64; 4]], failures: &mut 
     let mut many = vec![0.0; n];
     tape.eval_many(&xs, &ys, &zs, &mut many)
         .expect("lengths match");
+    let mut unfused = vec![0.0; n];
+    tape.eval_unfused(&mut Workspace64::new(), &xs, &ys, &zs, &mut unfused)
+        .expect("lengths match");
     let mut bad = 0;
     for i in 0..n {
         let p = [xs[i], ys[i], zs[i]];
         let want = ev64.field(&p[..dim]);
-        if !same64(out[i], want) || !same64(many[i], want) {
+        if !same64(out[i], want) || !same64(many[i], want) || !same64(unfused[i], want) {
             if bad < 3 {
                 failures.push(format!(
-                    "{name}: f64 at {:?}: tape {:e} (parallel {:e}), reference {want:e}",
+                    "{name}: f64 at {:?}: tape {:e} (parallel {:e}, unfused {:e}), reference {want:e}",
                     &p[..dim],
                     out[i],
-                    many[i]
+                    many[i],
+                    unfused[i]
                 ));
             }
             bad += 1;
@@ -279,6 +283,35 @@ fn tape_reuses_dead_registers() {
     let tape = Tape::new(&scene);
     let prog = tape.program64();
     assert!(prog.n_regs() <= 16, "{} registers", prog.n_regs());
+}
+
+#[test]
+fn tape_fuses_distances_and_unions() {
+    // Each sphere of a union, `min(d, length(p - c) - r)`, is eleven instructions and one
+    // fused step; the first `min` (with a constant) stays apart.
+    let mut src = String::from("scene(p: vec3) -> f32 {\n    let d0 = 1e30;\n");
+    for i in 0..20 {
+        src.push_str(&format!(
+            "    let d{} = min(d{i}, sd_sphere(p - vec3({i}.0, {i}.5, -{i}.25), 0.5));\n",
+            i + 1
+        ));
+    }
+    src.push_str("    return d20;\n}\n");
+    let scene = load_text("u.sdf", &src).expect("loads");
+    let tape = Tape::new(&scene);
+    for (instrs, steps) in [
+        (
+            tape.program64().instrs().len(),
+            tape.program64().steps().len(),
+        ),
+        (
+            tape.program32().instrs().len(),
+            tape.program32().steps().len(),
+        ),
+    ] {
+        assert!(instrs >= 20 * 10, "{instrs} instructions");
+        assert!(steps <= 22, "{steps} steps for {instrs} instructions");
+    }
 }
 
 #[test]

@@ -4,7 +4,8 @@
 use std::collections::HashMap;
 
 use super::{
-    binary, boolean, truth, unary, Binary, Instr, Mode, Opcode, Output, Program, Real, Unary,
+    binary, boolean, fuse, truth, unary, Binary, Instr, Mode, Opcode, Output, Program, Real, Step,
+    Unary,
 };
 use crate::ir::{BinaryOp, Body, MathFn, Op, Scene, Ty};
 
@@ -499,70 +500,53 @@ impl<R: Real> Builder<'_, R> {
                 }
             }
         }
-        // Liveness: the position in `order` of the last instruction reading each value.
-        let mut last_use = vec![usize::MAX; n_vals];
-        for (pos, &k) in order.iter().enumerate() {
-            for v in vals_of(&self.code[k].1).into_iter().flatten() {
-                last_use[v] = pos;
-            }
-        }
-        if let S::Val(v) = result {
-            last_use[v as usize] = usize::MAX;
-        }
-        let mut reg_of = vec![u32::MAX; n_vals];
-        let mut free: Vec<u32> = Vec::new();
-        let mut n_regs = 0u32;
-        let mut alloc = |free: &mut Vec<u32>| {
-            free.pop().unwrap_or_else(|| {
-                n_regs += 1;
-                n_regs - 1
-            })
-        };
-        let mut inputs = [None; 3];
-        for (i, input) in inputs.iter_mut().enumerate() {
-            if done[i] {
-                let r = alloc(&mut free);
-                reg_of[i] = r;
-                *input = Some(r);
-            }
-        }
-        let mut instrs = Vec::with_capacity(order.len());
-        for (pos, &k) in order.iter().enumerate() {
-            let (op, args) = &self.code[k];
-            let out = alloc(&mut free);
-            reg_of[n_in + k] = out;
-            let operand = |s: S| match s {
-                S::Val(v) => reg_of[v as usize],
-                S::Imm(k) => k,
-            };
-            instrs.push(Instr {
-                op: *op,
-                out,
-                a: operand(args[0]),
-                b: operand(args[1]),
-                c: operand(args[2]),
-            });
-            let mut seen = [usize::MAX; 3];
-            for (j, a) in vals_of(args).into_iter().enumerate() {
-                if let Some(a) = a {
-                    if last_use[a] == pos && !seen.contains(&a) {
-                        free.push(reg_of[a]);
-                    }
-                    seen[j] = a;
+        // The schedule as a tape of SSA values, then register allocation by liveness, once
+        // as it is and once fused.
+        let ssa: Vec<Instr> = order
+            .iter()
+            .map(|&k| {
+                let (op, args) = &self.code[k];
+                let id = |s: S| match s {
+                    S::Val(v) | S::Imm(v) => v,
+                };
+                Instr {
+                    op: *op,
+                    out: (n_in + k) as u32,
+                    a: id(args[0]),
+                    b: id(args[1]),
+                    c: id(args[2]),
                 }
-            }
-        }
+            })
+            .collect();
         let output = match result {
-            S::Val(v) => Output::Reg(reg_of[v as usize]),
+            S::Val(v) => Output::Reg(v),
             S::Imm(k) => Output::Imm(k),
         };
+        let mut imms = self.imms;
+        let param_imms: Vec<u32> = self
+            .param_slots
+            .iter()
+            .flatten()
+            .flatten()
+            .copied()
+            .collect();
+        let plain = fuse::allocate(ssa.iter().map(|&i| Step::Op(i)).collect(), n_vals, output);
+        let steps = fuse::fuse(&ssa, output, n_vals, &mut imms, &param_imms);
+        let fused = fuse::allocate(steps, n_vals, output);
         Program {
-            instrs,
-            imms: self.imms,
-            n_regs: n_regs as usize,
-            inputs,
-            output,
+            instrs: plain
+                .steps
+                .iter()
+                .filter_map(|s| match s {
+                    Step::Op(i) => Some(*i),
+                    _ => None,
+                })
+                .collect(),
+            n_regs: plain.n_regs,
+            plain,
+            imms,
             params: self.param_slots,
+            fused,
         }
     }
 }

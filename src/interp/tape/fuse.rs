@@ -1,0 +1,661 @@
+//! Fusing common patterns of a register-allocated tape into superinstructions ([`Step`]s).
+//!
+//! The tape ([`super::Program::instrs`]) keeps one scalar operation per instruction; the
+//! evaluator runs its fused form, where a chain of instructions whose intermediate values
+//! are each read once becomes one pass over the batch: the intermediates stay in the CPU's
+//! registers instead of being stored and reloaded. Every fused step performs the same
+//! floating-point operations, in the same order, as the instructions it replaces, so the
+//! results are bit for bit those of the tape (sums of squares may add their two operands
+//! the other way round, which changes no bit but a NaN's payload).
+//!
+//! The patterns are what `length`, `distance`, `p - c` and rotations lower to:
+//!
+//! - `sqrt((x - a)² + (y - b)² [+ (z - c)²]) [- r]`: [`Step::Dist`] (the offsets `a`, `b`,
+//!   `c` and the `r` may be missing: subtracting `+0` changes nothing);
+//! - `(x - a)²`: [`Step::SubSq`];
+//! - `x * a ± y * b`, either product possibly missing: [`Step::Lin2`] (multiplying by `1`
+//!   changes nothing);
+//! - a `min` or `max` reading the result of one of the above, whose other operand is a
+//!   register: the step's `comb`.
+//!
+//! A fused step reads its inputs later than the instructions it replaces did, so a
+//! pattern is fused only where no instruction in between overwrites one of those inputs,
+//! and where the step's output register is not one of its inputs.
+
+use super::{Binary, Instr, Mode, Opcode, Output, Real, Unary};
+
+/// A `min` or `max` applied to a fused step's value `v` and register `reg`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Comb {
+    None,
+    /// `min(reg, v)` (`reg_first`) or `min(v, reg)`.
+    Min {
+        reg: u32,
+        reg_first: bool,
+    },
+    Max {
+        reg: u32,
+        reg_first: bool,
+    },
+}
+
+/// One step of the fused form.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Step {
+    /// One tape instruction.
+    Op(Instr),
+    /// `out = (a - imm[k])²`.
+    SubSq { out: u32, a: u32, k: u32 },
+    /// `out = comb(sqrt(((x0 - k0)² + (x1 - k1)²) [+ (x2 - k2)²]) - imm[post])` over the
+    /// first `n` (2 or 3) lanes, added left to right.
+    Dist {
+        out: u32,
+        n: u8,
+        x: [u32; 3],
+        k: [u32; 3],
+        post: u32,
+        comb: Comb,
+    },
+    /// `out = comb(a * imm[ka] + b * imm[kb])`, or `-` if `sub`.
+    Lin2 {
+        out: u32,
+        a: u32,
+        ka: u32,
+        b: u32,
+        kb: u32,
+        sub: bool,
+        comb: Comb,
+    },
+}
+
+/// The value a step writes.
+pub(super) fn step_out(step: &Step) -> u32 {
+    match *step {
+        Step::Op(ins) => ins.out,
+        Step::SubSq { out, .. } | Step::Dist { out, .. } | Step::Lin2 { out, .. } => out,
+    }
+}
+
+fn comb_reg(comb: Comb) -> Option<u32> {
+    match comb {
+        Comb::None => None,
+        Comb::Min { reg, .. } | Comb::Max { reg, .. } => Some(reg),
+    }
+}
+
+/// The registers a step reads.
+fn step_reads(step: &Step) -> ([u32; 4], usize) {
+    let with_comb = |mut regs: [u32; 4], mut n: usize, comb: Comb| {
+        if let Some(r) = comb_reg(comb) {
+            regs[n] = r;
+            n += 1;
+        }
+        (regs, n)
+    };
+    match *step {
+        Step::Op(ins) => {
+            let (r, n) = reads(&ins);
+            ([r[0], r[1], r[2], 0], n)
+        }
+        Step::SubSq { a, .. } => ([a, 0, 0, 0], 1),
+        Step::Dist { n, x, comb, .. } => with_comb([x[0], x[1], x[2], 0], n as usize, comb),
+        Step::Lin2 { a, b, comb, .. } => with_comb([a, b, 0, 0], 2, comb),
+    }
+}
+
+/// `step` with every register it reads replaced by `f` of it, writing `out`.
+fn rename(step: Step, f: impl Fn(u32) -> u32, out: u32) -> Step {
+    let comb = |c: Comb| match c {
+        Comb::None => Comb::None,
+        Comb::Min { reg, reg_first } => Comb::Min {
+            reg: f(reg),
+            reg_first,
+        },
+        Comb::Max { reg, reg_first } => Comb::Max {
+            reg: f(reg),
+            reg_first,
+        },
+    };
+    match step {
+        Step::Op(ins) => {
+            let (a, b, c) = match ins.op {
+                Opcode::Unary(_) => (f(ins.a), ins.b, ins.c),
+                Opcode::Binary(_, Mode::RegReg) => (f(ins.a), f(ins.b), ins.c),
+                Opcode::Binary(_, Mode::RegImm) => (f(ins.a), ins.b, ins.c),
+                Opcode::Binary(_, Mode::ImmReg) => (ins.a, f(ins.b), ins.c),
+                Opcode::Splat => (ins.a, ins.b, ins.c),
+                Opcode::Select => (f(ins.a), f(ins.b), f(ins.c)),
+            };
+            Step::Op(Instr {
+                op: ins.op,
+                out,
+                a,
+                b,
+                c,
+            })
+        }
+        Step::SubSq { a, k, .. } => Step::SubSq { out, a: f(a), k },
+        Step::Dist {
+            n,
+            x,
+            k,
+            post,
+            comb: c,
+            ..
+        } => Step::Dist {
+            out,
+            n,
+            x: [
+                f(x[0]),
+                if n > 1 { f(x[1]) } else { x[1] },
+                if n > 2 { f(x[2]) } else { x[2] },
+            ],
+            k,
+            post,
+            comb: comb(c),
+        },
+        Step::Lin2 {
+            a,
+            ka,
+            b,
+            kb,
+            sub,
+            comb: c,
+            ..
+        } => Step::Lin2 {
+            out,
+            a: f(a),
+            ka,
+            b: f(b),
+            kb,
+            sub,
+            comb: comb(c),
+        },
+    }
+}
+
+/// Steps with registers allocated: what the evaluator runs.
+#[derive(Clone, Debug)]
+pub(super) struct Allocated {
+    pub steps: Vec<Step>,
+    pub n_regs: usize,
+    /// The registers the point's coordinates are copied into (`None`: unused).
+    pub inputs: [Option<u32>; 3],
+    pub output: Output,
+}
+
+/// Allocates registers to `steps`, whose operands are SSA values (`0..3` the point's
+/// coordinates, each other written by one step), by liveness: a register is reused once
+/// its value is dead. Steps the result does not depend on are dropped. A step's output
+/// register is never one of its inputs.
+pub(super) fn allocate(steps: Vec<Step>, n_vals: usize, result: Output) -> Allocated {
+    let mut live = vec![false; n_vals];
+    if let Output::Reg(v) = result {
+        if let Some(l) = live.get_mut(v as usize) {
+            *l = true;
+        }
+    }
+    let mut keep = vec![false; steps.len()];
+    for (i, s) in steps.iter().enumerate().rev() {
+        if live.get(step_out(s) as usize) == Some(&true) {
+            keep[i] = true;
+            let (r, n) = step_reads(s);
+            for &v in &r[..n] {
+                if let Some(l) = live.get_mut(v as usize) {
+                    *l = true;
+                }
+            }
+        }
+    }
+    let steps: Vec<Step> = steps
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(s, k)| k.then_some(s))
+        .collect();
+    // The position of the last step reading each value.
+    let mut last_use = vec![usize::MAX; n_vals];
+    for (pos, s) in steps.iter().enumerate() {
+        let (r, n) = step_reads(s);
+        for &v in &r[..n] {
+            last_use[v as usize] = pos;
+        }
+    }
+    if let Output::Reg(v) = result {
+        last_use[v as usize] = usize::MAX;
+    }
+    let mut reg_of = vec![u32::MAX; n_vals];
+    let mut free: Vec<u32> = Vec::new();
+    let mut n_regs = 0u32;
+    let mut alloc = |free: &mut Vec<u32>| {
+        free.pop().unwrap_or_else(|| {
+            n_regs += 1;
+            n_regs - 1
+        })
+    };
+    let mut inputs = [None; 3];
+    for (i, input) in inputs.iter_mut().enumerate() {
+        if live.get(i) == Some(&true) {
+            let r = alloc(&mut free);
+            reg_of[i] = r;
+            *input = Some(r);
+        }
+    }
+    let mut out_steps = Vec::with_capacity(steps.len());
+    for (pos, s) in steps.iter().enumerate() {
+        let out = alloc(&mut free);
+        reg_of[step_out(s) as usize] = out;
+        out_steps.push(rename(*s, |v| reg_of[v as usize], out));
+        let (r, n) = step_reads(s);
+        for (j, &v) in r[..n].iter().enumerate() {
+            if last_use[v as usize] == pos && !r[..j].contains(&v) {
+                free.push(reg_of[v as usize]);
+            }
+        }
+    }
+    let output = match result {
+        Output::Reg(v) => Output::Reg(reg_of[v as usize]),
+        Output::Imm(k) => Output::Imm(k),
+    };
+    Allocated {
+        steps: out_steps,
+        n_regs: n_regs as usize,
+        inputs,
+        output,
+    }
+}
+
+/// The registers `ins` reads, in operand order.
+fn reads(ins: &Instr) -> ([u32; 3], usize) {
+    match ins.op {
+        Opcode::Unary(_) => ([ins.a, 0, 0], 1),
+        Opcode::Binary(_, Mode::RegReg) => ([ins.a, ins.b, 0], 2),
+        Opcode::Binary(_, Mode::RegImm) => ([ins.a, 0, 0], 1),
+        Opcode::Binary(_, Mode::ImmReg) => ([ins.b, 0, 0], 1),
+        Opcode::Splat => ([0; 3], 0),
+        Opcode::Select => ([ins.a, ins.b, ins.c], 3),
+    }
+}
+
+/// A leaf of a sum of squares: `(reg - imm[k])²`, read at `reader` in the tape.
+#[derive(Clone, Copy)]
+struct Leaf {
+    reg: u32,
+    k: u32,
+    reader: usize,
+}
+
+struct Fuser<'a> {
+    instrs: &'a [Instr],
+    /// Per instruction and read operand: the instruction whose value it reads (`None`: an
+    /// input, or a register never written).
+    defs: Vec<[Option<usize>; 3]>,
+    /// Per instruction: how many times its value is read (the result counts once).
+    uses: Vec<u32>,
+    /// Per register: the positions writing it, in order.
+    writes: Vec<Vec<usize>>,
+    /// Per instruction: replaced by a fused step.
+    consumed: Vec<bool>,
+    zero: u32,
+    one: u32,
+}
+
+impl Fuser<'_> {
+    /// The instruction defining operand `slot` of instruction `j` if it has opcode `op`
+    /// and is not fused yet, and whether `j` is its only reader (then fusing it into `j`
+    /// removes it; otherwise `j` computes it again).
+    fn operand(&self, j: usize, slot: usize, op: Opcode) -> Option<(usize, bool)> {
+        let d = self.defs[j][slot]?;
+        (!self.consumed[d] && self.instrs[d].op == op).then_some((d, self.uses[d] == 1))
+    }
+
+    /// Whether `reg` holds at `j` the value it held at `at` (nothing writes it in between).
+    fn unchanged(&self, reg: u32, at: usize, j: usize) -> bool {
+        let w = &self.writes[reg as usize];
+        let first_after = w.partition_point(|&p| p <= at);
+        w.get(first_after).map_or(true, |&p| p >= j)
+    }
+
+    /// The leaf a square `sq` gives: its operand, minus the immediate of a subtraction
+    /// producing it. `own`: the pattern holds the only path to `sq`, which it removes.
+    fn leaf(&self, sq: usize, own: bool, inner: &mut Vec<usize>) -> Leaf {
+        if own {
+            inner.push(sq);
+        }
+        let ins = &self.instrs[sq];
+        match self.operand(sq, 0, Opcode::Binary(Binary::Sub, Mode::RegImm)) {
+            Some((d, single)) => {
+                if own && single {
+                    inner.push(d);
+                }
+                let s = &self.instrs[d];
+                Leaf {
+                    reg: s.a,
+                    k: s.b,
+                    reader: d,
+                }
+            }
+            None => Leaf {
+                reg: ins.a,
+                k: self.zero,
+                reader: sq,
+            },
+        }
+    }
+
+    /// The leaves of the sum of squares `add` computes, in the order they are added.
+    fn sum(&self, add: usize, own: bool, leaves: &mut Vec<Leaf>, inner: &mut Vec<usize>) -> bool {
+        const SQUARE: Opcode = Opcode::Unary(Unary::Square);
+        const ADD: Opcode = Opcode::Binary(Binary::Add, Mode::RegReg);
+        if own {
+            inner.push(add);
+        }
+        let (p_sq, q_sq) = (self.operand(add, 0, SQUARE), self.operand(add, 1, SQUARE));
+        let (p_add, q_add) = (self.operand(add, 0, ADD), self.operand(add, 1, ADD));
+        match (p_sq, q_sq, p_add, q_add) {
+            (Some((p, p1)), Some((q, q1)), _, _) => {
+                let l = self.leaf(p, own && p1, inner);
+                leaves.push(l);
+                let l = self.leaf(q, own && q1, inner);
+                leaves.push(l);
+                true
+            }
+            // `(s + t) + q²`, or `q² + (s + t)`: the same bits (but a NaN's payload).
+            (None, Some((q, q1)), Some((p, p1)), _)
+            | (Some((q, q1)), None, None, Some((p, p1))) => {
+                if !self.sum(p, own && p1, leaves, inner) || leaves.len() >= 3 {
+                    return false;
+                }
+                let l = self.leaf(q, own && q1, inner);
+                leaves.push(l);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Whether a step at `j` writing `out` may read each of `regs` (read at the
+    /// positions given in the tape).
+    fn readable(&self, j: usize, out: u32, regs: &[(u32, usize)]) -> bool {
+        regs.iter()
+            .all(|&(r, at)| r != out && self.unchanged(r, at, j))
+    }
+
+    /// A `sqrt(sum of squares) [- imm]` whose last instruction is `j`.
+    fn dist(&self, j: usize) -> Option<(Step, Vec<usize>)> {
+        let ins = self.instrs[j];
+        let (sqrt, own, post, mut inner) = match ins.op {
+            Opcode::Binary(Binary::Sub, Mode::RegImm) => {
+                let (s, single) = self.operand(j, 0, Opcode::Unary(Unary::Sqrt))?;
+                (s, single, ins.b, if single { vec![s] } else { Vec::new() })
+            }
+            Opcode::Unary(Unary::Sqrt) => (j, true, self.zero, Vec::new()),
+            _ => return None,
+        };
+        let (add, single) = self.operand(sqrt, 0, Opcode::Binary(Binary::Add, Mode::RegReg))?;
+        let mut leaves = Vec::new();
+        if !self.sum(add, own && single, &mut leaves, &mut inner)
+            || !(2..=3).contains(&leaves.len())
+        {
+            return None;
+        }
+        let regs: Vec<(u32, usize)> = leaves.iter().map(|l| (l.reg, l.reader)).collect();
+        if !self.readable(j, ins.out, &regs) {
+            return None;
+        }
+        let mut x = [0; 3];
+        let mut k = [self.zero; 3];
+        for (i, l) in leaves.iter().enumerate() {
+            x[i] = l.reg;
+            k[i] = l.k;
+        }
+        let step = Step::Dist {
+            out: ins.out,
+            n: leaves.len() as u8,
+            x,
+            k,
+            post,
+            comb: Comb::None,
+        };
+        Some((step, inner))
+    }
+
+    /// `(a - k)²` ending at `j`.
+    fn sub_sq(&self, j: usize) -> Option<(Step, Vec<usize>)> {
+        let ins = self.instrs[j];
+        if ins.op != Opcode::Unary(Unary::Square) {
+            return None;
+        }
+        let (d, single) = self.operand(j, 0, Opcode::Binary(Binary::Sub, Mode::RegImm))?;
+        let s = self.instrs[d];
+        if !self.readable(j, ins.out, &[(s.a, d)]) {
+            return None;
+        }
+        let step = Step::SubSq {
+            out: ins.out,
+            a: s.a,
+            k: s.b,
+        };
+        Some((step, if single { vec![d] } else { Vec::new() }))
+    }
+
+    /// `a * ka ± b * kb` ending at `j`, at least one product fused.
+    fn lin2(&self, j: usize) -> Option<(Step, Vec<usize>)> {
+        let ins = self.instrs[j];
+        let sub = match ins.op {
+            Opcode::Binary(Binary::Add, Mode::RegReg) => false,
+            Opcode::Binary(Binary::Sub, Mode::RegReg) => true,
+            _ => return None,
+        };
+        const MUL: Opcode = Opcode::Binary(Binary::Mul, Mode::RegImm);
+        let mut inner = Vec::new();
+        let mut fused_any = false;
+        let mut side = |slot: usize, reg: u32| match self.operand(j, slot, MUL) {
+            Some((d, single)) => {
+                fused_any = true;
+                if single {
+                    inner.push(d);
+                }
+                let m = self.instrs[d];
+                (m.a, m.b, d)
+            }
+            None => (reg, self.one, j),
+        };
+        let (a, ka, at_a) = side(0, ins.a);
+        let (b, kb, at_b) = side(1, ins.b);
+        if !fused_any || !self.readable(j, ins.out, &[(a, at_a), (b, at_b)]) {
+            return None;
+        }
+        let step = Step::Lin2 {
+            out: ins.out,
+            a,
+            ka,
+            b,
+            kb,
+            sub,
+            comb: Comb::None,
+        };
+        Some((step, inner))
+    }
+
+    /// `min` or `max` at `j` of a register and a fused step's value (`steps[d]`).
+    fn comb(&self, j: usize, fused: &[Option<Step>]) -> Option<(Step, usize)> {
+        let ins = self.instrs[j];
+        let is_min = match ins.op {
+            Opcode::Binary(Binary::Min, Mode::RegReg) => true,
+            Opcode::Binary(Binary::Max, Mode::RegReg) => false,
+            _ => return None,
+        };
+        for (slot, reg, other) in [(1, ins.a, 0), (0, ins.b, 1)] {
+            let Some(d) = self.defs[j][slot] else {
+                continue;
+            };
+            if self.uses[d] != 1 || self.defs[j][other] == Some(d) {
+                continue;
+            }
+            let Some(step) = fused[d] else {
+                continue;
+            };
+            let comb = if is_min {
+                Comb::Min {
+                    reg,
+                    reg_first: slot == 1,
+                }
+            } else {
+                Comb::Max {
+                    reg,
+                    reg_first: slot == 1,
+                }
+            };
+            // The step moves from `d` to `j`: its inputs must still hold there.
+            let (step_regs, n): ([u32; 3], usize) = match step {
+                Step::Dist { x, n, .. } => (x, n as usize),
+                Step::Lin2 { a, b, .. } => ([a, b, 0], 2),
+                _ => continue,
+            };
+            let mut regs: Vec<(u32, usize)> = step_regs[..n].iter().map(|&r| (r, d)).collect();
+            regs.push((reg, j));
+            if !self.readable(j, ins.out, &regs) {
+                continue;
+            }
+            let fused = match step {
+                Step::Dist {
+                    n,
+                    x,
+                    k,
+                    post,
+                    comb: Comb::None,
+                    ..
+                } => Step::Dist {
+                    out: ins.out,
+                    n,
+                    x,
+                    k,
+                    post,
+                    comb,
+                },
+                Step::Lin2 {
+                    a,
+                    ka,
+                    b,
+                    kb,
+                    sub,
+                    comb: Comb::None,
+                    ..
+                } => Step::Lin2 {
+                    out: ins.out,
+                    a,
+                    ka,
+                    b,
+                    kb,
+                    sub,
+                    comb,
+                },
+                _ => continue,
+            };
+            return Some((fused, d));
+        }
+        None
+    }
+}
+
+/// An immediate holding `x`, appended if no constant one does (`fixed`: the immediates
+/// that hold constants, not params).
+fn constant<R: Real>(imms: &mut Vec<R>, fixed: &[bool], x: R) -> u32 {
+    let found = imms
+        .iter()
+        .zip(fixed)
+        .position(|(v, &f)| f && v.bits() == x.bits());
+    match found {
+        Some(k) => k as u32,
+        None => {
+            imms.push(x);
+            imms.len() as u32 - 1
+        }
+    }
+}
+
+/// The fused form of `instrs`. `params` lists the immediates that are params (which
+/// [`super::Tape::set_param`] overwrites); constants the steps need are appended to `imms`.
+pub(super) fn fuse<R: Real>(
+    instrs: &[Instr],
+    output: Output,
+    n_regs: usize,
+    imms: &mut Vec<R>,
+    params: &[u32],
+) -> Vec<Step> {
+    let n = instrs.len();
+    let mut fixed = vec![true; imms.len()];
+    for &k in params {
+        if let Some(f) = fixed.get_mut(k as usize) {
+            *f = false;
+        }
+    }
+    let zero = constant(imms, &fixed, R::ZERO);
+    fixed.resize(imms.len(), true);
+    let one = constant(imms, &fixed, R::ONE);
+
+    let mut last_def: Vec<Option<usize>> = vec![None; n_regs];
+    let mut defs = vec![[None; 3]; n];
+    let mut uses = vec![0u32; n];
+    let mut writes: Vec<Vec<usize>> = vec![Vec::new(); n_regs];
+    for (j, ins) in instrs.iter().enumerate() {
+        let (regs, k) = reads(ins);
+        for (slot, &r) in regs[..k].iter().enumerate() {
+            let d = last_def.get(r as usize).copied().flatten();
+            defs[j][slot] = d;
+            if let Some(d) = d {
+                uses[d] += 1;
+            }
+        }
+        if let Some(l) = last_def.get_mut(ins.out as usize) {
+            *l = Some(j);
+        }
+        if let Some(w) = writes.get_mut(ins.out as usize) {
+            w.push(j);
+        }
+    }
+    if let Output::Reg(r) = output {
+        if let Some(Some(d)) = last_def.get(r as usize) {
+            uses[*d] += 1;
+        }
+    }
+    let mut f = Fuser {
+        instrs,
+        defs,
+        uses,
+        writes,
+        consumed: vec![false; n],
+        zero,
+        one,
+    };
+
+    // Largest patterns first, from the end, so a chain is taken whole before its parts.
+    let mut fused: Vec<Option<Step>> = vec![None; n];
+    for j in (0..n).rev() {
+        if f.consumed[j] {
+            continue;
+        }
+        let found = f.dist(j).or_else(|| f.lin2(j)).or_else(|| f.sub_sq(j));
+        if let Some((step, inner)) = found {
+            for i in inner {
+                f.consumed[i] = true;
+            }
+            fused[j] = Some(step);
+        }
+    }
+    // Then a `min` or `max` of a fused value and a register joins the step.
+    for j in 0..n {
+        if f.consumed[j] || fused[j].is_some() {
+            continue;
+        }
+        if let Some((step, d)) = f.comb(j, &fused) {
+            f.consumed[d] = true;
+            fused[d] = None;
+            fused[j] = Some(step);
+        }
+    }
+    (0..n)
+        .filter(|&j| !f.consumed[j])
+        .map(|j| fused[j].unwrap_or(Step::Op(instrs[j])))
+        .collect()
+}
