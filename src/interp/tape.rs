@@ -603,41 +603,49 @@ fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n:
             n: lanes,
             x,
             k,
+            lo,
             post,
             comb,
             ..
         } => {
             let k = k.map(|k| imms[k as usize]);
+            let lo = lo.map(|k| imms[k as usize]);
             let post = imms[post as usize];
+            let max = |t: R, lo: R| binary(Binary::Max, t, lo);
             let (x0, x1) = (reg(x[0]), reg(x[1]));
             if lanes == 2 {
                 with_comb(comb, regs, o, |i| {
-                    let (a, b) = (x0[i] - k[0], x1[i] - k[1]);
+                    let a = max(x0[i] - k[0], lo[0]);
+                    let b = max(x1[i] - k[1], lo[1]);
                     (a * a + b * b).sqrt() - post
                 });
             } else {
                 let x2 = reg(x[2]);
                 with_comb(comb, regs, o, |i| {
-                    let (a, b, c) = (x0[i] - k[0], x1[i] - k[1], x2[i] - k[2]);
+                    let a = max(x0[i] - k[0], lo[0]);
+                    let b = max(x1[i] - k[1], lo[1]);
+                    let c = max(x2[i] - k[2], lo[2]);
                     (a * a + b * b + c * c).sqrt() - post
                 });
             }
         }
         Step::Lin2 {
             a,
+            oa,
             ka,
             b,
+            ob,
             kb,
             sub,
             comb,
             ..
         } => {
             let (a, b) = (reg(a), reg(b));
-            let (ka, kb) = (imms[ka as usize], imms[kb as usize]);
+            let [oa, ka, ob, kb] = [oa, ka, ob, kb].map(|k| imms[k as usize]);
             if sub {
-                with_comb(comb, regs, o, |i| a[i] * ka - b[i] * kb);
+                with_comb(comb, regs, o, |i| (a[i] - oa) * ka - (b[i] - ob) * kb);
             } else {
-                with_comb(comb, regs, o, |i| a[i] * ka + b[i] * kb);
+                with_comb(comb, regs, o, |i| (a[i] - oa) * ka + (b[i] - ob) * kb);
             }
         }
     }

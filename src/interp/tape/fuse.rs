@@ -10,11 +10,13 @@
 //!
 //! The patterns are what `length`, `distance`, `p - c` and rotations lower to:
 //!
-//! - `sqrt((x - a)² + (y - b)² [+ (z - c)²]) [- r]`: [`Step::Dist`] (the offsets `a`, `b`,
-//!   `c` and the `r` may be missing: subtracting `+0` changes nothing);
+//! - `sqrt(x² + y² [+ z²]) [- r]`: [`Step::Dist`], where each of `x`, `y`, `z` may be
+//!   `u - a`, `max(u, a)` or `max(u - a, b)` for a register `u` and immediates `a`, `b`
+//!   (when parts are missing, subtracting `+0`, taking the `max` with `-inf` and
+//!   subtracting `r = +0` change nothing);
 //! - `(x - a)²`: [`Step::SubSq`];
-//! - `x * a ± y * b`, either product possibly missing: [`Step::Lin2`] (multiplying by `1`
-//!   changes nothing);
+//! - `x * a ± y * b`, either product possibly missing (multiplying by `1` changes
+//!   nothing), `x` and `y` possibly `u - c`: [`Step::Lin2`];
 //! - a `min` or `max` reading the result of one of the above, whose other operand is a
 //!   register: the step's `comb`.
 //!
@@ -46,22 +48,25 @@ pub enum Step {
     Op(Instr),
     /// `out = (a - imm[k])²`.
     SubSq { out: u32, a: u32, k: u32 },
-    /// `out = comb(sqrt(((x0 - k0)² + (x1 - k1)²) [+ (x2 - k2)²]) - imm[post])` over the
-    /// first `n` (2 or 3) lanes, added left to right.
+    /// `out = comb(sqrt((t0² + t1²) [+ t2²]) - imm[post])` over the first `n` (2 or 3)
+    /// lanes, added left to right, where `ti = max(xi - imm[ki], imm[loi])`.
     Dist {
         out: u32,
         n: u8,
         x: [u32; 3],
         k: [u32; 3],
+        lo: [u32; 3],
         post: u32,
         comb: Comb,
     },
-    /// `out = comb(a * imm[ka] + b * imm[kb])`, or `-` if `sub`.
+    /// `out = comb((a - imm[oa]) * imm[ka] + (b - imm[ob]) * imm[kb])`, or `-` if `sub`.
     Lin2 {
         out: u32,
         a: u32,
+        oa: u32,
         ka: u32,
         b: u32,
+        ob: u32,
         kb: u32,
         sub: bool,
         comb: Comb,
@@ -135,42 +140,39 @@ fn rename(step: Step, f: impl Fn(u32) -> u32, out: u32) -> Step {
             })
         }
         Step::SubSq { a, k, .. } => Step::SubSq { out, a: f(a), k },
-        Step::Dist {
-            n,
-            x,
-            k,
-            post,
-            comb: c,
-            ..
-        } => Step::Dist {
-            out,
-            n,
-            x: [
-                f(x[0]),
-                if n > 1 { f(x[1]) } else { x[1] },
-                if n > 2 { f(x[2]) } else { x[2] },
-            ],
-            k,
-            post,
-            comb: comb(c),
-        },
-        Step::Lin2 {
-            a,
-            ka,
-            b,
-            kb,
-            sub,
-            comb: c,
-            ..
-        } => Step::Lin2 {
-            out,
-            a: f(a),
-            ka,
-            b: f(b),
-            kb,
-            sub,
-            comb: comb(c),
-        },
+        mut s @ Step::Dist { .. } => {
+            if let Step::Dist {
+                out: o,
+                n,
+                x,
+                comb: c,
+                ..
+            } = &mut s
+            {
+                *o = out;
+                for r in &mut x[..*n as usize] {
+                    *r = f(*r);
+                }
+                *c = comb(*c);
+            }
+            s
+        }
+        mut s @ Step::Lin2 { .. } => {
+            if let Step::Lin2 {
+                out: o,
+                a,
+                b,
+                comb: c,
+                ..
+            } = &mut s
+            {
+                *o = out;
+                *a = f(*a);
+                *b = f(*b);
+                *c = comb(*c);
+            }
+            s
+        }
     }
 }
 
@@ -276,11 +278,13 @@ fn reads(ins: &Instr) -> ([u32; 3], usize) {
     }
 }
 
-/// A leaf of a sum of squares: `(reg - imm[k])²`, read at `reader` in the tape.
+/// A leaf of a sum of squares: `max(reg - imm[k], imm[lo])²`, `reg` read at `reader` in
+/// the tape.
 #[derive(Clone, Copy)]
 struct Leaf {
     reg: u32,
     k: u32,
+    lo: u32,
     reader: usize,
 }
 
@@ -295,8 +299,13 @@ struct Fuser<'a> {
     writes: Vec<Vec<usize>>,
     /// Per instruction: replaced by a fused step.
     consumed: Vec<bool>,
+    /// Per instruction: its value is read by a fused step (so it must stay).
+    pinned: Vec<bool>,
+    /// Per register: the instruction writing it last (in SSA form, the only one).
+    pos_of: Vec<Option<usize>>,
     zero: u32,
     one: u32,
+    neg_inf: u32,
 }
 
 impl Fuser<'_> {
@@ -308,6 +317,30 @@ impl Fuser<'_> {
         (!self.consumed[d] && self.instrs[d].op == op).then_some((d, self.uses[d] == 1))
     }
 
+    /// Takes a pattern, unless it reads a value an earlier choice removed or removes one
+    /// an earlier choice reads (a step recomputing a shared value reads that value's
+    /// operands, which must then stay).
+    fn accept(&mut self, step: &Step, inner: &[usize]) -> bool {
+        let (r, n) = step_reads(step);
+        let pos = |v: u32| self.pos_of.get(v as usize).copied().flatten();
+        if r[..n]
+            .iter()
+            .any(|&v| pos(v).is_some_and(|p| self.consumed[p]))
+            || inner.iter().any(|&i| self.pinned[i])
+        {
+            return false;
+        }
+        for &v in &r[..n] {
+            if let Some(p) = pos(v) {
+                self.pinned[p] = true;
+            }
+        }
+        for &i in inner {
+            self.consumed[i] = true;
+        }
+        true
+    }
+
     /// Whether `reg` holds at `j` the value it held at `at` (nothing writes it in between).
     fn unchanged(&self, reg: u32, at: usize, j: usize) -> bool {
         let w = &self.writes[reg as usize];
@@ -315,31 +348,43 @@ impl Fuser<'_> {
         w.get(first_after).map_or(true, |&p| p >= j)
     }
 
-    /// The leaf a square `sq` gives: its operand, minus the immediate of a subtraction
-    /// producing it. `own`: the pattern holds the only path to `sq`, which it removes.
+    /// The leaf a square `sq` gives: its operand, or the operands of a `max` with an
+    /// immediate and a subtraction of one producing it (`x - k` stands for `x`, with
+    /// `k = +0`, and `max(x, -inf)` for `x`: the same bits). `own`: the pattern holds the
+    /// only path to `sq`, which it removes.
     fn leaf(&self, sq: usize, own: bool, inner: &mut Vec<usize>) -> Leaf {
         if own {
             inner.push(sq);
         }
-        let ins = &self.instrs[sq];
-        match self.operand(sq, 0, Opcode::Binary(Binary::Sub, Mode::RegImm)) {
-            Some((d, single)) => {
-                if own && single {
-                    inner.push(d);
-                }
-                let s = &self.instrs[d];
-                Leaf {
-                    reg: s.a,
-                    k: s.b,
-                    reader: d,
-                }
+        let mut leaf = Leaf {
+            reg: self.instrs[sq].a,
+            k: self.zero,
+            lo: self.neg_inf,
+            reader: sq,
+        };
+        let mut own = own;
+        let mut at = sq;
+        if let Some((d, single)) = self.operand(at, 0, Opcode::Binary(Binary::Max, Mode::RegImm)) {
+            own = own && single;
+            if own {
+                inner.push(d);
             }
-            None => Leaf {
-                reg: ins.a,
-                k: self.zero,
-                reader: sq,
-            },
+            let m = &self.instrs[d];
+            leaf.reg = m.a;
+            leaf.lo = m.b;
+            leaf.reader = d;
+            at = d;
         }
+        if let Some((d, single)) = self.operand(at, 0, Opcode::Binary(Binary::Sub, Mode::RegImm)) {
+            if own && single {
+                inner.push(d);
+            }
+            let s = &self.instrs[d];
+            leaf.reg = s.a;
+            leaf.k = s.b;
+            leaf.reader = d;
+        }
+        leaf
     }
 
     /// The leaves of the sum of squares `add` computes, in the order they are added.
@@ -404,15 +449,18 @@ impl Fuser<'_> {
         }
         let mut x = [0; 3];
         let mut k = [self.zero; 3];
+        let mut lo = [self.neg_inf; 3];
         for (i, l) in leaves.iter().enumerate() {
             x[i] = l.reg;
             k[i] = l.k;
+            lo[i] = l.lo;
         }
         let step = Step::Dist {
             out: ins.out,
             n: leaves.len() as u8,
             x,
             k,
+            lo,
             post,
             comb: Comb::None,
         };
@@ -438,7 +486,7 @@ impl Fuser<'_> {
         Some((step, if single { vec![d] } else { Vec::new() }))
     }
 
-    /// `a * ka ± b * kb` ending at `j`, at least one product fused.
+    /// `(a - oa) * ka ± (b - ob) * kb` ending at `j`, at least one product fused.
     fn lin2(&self, j: usize) -> Option<(Step, Vec<usize>)> {
         let ins = self.instrs[j];
         let sub = match ins.op {
@@ -456,20 +504,31 @@ impl Fuser<'_> {
                     inner.push(d);
                 }
                 let m = self.instrs[d];
-                (m.a, m.b, d)
+                match self.operand(d, 0, Opcode::Binary(Binary::Sub, Mode::RegImm)) {
+                    Some((e, single_e)) => {
+                        if single && single_e {
+                            inner.push(e);
+                        }
+                        let s = self.instrs[e];
+                        (s.a, s.b, m.b, e)
+                    }
+                    None => (m.a, self.zero, m.b, d),
+                }
             }
-            None => (reg, self.one, j),
+            None => (reg, self.zero, self.one, j),
         };
-        let (a, ka, at_a) = side(0, ins.a);
-        let (b, kb, at_b) = side(1, ins.b);
+        let (a, oa, ka, at_a) = side(0, ins.a);
+        let (b, ob, kb, at_b) = side(1, ins.b);
         if !fused_any || !self.readable(j, ins.out, &[(a, at_a), (b, at_b)]) {
             return None;
         }
         let step = Step::Lin2 {
             out: ins.out,
             a,
+            oa,
             ka,
             b,
+            ob,
             kb,
             sub,
             comb: Comb::None,
@@ -517,41 +576,23 @@ impl Fuser<'_> {
             if !self.readable(j, ins.out, &regs) {
                 continue;
             }
-            let fused = match step {
+            let mut fused = step;
+            match &mut fused {
                 Step::Dist {
-                    n,
-                    x,
-                    k,
-                    post,
-                    comb: Comb::None,
+                    out,
+                    comb: c @ Comb::None,
                     ..
-                } => Step::Dist {
-                    out: ins.out,
-                    n,
-                    x,
-                    k,
-                    post,
-                    comb,
-                },
-                Step::Lin2 {
-                    a,
-                    ka,
-                    b,
-                    kb,
-                    sub,
-                    comb: Comb::None,
+                }
+                | Step::Lin2 {
+                    out,
+                    comb: c @ Comb::None,
                     ..
-                } => Step::Lin2 {
-                    out: ins.out,
-                    a,
-                    ka,
-                    b,
-                    kb,
-                    sub,
-                    comb,
-                },
+                } => {
+                    *out = ins.out;
+                    *c = comb;
+                }
                 _ => continue,
-            };
+            }
             return Some((fused, d));
         }
         None
@@ -593,6 +634,8 @@ pub(super) fn fuse<R: Real>(
     let zero = constant(imms, &fixed, R::ZERO);
     fixed.resize(imms.len(), true);
     let one = constant(imms, &fixed, R::ONE);
+    fixed.resize(imms.len(), true);
+    let neg_inf = constant(imms, &fixed, R::from_f64(f64::NEG_INFINITY));
 
     let mut last_def: Vec<Option<usize>> = vec![None; n_regs];
     let mut defs = vec![[None; 3]; n];
@@ -625,8 +668,11 @@ pub(super) fn fuse<R: Real>(
         uses,
         writes,
         consumed: vec![false; n],
+        pinned: vec![false; n],
+        pos_of: last_def,
         zero,
         one,
+        neg_inf,
     };
 
     // Largest patterns first, from the end, so a chain is taken whole before its parts.
@@ -635,12 +681,13 @@ pub(super) fn fuse<R: Real>(
         if f.consumed[j] {
             continue;
         }
-        let found = f.dist(j).or_else(|| f.lin2(j)).or_else(|| f.sub_sq(j));
-        if let Some((step, inner)) = found {
-            for i in inner {
-                f.consumed[i] = true;
+        for pattern in [Fuser::dist, Fuser::lin2, Fuser::sub_sq] {
+            if let Some((step, inner)) = pattern(&f, j) {
+                if f.accept(&step, &inner) {
+                    fused[j] = Some(step);
+                    break;
+                }
             }
-            fused[j] = Some(step);
         }
     }
     // Then a `min` or `max` of a fused value and a register joins the step.
@@ -649,9 +696,10 @@ pub(super) fn fuse<R: Real>(
             continue;
         }
         if let Some((step, d)) = f.comb(j, &fused) {
-            f.consumed[d] = true;
-            fused[d] = None;
-            fused[j] = Some(step);
+            if f.accept(&step, &[d]) {
+                fused[d] = None;
+                fused[j] = Some(step);
+            }
         }
     }
     (0..n)
