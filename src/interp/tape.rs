@@ -10,15 +10,22 @@
 //! instructions depth-first from the result and allocates registers by liveness, so a
 //! register is reused once its value is dead and a CSG tree needs registers for one path.
 //!
+//! What the evaluator runs is the tape's fused form ([`Program::steps`], `tape/fuse.rs`):
+//! before registers are allocated, chains that `length`, `p - c`, rotations and unions
+//! lower to (`min(d, sqrt((x - a)² + (y - b)² + (z - c)²) - r)` is eleven instructions)
+//! become one [`Step`] each, a single pass over the batch that keeps the intermediates in
+//! the CPU's registers; the rest stay single instructions. [`Tape::eval_unfused`] runs
+//! the instructions one by one instead, with the same results.
+//!
 //! The compilation lives in `tape/build.rs`; this file holds the instruction set, its
 //! meaning and the evaluator.
 //!
 //! Evaluation is structure-of-arrays: a register holds one value for each of up to
-//! [`BATCH`] points, and each instruction is one plain loop over those slices, which the
+//! [`BATCH`] points, and each step is one plain loop over those slices, which the
 //! compiler vectorises. Params are immediates that [`Tape::set_param`] overwrites.
 //!
-//! The tape follows the reference evaluator's floating-point operations exactly, in order:
-//! in f64 its results are bit-for-bit those of [`super::Evaluator64`]. In f32 the reference
+//! The tape, fused or not, follows the reference evaluator's floating-point operations
+//! exactly, in order: in f64 its results are bit-for-bit those of [`super::Evaluator64`]. In f32 the reference
 //! uses glam's SIMD `Vec4`, whose `dot` adds lanes pairwise and whose `floor`, `ceil` and
 //! `trunc` return `+0.0` for `-0.0`; on x86 with SSE2 the f32 tape copies both, and is then
 //! bit-for-bit equal to [`super::Evaluator32`] as well.

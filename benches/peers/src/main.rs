@@ -82,6 +82,10 @@ fn main() {
         tape.eval_f32(&mut ws, &xs, &ys, &zs, &mut out)
             .expect("lengths")
     });
+    let t_unfused = ns_per_point(|| {
+        tape.eval_unfused(&mut ws, &xs, &ys, &zs, &mut out)
+            .expect("lengths")
+    });
     let t_vm = ns_per_point(|| {
         std::hint::black_box(vm_eval.eval(&vm_tape, &xs, &ys, &zs).expect("vm"));
     });
@@ -90,13 +94,17 @@ fn main() {
     });
     let ops_sdfc = tape.program32().instrs().len() as f64;
     let ops_fidget = vm.size() as f64;
-    println!("100-sphere union, f32, {N_POINTS} points, one thread");
+    println!(
+        "100-sphere union, f32, {N_POINTS} points, one thread; sdfc runs {} fused steps",
+        tape.program32().steps().len()
+    );
     println!(
         "{:<12} {:>6} {:>10} {:>12} {:>14}",
         "evaluator", "ops", "ns/point", "ns/op/point", "vs sdfc tape"
     );
     for (name, ops, t) in [
         ("sdfc tape", ops_sdfc, t_sdfc),
+        ("sdfc unfused", ops_sdfc, t_unfused),
         ("fidget VM", ops_fidget, t_vm),
         ("fidget JIT", ops_fidget, t_jit),
     ] {
