@@ -20,9 +20,10 @@
 //! - a `min` or `max` reading the result of one of the above, whose other operand is a
 //!   register: the step's `comb`.
 //!
-//! A fused step reads its inputs later than the instructions it replaces did, so a
-//! pattern is fused only where no instruction in between overwrites one of those inputs,
-//! and where the step's output register is not one of its inputs.
+//! Fusing works on the tape in SSA form, before registers are allocated (each value is
+//! written once, and the allocator then keeps every input of a step live up to it), and a
+//! step may recompute a value that others read too, from that value's operands, which then
+//! stay.
 
 use super::{Binary, Instr, Mode, Opcode, Output, Real, Unary};
 
@@ -295,8 +296,6 @@ struct Fuser<'a> {
     defs: Vec<[Option<usize>; 3]>,
     /// Per instruction: how many times its value is read (the result counts once).
     uses: Vec<u32>,
-    /// Per register: the positions writing it, in order.
-    writes: Vec<Vec<usize>>,
     /// Per instruction: replaced by a fused step.
     consumed: Vec<bool>,
     /// Per instruction: its value is read by a fused step (so it must stay).
@@ -339,13 +338,6 @@ impl Fuser<'_> {
             self.consumed[i] = true;
         }
         true
-    }
-
-    /// Whether `reg` holds at `j` the value it held at `at` (nothing writes it in between).
-    fn unchanged(&self, reg: u32, at: usize, j: usize) -> bool {
-        let w = &self.writes[reg as usize];
-        let first_after = w.partition_point(|&p| p <= at);
-        w.get(first_after).map_or(true, |&p| p >= j)
     }
 
     /// The leaf a square `sq` gives: its operand, or the operands of a `max` with an
@@ -418,11 +410,11 @@ impl Fuser<'_> {
         }
     }
 
-    /// Whether a step at `j` writing `out` may read each of `regs` (read at the
-    /// positions given in the tape).
-    fn readable(&self, j: usize, out: u32, regs: &[(u32, usize)]) -> bool {
-        regs.iter()
-            .all(|&(r, at)| r != out && self.unchanged(r, at, j))
+    /// Whether a step writing `out` may read each of `regs` (read at the positions given
+    /// in the tape). In SSA form every value keeps its register until it is dead, so only
+    /// a step overwriting its own input is ruled out.
+    fn readable(&self, out: u32, regs: &[(u32, usize)]) -> bool {
+        regs.iter().all(|&(r, _)| r != out)
     }
 
     /// A `sqrt(sum of squares) [- imm]` whose last instruction is `j`.
@@ -444,7 +436,7 @@ impl Fuser<'_> {
             return None;
         }
         let regs: Vec<(u32, usize)> = leaves.iter().map(|l| (l.reg, l.reader)).collect();
-        if !self.readable(j, ins.out, &regs) {
+        if !self.readable(ins.out, &regs) {
             return None;
         }
         let mut x = [0; 3];
@@ -475,7 +467,7 @@ impl Fuser<'_> {
         }
         let (d, single) = self.operand(j, 0, Opcode::Binary(Binary::Sub, Mode::RegImm))?;
         let s = self.instrs[d];
-        if !self.readable(j, ins.out, &[(s.a, d)]) {
+        if !self.readable(ins.out, &[(s.a, d)]) {
             return None;
         }
         let step = Step::SubSq {
@@ -519,7 +511,7 @@ impl Fuser<'_> {
         };
         let (a, oa, ka, at_a) = side(0, ins.a);
         let (b, ob, kb, at_b) = side(1, ins.b);
-        if !fused_any || !self.readable(j, ins.out, &[(a, at_a), (b, at_b)]) {
+        if !fused_any || !self.readable(ins.out, &[(a, at_a), (b, at_b)]) {
             return None;
         }
         let step = Step::Lin2 {
@@ -573,7 +565,7 @@ impl Fuser<'_> {
             };
             let mut regs: Vec<(u32, usize)> = step_regs[..n].iter().map(|&r| (r, d)).collect();
             regs.push((reg, j));
-            if !self.readable(j, ins.out, &regs) {
+            if !self.readable(ins.out, &regs) {
                 continue;
             }
             let mut fused = step;
@@ -615,7 +607,8 @@ fn constant<R: Real>(imms: &mut Vec<R>, fixed: &[bool], x: R) -> u32 {
     }
 }
 
-/// The fused form of `instrs`. `params` lists the immediates that are params (which
+/// The fused form of `instrs`, a tape in SSA form (each register written once; any other
+/// tape is returned unfused). `params` lists the immediates that are params (which
 /// [`super::Tape::set_param`] overwrites); constants the steps need are appended to `imms`.
 pub(super) fn fuse<R: Real>(
     instrs: &[Instr],
@@ -640,7 +633,6 @@ pub(super) fn fuse<R: Real>(
     let mut last_def: Vec<Option<usize>> = vec![None; n_regs];
     let mut defs = vec![[None; 3]; n];
     let mut uses = vec![0u32; n];
-    let mut writes: Vec<Vec<usize>> = vec![Vec::new(); n_regs];
     for (j, ins) in instrs.iter().enumerate() {
         let (regs, k) = reads(ins);
         for (slot, &r) in regs[..k].iter().enumerate() {
@@ -650,11 +642,10 @@ pub(super) fn fuse<R: Real>(
                 uses[d] += 1;
             }
         }
-        if let Some(l) = last_def.get_mut(ins.out as usize) {
-            *l = Some(j);
-        }
-        if let Some(w) = writes.get_mut(ins.out as usize) {
-            w.push(j);
+        match last_def.get_mut(ins.out as usize) {
+            Some(l @ None) => *l = Some(j),
+            // Not SSA: a fused step reading later could see another value. Run as it is.
+            _ => return instrs.iter().map(|&i| Step::Op(i)).collect(),
         }
     }
     if let Output::Reg(r) = output {
@@ -666,7 +657,6 @@ pub(super) fn fuse<R: Real>(
         instrs,
         defs,
         uses,
-        writes,
         consumed: vec![false; n],
         pinned: vec![false; n],
         pos_of: last_def,
