@@ -426,7 +426,7 @@ pub struct Program<R> {
     n_regs: usize,
     /// For each param, the immediates holding its components (`None`: no such component).
     params: Vec<[Option<u32>; 4]>,
-    /// `instrs` as steps, with the registers they need.
+    /// The registers `instrs` need (its `steps` are empty: `instrs` are they).
     plain: fuse::Allocated,
     /// What the evaluator runs: the same computation with common chains fused, and its
     /// own registers.
@@ -463,14 +463,23 @@ impl<R: Real> Program<R> {
                 regs[*r as usize][..n].copy_from_slice(&xs[..n]);
             }
         }
-        for step in &f.steps {
-            let out = fuse::step_out(step) as usize;
-            let mut o = std::mem::take(&mut regs[out]);
-            match step {
-                Step::Op(ins) => exec(ins, &self.imms, regs, &mut o[..n], n),
-                _ => exec_fused(step, &self.imms, regs, &mut o[..n], n),
+        if fused {
+            for step in &f.steps {
+                let out = fuse::step_out(step) as usize;
+                let mut o = std::mem::take(&mut regs[out]);
+                match step {
+                    Step::Op(ins) => exec(ins, &self.imms, regs, &mut o[..n], n),
+                    _ => exec_fused(step, &self.imms, regs, &mut o[..n], n),
+                }
+                regs[out] = o;
             }
-            regs[out] = o;
+        } else {
+            for ins in &self.instrs {
+                let out = ins.out as usize;
+                let mut o = std::mem::take(&mut regs[out]);
+                exec(ins, &self.imms, regs, &mut o[..n], n);
+                regs[out] = o;
+            }
         }
         match f.output {
             Output::Reg(r) => out.copy_from_slice(&regs[r as usize][..n]),

@@ -530,18 +530,19 @@ impl<R: Real> Builder<'_, R> {
             .flatten()
             .copied()
             .collect();
-        let plain = fuse::allocate(ssa.iter().map(|&i| Step::Op(i)).collect(), n_vals, output);
+        let mut plain = fuse::allocate(ssa.iter().map(|&i| Step::Op(i)).collect(), n_vals, output);
         let steps = fuse::fuse(&ssa, output, n_vals, &mut imms, &param_imms);
         let fused = fuse::allocate(steps, n_vals, output);
+        // The unfused steps are all single instructions: kept once, as `instrs`.
+        let instrs = std::mem::take(&mut plain.steps)
+            .into_iter()
+            .filter_map(|s| match s {
+                Step::Op(i) => Some(i),
+                _ => None,
+            })
+            .collect();
         Program {
-            instrs: plain
-                .steps
-                .iter()
-                .filter_map(|s| match s {
-                    Step::Op(i) => Some(*i),
-                    _ => None,
-                })
-                .collect(),
+            instrs,
             n_regs: plain.n_regs,
             plain,
             imms,
