@@ -10,15 +10,22 @@
 //! instructions depth-first from the result and allocates registers by liveness, so a
 //! register is reused once its value is dead and a CSG tree needs registers for one path.
 //!
+//! What the evaluator runs is the tape's fused form ([`Program::steps`], `tape/fuse.rs`):
+//! before registers are allocated, chains that `length`, `p - c`, rotations and unions
+//! lower to (`min(d, sqrt((x - a)² + (y - b)² + (z - c)²) - r)` is eleven instructions)
+//! become one [`Step`] each, a single pass over the batch that keeps the intermediates in
+//! the CPU's registers; the rest stay single instructions. [`Tape::eval_unfused`] runs
+//! the instructions one by one instead, with the same results.
+//!
 //! The compilation lives in `tape/build.rs`; this file holds the instruction set, its
 //! meaning and the evaluator.
 //!
 //! Evaluation is structure-of-arrays: a register holds one value for each of up to
-//! [`BATCH`] points, and each instruction is one plain loop over those slices, which the
+//! [`BATCH`] points, and each step is one plain loop over those slices, which the
 //! compiler vectorises. Params are immediates that [`Tape::set_param`] overwrites.
 //!
-//! The tape follows the reference evaluator's floating-point operations exactly, in order:
-//! in f64 its results are bit-for-bit those of [`super::Evaluator64`]. In f32 the reference
+//! The tape, fused or not, follows the reference evaluator's floating-point operations
+//! exactly, in order: in f64 its results are bit-for-bit those of [`super::Evaluator64`]. In f32 the reference
 //! uses glam's SIMD `Vec4`, whose `dot` adds lanes pairwise and whose `floor`, `ceil` and
 //! `trunc` return `+0.0` for `-0.0`; on x86 with SSE2 the f32 tape copies both, and is then
 //! bit-for-bit equal to [`super::Evaluator32`] as well.
@@ -31,6 +38,9 @@ use crate::interp::EvalError;
 use crate::ir::Scene;
 
 mod build;
+mod fuse;
+
+pub use fuse::{Comb, Step};
 
 /// Points per batch: every register is a slice of this many values.
 pub const BATCH: usize = 256;
@@ -414,11 +424,13 @@ pub struct Program<R> {
     instrs: Vec<Instr>,
     imms: Vec<R>,
     n_regs: usize,
-    /// The registers the point's coordinates are copied into (`None`: unused).
-    inputs: [Option<u32>; 3],
-    output: Output,
     /// For each param, the immediates holding its components (`None`: no such component).
     params: Vec<[Option<u32>; 4]>,
+    /// The registers `instrs` need (its `steps` are empty: `instrs` are they).
+    plain: fuse::Allocated,
+    /// What the evaluator runs: the same computation with common chains fused, and its
+    /// own registers.
+    fused: fuse::Allocated,
 }
 
 impl<R: Real> Program<R> {
@@ -430,22 +442,46 @@ impl<R: Real> Program<R> {
         self.n_regs
     }
 
-    /// Evaluates at most [`BATCH`] points.
-    fn run_batch(&self, ws: &mut Workspace<R>, inputs: [&[R]; 3], out: &mut [R]) {
+    /// The fused form the evaluator runs: as many steps as passes over a batch.
+    pub fn steps(&self) -> &[Step] {
+        &self.fused.steps
+    }
+
+    /// The registers the fused form needs.
+    pub fn steps_n_regs(&self) -> usize {
+        self.fused.n_regs
+    }
+
+    /// Evaluates at most [`BATCH`] points, fused or not.
+    fn run_batch(&self, fused: bool, ws: &mut Workspace<R>, inputs: [&[R]; 3], out: &mut [R]) {
         let n = out.len();
-        ws.ensure(self.n_regs);
+        let f = if fused { &self.fused } else { &self.plain };
+        ws.ensure(f.n_regs);
         let regs = &mut ws.regs;
-        for (reg, xs) in self.inputs.iter().zip(inputs) {
+        for (reg, xs) in f.inputs.iter().zip(inputs) {
             if let Some(r) = reg {
                 regs[*r as usize][..n].copy_from_slice(&xs[..n]);
             }
         }
-        for ins in &self.instrs {
-            let mut o = std::mem::take(&mut regs[ins.out as usize]);
-            exec(ins, &self.imms, regs, &mut o[..n], n);
-            regs[ins.out as usize] = o;
+        if fused {
+            for step in &f.steps {
+                let out = fuse::step_out(step) as usize;
+                let mut o = std::mem::take(&mut regs[out]);
+                match step {
+                    Step::Op(ins) => exec(ins, &self.imms, regs, &mut o[..n], n),
+                    _ => exec_fused(step, &self.imms, regs, &mut o[..n], n),
+                }
+                regs[out] = o;
+            }
+        } else {
+            for ins in &self.instrs {
+                let out = ins.out as usize;
+                let mut o = std::mem::take(&mut regs[out]);
+                exec(ins, &self.imms, regs, &mut o[..n], n);
+                regs[out] = o;
+            }
         }
-        match self.output {
+        match f.output {
             Output::Reg(r) => out.copy_from_slice(&regs[r as usize][..n]),
             Output::Imm(k) => out.fill(self.imms[k as usize]),
         }
@@ -518,6 +554,114 @@ fn exec<R: Real>(ins: &Instr, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize
             let (c, a, b) = (reg(ins.a), reg(ins.b), reg(ins.c));
             for (((o, &c), &a), &b) in o.iter_mut().zip(c).zip(a).zip(b) {
                 *o = if truth(c) { a } else { b };
+            }
+        }
+    }
+}
+
+/// `o[i] = comb(v(i))` for every point.
+#[inline(always)]
+fn with_comb<R: Real>(comb: Comb, regs: &[Vec<R>], o: &mut [R], v: impl Fn(usize) -> R) {
+    let n = o.len();
+    match comb {
+        Comb::None => {
+            for (i, o) in o.iter_mut().enumerate() {
+                *o = v(i);
+            }
+        }
+        Comb::Min { reg, reg_first } | Comb::Max { reg, reg_first } => {
+            let c = &regs[reg as usize][..n];
+            let op = match comb {
+                Comb::Min { .. } => Binary::Min,
+                _ => Binary::Max,
+            };
+            // Four loops, so that each has its operation and operand order fixed.
+            match (op, reg_first) {
+                (Binary::Min, true) => {
+                    for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                        *o = binary(Binary::Min, c, v(i));
+                    }
+                }
+                (Binary::Min, false) => {
+                    for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                        *o = binary(Binary::Min, v(i), c);
+                    }
+                }
+                (_, true) => {
+                    for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                        *o = binary(Binary::Max, c, v(i));
+                    }
+                }
+                (_, false) => {
+                    for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                        *o = binary(Binary::Max, v(i), c);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// One fused step over `o.len()` points; `o` is the output register (taken out of `regs`).
+#[inline(never)]
+fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize) {
+    let reg = |r: u32| &regs[r as usize][..n];
+    match *step {
+        Step::Op(ins) => exec(&ins, imms, regs, o, n),
+        Step::SubSq { a, k, .. } => {
+            let (a, k) = (reg(a), imms[k as usize]);
+            map1(o, a, |x| {
+                let t = x - k;
+                t * t
+            });
+        }
+        Step::Dist {
+            n: lanes,
+            x,
+            k,
+            lo,
+            post,
+            comb,
+            ..
+        } => {
+            let k = k.map(|k| imms[k as usize]);
+            let lo = lo.map(|k| imms[k as usize]);
+            let post = imms[post as usize];
+            let max = |t: R, lo: R| binary(Binary::Max, t, lo);
+            let (x0, x1) = (reg(x[0]), reg(x[1]));
+            if lanes == 2 {
+                with_comb(comb, regs, o, |i| {
+                    let a = max(x0[i] - k[0], lo[0]);
+                    let b = max(x1[i] - k[1], lo[1]);
+                    (a * a + b * b).sqrt() - post
+                });
+            } else {
+                let x2 = reg(x[2]);
+                with_comb(comb, regs, o, |i| {
+                    let a = max(x0[i] - k[0], lo[0]);
+                    let b = max(x1[i] - k[1], lo[1]);
+                    let c = max(x2[i] - k[2], lo[2]);
+                    (a * a + b * b + c * c).sqrt() - post
+                });
+            }
+        }
+        Step::Lin2 {
+            a,
+            oa,
+            ka,
+            b,
+            ob,
+            kb,
+            sub,
+            comb,
+            ..
+        } => {
+            let (a, b) = (reg(a), reg(b));
+            let [oa, ka, ob, kb] = [oa, ka, ob, kb].map(|k| imms[k as usize]);
+            if sub {
+                with_comb(comb, regs, o, |i| (a[i] - oa) * ka - (b[i] - ob) * kb);
+            } else {
+                with_comb(comb, regs, o, |i| (a[i] - oa) * ka + (b[i] - ob) * kb);
             }
         }
     }
@@ -622,7 +766,7 @@ impl Tape {
             .for_each_init(Workspace::new, |ws, (i, chunk)| {
                 let r = i * BATCH..i * BATCH + chunk.len();
                 let z = zs.map_or(&xs[r.clone()], |z| &z[r.clone()]);
-                prog.run_batch(ws, [&xs[r.clone()], &ys[r.clone()], z], chunk);
+                prog.run_batch(true, ws, [&xs[r.clone()], &ys[r.clone()], z], chunk);
             });
         Ok(())
     }
@@ -636,12 +780,37 @@ impl Tape {
         zs: &[R],
         out: &mut [R],
     ) -> Result<(), EvalError> {
+        self.eval_with(true, ws, xs, ys, zs, out)
+    }
+
+    /// As [`Self::eval`], running the tape's instructions one by one instead of its fused
+    /// steps (the same results): what fusing gains, measured.
+    pub fn eval_unfused<R: Real>(
+        &self,
+        ws: &mut Workspace<R>,
+        xs: &[R],
+        ys: &[R],
+        zs: &[R],
+        out: &mut [R],
+    ) -> Result<(), EvalError> {
+        self.eval_with(false, ws, xs, ys, zs, out)
+    }
+
+    fn eval_with<R: Real>(
+        &self,
+        fused: bool,
+        ws: &mut Workspace<R>,
+        xs: &[R],
+        ys: &[R],
+        zs: &[R],
+        out: &mut [R],
+    ) -> Result<(), EvalError> {
         let zs = self.check_lengths(xs, ys, zs, out.len())?;
         let prog = R::program(self);
         for (i, chunk) in out.chunks_mut(BATCH).enumerate() {
             let r = i * BATCH..i * BATCH + chunk.len();
             let z = zs.map_or(&xs[r.clone()], |z| &z[r.clone()]);
-            prog.run_batch(ws, [&xs[r.clone()], &ys[r.clone()], z], chunk);
+            prog.run_batch(fused, ws, [&xs[r.clone()], &ys[r.clone()], z], chunk);
         }
         Ok(())
     }
