@@ -122,7 +122,7 @@ pub(super) const ENTRIES: &[Entry] = &[
     Entry {
         name: "sd_arc",
         kind: Kind::Primitive2,
-        doc: "A circular arc of radius `ra` symmetric about +y with half-aperture angle t, `sc` = (sin t, cos t), thickened by `rb` (round ends).",
+        doc: "A circular arc of radius `ra` symmetric about +y with half-aperture angle t, `sc` = (sin t, cos t), thickened by `rb` (round ends). Exact while `rb` is within the arc's reach (rb <= ra, and rb <= ra * sc.x when t > 90 degrees); beyond it, exact outside only.",
         exactness: Exactness::Exact,
         facts: EntryFacts::Primitive(Shape::Arc),
         source: r#"fn sd_arc(p: vec2, sc: vec2, ra: f32, rb: f32) -> f32 {

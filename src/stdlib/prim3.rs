@@ -66,7 +66,7 @@ pub(super) const ENTRIES: &[Entry] = &[
     Entry {
         name: "sd_capped_torus",
         kind: Kind::Primitive3,
-        doc: "A piece of torus in the xy plane (around the z axis), major radius `ra`, tube radius `rb`, cut to the arc of half-aperture angle t around +y, `sc` = (sin t, cos t); the tube ends are round.",
+        doc: "A piece of torus in the xy plane (around the z axis), major radius `ra`, tube radius `rb`, cut to the arc of half-aperture angle t around +y, `sc` = (sin t, cos t); the tube ends are round. Exact while `rb` is within the arc's reach (rb <= ra, and rb <= ra * sc.x when t > 90 degrees); beyond it, exact outside only.",
         exactness: Exactness::Exact,
         facts: EntryFacts::Primitive(Shape::CappedTorus),
         source: r#"fn sd_capped_torus(p: vec3, sc: vec2, ra: f32, rb: f32) -> f32 {
@@ -78,7 +78,7 @@ pub(super) const ENTRIES: &[Entry] = &[
     Entry {
         name: "sd_link",
         kind: Kind::Primitive3,
-        doc: "A chain link in the xy plane: two half tori of major radius `r1` joined by straight pieces of half-length `le` along y, tube radius `r2`.",
+        doc: "A chain link in the xy plane: two half tori of major radius `r1` joined by straight pieces of half-length `le` along y, tube radius `r2`. Exact while r2 <= r1; beyond it, exact outside only.",
         exactness: Exactness::Exact,
         facts: EntryFacts::Primitive(Shape::Link),
         source: r#"fn sd_link(p: vec3, le: f32, r1: f32, r2: f32) -> f32 {

@@ -190,9 +190,17 @@ fn terminal_session() {
     p.send_line("1.0 + 2.0").expect("send");
     p.expect("3.0 : f32").expect("the value");
     p.expect("sdf> ").expect("a prompt");
+    // Within one multi-line input, wait for each line's echo before typing the next, so
+    // that a slow machine never has keys arrive while the editor redraws.
     p.send_line("fn twice(x: f32) -> f32 {").expect("send");
+    p.expect("-> f32 {").expect("the first line's echo");
     p.send_line("  return x * 2.0;").expect("send");
+    p.expect("return x * 2.0;").expect("the second line's echo");
     p.send_line("}").expect("send");
+    // The editor redraws the whole input, prompt included, as it grows: wait for the
+    // definition's answer, then for the next prompt.
+    p.expect("fn twice(x: f32) -> f32\r\n")
+        .expect("the definition's answer");
     p.expect("sdf> ").expect("a prompt");
     p.send_line("twice(2.5)").expect("send");
     p.expect("5.0 : f32").expect("the multi-line fn works");
