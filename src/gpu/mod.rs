@@ -133,27 +133,11 @@ impl Gpu {
             cache: None,
         });
         let params_buf = self.params_buffer(scene, &out.uniforms, params);
-        let mut entries = vec![
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: input.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: output.as_entire_binding(),
-            },
-        ];
-        if let Some(p) = &params_buf {
-            entries.push(wgpu::BindGroupEntry {
-                binding: 0,
-                resource: p.as_entire_binding(),
-            });
-        }
-        let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: None,
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        });
+        let bind_group = self.bind_group(
+            &pipeline.get_bind_group_layout(0),
+            params_buf.as_ref(),
+            &[(1, &input), (2, &output)],
+        );
         let mut enc = d.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_compute_pass(&Default::default());
@@ -249,21 +233,11 @@ impl Gpu {
             usage: wgpu::BufferUsages::UNIFORM,
         });
         let params_buf = self.params_buffer(scene, &fs.uniforms, params);
-        let mut entries = vec![wgpu::BindGroupEntry {
-            binding: 1,
-            resource: frame.as_entire_binding(),
-        }];
-        if let Some(p) = &params_buf {
-            entries.push(wgpu::BindGroupEntry {
-                binding: 0,
-                resource: p.as_entire_binding(),
-            });
-        }
-        let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: None,
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &entries,
-        });
+        let bind_group = self.bind_group(
+            &pipeline.get_bind_group_layout(0),
+            params_buf.as_ref(),
+            &[(1, &frame)],
+        );
         // Rows of a texture copy are padded to 256 bytes.
         let row = width * 4;
         let padded =
@@ -343,6 +317,30 @@ impl Gpu {
                     usage: wgpu::BufferUsages::UNIFORM,
                 }),
         )
+    }
+
+    /// Group 0: `Params` at binding 0 when the shader has one, and the other buffers at
+    /// their bindings.
+    fn bind_group(
+        &self,
+        layout: &wgpu::BindGroupLayout,
+        params: Option<&wgpu::Buffer>,
+        buffers: &[(u32, &wgpu::Buffer)],
+    ) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = params
+            .map(|p| (0, p))
+            .into_iter()
+            .chain(buffers.iter().copied())
+            .map(|(binding, buf)| wgpu::BindGroupEntry {
+                binding,
+                resource: buf.as_entire_binding(),
+            })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout,
+            entries: &entries,
+        })
     }
 
     fn staging(&self, size: u64) -> wgpu::Buffer {

@@ -291,30 +291,7 @@ pub fn trace_frame_with(
     if scene.dim != 3 {
         return Err(RenderError::ViewNeeds3D { view: "traced" });
     }
-    let cam = camera_for(scene);
-    let rays = CameraRays::new(&cam);
-    let topts = frame_trace_options(scene, &cam, &opts.trace);
-    let (rows, notes) = if opts.f32 {
-        rows_3d(
-            scene,
-            || with_params(Evaluator32::new(scene), &opts.params),
-            &topts,
-            &rays,
-            opts,
-            (false, engine),
-            progress,
-        )
-    } else {
-        rows_3d(
-            scene,
-            || with_params(Evaluator64::new(scene), &opts.params),
-            &topts,
-            &rays,
-            opts,
-            (false, engine),
-            progress,
-        )
-    };
+    let (rows, notes) = trace_rows(scene, opts, false, engine, progress);
     let frame = Frame {
         width: opts.width,
         height: opts.height,
@@ -362,30 +339,7 @@ pub fn render_with(
             )
         });
     }
-    let cam = camera_for(scene);
-    let rays = CameraRays::new(&cam);
-    let topts = frame_trace_options(scene, &cam, &opts.trace);
-    let (rows, notes) = if opts.f32 {
-        rows_3d(
-            scene,
-            || with_params(Evaluator32::new(scene), &opts.params),
-            &topts,
-            &rays,
-            opts,
-            (true, engine),
-            progress,
-        )
-    } else {
-        rows_3d(
-            scene,
-            || with_params(Evaluator64::new(scene), &opts.params),
-            &topts,
-            &rays,
-            opts,
-            (true, engine),
-            progress,
-        )
-    };
+    let (rows, notes) = trace_rows(scene, opts, true, engine, progress);
     let (w, h) = (opts.width, opts.height);
     let mut rgb = Vec::with_capacity(w * h * 3);
     let mut hits = Vec::with_capacity(w * h);
@@ -454,6 +408,28 @@ fn with_params<E: FieldEval>(mut e: E, params: &[(usize, [f64; 4])]) -> E {
 }
 
 type Row = Vec<(RayHit, [u8; 3])>;
+
+/// Every row of a 3D frame from the scene's camera, in the precision `opts` asks for;
+/// `shade` also computes what the shaded views need at hits.
+fn trace_rows(
+    scene: &Scene,
+    opts: &RenderOptions,
+    shade: bool,
+    engine: &Engine,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> (Vec<Row>, Vec<String>) {
+    let cam = camera_for(scene);
+    let rays = CameraRays::new(&cam);
+    let topts = frame_trace_options(scene, &cam, &opts.trace);
+    let run = (shade, engine);
+    if opts.f32 {
+        let make = || with_params(Evaluator32::new(scene), &opts.params);
+        rows_3d(scene, make, &topts, &rays, opts, run, progress)
+    } else {
+        let make = || with_params(Evaluator64::new(scene), &opts.params);
+        rows_3d(scene, make, &topts, &rays, opts, run, progress)
+    }
+}
 
 /// Traces (and, if `shade`, colours) every row in parallel, one tracer per worker.
 fn rows_3d<E: FieldEval, F: Fn() -> E + Sync>(

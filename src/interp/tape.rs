@@ -211,16 +211,12 @@ macro_rules! real_impl {
             #[inline(always)]
             fn floor(self) -> Self {
                 if $pairwise {
-                    // glam's SSE2 floor: truncate through i32 below 2^23, else unchanged.
-                    if <$R>::abs(self) < 8388608.0 {
-                        let t = (self as i32) as $R;
-                        if t > self {
-                            t - 1.0
-                        } else {
-                            t
-                        }
+                    // glam's SSE2 floor: its truncation (below), one less where that rounded up.
+                    let t = Real::trunc(self);
+                    if t > self {
+                        t - 1.0
                     } else {
-                        self
+                        t
                     }
                 } else {
                     <$R>::floor(self)
@@ -229,15 +225,11 @@ macro_rules! real_impl {
             #[inline(always)]
             fn ceil(self) -> Self {
                 if $pairwise {
-                    if <$R>::abs(self) < 8388608.0 {
-                        let t = (self as i32) as $R;
-                        if t < self {
-                            t + 1.0
-                        } else {
-                            t
-                        }
+                    let t = Real::trunc(self);
+                    if t < self {
+                        t + 1.0
                     } else {
-                        self
+                        t
                     }
                 } else {
                     <$R>::ceil(self)
@@ -246,6 +238,7 @@ macro_rules! real_impl {
             #[inline(always)]
             fn trunc(self) -> Self {
                 if $pairwise {
+                    // Through i32 below 2^23; larger values (and NaN) are already integral.
                     if <$R>::abs(self) < 8388608.0 {
                         (self as i32) as $R
                     } else {
