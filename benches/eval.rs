@@ -6,7 +6,8 @@
 //! nanoseconds per operation per point, where an operation is one tape instruction (the
 //! tape's length in that precision), so the evaluators are compared on the same work.
 //! `cargo bench --bench eval -- --summary` prints only the summary; `-- --quick` only its
-//! tape and closure columns.
+//! tape and closure columns; `-- --mix [FILE.sdf [--f64]]` prints the kinds of fused step each scene runs (or that
+//! file's f32 or f64 steps).
 
 mod common;
 
@@ -292,8 +293,65 @@ fn summary(cases: &[Case], quick: bool) {
     }
 }
 
+/// The kinds of step in each case's f32 fused program, most frequent first: what is left
+/// for fusing to take.
+fn mix(cases: &[Case]) {
+    use sdfc::interp::tape::Step;
+    for case in cases {
+        let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+        for step in case.tape.program32().steps() {
+            let key = match step {
+                Step::Op(ins) => format!("{:?}", ins.op),
+                other => format!("{other:?}")
+                    .split([' ', '{'])
+                    .next()
+                    .unwrap_or("?")
+                    .to_string(),
+            };
+            *counts.entry(key).or_default() += 1;
+        }
+        let mut counts: Vec<_> = counts.into_iter().collect();
+        counts.sort_by_key(|c| std::cmp::Reverse(c.1));
+        println!(
+            "{}: {} steps",
+            case.name,
+            case.tape.program32().steps().len()
+        );
+        for (k, n) in counts {
+            println!("  {n:>6}  {k}");
+        }
+    }
+}
+
 fn main() {
     let cases = cases();
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--mix") {
+        // `--mix FILE.sdf`: that scene's steps, one per line, then their mix.
+        if let Some(path) = args.get(i + 1).filter(|a| a.ends_with(".sdf")) {
+            let src = std::fs::read_to_string(path).expect("readable scene");
+            let scene = sdfc::load(path, &src).expect("scene loads");
+            let tape = Tape::new(&scene);
+            if args.iter().any(|a| a == "--f64") {
+                for step in tape.program64().steps() {
+                    println!("{step:?}");
+                }
+            } else {
+                for step in tape.program32().steps() {
+                    println!("{step:?}");
+                }
+            }
+            mix(&[Case {
+                name: "file",
+                tape,
+                scene,
+                spheres: None,
+            }]);
+        } else {
+            mix(&cases);
+        }
+        return;
+    }
     let quick = std::env::args().any(|a| a == "--quick");
     let summary_only = quick || std::env::args().any(|a| a == "--summary");
     if !summary_only {

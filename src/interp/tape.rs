@@ -562,6 +562,18 @@ fn with_comb<R: Real>(comb: Comb, regs: &[Vec<R>], o: &mut [R], v: impl Fn(usize
                 *o = v(i);
             }
         }
+        Comb::MaxNeg { reg, reg_first } => {
+            let c = &regs[reg as usize][..n];
+            if reg_first {
+                for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                    *o = binary(Binary::Max, c, -v(i));
+                }
+            } else {
+                for (i, (o, &c)) in o.iter_mut().zip(c).enumerate() {
+                    *o = binary(Binary::Max, -v(i), c);
+                }
+            }
+        }
         Comb::Min { reg, reg_first } | Comb::Max { reg, reg_first } => {
             let c = &regs[reg as usize][..n];
             let op = match comb {
@@ -592,6 +604,26 @@ fn with_comb<R: Real>(comb: Comb, regs: &[Vec<R>], o: &mut [R], v: impl Fn(usize
                 }
             }
         }
+    }
+}
+
+/// As [`with_comb`], in two passes: `v` at every point, then the `min` or `max` with it.
+/// For steps too large to be inlined into each of [`with_comb`]'s loops, where `v` would
+/// stay a call per point.
+#[inline(always)]
+fn with_comb_after<R: Real>(comb: Comb, regs: &[Vec<R>], o: &mut [R], v: impl Fn(usize) -> R) {
+    let mut tmp = [R::ZERO; BATCH];
+    let n = o.len();
+    let target = if comb == Comb::None {
+        &mut *o
+    } else {
+        &mut tmp[..n]
+    };
+    for (i, t) in target.iter_mut().enumerate() {
+        *t = v(i);
+    }
+    if comb != Comb::None {
+        with_comb(comb, regs, o, |i| tmp[i]);
     }
 }
 
@@ -655,6 +687,128 @@ fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n:
                 with_comb(comb, regs, o, |i| (a[i] - oa) * ka - (b[i] - ob) * kb);
             } else {
                 with_comb(comb, regs, o, |i| (a[i] - oa) * ka + (b[i] - ob) * kb);
+            }
+        }
+        Step::Box {
+            n: lanes,
+            last,
+            x,
+            a,
+            b,
+            lo,
+            c,
+            comb,
+            ..
+        } => {
+            let [a, b, lo] = [a, b, lo].map(|ks| ks.map(|k| imms[k as usize]));
+            let c = imms[c as usize];
+            let (min, max) = (
+                |x: R, y: R| binary(Binary::Min, x, y),
+                |x: R, y: R| binary(Binary::Max, x, y),
+            );
+            let t = |x: R, l: usize| unary(Unary::Abs, x - a[l]) - b[l];
+            let (x0, x1) = (reg(x[0]), reg(x[1]));
+            if lanes == 2 {
+                with_comb_after(comb, regs, o, |i| {
+                    let (t0, t1) = (t(x0[i], 0), t(x1[i], 1));
+                    let (m0, m1) = (max(t0, lo[0]), max(t1, lo[1]));
+                    (m0 * m0 + m1 * m1).sqrt() + min(max(t0, t1), c)
+                });
+            } else {
+                let x2 = reg(x[2]);
+                // One loop per order of the sum, so that each is fixed in its loop.
+                let lane = |i: usize| {
+                    let (t0, t1, t2) = (t(x0[i], 0), t(x1[i], 1), t(x2[i], 2));
+                    let m = [max(t0, lo[0]), max(t1, lo[1]), max(t2, lo[2])];
+                    (m.map(|m| m * m), min(max(t0, max(t1, t2)), c))
+                };
+                match last {
+                    2 => with_comb_after(comb, regs, o, |i| {
+                        let ([s0, s1, s2], inside) = lane(i);
+                        (s0 + s1 + s2).sqrt() + inside
+                    }),
+                    1 => with_comb_after(comb, regs, o, |i| {
+                        let ([s0, s1, s2], inside) = lane(i);
+                        (s0 + s2 + s1).sqrt() + inside
+                    }),
+                    _ => with_comb_after(comb, regs, o, |i| {
+                        let ([s0, s1, s2], inside) = lane(i);
+                        (s1 + s2 + s0).sqrt() + inside
+                    }),
+                }
+            }
+        }
+        Step::Capsule {
+            x,
+            c,
+            b,
+            m,
+            w,
+            dd,
+            lo,
+            hi,
+            post,
+            pairwise,
+            comb,
+            ..
+        } => {
+            let [c, b, m] = [c, b, m].map(|ks| ks.map(|k| imms[k as usize]));
+            let [w, dd, lo, hi, post] = [w, dd, lo, hi, post].map(|k| imms[k as usize]);
+            let (x0, x1, x2) = (reg(x[0]), reg(x[1]), reg(x[2]));
+            #[inline(always)]
+            fn lane<R: Real, const PAIRWISE: bool>(
+                p: [R; 3],
+                [c, b, m]: [[R; 3]; 3],
+                [w, dd, lo, hi, post]: [R; 5],
+            ) -> R {
+                let p = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+                let q = [p[0] * b[0], p[1] * b[1], p[2] * b[2]];
+                let d = if PAIRWISE {
+                    (q[0] + q[1]) + (q[2] + w)
+                } else {
+                    ((q[0] + q[1]) + q[2]) + w
+                };
+                let h = binary(Binary::Min, binary(Binary::Max, d / dd, lo), hi);
+                let v = [p[0] - h * m[0], p[1] - h * m[1], p[2] - h * m[2]];
+                (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() - post
+            }
+            let k = [w, dd, lo, hi, post];
+            if pairwise {
+                with_comb_after(comb, regs, o, |i| {
+                    lane::<R, true>([x0[i], x1[i], x2[i]], [c, b, m], k)
+                });
+            } else {
+                with_comb_after(comb, regs, o, |i| {
+                    lane::<R, false>([x0[i], x1[i], x2[i]], [c, b, m], k)
+                });
+            }
+        }
+        Step::Smooth {
+            a,
+            b,
+            max: is_max,
+            k,
+            lo,
+            kd,
+            k2,
+            q,
+            comb,
+            ..
+        } => {
+            let (a, b) = (reg(a), reg(b));
+            let [k, lo, kd, k2, q] = [k, lo, kd, k2, q].map(|k| imms[k as usize]);
+            let s = |x: R, y: R| {
+                let h = binary(Binary::Max, k - unary(Unary::Abs, x - y), lo) / kd;
+                h * h * k2 * q
+            };
+            if is_max {
+                with_comb_after(comb, regs, o, |i| {
+                    binary(Binary::Max, a[i], b[i]) + s(a[i], b[i])
+                });
+            } else {
+                with_comb_after(comb, regs, o, |i| {
+                    binary(Binary::Min, a[i], b[i]) - s(a[i], b[i])
+                });
             }
         }
     }

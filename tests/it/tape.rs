@@ -5,7 +5,7 @@
 
 use std::path::PathBuf;
 
-use sdfc::interp::tape::{Instr, Tape, BATCH};
+use sdfc::interp::tape::{Instr, Step, Tape, BATCH};
 use sdfc::interp::{EvalError, Evaluator32, Evaluator64, Workspace32, Workspace64};
 
 use crate::support::*;
@@ -101,6 +101,7 @@ fn all_scenes() -> Vec<PathBuf> {
     let mut files = sdf_files(&examples_dir());
     files.extend(sdf_files(&data_dir().join("ok")));
     files.extend(sdf_files(&data_dir().join("eval")));
+    files.extend(sdf_files(&data_dir().join("tape")));
     files
 }
 
@@ -343,4 +344,48 @@ fn tape_reports_mismatched_lengths() {
 fn instr_size() {
     // The hot type of the evaluator's loop: an opcode and four 32-bit operands.
     assert_eq!(std::mem::size_of::<Instr>(), 20);
+}
+
+/// How many steps of each fused kind a program runs.
+fn step_kinds(steps: &[Step]) -> [usize; 4] {
+    let mut n = [0; 4];
+    for s in steps {
+        match s {
+            Step::Box { .. } => n[0] += 1,
+            Step::Capsule { .. } => n[1] += 1,
+            Step::Smooth { max: false, .. } => n[2] += 1,
+            Step::Smooth { max: true, .. } => n[3] += 1,
+            _ => {}
+        }
+    }
+    n
+}
+
+#[test]
+fn tape_fuses_library_primitives() {
+    // Boxes (moved, rotated, 2D), capsules and smooth unions and intersections are one
+    // step each in both precisions (f32 adds `dot` pairwise, f64 in order). The values
+    // are checked bit for bit by `tape_matches_reference_on_every_scene`.
+    let src = "scene(p: vec3) -> f32 {
+        let a = sd_box(rotate_y(p - vec3(0.5, 0.2, 0.1), 0.7), vec3(0.3, 0.2, 0.4));
+        let b = sd_box(p - vec3(-0.5, 0.3, 0.2), vec3(0.1, 0.2, 0.3));
+        let c = sd_capsule(p - vec3(0.1, -0.2, 0.3), vec3(0.0), vec3(0.2, -0.3, 0.4), 0.1);
+        let d = sd_capsule(p, vec3(0.2, 0.1, -0.1), vec3(-0.2, 0.4, 0.3), 0.2);
+        let e = sd_box(p.xy - vec2(0.7, -0.1), vec2(0.2, 0.3)) + abs(p.z) - 0.1;
+        return op_smooth_intersect(op_smooth_union(a, b, 0.2), op_smooth_union(c, d, 0.1), 0.3) + 0.0 * e;
+    }";
+    let scene = load_text("prims.sdf", src).expect("loads");
+    let tape = Tape::new(&scene);
+    assert_eq!(step_kinds(tape.program64().steps()), [3, 2, 2, 1]);
+    assert_eq!(step_kinds(tape.program32().steps()), [3, 2, 2, 1]);
+    // A box whose lanes another box reads too (the same `abs(p.y - 0.2) - 0.2`) is left
+    // to the smaller patterns.
+    let shared = "scene(p: vec3) -> f32 {
+        let a = sd_box(p - vec3(0.5, 0.2, 0.1), vec3(0.3, 0.2, 0.4));
+        let b = sd_box(p - vec3(0.1, 0.2, 0.5), vec3(0.1, 0.2, 0.3));
+        return min(a, b);
+    }";
+    let scene = load_text("shared.sdf", shared).expect("loads");
+    let tape = Tape::new(&scene);
+    assert_eq!(step_kinds(tape.program64().steps()), [0, 0, 0, 0]);
 }

@@ -17,8 +17,13 @@
 //! - `(x - a)²`: [`Step::SubSq`];
 //! - `x * a ± y * b`, either product possibly missing (multiplying by `1` changes
 //!   nothing), `x` and `y` possibly `u - c`: [`Step::Lin2`];
+//! - the bodies of the library's most used primitives and blends, each one step when
+//!   nothing outside reads their intermediates: `sd_box` in 2D and 3D ([`Step::Box`]),
+//!   `sd_capsule` ([`Step::Capsule`]), and the polynomial smooth union and intersection
+//!   ([`Step::Smooth`]); what `dot` and `length` lower to differs by precision (in order
+//!   in f64, pairwise in f32 on SSE2), and the patterns take both;
 //! - a `min` or `max` reading the result of one of the above, whose other operand is a
-//!   register: the step's `comb`.
+//!   register, or a `max` reading it negated (`op_subtract`): the step's `comb`.
 //!
 //! Fusing works on the tape in SSA form, before registers are allocated (each value is
 //! written once, and the allocator then keeps every input of a step live up to it), and a
@@ -26,6 +31,9 @@
 //! stay.
 
 use super::{Binary, Instr, Mode, Opcode, Output, Real, Unary};
+
+/// "No instruction" in the fuser's tables.
+const NONE: u32 = u32::MAX;
 
 /// A `min` or `max` applied to a fused step's value `v` and register `reg`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -37,6 +45,11 @@ pub enum Comb {
         reg_first: bool,
     },
     Max {
+        reg: u32,
+        reg_first: bool,
+    },
+    /// `max(reg, -v)` (`reg_first`) or `max(-v, reg)`: a subtraction of shapes.
+    MaxNeg {
         reg: u32,
         reg_first: bool,
     },
@@ -72,20 +85,73 @@ pub enum Step {
         sub: bool,
         comb: Comb,
     },
+    /// `sd_box`: `out = comb(sqrt(mi² + mj² [+ m_last²]) + min(max(t0, [max(]t1[, t2)]),
+    /// imm[c]))` over the first `n` (2 or 3) lanes, where `ti = abs(xi - imm[ai]) -
+    /// imm[bi]` and `mi = max(ti, imm[loi])`; with three lanes, lane `last` is added to
+    /// the sum of the other two (in order), as `dot` adds them in order or pairwise.
+    Box {
+        out: u32,
+        n: u8,
+        last: u8,
+        x: [u32; 3],
+        a: [u32; 3],
+        b: [u32; 3],
+        lo: [u32; 3],
+        c: u32,
+        comb: Comb,
+    },
+    /// `sd_capsule`: with `pi = xi - imm[ci]` and `qi = pi * imm[bi]`,
+    /// `d = ((q0 + q1) + q2) + imm[w]`, or `(q0 + q1) + (q2 + imm[w])` if `pairwise` (as
+    /// `dot` adds), `h = min(max(d / imm[dd], imm[lo]), imm[hi])`, `vi = pi - h * imm[mi]`:
+    /// `out = comb(sqrt((v0² + v1²) + v2²) - imm[post])`.
+    Capsule {
+        out: u32,
+        x: [u32; 3],
+        c: [u32; 3],
+        b: [u32; 3],
+        m: [u32; 3],
+        w: u32,
+        dd: u32,
+        lo: u32,
+        hi: u32,
+        post: u32,
+        pairwise: bool,
+        comb: Comb,
+    },
+    /// The polynomial smooth minimum (or maximum, if `max`) of `a` and `b`:
+    /// `h = max(imm[k] - abs(a - b), imm[lo]) / imm[kd]`, `s = h * h * imm[k2] * imm[q]`
+    /// (multiplied left to right), `out = comb(min(a, b) - s)` or `comb(max(a, b) + s)`.
+    Smooth {
+        out: u32,
+        a: u32,
+        b: u32,
+        max: bool,
+        k: u32,
+        lo: u32,
+        kd: u32,
+        k2: u32,
+        q: u32,
+        comb: Comb,
+    },
 }
 
 /// The value a step writes.
 pub(super) fn step_out(step: &Step) -> u32 {
     match *step {
         Step::Op(ins) => ins.out,
-        Step::SubSq { out, .. } | Step::Dist { out, .. } | Step::Lin2 { out, .. } => out,
+        Step::SubSq { out, .. }
+        | Step::Dist { out, .. }
+        | Step::Lin2 { out, .. }
+        | Step::Box { out, .. }
+        | Step::Capsule { out, .. }
+        | Step::Smooth { out, .. } => out,
     }
 }
 
 fn comb_reg(comb: Comb) -> Option<u32> {
     match comb {
         Comb::None => None,
-        Comb::Min { reg, .. } | Comb::Max { reg, .. } => Some(reg),
+        Comb::Min { reg, .. } | Comb::Max { reg, .. } | Comb::MaxNeg { reg, .. } => Some(reg),
     }
 }
 
@@ -105,7 +171,11 @@ fn step_reads(step: &Step) -> ([u32; 4], usize) {
         }
         Step::SubSq { a, .. } => ([a, 0, 0, 0], 1),
         Step::Dist { n, x, comb, .. } => with_comb([x[0], x[1], x[2], 0], n as usize, comb),
-        Step::Lin2 { a, b, comb, .. } => with_comb([a, b, 0, 0], 2, comb),
+        Step::Lin2 { a, b, comb, .. } | Step::Smooth { a, b, comb, .. } => {
+            with_comb([a, b, 0, 0], 2, comb)
+        }
+        Step::Box { n, x, comb, .. } => with_comb([x[0], x[1], x[2], 0], n as usize, comb),
+        Step::Capsule { x, comb, .. } => with_comb([x[0], x[1], x[2], 0], 3, comb),
     }
 }
 
@@ -118,6 +188,10 @@ fn rename(step: Step, f: impl Fn(u32) -> u32, out: u32) -> Step {
             reg_first,
         },
         Comb::Max { reg, reg_first } => Comb::Max {
+            reg: f(reg),
+            reg_first,
+        },
+        Comb::MaxNeg { reg, reg_first } => Comb::MaxNeg {
             reg: f(reg),
             reg_first,
         },
@@ -158,8 +232,15 @@ fn rename(step: Step, f: impl Fn(u32) -> u32, out: u32) -> Step {
             }
             s
         }
-        mut s @ Step::Lin2 { .. } => {
+        mut s @ (Step::Lin2 { .. } | Step::Smooth { .. }) => {
             if let Step::Lin2 {
+                out: o,
+                a,
+                b,
+                comb: c,
+                ..
+            }
+            | Step::Smooth {
                 out: o,
                 a,
                 b,
@@ -170,6 +251,34 @@ fn rename(step: Step, f: impl Fn(u32) -> u32, out: u32) -> Step {
                 *o = out;
                 *a = f(*a);
                 *b = f(*b);
+                *c = comb(*c);
+            }
+            s
+        }
+        mut s @ Step::Box { .. } => {
+            if let Step::Box {
+                out: o,
+                n,
+                x,
+                comb: c,
+                ..
+            } = &mut s
+            {
+                *o = out;
+                for r in &mut x[..*n as usize] {
+                    *r = f(*r);
+                }
+                *c = comb(*c);
+            }
+            s
+        }
+        mut s @ Step::Capsule { .. } => {
+            if let Step::Capsule {
+                out: o, x, comb: c, ..
+            } = &mut s
+            {
+                *o = out;
+                *x = x.map(&f);
                 *c = comb(*c);
             }
             s
@@ -291,17 +400,18 @@ struct Leaf {
 
 struct Fuser<'a> {
     instrs: &'a [Instr],
-    /// Per instruction and read operand: the instruction whose value it reads (`None`: an
-    /// input, or a register never written).
-    defs: Vec<[Option<usize>; 3]>,
+    /// Per instruction and read operand: the instruction whose value it reads ([`NONE`]:
+    /// an input, or a register never written). Read through [`Fuser::def`].
+    defs: Vec<[u32; 3]>,
     /// Per instruction: how many times its value is read (the result counts once).
     uses: Vec<u32>,
     /// Per instruction: replaced by a fused step.
     consumed: Vec<bool>,
     /// Per instruction: its value is read by a fused step (so it must stay).
     pinned: Vec<bool>,
-    /// Per register: the instruction writing it last (in SSA form, the only one).
-    pos_of: Vec<Option<usize>>,
+    /// Per register: the instruction writing it last (in SSA form, the only one), or
+    /// [`NONE`].
+    pos_of: Vec<u32>,
     zero: u32,
     one: u32,
     neg_inf: u32,
@@ -311,8 +421,15 @@ impl Fuser<'_> {
     /// The instruction defining operand `slot` of instruction `j` if it has opcode `op`
     /// and is not fused yet, and whether `j` is its only reader (then fusing it into `j`
     /// removes it; otherwise `j` computes it again).
+    /// The instruction whose value operand `slot` of instruction `j` reads (`None`: an
+    /// input, or a register never written).
+    fn def(&self, j: usize, slot: usize) -> Option<usize> {
+        let d = self.defs[j][slot];
+        (d != NONE).then_some(d as usize)
+    }
+
     fn operand(&self, j: usize, slot: usize, op: Opcode) -> Option<(usize, bool)> {
-        let d = self.defs[j][slot]?;
+        let d = self.def(j, slot)?;
         (!self.consumed[d] && self.instrs[d].op == op).then_some((d, self.uses[d] == 1))
     }
 
@@ -321,7 +438,10 @@ impl Fuser<'_> {
     /// operands, which must then stay).
     fn accept(&mut self, step: &Step, inner: &[usize]) -> bool {
         let (r, n) = step_reads(step);
-        let pos = |v: u32| self.pos_of.get(v as usize).copied().flatten();
+        let pos = |v: u32| {
+            let p = self.pos_of.get(v as usize).copied().unwrap_or(NONE);
+            (p != NONE).then_some(p as usize)
+        };
         if r[..n]
             .iter()
             .any(|&v| pos(v).is_some_and(|p| self.consumed[p]))
@@ -528,8 +648,289 @@ impl Fuser<'_> {
         Some((step, inner))
     }
 
+    /// The instruction defining operand `slot` of `j` if it has opcode `op`, is not fused
+    /// yet and is read only by `j` (the patterns below take it whole, or not at all).
+    fn only(&self, j: usize, slot: usize, op: Opcode) -> Option<usize> {
+        self.operand(j, slot, op)
+            .and_then(|(d, single)| single.then_some(d))
+    }
+
+    /// `sd_box`'s `length(max(q, lo)) + min(max(q.x, max(q.y, q.z)), c)` ending at `j`,
+    /// with `q = abs(x - a) - b` (two or three lanes). Every intermediate must be read
+    /// only inside the pattern (each `q` lane exactly twice), so it all goes.
+    fn box_(&self, j: usize) -> Option<(Step, Vec<usize>)> {
+        const SQRT: Opcode = Opcode::Unary(Unary::Sqrt);
+        const ADD: Opcode = Opcode::Binary(Binary::Add, Mode::RegReg);
+        const MIN_IMM: Opcode = Opcode::Binary(Binary::Min, Mode::RegImm);
+        const MAX: Opcode = Opcode::Binary(Binary::Max, Mode::RegReg);
+        const SUB_IMM: Opcode = Opcode::Binary(Binary::Sub, Mode::RegImm);
+        const ABS: Opcode = Opcode::Unary(Unary::Abs);
+        let ins = self.instrs[j];
+        if ins.op != ADD {
+            return None;
+        }
+        let (sqrt, min) = [(0, 1), (1, 0)]
+            .into_iter()
+            .find_map(|(s, m)| Some((self.only(j, s, SQRT)?, self.only(j, m, MIN_IMM)?)))?;
+        let add = self.only(sqrt, 0, ADD)?;
+        let mut leaves = Vec::new();
+        let mut inner = vec![sqrt, min];
+        if !self.sum(add, true, &mut leaves, &mut inner) {
+            return None;
+        }
+        let n = leaves.len();
+        // The sum, its inner sum for three lanes, and each lane's square and `max` taken.
+        if !(2..=3).contains(&n) || inner.len() != 2 + 1 + (n - 2) + 2 * n {
+            return None;
+        }
+        // The inside term: `max(q0, q1)` or `max(q0, max(q1, q2))`, in the sum's order.
+        let outer = self.only(min, 0, MAX)?;
+        let qs: Vec<Option<usize>> = if n == 2 {
+            vec![self.def(outer, 0), self.def(outer, 1)]
+        } else {
+            let inner_max = self.only(outer, 1, MAX)?;
+            inner.push(inner_max);
+            vec![
+                self.def(outer, 0),
+                self.def(inner_max, 0),
+                self.def(inner_max, 1),
+            ]
+        };
+        inner.push(outer);
+        // The lanes in the inside term's order; which of them the sum adds last (a sum of
+        // two is the same whichever comes first).
+        let mut order = [0usize; 3];
+        for (i, q) in qs.iter().enumerate() {
+            order[i] = leaves.iter().position(|l| Some(l.reader) == *q)?;
+        }
+        let last = order[..n].iter().position(|&l| l == n - 1)?;
+        let mut step_x = [0; 3];
+        let mut step_a = [self.zero; 3];
+        let mut step_b = [self.zero; 3];
+        let mut step_lo = [self.neg_inf; 3];
+        for (i, q) in qs.iter().enumerate() {
+            let (leaf, q) = (leaves[order[i]], (*q)?);
+            if order[..i].contains(&order[i])
+                || self.consumed[q]
+                || self.instrs[q].op != SUB_IMM
+                || self.uses[q] != 2
+            {
+                return None;
+            }
+            let abs = self.only(q, 0, ABS)?;
+            inner.extend([q, abs]);
+            step_b[i] = self.instrs[q].b;
+            step_lo[i] = leaf.lo;
+            match self.only(abs, 0, SUB_IMM) {
+                Some(sub) => {
+                    inner.push(sub);
+                    step_x[i] = self.instrs[sub].a;
+                    step_a[i] = self.instrs[sub].b;
+                }
+                None => step_x[i] = self.instrs[abs].a,
+            }
+        }
+        let regs: Vec<(u32, usize)> = step_x[..n].iter().map(|&r| (r, j)).collect();
+        if !self.readable(ins.out, &regs) {
+            return None;
+        }
+        let step = Step::Box {
+            out: ins.out,
+            n: n as u8,
+            last: last as u8,
+            x: step_x,
+            a: step_a,
+            b: step_b,
+            lo: step_lo,
+            c: self.instrs[min].b,
+            comb: Comb::None,
+        };
+        Some((step, inner))
+    }
+
+    /// `sd_capsule`'s `length(pa - ba * clamp(dot(pa, ba) / dd, lo, hi)) [- r]` ending at
+    /// `j`, with `pa = x - c` (three lanes), `dot` added in order or pairwise. Every
+    /// intermediate must be read only inside the pattern (each `pa` lane twice, the
+    /// clamped `h` three times).
+    fn capsule(&self, j: usize) -> Option<(Step, Vec<usize>)> {
+        const ADD: Opcode = Opcode::Binary(Binary::Add, Mode::RegReg);
+        const ADD_IMM: Opcode = Opcode::Binary(Binary::Add, Mode::RegImm);
+        const MUL_IMM: Opcode = Opcode::Binary(Binary::Mul, Mode::RegImm);
+        const SUB: Opcode = Opcode::Binary(Binary::Sub, Mode::RegReg);
+        const SUB_IMM: Opcode = Opcode::Binary(Binary::Sub, Mode::RegImm);
+        let ins = self.instrs[j];
+        let (sqrt, post, mut inner) = match ins.op {
+            SUB_IMM => {
+                let s = self.only(j, 0, Opcode::Unary(Unary::Sqrt))?;
+                (s, ins.b, vec![s])
+            }
+            Opcode::Unary(Unary::Sqrt) => (j, self.zero, Vec::new()),
+            _ => return None,
+        };
+        let add = self.only(sqrt, 0, ADD)?;
+        let mut leaves = Vec::new();
+        let before = inner.len();
+        if !self.sum(add, true, &mut leaves, &mut inner)
+            || leaves.len() != 3
+            || inner.len() != before + 2 + 3
+            || leaves
+                .iter()
+                .any(|l| l.k != self.zero || l.lo != self.neg_inf)
+        {
+            return None;
+        }
+        // Each lane: `v = pa - h * m`.
+        let mut pa = [0u32; 3];
+        let mut pa_def = [None; 3];
+        let mut m = [0u32; 3];
+        let mut h = None;
+        for (i, leaf) in leaves.iter().enumerate() {
+            let v = self.only(leaf.reader, 0, SUB)?;
+            let hm = self.only(v, 1, MUL_IMM)?;
+            let this_h = self.def(hm, 0)?;
+            if h.is_some_and(|h| h != this_h) {
+                return None;
+            }
+            h = Some(this_h);
+            inner.extend([v, hm]);
+            pa[i] = self.instrs[v].a;
+            pa_def[i] = self.def(v, 0);
+            m[i] = self.instrs[hm].b;
+        }
+        if pa[0] == pa[1] || pa[0] == pa[2] || pa[1] == pa[2] {
+            return None;
+        }
+        let h = h?;
+        if self.consumed[h]
+            || self.uses[h] != 3
+            || self.instrs[h].op != Opcode::Binary(Binary::Min, Mode::RegImm)
+        {
+            return None;
+        }
+        let lo = self.only(h, 0, Opcode::Binary(Binary::Max, Mode::RegImm))?;
+        let div = self.only(lo, 0, Opcode::Binary(Binary::Div, Mode::RegImm))?;
+        inner.extend([h, lo, div]);
+        // The dot product: its last addition is `+ w` (in order) or of two sums (pairwise).
+        let top = self.def(div, 0)?;
+        let product = |at: usize, slot: usize| self.only(at, slot, MUL_IMM);
+        let (pairwise, w, first, last) = match self.instrs[top].op {
+            ADD_IMM if self.uses[top] == 1 && !self.consumed[top] => {
+                let s2 = self.only(top, 0, ADD)?;
+                let (s1, p2) = [(0, 1), (1, 0)]
+                    .into_iter()
+                    .find_map(|(a, b)| Some((self.only(s2, a, ADD)?, product(s2, b)?)))?;
+                inner.extend([top, s2, s1]);
+                (false, self.instrs[top].b, s1, p2)
+            }
+            ADD if self.uses[top] == 1 && !self.consumed[top] => {
+                let (s1, tail) = [(0, 1), (1, 0)].into_iter().find_map(|(a, b)| {
+                    Some((self.only(top, a, ADD)?, self.only(top, b, ADD_IMM)?))
+                })?;
+                let p2 = product(tail, 0)?;
+                inner.extend([top, s1, tail]);
+                (true, self.instrs[tail].b, s1, p2)
+            }
+            _ => return None,
+        };
+        let (p0, p1) = (product(first, 0)?, product(first, 1)?);
+        // The first two products are lanes 0 and 1 (either way round), the last lane 2.
+        let reads = |p: usize| self.instrs[p].a;
+        if reads(last) != pa[2] || ![pa[0], pa[1]].contains(&reads(p0)) {
+            return None;
+        }
+        let (q0, q1) = if reads(p0) == pa[0] {
+            (p0, p1)
+        } else {
+            (p1, p0)
+        };
+        if reads(q0) != pa[0] || reads(q1) != pa[1] {
+            return None;
+        }
+        inner.extend([p0, p1, last]);
+        let b = [q0, q1, last].map(|p| self.instrs[p].b);
+        // Each `pa` is `x - c`, taken when only this pattern reads it.
+        let mut x = pa;
+        let mut c = [self.zero; 3];
+        for i in 0..3 {
+            if let Some(d) = pa_def[i] {
+                if !self.consumed[d] && self.instrs[d].op == SUB_IMM && self.uses[d] == 2 {
+                    inner.push(d);
+                    x[i] = self.instrs[d].a;
+                    c[i] = self.instrs[d].b;
+                }
+            }
+        }
+        let regs: Vec<(u32, usize)> = x.iter().map(|&r| (r, j)).collect();
+        if !self.readable(ins.out, &regs) {
+            return None;
+        }
+        let step = Step::Capsule {
+            out: ins.out,
+            x,
+            c,
+            b,
+            m,
+            w,
+            dd: self.instrs[div].b,
+            lo: self.instrs[lo].b,
+            hi: self.instrs[h].b,
+            post,
+            pairwise,
+            comb: Comb::None,
+        };
+        Some((step, inner))
+    }
+
+    /// The library's polynomial smooth minimum, `min(a, b) - h * h * k * q`, or maximum,
+    /// `max(a, b) + h * h * k * q`, with `h = max(k - abs(a - b), lo) / kd`, ending at `j`;
+    /// every intermediate read only inside the pattern.
+    fn smooth(&self, j: usize) -> Option<(Step, Vec<usize>)> {
+        const MUL_IMM: Opcode = Opcode::Binary(Binary::Mul, Mode::RegImm);
+        let ins = self.instrs[j];
+        let (max, m, u) = match ins.op {
+            Opcode::Binary(Binary::Sub, Mode::RegReg) => (
+                false,
+                self.only(j, 0, Opcode::Binary(Binary::Min, Mode::RegReg))?,
+                self.only(j, 1, MUL_IMM)?,
+            ),
+            Opcode::Binary(Binary::Add, Mode::RegReg) => {
+                let max = Opcode::Binary(Binary::Max, Mode::RegReg);
+                [(0, 1), (1, 0)].into_iter().find_map(|(ms, us)| {
+                    Some((true, self.only(j, ms, max)?, self.only(j, us, MUL_IMM)?))
+                })?
+            }
+            _ => return None,
+        };
+        let t = self.only(u, 0, MUL_IMM)?;
+        let sq = self.only(t, 0, Opcode::Unary(Unary::Square))?;
+        let h = self.only(sq, 0, Opcode::Binary(Binary::Div, Mode::RegImm))?;
+        let g = self.only(h, 0, Opcode::Binary(Binary::Max, Mode::RegImm))?;
+        let f = self.only(g, 0, Opcode::Binary(Binary::Sub, Mode::ImmReg))?;
+        let e = self.only(f, 0, Opcode::Unary(Unary::Abs))?;
+        let d = self.only(e, 0, Opcode::Binary(Binary::Sub, Mode::RegReg))?;
+        let (mi, di) = (self.instrs[m], self.instrs[d]);
+        if (mi.a, mi.b) != (di.a, di.b) || !self.readable(ins.out, &[(mi.a, j), (mi.b, j)]) {
+            return None;
+        }
+        let step = Step::Smooth {
+            out: ins.out,
+            a: mi.a,
+            b: mi.b,
+            max,
+            k: self.instrs[f].a,
+            lo: self.instrs[g].b,
+            kd: self.instrs[h].b,
+            k2: self.instrs[t].b,
+            q: self.instrs[u].b,
+            comb: Comb::None,
+        };
+        Some((step, vec![m, u, t, sq, h, g, f, e, d]))
+    }
+
     /// `min` or `max` at `j` of a register and a fused step's value (`steps[d]`).
-    fn comb(&self, j: usize, fused: &[Option<Step>]) -> Option<(Step, usize)> {
+    /// A `max` may read the step's value negated (`max(a, -b)`), taking the negation too
+    /// (the second position returned).
+    fn comb(&self, j: usize, fused: &[u32], pool: &[Step]) -> Option<(Step, usize, Option<usize>)> {
         let ins = self.instrs[j];
         let is_min = match ins.op {
             Opcode::Binary(Binary::Min, Mode::RegReg) => true,
@@ -537,17 +938,32 @@ impl Fuser<'_> {
             _ => return None,
         };
         for (slot, reg, other) in [(1, ins.a, 0), (0, ins.b, 1)] {
-            let Some(d) = self.defs[j][slot] else {
+            let Some(d) = self.def(j, slot) else {
                 continue;
             };
-            if self.uses[d] != 1 || self.defs[j][other] == Some(d) {
+            if self.uses[d] != 1 || self.def(j, other) == Some(d) {
                 continue;
             }
-            let Some(step) = fused[d] else {
+            let neg =
+                (!is_min && !self.consumed[d] && self.instrs[d].op == Opcode::Unary(Unary::Neg))
+                    .then_some(d);
+            let d = match neg {
+                Some(n) => match self.def(n, 0) {
+                    Some(v) if self.uses[v] == 1 => v,
+                    _ => continue,
+                },
+                None => d,
+            };
+            let Some(&step) = pool.get(fused[d] as usize) else {
                 continue;
             };
             let comb = if is_min {
                 Comb::Min {
+                    reg,
+                    reg_first: slot == 1,
+                }
+            } else if neg.is_some() {
+                Comb::MaxNeg {
                     reg,
                     reg_first: slot == 1,
                 }
@@ -560,7 +976,9 @@ impl Fuser<'_> {
             // The step moves from `d` to `j`: its inputs must still hold there.
             let (step_regs, n): ([u32; 3], usize) = match step {
                 Step::Dist { x, n, .. } => (x, n as usize),
-                Step::Lin2 { a, b, .. } => ([a, b, 0], 2),
+                Step::Box { x, n, .. } => (x, n as usize),
+                Step::Capsule { x, .. } => (x, 3),
+                Step::Lin2 { a, b, .. } | Step::Smooth { a, b, .. } => ([a, b, 0], 2),
                 _ => continue,
             };
             let mut regs: Vec<(u32, usize)> = step_regs[..n].iter().map(|&r| (r, d)).collect();
@@ -579,13 +997,28 @@ impl Fuser<'_> {
                     out,
                     comb: c @ Comb::None,
                     ..
+                }
+                | Step::Box {
+                    out,
+                    comb: c @ Comb::None,
+                    ..
+                }
+                | Step::Smooth {
+                    out,
+                    comb: c @ Comb::None,
+                    ..
+                }
+                | Step::Capsule {
+                    out,
+                    comb: c @ Comb::None,
+                    ..
                 } => {
                     *out = ins.out;
                     *c = comb;
                 }
                 _ => continue,
             }
-            return Some((fused, d));
+            return Some((fused, d, neg));
         }
         None
     }
@@ -630,27 +1063,27 @@ pub(super) fn fuse<R: Real>(
     fixed.resize(imms.len(), true);
     let neg_inf = constant(imms, &fixed, R::from_f64(f64::NEG_INFINITY));
 
-    let mut last_def: Vec<Option<usize>> = vec![None; n_regs];
-    let mut defs = vec![[None; 3]; n];
+    let mut last_def: Vec<u32> = vec![NONE; n_regs];
+    let mut defs = vec![[NONE; 3]; n];
     let mut uses = vec![0u32; n];
     for (j, ins) in instrs.iter().enumerate() {
         let (regs, k) = reads(ins);
         for (slot, &r) in regs[..k].iter().enumerate() {
-            let d = last_def.get(r as usize).copied().flatten();
+            let d = last_def.get(r as usize).copied().unwrap_or(NONE);
             defs[j][slot] = d;
-            if let Some(d) = d {
-                uses[d] += 1;
+            if d != NONE {
+                uses[d as usize] += 1;
             }
         }
         match last_def.get_mut(ins.out as usize) {
-            Some(l @ None) => *l = Some(j),
+            Some(l) if *l == NONE => *l = j as u32,
             // Not SSA: a fused step reading later could see another value. Run as it is.
             _ => return instrs.iter().map(|&i| Step::Op(i)).collect(),
         }
     }
     if let Output::Reg(r) = output {
-        if let Some(Some(d)) = last_def.get(r as usize) {
-            uses[*d] += 1;
+        if let Some(&d) = last_def.get(r as usize).filter(|&&d| d != NONE) {
+            uses[d as usize] += 1;
         }
     }
     let mut f = Fuser {
@@ -666,15 +1099,25 @@ pub(super) fn fuse<R: Real>(
     };
 
     // Largest patterns first, from the end, so a chain is taken whole before its parts.
-    let mut fused: Vec<Option<Step>> = vec![None; n];
+    // Per instruction: the fused step ending there, as an index into `pool` (or NONE).
+    let mut fused: Vec<u32> = vec![NONE; n];
+    let mut pool: Vec<Step> = Vec::new();
     for j in (0..n).rev() {
         if f.consumed[j] {
             continue;
         }
-        for pattern in [Fuser::dist, Fuser::lin2, Fuser::sub_sq] {
+        for pattern in [
+            Fuser::box_,
+            Fuser::capsule,
+            Fuser::smooth,
+            Fuser::dist,
+            Fuser::lin2,
+            Fuser::sub_sq,
+        ] {
             if let Some((step, inner)) = pattern(&f, j) {
                 if f.accept(&step, &inner) {
-                    fused[j] = Some(step);
+                    fused[j] = pool.len() as u32;
+                    pool.push(step);
                     break;
                 }
             }
@@ -682,18 +1125,26 @@ pub(super) fn fuse<R: Real>(
     }
     // Then a `min` or `max` of a fused value and a register joins the step.
     for j in 0..n {
-        if f.consumed[j] || fused[j].is_some() {
+        if f.consumed[j] || fused[j] != NONE {
             continue;
         }
-        if let Some((step, d)) = f.comb(j, &fused) {
-            if f.accept(&step, &[d]) {
-                fused[d] = None;
-                fused[j] = Some(step);
+        if let Some((step, d, neg)) = f.comb(j, &fused, &pool) {
+            let inner: &[usize] = match &neg {
+                Some(n) => &[d, *n],
+                None => &[d],
+            };
+            if f.accept(&step, inner) {
+                pool[fused[d] as usize] = step;
+                fused[j] = fused[d];
+                fused[d] = NONE;
             }
         }
     }
     (0..n)
         .filter(|&j| !f.consumed[j])
-        .map(|j| fused[j].unwrap_or(Step::Op(instrs[j])))
+        .map(|j| match fused[j] {
+            NONE => Step::Op(instrs[j]),
+            k => pool[k as usize],
+        })
         .collect()
 }
