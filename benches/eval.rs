@@ -33,6 +33,10 @@ fn cases() -> Vec<Case> {
     let spheres = common::spheres(100, 1);
     let union = sdfc::load("union.sdf", &common::sphere_union_source(&spheres)).expect("loads");
     let csg = sdfc::load("csg.sdf", &common::csg_source(300, 2)).expect("loads");
+    // Nineteen different primitives, most of them run instruction by instruction: what a
+    // scene gets from the tape beyond the primitives it fuses.
+    let gallery =
+        sdfc::load("gallery.sdf", include_str!("../examples/gallery.sdf")).expect("loads");
     vec![
         Case {
             name: "union100",
@@ -44,6 +48,12 @@ fn cases() -> Vec<Case> {
             name: "csg300",
             tape: Tape::new(&csg),
             scene: csg,
+            spheres: None,
+        },
+        Case {
+            name: "gallery",
+            tape: Tape::new(&gallery),
+            scene: gallery,
             spheres: None,
         },
     ]

@@ -435,6 +435,21 @@ impl<R: Real> Program<R> {
         self.n_regs
     }
 
+    /// The immediates [`Self::instrs`] and [`Self::steps`] read: constants and params.
+    pub fn imms(&self) -> &[R] {
+        &self.imms
+    }
+
+    /// The registers [`Self::instrs`] find the point's x, y and z in (`None`: not read).
+    pub fn inputs(&self) -> [Option<u32>; 3] {
+        self.plain.inputs
+    }
+
+    /// Where [`Self::instrs`] leave the field's value.
+    pub fn output(&self) -> Output {
+        self.plain.output
+    }
+
     /// The fused form the evaluator runs: as many steps as passes over a batch.
     pub fn steps(&self) -> &[Step] {
         &self.fused.steps
