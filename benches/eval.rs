@@ -189,29 +189,65 @@ fn race(fs: &mut [&mut dyn FnMut()]) -> Vec<f64> {
     best
 }
 
-/// The tape fused, the tape unfused and (for the sphere union) the closure, raced.
-fn tape_times<R: Real>(case: &Case, p: &Points<R>) -> (f64, f64, Option<f64>) {
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Times raced, in ns per point.
+struct Times {
+    /// The fused tape, with the loops for the widest vectors the CPU has.
+    tape: f64,
+    /// The fused tape in the instruction set the crate was compiled for.
+    portable: f64,
+    /// The unfused tape (widest vectors).
+    unfused: f64,
+    /// The hand-written closure (sphere union only), compiled like `portable`.
+    closure: Option<f64>,
+}
+
+/// The tape fused (both ways) and unfused and (for the sphere union) the closure, raced.
+fn tape_times<R: Real>(case: &Case, p: &Points<R>) -> Times {
     let mut ws = Workspace::new();
     let mut ws2 = Workspace::new();
+    let mut ws3 = Workspace::portable();
     let mut out = vec![R::ZERO; N_POINTS];
     let mut out2 = vec![R::ZERO; N_POINTS];
     let mut out3 = vec![R::ZERO; N_POINTS];
+    let mut out4 = vec![R::ZERO; N_POINTS];
     let mut fused = || tape_eval(&case.tape, &mut ws, p, black_box(&mut out));
     let mut unfused = || {
         case.tape
             .eval_unfused(&mut ws2, &p.xs, &p.ys, &p.zs, black_box(&mut out2))
             .expect("lengths match")
     };
+    let mut portable = || tape_eval(&case.tape, &mut ws3, p, black_box(&mut out4));
     match &case.spheres {
         Some(s) => {
             let s = sphere_tuples::<R>(s);
             let mut closure = || closure_union(&s, &p.xs, &p.ys, &p.zs, black_box(&mut out3));
-            let t = race(&mut [&mut fused, &mut unfused, &mut closure]);
-            (t[0], t[1], Some(t[2]))
+            let t = race(&mut [&mut fused, &mut unfused, &mut portable, &mut closure]);
+            Times {
+                tape: t[0],
+                unfused: t[1],
+                portable: t[2],
+                closure: Some(t[3]),
+            }
         }
         None => {
-            let t = race(&mut [&mut fused, &mut unfused]);
-            (t[0], t[1], None)
+            let t = race(&mut [&mut fused, &mut unfused, &mut portable]);
+            Times {
+                tape: t[0],
+                unfused: t[1],
+                portable: t[2],
+                closure: None,
+            }
         }
     }
 }
@@ -224,7 +260,12 @@ fn summary(cases: &[Case], quick: bool) {
     println!();
     println!("single thread, {N_POINTS} points per call; op = one tape instruction (unfused)");
     println!(
-        "{:<9} {:>4} {:>5} {:>5} {:>4} | {:>7} {:>8} {:>7} {:>7} | {:>7} {:>7} {:>7}",
+        "tape and unfused: the widest vectors the CPU has (AVX2: {}); portable: the build's \
+         own (SSE2); the closure is built like portable and compared with it",
+        if has_avx2() { "yes" } else { "no" }
+    );
+    println!(
+        "{:<9} {:>4} {:>5} {:>5} {:>4} | {:>7} {:>8} {:>7} {:>8} {:>7} | {:>7} {:>7} {:>7}",
         "scene",
         "prec",
         "ops",
@@ -233,12 +274,13 @@ fn summary(cases: &[Case], quick: bool) {
         "ref",
         "unfused",
         "tape",
+        "portable",
         "closure",
         "speedup",
         "fusing",
         "vs clos"
     );
-    println!("{:<31} | ns per op per point{:<14} |", "", "");
+    println!("{:<31} | ns per op per point{:<23} |", "", "");
     for case in cases {
         let (r64, r32) = if quick {
             (f64::NAN, f64::NAN)
@@ -248,8 +290,7 @@ fn summary(cases: &[Case], quick: bool) {
                 ns_per_point(|| reference32(&case.scene, &p32, black_box(&mut out32))),
             )
         };
-        let (t64, u64_, c64) = tape_times(case, &p64);
-        let (t32, u32_, c32) = tape_times(case, &p32);
+        let (t64, t32) = (tape_times(case, &p64), tape_times(case, &p32));
         let (g64, g32) = (case.tape.program64(), case.tape.program32());
         let rows = [
             (
@@ -258,9 +299,7 @@ fn summary(cases: &[Case], quick: bool) {
                 g64.steps().len(),
                 g64.steps_n_regs(),
                 r64,
-                u64_,
                 t64,
-                c64,
             ),
             (
                 "f32",
@@ -268,35 +307,37 @@ fn summary(cases: &[Case], quick: bool) {
                 g32.steps().len(),
                 g32.steps_n_regs(),
                 r32,
-                u32_,
                 t32,
-                c32,
             ),
         ];
-        for (prec, ops, steps, regs, r, u, t, c) in rows {
+        for (prec, ops, steps, regs, r, t) in rows {
             let per_op = |x: f64| x / ops as f64;
-            let (closure, ratio) = match c {
-                Some(c) => (format!("{:.4}", per_op(c)), format!("{:.2}x", t / c)),
+            let (closure, ratio) = match t.closure {
+                Some(c) => (
+                    format!("{:.4}", per_op(c)),
+                    format!("{:.2}x", t.portable / c),
+                ),
                 None => ("-".into(), "-".into()),
             };
             let speedup = if quick {
                 "-".to_string()
             } else {
-                format!("{:.0}x", r / t)
+                format!("{:.0}x", r / t.tape)
             };
             println!(
-                "{:<9} {:>4} {:>5} {:>5} {:>4} | {:>7.3} {:>8.4} {:>7.4} {:>7} | {:>7} {:>6.2}x {:>7}",
+                "{:<9} {:>4} {:>5} {:>5} {:>4} | {:>7.3} {:>8.4} {:>7.4} {:>8.4} {:>7} | {:>7} {:>6.2}x {:>7}",
                 case.name,
                 prec,
                 ops,
                 steps,
                 regs,
                 per_op(r),
-                per_op(u),
-                per_op(t),
+                per_op(t.unfused),
+                per_op(t.tape),
+                per_op(t.portable),
                 closure,
                 speedup,
-                u / t,
+                t.unfused / t.tape,
                 ratio
             );
         }

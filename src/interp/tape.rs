@@ -465,19 +465,28 @@ impl<R: Real> Program<R> {
         let n = out.len();
         let f = if fused { &self.fused } else { &self.plain };
         ws.ensure(f.n_regs);
+        let avx2 = !ws.portable && has_avx2();
         let regs = &mut ws.regs;
         for (reg, xs) in f.inputs.iter().zip(inputs) {
             if let Some(r) = reg {
                 regs[*r as usize][..n].copy_from_slice(&xs[..n]);
             }
         }
+        let imms = &self.imms;
         if fused {
             for step in &f.steps {
                 let out = fuse::step_out(step) as usize;
                 let mut o = std::mem::take(&mut regs[out]);
-                match step {
-                    Step::Op(ins) => exec(ins, &self.imms, regs, &mut o[..n], n),
-                    _ => exec_fused(step, &self.imms, regs, &mut o[..n], n),
+                let o_n = &mut o[..n];
+                match (step, avx2) {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: `avx2` only where the CPU has it.
+                    (Step::Op(ins), true) => unsafe { exec_avx2(ins, imms, regs, o_n, n) },
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: as above.
+                    (_, true) => unsafe { exec_fused_avx2(step, imms, regs, o_n, n) },
+                    (Step::Op(ins), _) => exec(ins, imms, regs, o_n, n),
+                    _ => exec_fused(step, imms, regs, o_n, n),
                 }
                 regs[out] = o;
             }
@@ -485,7 +494,13 @@ impl<R: Real> Program<R> {
             for ins in &self.instrs {
                 let out = ins.out as usize;
                 let mut o = std::mem::take(&mut regs[out]);
-                exec(ins, &self.imms, regs, &mut o[..n], n);
+                let o_n = &mut o[..n];
+                match avx2 {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: `avx2` only where the CPU has it.
+                    true => unsafe { exec_avx2(ins, imms, regs, o_n, n) },
+                    _ => exec(ins, imms, regs, o_n, n),
+                }
                 regs[out] = o;
             }
         }
@@ -540,6 +555,58 @@ macro_rules! binary_imm_arms {
 /// One instruction over `n` points; `o` is the output register (taken out of `regs`).
 #[inline(never)]
 fn exec<R: Real>(ins: &Instr, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize) {
+    exec_body(ins, imms, regs, o, n)
+}
+
+/// One fused step over `o.len()` points; `o` is the output register (taken out of `regs`).
+#[inline(never)]
+fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize) {
+    exec_fused_body(step, imms, regs, o, n)
+}
+
+/// [`exec`] compiled for AVX2: twice the lanes per vector, the same operations (the
+/// compiler never contracts a multiply and an add, and every other operation is exactly
+/// rounded in either instruction set), so the same bits.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn exec_avx2<R: Real>(ins: &Instr, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize) {
+    exec_body(ins, imms, regs, o, n)
+}
+
+/// [`exec_fused`] compiled for AVX2, as [`exec_avx2`].
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn exec_fused_avx2<R: Real>(
+    step: &Step,
+    imms: &[R],
+    regs: &[Vec<R>],
+    o: &mut [R],
+    n: usize,
+) {
+    exec_fused_body(step, imms, regs, o, n)
+}
+
+/// Whether this CPU runs the AVX2 copies of the loops (checked once, then cached by std).
+#[inline]
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+#[inline(always)]
+fn exec_body<R: Real>(ins: &Instr, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize) {
     let reg = |r: u32| &regs[r as usize][..n];
     match ins.op {
         Opcode::Unary(op) => unary_arms!(op, o, reg(ins.a);
@@ -622,31 +689,13 @@ fn with_comb<R: Real>(comb: Comb, regs: &[Vec<R>], o: &mut [R], v: impl Fn(usize
     }
 }
 
-/// As [`with_comb`], in two passes: `v` at every point, then the `min` or `max` with it.
-/// For steps too large to be inlined into each of [`with_comb`]'s loops, where `v` would
-/// stay a call per point.
 #[inline(always)]
-fn with_comb_after<R: Real>(comb: Comb, regs: &[Vec<R>], o: &mut [R], v: impl Fn(usize) -> R) {
-    let mut tmp = [R::ZERO; BATCH];
-    let n = o.len();
-    let target = if comb == Comb::None {
-        &mut *o
-    } else {
-        &mut tmp[..n]
-    };
-    for (i, t) in target.iter_mut().enumerate() {
-        *t = v(i);
-    }
-    if comb != Comb::None {
-        with_comb(comb, regs, o, |i| tmp[i]);
-    }
-}
-
-/// One fused step over `o.len()` points; `o` is the output register (taken out of `regs`).
-#[inline(never)]
-fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize) {
+fn exec_fused_body<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n: usize) {
     let reg = |r: u32| &regs[r as usize][..n];
     match *step {
+        // Not reached from `run_batch`, which gives instructions to `exec` (inlining it
+        // here too would make this function too large for its loops' closures to be
+        // inlined, and so vectorised).
         Step::Op(ins) => exec(&ins, imms, regs, o, n),
         Step::SubSq { a, k, .. } => {
             let (a, k) = (reg(a), imms[k as usize]);
@@ -715,43 +764,24 @@ fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n:
             comb,
             ..
         } => {
-            let [a, b, lo] = [a, b, lo].map(|ks| ks.map(|k| imms[k as usize]));
-            let c = imms[c as usize];
-            let (min, max) = (
-                |x: R, y: R| binary(Binary::Min, x, y),
-                |x: R, y: R| binary(Binary::Max, x, y),
-            );
-            let t = |x: R, l: usize| unary(Unary::Abs, x - a[l]) - b[l];
+            let k = BoxK {
+                a: a.map(|k| imms[k as usize]),
+                b: b.map(|k| imms[k as usize]),
+                lo: lo.map(|k| imms[k as usize]),
+                c: imms[c as usize],
+            };
             let (x0, x1) = (reg(x[0]), reg(x[1]));
-            if lanes == 2 {
-                with_comb_after(comb, regs, o, |i| {
-                    let (t0, t1) = (t(x0[i], 0), t(x1[i], 1));
-                    let (m0, m1) = (max(t0, lo[0]), max(t1, lo[1]));
-                    (m0 * m0 + m1 * m1).sqrt() + min(max(t0, t1), c)
-                });
-            } else {
-                let x2 = reg(x[2]);
-                // One loop per order of the sum, so that each is fixed in its loop.
-                let lane = |i: usize| {
-                    let (t0, t1, t2) = (t(x0[i], 0), t(x1[i], 1), t(x2[i], 2));
-                    let m = [max(t0, lo[0]), max(t1, lo[1]), max(t2, lo[2])];
-                    (m.map(|m| m * m), min(max(t0, max(t1, t2)), c))
-                };
-                match last {
-                    2 => with_comb_after(comb, regs, o, |i| {
-                        let ([s0, s1, s2], inside) = lane(i);
-                        (s0 + s1 + s2).sqrt() + inside
-                    }),
-                    1 => with_comb_after(comb, regs, o, |i| {
-                        let ([s0, s1, s2], inside) = lane(i);
-                        (s0 + s2 + s1).sqrt() + inside
-                    }),
-                    _ => with_comb_after(comb, regs, o, |i| {
-                        let ([s0, s1, s2], inside) = lane(i);
-                        (s1 + s2 + s0).sqrt() + inside
-                    }),
+            let x2 = if lanes == 3 { reg(x[2]) } else { x0 };
+            into_comb!(comb, regs, o, |t| match (lanes, last) {
+                (2, _) => {
+                    for ((t, &p), &q) in t.iter_mut().zip(x0).zip(x1) {
+                        *t = box2(p, q, &k);
+                    }
                 }
-            }
+                (_, 2) => box3_loop::<R, 2>(t, [x0, x1, x2], &k),
+                (_, 1) => box3_loop::<R, 1>(t, [x0, x1, x2], &k),
+                _ => box3_loop::<R, 0>(t, [x0, x1, x2], &k),
+            });
         }
         Step::Capsule {
             x,
@@ -769,34 +799,22 @@ fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n:
         } => {
             let [c, b, m] = [c, b, m].map(|ks| ks.map(|k| imms[k as usize]));
             let [w, dd, lo, hi, post] = [w, dd, lo, hi, post].map(|k| imms[k as usize]);
-            let (x0, x1, x2) = (reg(x[0]), reg(x[1]), reg(x[2]));
-            #[inline(always)]
-            fn lane<R: Real, const PAIRWISE: bool>(
-                p: [R; 3],
-                [c, b, m]: [[R; 3]; 3],
-                [w, dd, lo, hi, post]: [R; 5],
-            ) -> R {
-                let p = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
-                let q = [p[0] * b[0], p[1] * b[1], p[2] * b[2]];
-                let d = if PAIRWISE {
-                    (q[0] + q[1]) + (q[2] + w)
-                } else {
-                    ((q[0] + q[1]) + q[2]) + w
-                };
-                let h = binary(Binary::Min, binary(Binary::Max, d / dd, lo), hi);
-                let v = [p[0] - h * m[0], p[1] - h * m[1], p[2] - h * m[2]];
-                (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() - post
-            }
-            let k = [w, dd, lo, hi, post];
-            if pairwise {
-                with_comb_after(comb, regs, o, |i| {
-                    lane::<R, true>([x0[i], x1[i], x2[i]], [c, b, m], k)
-                });
+            let k = CapsuleK {
+                c,
+                b,
+                m,
+                w,
+                dd,
+                lo,
+                hi,
+                post,
+            };
+            let xs = [reg(x[0]), reg(x[1]), reg(x[2])];
+            into_comb!(comb, regs, o, |t| if pairwise {
+                capsule_loop::<R, true>(t, xs, &k)
             } else {
-                with_comb_after(comb, regs, o, |i| {
-                    lane::<R, false>([x0[i], x1[i], x2[i]], [c, b, m], k)
-                });
-            }
+                capsule_loop::<R, false>(t, xs, &k)
+            });
         }
         Step::Smooth {
             a,
@@ -811,28 +829,152 @@ fn exec_fused<R: Real>(step: &Step, imms: &[R], regs: &[Vec<R>], o: &mut [R], n:
             ..
         } => {
             let (a, b) = (reg(a), reg(b));
-            let [k, lo, kd, k2, q] = [k, lo, kd, k2, q].map(|k| imms[k as usize]);
-            let s = |x: R, y: R| {
-                let h = binary(Binary::Max, k - unary(Unary::Abs, x - y), lo) / kd;
-                h * h * k2 * q
-            };
-            if is_max {
-                with_comb_after(comb, regs, o, |i| {
-                    binary(Binary::Max, a[i], b[i]) + s(a[i], b[i])
-                });
+            let k = [k, lo, kd, k2, q].map(|k| imms[k as usize]);
+            into_comb!(comb, regs, o, |t| if is_max {
+                for ((t, &x), &y) in t.iter_mut().zip(a).zip(b) {
+                    *t = smooth::<R, true>(x, y, k);
+                }
             } else {
-                with_comb_after(comb, regs, o, |i| {
-                    binary(Binary::Min, a[i], b[i]) - s(a[i], b[i])
-                });
-            }
+                for ((t, &x), &y) in t.iter_mut().zip(a).zip(b) {
+                    *t = smooth::<R, false>(x, y, k);
+                }
+            });
         }
     }
 }
 
+// The larger steps' values at one point, as functions (always inlined) rather than
+// closures: a closure this large is not always inlined into its loop, which then calls it
+// at every point instead of being vectorised (and, in the AVX2 copy, is not compiled for
+// AVX2).
+
+/// `body` writes the step's value into `t`, which is `o` itself, or a scratch buffer
+/// whose values are then combined (`min`/`max`) into `o`.
+macro_rules! into_comb {
+    ($comb:expr, $regs:expr, $o:expr, |$t:ident| $body:expr) => {{
+        let mut tmp = [R::ZERO; BATCH];
+        let n = $o.len();
+        {
+            let $t: &mut [R] = if $comb == Comb::None {
+                &mut *$o
+            } else {
+                &mut tmp[..n]
+            };
+            $body;
+        }
+        if $comb != Comb::None {
+            with_comb($comb, $regs, $o, |i| tmp[i]);
+        }
+    }};
+}
+use into_comb;
+
+/// The constants of a [`Step::Box`].
+struct BoxK<R> {
+    a: [R; 3],
+    b: [R; 3],
+    lo: [R; 3],
+    c: R,
+}
+
+/// `abs(x - a) - b` for lane `l` of a box.
+#[inline(always)]
+fn box_t<R: Real>(x: R, l: usize, k: &BoxK<R>) -> R {
+    unary(Unary::Abs, x - k.a[l]) - k.b[l]
+}
+
+#[inline(always)]
+fn box2<R: Real>(x0: R, x1: R, k: &BoxK<R>) -> R {
+    let (t0, t1) = (box_t(x0, 0, k), box_t(x1, 1, k));
+    let (m0, m1) = (
+        binary(Binary::Max, t0, k.lo[0]),
+        binary(Binary::Max, t1, k.lo[1]),
+    );
+    (m0 * m0 + m1 * m1).sqrt() + binary(Binary::Min, binary(Binary::Max, t0, t1), k.c)
+}
+
+/// A three-lane box whose sum of squares adds lane `LAST` last.
+#[inline(always)]
+fn box3<R: Real, const LAST: usize>(x: [R; 3], k: &BoxK<R>) -> R {
+    let (t0, t1, t2) = (box_t(x[0], 0, k), box_t(x[1], 1, k), box_t(x[2], 2, k));
+    let max = |x: R, y: R| binary(Binary::Max, x, y);
+    let [s0, s1, s2] = [(t0, 0), (t1, 1), (t2, 2)].map(|(t, l)| {
+        let m = max(t, k.lo[l]);
+        m * m
+    });
+    let sum = match LAST {
+        2 => s0 + s1 + s2,
+        1 => s0 + s2 + s1,
+        _ => s1 + s2 + s0,
+    };
+    sum.sqrt() + binary(Binary::Min, max(t0, max(t1, t2)), k.c)
+}
+
+#[inline(always)]
+fn box3_loop<R: Real, const LAST: usize>(t: &mut [R], [x0, x1, x2]: [&[R]; 3], k: &BoxK<R>) {
+    for (((t, &p), &q), &r) in t.iter_mut().zip(x0).zip(x1).zip(x2) {
+        *t = box3::<R, LAST>([p, q, r], k);
+    }
+}
+
+/// The constants of a [`Step::Capsule`].
+struct CapsuleK<R> {
+    c: [R; 3],
+    b: [R; 3],
+    m: [R; 3],
+    w: R,
+    dd: R,
+    lo: R,
+    hi: R,
+    post: R,
+}
+
+#[inline(always)]
+fn capsule<R: Real, const PAIRWISE: bool>(p: [R; 3], k: &CapsuleK<R>) -> R {
+    let p = [p[0] - k.c[0], p[1] - k.c[1], p[2] - k.c[2]];
+    let q = [p[0] * k.b[0], p[1] * k.b[1], p[2] * k.b[2]];
+    let d = if PAIRWISE {
+        (q[0] + q[1]) + (q[2] + k.w)
+    } else {
+        ((q[0] + q[1]) + q[2]) + k.w
+    };
+    let h = binary(Binary::Min, binary(Binary::Max, d / k.dd, k.lo), k.hi);
+    let v = [p[0] - h * k.m[0], p[1] - h * k.m[1], p[2] - h * k.m[2]];
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt() - k.post
+}
+
+#[inline(always)]
+fn capsule_loop<R: Real, const PAIRWISE: bool>(
+    t: &mut [R],
+    [x0, x1, x2]: [&[R]; 3],
+    k: &CapsuleK<R>,
+) {
+    for (((t, &p), &q), &r) in t.iter_mut().zip(x0).zip(x1).zip(x2) {
+        *t = capsule::<R, PAIRWISE>([p, q, r], k);
+    }
+}
+
+/// The polynomial smooth minimum (or maximum) of `x` and `y`, `k` = `[k, lo, kd, k2, q]`.
+#[inline(always)]
+fn smooth<R: Real, const MAX: bool>(x: R, y: R, [k, lo, kd, k2, q]: [R; 5]) -> R {
+    let h = binary(Binary::Max, k - unary(Unary::Abs, x - y), lo) / kd;
+    let s = h * h * k2 * q;
+    if MAX {
+        binary(Binary::Max, x, y) + s
+    } else {
+        binary(Binary::Min, x, y) - s
+    }
+}
+
 /// Scratch registers for one thread's evaluation; reusable across calls and tapes.
+///
+/// Where the CPU has AVX2 (x86-64, detected at run time), the evaluator runs copies of its
+/// loops compiled for it, with the same results; a [`Workspace::portable`] one keeps to
+/// the instruction set the crate was compiled for.
 #[derive(Clone, Debug, Default)]
 pub struct Workspace<R> {
     regs: Vec<Vec<R>>,
+    portable: bool,
 }
 
 pub type Workspace64 = Workspace<f64>;
@@ -840,7 +982,20 @@ pub type Workspace32 = Workspace<f32>;
 
 impl<R: Real> Workspace<R> {
     pub fn new() -> Self {
-        Workspace { regs: Vec::new() }
+        Workspace {
+            regs: Vec::new(),
+            portable: false,
+        }
+    }
+
+    /// A workspace whose evaluations use only the instruction set the crate was compiled
+    /// for (SSE2 on x86-64 by default), even where the CPU has wider vectors: to measure
+    /// or test that path.
+    pub fn portable() -> Self {
+        Workspace {
+            regs: Vec::new(),
+            portable: true,
+        }
     }
 
     fn ensure(&mut self, n_regs: usize) {

@@ -128,18 +128,28 @@ fn compare(name: &str, scene: &sdfc::Scene, params: &[[f64; 4]], failures: &mut 
     let mut unfused = vec![0.0; n];
     tape.eval_unfused(&mut Workspace64::new(), &xs, &ys, &zs, &mut unfused)
         .expect("lengths match");
+    // The loops compiled for the crate's own instruction set, where the default ones are
+    // the AVX2 copies.
+    let mut portable = vec![0.0; n];
+    tape.eval_f64(&mut Workspace64::portable(), &xs, &ys, &zs, &mut portable)
+        .expect("lengths match");
     let mut bad = 0;
     for i in 0..n {
         let p = [xs[i], ys[i], zs[i]];
         let want = ev64.field(&p[..dim]);
-        if !same64(out[i], want) || !same64(many[i], want) || !same64(unfused[i], want) {
+        if ![out[i], many[i], unfused[i], portable[i]]
+            .iter()
+            .all(|&v| same64(v, want))
+        {
             if bad < 3 {
                 failures.push(format!(
-                    "{name}: f64 at {:?}: tape {:e} (parallel {:e}, unfused {:e}), reference {want:e}",
+                    "{name}: f64 at {:?}: tape {:e} (parallel {:e}, unfused {:e}, portable \
+                     {:e}), reference {want:e}",
                     &p[..dim],
                     out[i],
                     many[i],
-                    unfused[i]
+                    unfused[i],
+                    portable[i]
                 ));
             }
             bad += 1;
@@ -150,15 +160,21 @@ fn compare(name: &str, scene: &sdfc::Scene, params: &[[f64; 4]], failures: &mut 
     let mut out = vec![0.0f32; n];
     tape.eval_f32(&mut Workspace32::new(), &xs, &ys, &zs, &mut out)
         .expect("lengths match");
+    let mut portable = vec![0.0f32; n];
+    tape.eval_f32(&mut Workspace32::portable(), &xs, &ys, &zs, &mut portable)
+        .expect("lengths match");
     for i in 0..n {
         let p = [xs[i], ys[i], zs[i]];
         let want = ev32.field(&p[..dim]);
-        if !close32(out[i], want) {
+        let same =
+            out[i].to_bits() == portable[i].to_bits() || (out[i].is_nan() && portable[i].is_nan());
+        if !close32(out[i], want) || !same {
             if bad < 6 {
                 failures.push(format!(
-                    "{name}: f32 at {:?}: tape {:e}, reference {want:e}",
+                    "{name}: f32 at {:?}: tape {:e} (portable {:e}), reference {want:e}",
                     &p[..dim],
-                    out[i]
+                    out[i],
+                    portable[i]
                 ));
             }
             bad += 1;
