@@ -112,24 +112,48 @@ pub fn normalize(facts: &Facts) -> Option<Normalize> {
 pub fn normalized_scene(scene: &Scene, plan: &Normalize) -> Scene {
     let mut out = scene.clone();
     let k = scale_below(plan.divisor);
-    let field = &mut out.field;
-    let span = field.graph.span(field.result);
-    let c = field.graph.add(
+    let span = out.field.graph.span(out.field.result);
+    let c = out.field.graph.add(
         Node {
             op: Op::Const(F64(k)),
             ty: Ty::F32,
         },
         span,
     );
-    let scaled = field.graph.add(
+    out.field.result = scaled_into_groups(&mut out, scene, scene.field.result, c);
+    out
+}
+
+/// `k * f` for the node `id` of `scene`'s field (`k` the node `c` of `out`'s), with the
+/// product taken into the operands of the unions and intersections at the top:
+/// `min(k * a, k * b)` is `k * min(a, b)` to the bit for `k > 0` (rounding is monotonic),
+/// and keeps the operands apart for rule K1 (`--skip-bounded`).
+fn scaled_into_groups(out: &mut Scene, scene: &Scene, id: NodeId, c: NodeId) -> NodeId {
+    let graph = &scene.field.graph;
+    let span = graph.span(id);
+    if let Some((_, [a, b])) = crate::interp::skip::group_of(scene, id) {
+        // The group's own operation (a `min`/`max`, or a call of `op_union`/`op_intersect`)
+        // over the scaled operands.
+        let rebuilt = |sa: NodeId, sb: NodeId| match &graph.node(id).op {
+            Op::Math(m, _) => Some(Op::Math(*m, vec![sa, sb].into())),
+            Op::Call(f, _) => Some(Op::Call(*f, vec![sa, sb].into())),
+            _ => None,
+        };
+        if rebuilt(a, b).is_some() {
+            let sa = scaled_into_groups(out, scene, a, c);
+            let sb = scaled_into_groups(out, scene, b, c);
+            if let Some(op) = rebuilt(sa, sb) {
+                return out.field.graph.add(Node { op, ty: Ty::F32 }, span);
+            }
+        }
+    }
+    out.field.graph.add(
         Node {
-            op: Op::Binary(BinaryOp::Mul, field.result, c),
+            op: Op::Binary(BinaryOp::Mul, id, c),
             ty: Ty::F32,
         },
         span,
-    );
-    field.result = scaled;
-    out
+    )
 }
 
 /// The largest f32 value at or below `1 / divisor` (for `divisor > 1`).

@@ -394,7 +394,7 @@ fn params_in_range(scene: &Scene, params: &[(usize, [f64; 4])]) -> bool {
 }
 
 /// Whether `id` is a union or intersection of two scalars, and its operands.
-fn group_of(scene: &Scene, id: NodeId) -> Option<(Kind, [NodeId; 2])> {
+pub(crate) fn group_of(scene: &Scene, id: NodeId) -> Option<(Kind, [NodeId; 2])> {
     let node = scene.field.graph.node(id);
     if node.ty != Ty::F32 {
         return None;

@@ -254,3 +254,65 @@ fn facts_json_has_the_documented_fields() {
     assert_eq!(code, 0);
     assert!(out.starts_with("scene: exact;"), "{out}");
 }
+
+/// Normalising a union scales each operand (`min(k a, k b)`, the same bits as
+/// `k min(a, b)` for `k > 0`), so rule K1 still finds the operands and their boxes.
+#[test]
+fn normalised_union_keeps_its_operands_for_skipping() {
+    use sdfc::interp::tape::{Tape, Workspace32, Workspace64};
+    let path = data_dir().join("analysis/stretched_union.sdf");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let scene = sdfc::load("x", &text).unwrap();
+    let opts = sdfc::analysis::Options {
+        normalize: true,
+        ..Default::default()
+    };
+    let plan = sdfc::analysis::analyze(&scene, &opts)
+        .normalize
+        .expect("a plan");
+    let scaled = sdfc::analysis::normalized_scene(&scene, &plan);
+    let again = sdfc::analysis::analyze(&scaled, &opts);
+    let l = again.scene().lipschitz().expect("a proven bound");
+    assert!(l <= 1.0 && l > 0.99, "{l}");
+    // k = 1/2 exactly here, so the values are the field's halves, to the bit.
+    let (t, ts) = (Tape::new(&scene), Tape::new(&scaled));
+    let xs: Vec<f64> = (0..400).map(|i| -3.0 + 0.015 * f64::from(i)).collect();
+    let ys: Vec<f64> = xs.iter().map(|x| 0.7 * x.sin()).collect();
+    let zs: Vec<f64> = xs.iter().map(|x| 0.3 - 0.5 * x).collect();
+    let (mut f, mut g) = (vec![0.0; 400], vec![0.0; 400]);
+    t.eval_f64(&mut Workspace64::new(), &xs, &ys, &zs, &mut f)
+        .unwrap();
+    ts.eval_f64(&mut Workspace64::new(), &xs, &ys, &zs, &mut g)
+        .unwrap();
+    for (f, g) in f.iter().zip(&g) {
+        assert_eq!((f * 0.5).to_bits(), g.to_bits(), "{f} {g}");
+    }
+    let [xs, ys, zs] = [&xs, &ys, &zs].map(|v| v.iter().map(|&x| x as f32).collect::<Vec<_>>());
+    let (mut f, mut g) = (vec![0.0f32; 400], vec![0.0f32; 400]);
+    t.eval_f32(&mut Workspace32::new(), &xs, &ys, &zs, &mut f)
+        .unwrap();
+    ts.eval_f32(&mut Workspace32::new(), &xs, &ys, &zs, &mut g)
+        .unwrap();
+    for (f, g) in f.iter().zip(&g) {
+        assert_eq!((f * 0.5).to_bits(), g.to_bits(), "{f} {g}");
+    }
+    let (code, out, err) = sdfc(&[
+        "compile",
+        "--normalize",
+        "--skip-bounded",
+        "--target",
+        "wgsl",
+        &path.display().to_string(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let skip = out
+        .lines()
+        .find(|l| l.starts_with("// skip_bounded:"))
+        .unwrap_or("");
+    // Applied (before, the top was `k * min(..)`: "not applied"); the sphere and the box
+    // have boxes through their stretch.
+    assert!(
+        skip.starts_with("// skip_bounded: `scene_sdf` evaluates 2 operand(s) only where"),
+        "{skip}"
+    );
+}

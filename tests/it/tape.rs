@@ -32,7 +32,8 @@ impl Rng {
 }
 
 /// Points in and around the scene's bounds (or `[-3, 3]`), with the origin, signed zeros,
-/// points on the axes and on the planes between them, integers and half-integers.
+/// huge, tiny and non-finite coordinates, points on the axes and on the planes between
+/// them, integers and half-integers.
 fn points(scene: &sdfc::Scene, seed: u64) -> [Vec<f64>; 3] {
     let (lo, hi) = match scene.bounds {
         Some(b) => (b.min, b.max),
@@ -45,6 +46,19 @@ fn points(scene: &sdfc::Scene, seed: u64) -> [Vec<f64>; 3] {
     push([-0.0; 3]);
     push([0.5, -0.5, 1.5]);
     push([1.0, 2.0, -3.0]);
+    // Extreme scales and non-finite coordinates: what overflows, underflows or turns NaN
+    // must do so in the fused steps exactly as in the reference.
+    for p in [
+        [1e30, -1e30, 3e29],
+        [1e300, 2.0, -1e300],
+        [1e-30, -1e-30, 1e-38],
+        [5e-324, -5e-324, 0.0],
+        [f64::INFINITY, 0.5, 0.0],
+        [f64::NEG_INFINITY, f64::INFINITY, 1.0],
+        [f64::NAN, 0.0, 0.0],
+    ] {
+        push(p);
+    }
     let axis_values = [-2.0, -1.0, -0.5, -0.0, 0.0, 0.25, 0.5, 1.0, 2.0];
     for axis in 0..3 {
         for &v in &axis_values {
@@ -53,7 +67,7 @@ fn points(scene: &sdfc::Scene, seed: u64) -> [Vec<f64>; 3] {
             push(p);
         }
     }
-    for _ in 0..N_POINTS - 31 {
+    for _ in 0..N_POINTS - 38 {
         let mut p = [0.0; 3];
         for (i, x) in p.iter_mut().enumerate() {
             let (a, b) = (lo[i], hi[i]);
