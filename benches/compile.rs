@@ -15,7 +15,9 @@
 //! The scenes are `common::csg_source_decimals` with six decimals, so that constants are
 //! rarely shared and the IR nodes, the source and the library calls grow in step.
 //!
-//! `cargo bench --bench compile`
+//! `cargo bench --bench compile` runs criterion groups (source to WGSL and the tape build at
+//! 1k and 10k nodes, in-process), then the child processes and their tables;
+//! `cargo bench --bench compile -- --summary` only the tables.
 
 mod common;
 
@@ -319,6 +321,34 @@ fn print_times(rows: &[Row], pick: fn(Time) -> f64) {
     }
 }
 
+/// Criterion's statistics for source to WGSL and the tape build at 1k and 10k nodes (in
+/// this process; the tables after them are the child processes' figures).
+fn criterion_groups() {
+    let mut c = criterion::Criterion::default()
+        .sample_size(10)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(2))
+        .configure_from_args();
+    let mut g = c.benchmark_group("compile");
+    for target in &SIZES[..2] {
+        let (n_prims, _) = prims_for_nodes(*target);
+        let src = common::csg_source_decimals(n_prims, 3, DECIMALS);
+        let scene = sdfc::load("csg.sdf", &src).expect("loads");
+        let nodes = scene.field.graph.len();
+        g.bench_function(criterion::BenchmarkId::new("source to WGSL", nodes), |b| {
+            b.iter(|| {
+                let scene = sdfc::load("csg.sdf", &src).expect("loads");
+                sdfc::codegen::compile(&scene, &WGSL).expect("compiles")
+            })
+        });
+        g.bench_function(criterion::BenchmarkId::new("tape", nodes), |b| {
+            b.iter(|| Tape::new(&scene))
+        });
+    }
+    g.finish();
+    c.final_summary();
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.iter().any(|a| a == "--list") {
@@ -331,6 +361,9 @@ fn main() {
             .expect("--prims takes a count");
         println!("{}", measure(n_prims).to_line());
         return;
+    }
+    if !args.iter().any(|a| a == "--summary") {
+        criterion_groups();
     }
     let exe = std::env::current_exe().expect("the bench knows its own path");
     let mut rows: Vec<Row> = Vec::new();

@@ -3,7 +3,8 @@
 //! many-object scene `examples/crowd.sdf`; megapixels and tracer steps per second, on all
 //! cores (rayon).
 //!
-//! `cargo bench --bench trace` prints one line per render. The scalar tracer is slow, so it
+//! `cargo bench --bench trace` runs criterion groups on small frames, then prints one line per
+//! full-size render (`-- --summary`: those lines only). The scalar tracer is slow, so it
 //! renders a 128x128 frame and its rate is reported per pixel like the others. Each figure
 //! is the best of `--runs N` (default 3) renders, taken in alternation with the others.
 //! `--size N` changes the wavefront frame size.
@@ -74,7 +75,40 @@ fn best(runs: Vec<Run>) -> Run {
         .expect("at least one run")
 }
 
+/// Criterion's statistics for two small frames: the wavefront tracer on `snowman.sdf`, and
+/// K1 skipping on `crowd.sdf` (the tables after them are best-of figures at full size).
+fn criterion_groups() {
+    let mut c = criterion::Criterion::default()
+        .sample_size(10)
+        .warm_up_time(std::time::Duration::from_millis(300))
+        .measurement_time(std::time::Duration::from_secs(2))
+        .configure_from_args();
+    let mut g = c.benchmark_group("trace");
+    let snowman = load("snowman.sdf");
+    let crowd = load("crowd.sdf");
+    let skip = Engine {
+        tracing: Tracing::Wavefront,
+        skip_bounded: true,
+    };
+    g.bench_function("snowman wavefront 128x128", |b| {
+        b.iter(|| render(&snowman, 128, &Engine::default()))
+    });
+    g.bench_function("crowd wavefront 128x128", |b| {
+        b.iter(|| render(&crowd, 128, &Engine::default()))
+    });
+    g.bench_function("crowd wavefront + K1 128x128", |b| {
+        b.iter(|| render(&crowd, 128, &skip))
+    });
+    g.finish();
+    c.final_summary();
+}
+
 fn main() {
+    // Criterion reads the command line too, and knows none of this bench's own flags.
+    let own = ["--summary", "--runs", "--size"];
+    if !std::env::args().any(|a| own.contains(&a.as_str())) {
+        criterion_groups();
+    }
     let runs = arg("--runs", 3).max(1);
     let size = arg("--size", 512);
     let wave = Engine::default();
