@@ -98,10 +98,10 @@ fn normalisation_silences_not_a_bound() {
 
 /// The normalised scene (what `sdfc compile --normalize` emits) is `k * f` with `k <= 1/L`,
 /// its own analysis proves it a distance bound with no plan, and the shader's header says so.
-#[test]
-fn normalised_scene_is_a_distance_bound() {
-    let path = data_dir().join("lint/sdf001_fire.sdf");
-    let text = std::fs::read_to_string(&path).unwrap();
+/// The scene in `path` and its normalised form, checked to be proven a distance bound
+/// (with no further plan) by its own analysis.
+fn normalised(path: &std::path::Path) -> (sdfc::Scene, sdfc::Scene) {
+    let text = std::fs::read_to_string(path).unwrap();
     let scene = sdfc::load("x", &text).unwrap();
     let opts = sdfc::analysis::Options {
         normalize: true,
@@ -115,6 +115,13 @@ fn normalised_scene_is_a_distance_bound() {
     assert!(again.normalize.is_none());
     let l = again.scene().lipschitz().expect("a proven bound");
     assert!(l <= 1.0 && l > 0.99, "{l}");
+    (scene, scaled)
+}
+
+#[test]
+fn normalised_scene_is_a_distance_bound() {
+    let path = data_dir().join("lint/sdf001_fire.sdf");
+    let (scene, scaled) = normalised(&path);
     for p in [[0.0, 0.0], [0.3, -1.2], [1.9, 1.9]] {
         let f = sdfc::interp::eval_f64(&scene, &p).unwrap();
         let g = sdfc::interp::eval_f64(&scaled, &p).unwrap();
@@ -261,19 +268,7 @@ fn facts_json_has_the_documented_fields() {
 fn normalised_union_keeps_its_operands_for_skipping() {
     use sdfc::interp::tape::{Tape, Workspace32, Workspace64};
     let path = data_dir().join("analysis/stretched_union.sdf");
-    let text = std::fs::read_to_string(&path).unwrap();
-    let scene = sdfc::load("x", &text).unwrap();
-    let opts = sdfc::analysis::Options {
-        normalize: true,
-        ..Default::default()
-    };
-    let plan = sdfc::analysis::analyze(&scene, &opts)
-        .normalize
-        .expect("a plan");
-    let scaled = sdfc::analysis::normalized_scene(&scene, &plan);
-    let again = sdfc::analysis::analyze(&scaled, &opts);
-    let l = again.scene().lipschitz().expect("a proven bound");
-    assert!(l <= 1.0 && l > 0.99, "{l}");
+    let (scene, scaled) = normalised(&path);
     // k = 1/2 exactly here, so the values are the field's halves, to the bit.
     let (t, ts) = (Tape::new(&scene), Tape::new(&scaled));
     let xs: Vec<f64> = (0..400).map(|i| -3.0 + 0.015 * f64::from(i)).collect();
