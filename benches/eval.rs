@@ -383,14 +383,13 @@ fn main() {
             let src = std::fs::read_to_string(path).expect("readable scene");
             let scene = sdfc::load(path, &src).expect("scene loads");
             let tape = Tape::new(&scene);
-            if args.iter().any(|a| a == "--f64") {
-                for step in tape.program64().steps() {
-                    println!("{step:?}");
-                }
+            let steps = if args.iter().any(|a| a == "--f64") {
+                tape.program64().steps()
             } else {
-                for step in tape.program32().steps() {
-                    println!("{step:?}");
-                }
+                tape.program32().steps()
+            };
+            for step in steps {
+                println!("{step:?}");
             }
             mix(&[Case {
                 name: "file",

@@ -155,6 +155,18 @@ fn comb_reg(comb: Comb) -> Option<u32> {
     }
 }
 
+/// The output and `comb` of a step that has one (each fused step but [`Step::SubSq`]).
+fn out_and_comb(step: &mut Step) -> Option<(&mut u32, &mut Comb)> {
+    match step {
+        Step::Dist { out, comb, .. }
+        | Step::Lin2 { out, comb, .. }
+        | Step::Box { out, comb, .. }
+        | Step::Capsule { out, comb, .. }
+        | Step::Smooth { out, comb, .. } => Some((out, comb)),
+        Step::Op(_) | Step::SubSq { .. } => None,
+    }
+}
+
 /// The registers a step reads.
 fn step_reads(step: &Step) -> ([u32; 4], usize) {
     let with_comb = |mut regs: [u32; 4], mut n: usize, comb: Comb| {
@@ -973,51 +985,19 @@ impl Fuser<'_> {
                     reg_first: slot == 1,
                 }
             };
-            // The step moves from `d` to `j`: its inputs must still hold there.
-            let (step_regs, n): ([u32; 3], usize) = match step {
-                Step::Dist { x, n, .. } => (x, n as usize),
-                Step::Box { x, n, .. } => (x, n as usize),
-                Step::Capsule { x, .. } => (x, 3),
-                Step::Lin2 { a, b, .. } | Step::Smooth { a, b, .. } => ([a, b, 0], 2),
-                _ => continue,
+            let mut fused = step;
+            let Some((out, c @ Comb::None)) = out_and_comb(&mut fused) else {
+                continue;
             };
+            // The step moves from `d` to `j`: its inputs must still hold there.
+            let (step_regs, n) = step_reads(&step);
             let mut regs: Vec<(u32, usize)> = step_regs[..n].iter().map(|&r| (r, d)).collect();
             regs.push((reg, j));
             if !self.readable(ins.out, &regs) {
                 continue;
             }
-            let mut fused = step;
-            match &mut fused {
-                Step::Dist {
-                    out,
-                    comb: c @ Comb::None,
-                    ..
-                }
-                | Step::Lin2 {
-                    out,
-                    comb: c @ Comb::None,
-                    ..
-                }
-                | Step::Box {
-                    out,
-                    comb: c @ Comb::None,
-                    ..
-                }
-                | Step::Smooth {
-                    out,
-                    comb: c @ Comb::None,
-                    ..
-                }
-                | Step::Capsule {
-                    out,
-                    comb: c @ Comb::None,
-                    ..
-                } => {
-                    *out = ins.out;
-                    *c = comb;
-                }
-                _ => continue,
-            }
+            *out = ins.out;
+            *c = comb;
             return Some((fused, d, neg));
         }
         None
