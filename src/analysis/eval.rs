@@ -1,77 +1,101 @@
-//! Evaluating every node of the scene's field graph at a point, in f64: what the sampled
-//! estimates (rule S2, Theorem 1's witnesses) and the reference distance read.
+//! Evaluating every node of the scene's field graph at a point, in f64 (what the sampled
+//! estimates, rule S2 and Theorem 1's witnesses, and the reference distance read) and in
+//! f32 (what the soundness tests compare constants and ranges with).
 
 use glam::DVec4;
 
-use crate::interp::value::lanes64;
+use crate::interp::value::{lanes32, lanes64};
 use crate::ir::{Body, Op, Scene, Ty};
 
-/// Evaluates bodies of one scene at single points with the parameters at their defaults.
-pub struct NodeEval<'s> {
-    scene: &'s Scene,
-    params: Vec<DVec4>,
-}
-
-impl<'s> NodeEval<'s> {
-    pub fn new(scene: &'s Scene) -> NodeEval<'s> {
-        let params = scene
-            .params
-            .iter()
-            .map(|p| lanes64::from_f64(p.default, p.ty))
-            .collect();
-        NodeEval { scene, params }
-    }
-
-    /// The values of every node of the field graph at `p`.
-    pub fn field_nodes(&self, p: &[f64]) -> Vec<DVec4> {
-        let c = |i: usize| p.get(i).copied().unwrap_or(0.0);
-        let point = DVec4::new(c(0), c(1), c(2), 0.0);
-        let mut out = Vec::new();
-        self.body(&self.scene.field, &[point], &mut out);
-        out
-    }
-
-    /// The field at `p`.
-    pub fn field(&self, p: &[f64]) -> f64 {
-        let v = self.field_nodes(p);
-        v.get(self.scene.field.result.index())
-            .map(|v| v.x)
-            .unwrap_or(f64::NAN)
-    }
-
-    fn body(&self, body: &Body, args: &[DVec4], buf: &mut Vec<DVec4>) -> DVec4 {
-        let g = &body.graph;
-        buf.clear();
-        for (_, node) in g.nodes() {
-            let v = match &node.op {
-                Op::Const(x) => lanes64::scalar(x.0),
-                Op::Bool(b) => lanes64::boolean(*b),
-                Op::Arg(i) => args.get(*i as usize).copied().unwrap_or_default(),
-                Op::Param(i) => self.params.get(*i as usize).copied().unwrap_or_default(),
-                Op::Neg(a) => -buf[a.index()],
-                Op::Not(a) => lanes64::boolean(!lanes64::truth(buf[a.index()])),
-                Op::Binary(op, a, b) => {
-                    lanes64::binary(*op, buf[a.index()], buf[b.index()], node.ty)
-                }
-                Op::Math(f, a) => with_args(a, buf, g, |vals| lanes64::math(*f, vals, node.ty)),
-                Op::Compose(parts) => {
-                    with_args(parts, buf, g, |vals| lanes64::compose(vals, node.ty))
-                }
-                Op::Swizzle(a, s) => lanes64::swizzle(buf[a.index()], *s, node.ty),
-                Op::Select(c, a, b) => {
-                    lanes64::select(buf[c.index()], buf[a.index()], buf[b.index()])
-                }
-                Op::Call(f, a) => {
-                    let vals: Vec<DVec4> = a.iter().map(|id| buf[id.index()]).collect();
-                    let mut inner = Vec::new();
-                    self.body(&self.scene.function(*f).body, &vals, &mut inner)
-                }
-            };
-            buf.push(v);
+macro_rules! node_eval {
+    ($name:ident, $lanes:ident, $R:ty, $with:ident) => {
+        /// Evaluates bodies of one scene at single points with the parameters at their defaults
+        /// (or as set).
+        pub struct $name<'s> {
+            scene: &'s Scene,
+            params: Vec<$lanes::V4>,
         }
-        buf.get(body.result.index()).copied().unwrap_or_default()
-    }
+
+        impl<'s> $name<'s> {
+            pub fn new(scene: &'s Scene) -> $name<'s> {
+                let params = scene
+                    .params
+                    .iter()
+                    .map(|p| $lanes::from_f64(p.default, p.ty))
+                    .collect();
+                $name { scene, params }
+            }
+
+            /// Sets parameter `index` (its unused components are ignored).
+            pub fn set_param(&mut self, index: usize, value: [f64; 4]) {
+                if let (Some(slot), Some(p)) =
+                    (self.params.get_mut(index), self.scene.params.get(index))
+                {
+                    *slot = $lanes::from_f64(value, p.ty);
+                }
+            }
+
+            /// The values of every node of the field graph at `p`.
+            pub fn field_nodes(&self, p: &[$R]) -> Vec<$lanes::V4> {
+                let c = |i: usize| p.get(i).copied().unwrap_or(0.0);
+                let point = $lanes::V4::new(c(0), c(1), c(2), 0.0);
+                let mut out = Vec::new();
+                self.body(&self.scene.field, &[point], &mut out);
+                out
+            }
+
+            /// The field at `p`.
+            pub fn field(&self, p: &[$R]) -> $R {
+                let v = self.field_nodes(p);
+                v.get(self.scene.field.result.index())
+                    .map(|v| v.x)
+                    .unwrap_or(<$R>::NAN)
+            }
+
+            fn body(
+                &self,
+                body: &Body,
+                args: &[$lanes::V4],
+                buf: &mut Vec<$lanes::V4>,
+            ) -> $lanes::V4 {
+                let g = &body.graph;
+                buf.clear();
+                for (_, node) in g.nodes() {
+                    let v = match &node.op {
+                        Op::Const(x) => $lanes::scalar(x.0 as $R),
+                        Op::Bool(b) => $lanes::boolean(*b),
+                        Op::Arg(i) => args.get(*i as usize).copied().unwrap_or_default(),
+                        Op::Param(i) => self.params.get(*i as usize).copied().unwrap_or_default(),
+                        Op::Neg(a) => -buf[a.index()],
+                        Op::Not(a) => $lanes::boolean(!$lanes::truth(buf[a.index()])),
+                        Op::Binary(op, a, b) => {
+                            $lanes::binary(*op, buf[a.index()], buf[b.index()], node.ty)
+                        }
+                        Op::Math(f, a) => $with(a, buf, g, |vals| $lanes::math(*f, vals, node.ty)),
+                        Op::Compose(parts) => {
+                            $with(parts, buf, g, |vals| $lanes::compose(vals, node.ty))
+                        }
+                        Op::Swizzle(a, s) => $lanes::swizzle(buf[a.index()], *s, node.ty),
+                        Op::Select(c, a, b) => {
+                            $lanes::select(buf[c.index()], buf[a.index()], buf[b.index()])
+                        }
+                        Op::Call(f, a) => {
+                            let vals: Vec<$lanes::V4> =
+                                a.iter().map(|id| buf[id.index()]).collect();
+                            let mut inner = Vec::new();
+                            self.body(&self.scene.function(*f).body, &vals, &mut inner)
+                        }
+                    };
+                    buf.push(v);
+                }
+                buf.get(body.result.index()).copied().unwrap_or_default()
+            }
+        }
+    };
 }
+
+node_eval!(NodeEval, lanes64, f64, with_args);
+node_eval!(NodeEval32, lanes32, f32, with_args32);
 
 /// Calls `k` with the argument values and types of a node, on the stack for up to four
 /// arguments (the common case: no allocation per node and point).
@@ -89,6 +113,29 @@ fn with_args(
         k(&vals[..ids.len()])
     } else {
         let vals: Vec<(DVec4, Ty)> = ids
+            .iter()
+            .map(|id| (buf[id.index()], g.node(*id).ty))
+            .collect();
+        k(&vals)
+    }
+}
+
+/// Calls `k` with the argument values and types of a node, on the stack for up to four
+/// arguments (the common case: no allocation per node and point).
+fn with_args32(
+    ids: &[crate::ir::NodeId],
+    buf: &[glam::Vec4],
+    g: &crate::ir::Graph,
+    k: impl FnOnce(&[(glam::Vec4, Ty)]) -> glam::Vec4,
+) -> glam::Vec4 {
+    if ids.len() <= 4 {
+        let mut vals = [(glam::Vec4::ZERO, Ty::F32); 4];
+        for (slot, id) in vals.iter_mut().zip(ids) {
+            *slot = (buf[id.index()], g.node(*id).ty);
+        }
+        k(&vals[..ids.len()])
+    } else {
+        let vals: Vec<(glam::Vec4, Ty)> = ids
             .iter()
             .map(|id| (buf[id.index()], g.node(*id).ty))
             .collect();

@@ -165,6 +165,8 @@ pub enum Hazard {
     Log,
     /// `normalize` of a vector whose length may be 0.
     Normalize,
+    /// A value constant in the point that is not finite in f32, or may not be (rule L0b).
+    NonFinite,
 }
 
 impl Hazard {
@@ -175,6 +177,19 @@ impl Hazard {
             Hazard::InverseSqrt => "`inversesqrt` of a value that may be 0 or negative",
             Hazard::Log => "`log` of a value that may be 0 or negative",
             Hazard::Normalize => "`normalize` of a vector that may have length 0",
+            Hazard::NonFinite => {
+                "a constant that is not finite in f32 (it overflows, or is not a number), so no rule may rely on it"
+            }
+        }
+    }
+
+    /// What to change, for the lint's help line.
+    pub fn help(self) -> &'static str {
+        match self {
+            Hazard::NonFinite => {
+                "keep constants within f32 (|x| <= 3.4e38) and inside each function's domain"
+            }
+            _ => "guard the argument (e.g. `max(x, 1e-6)`), or narrow the parameters' ranges",
         }
     }
 }

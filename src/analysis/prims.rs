@@ -34,13 +34,18 @@ fn padded(min: [f64; 3], max: [f64; 3]) -> Aabb {
     }
 }
 
-/// Whether the lanes of `v` form a unit vector (within rounding).
+/// How far from 1 the squared length of a unit vector written as f32 constants may be: each
+/// lane is rounded to f32 (relative 2^-24), so `vec2(0.8660254, 0.5)` is unit only to about
+/// 3e-8. Claims made for such a vector hold within that relative rounding of its constants.
+const F32_UNIT: f64 = 4.0 * f32::EPSILON as f64;
+
+/// Whether the lanes of `v` form a unit vector (within the f32 rounding of its lanes).
 fn unit(v: &Facts, dim: usize) -> bool {
     let mut s = Interval::point(0.0);
     for r in &v.range[..dim] {
         s = s.add(r.sqr());
     }
-    s.lo() >= 1.0 - 1e-9 && s.hi() <= 1.0 + 1e-9
+    s.lo() >= 1.0 - F32_UNIT && s.hi() <= 1.0 + F32_UNIT
 }
 
 /// The squared length of `b - a` is at least this (per-lane magnitudes of the difference).
@@ -160,12 +165,7 @@ fn shape_facts(shape: Shape, args: &[Facts], dim: usize) -> Option<(Option<Aabb>
             (Some(bx), 2.0 * r.lo() + h.lo())
         }
         Shape::HalfSpace => {
-            let n = &args[0];
-            let mut s = Interval::point(0.0);
-            for r in &n.range[..dim] {
-                s = s.add(r.sqr());
-            }
-            if s.lo() < 1.0 - 1e-9 || s.hi() > 1.0 + 1e-9 {
+            if !unit(&args[0], dim) {
                 return None;
             }
             (None, f64::MAX)

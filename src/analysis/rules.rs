@@ -28,11 +28,27 @@ pub(crate) fn body_facts(cx: &Ctx, body: &Body, args: &[Facts], top: bool) -> Ve
         finish(cx, &mut f);
         if !matches!(node.op, Op::Call(..)) {
             // Facts copied from an argument (an `Arg`, `-a`) must not repeat its findings.
-            f.hazard = hazard(&out, &node.op);
+            if f.hazard != Some((Hazard::NonFinite, None)) {
+                f.hazard = hazard(&out, &node.op);
+            }
             f.crosses_cell = None;
             if !matches!(node.op, Op::Math(..)) {
                 f.t1_unmet = None;
             }
+            if f.hazard.is_some() {
+                // The operation may give NaN, which no interval holds and which `min`,
+                // `max` and `clamp` then drop in favour of the other operand: no range
+                // narrower than the whole line is sound downstream.
+                let w = if node.ty.width() == 1 {
+                    4
+                } else {
+                    node.ty.width()
+                };
+                f.range[..w].fill(Interval::ENTIRE);
+            }
+        }
+        if f.is_constant() && (f.hazard.is_some() || !finite_in_f32(&f)) {
+            f = not_finite(f.ty, f.hazard);
         }
         out.push(f);
     }
@@ -60,6 +76,23 @@ fn hazard(fs: &[Facts], op: &Op) -> Option<(Hazard, Option<&'static str>)> {
         _ => return None,
     };
     Some((h, None))
+}
+
+/// Whether every used lane of a value's range is a finite f32 range.
+fn finite_in_f32(f: &Facts) -> bool {
+    let max = f32::MAX as f64;
+    f.range[..f.ty.width()]
+        .iter()
+        .all(|r| r.lo() >= -max && r.hi() <= max)
+}
+
+/// rule L0b: a value constant in the point that is not finite in f32, or may not be
+/// (`exp(1000.0)`, `sqrt(-1.0)`, `1.0 / r` with r's range holding 0), is no constant a
+/// rule may rely on: nothing is known about it, and the lint says why.
+fn not_finite(ty: Ty, hazard: Option<(Hazard, Option<&'static str>)>) -> Facts {
+    let mut f = Facts::unknown(ty);
+    f.hazard = Some(hazard.unwrap_or((Hazard::NonFinite, None)));
+    f
 }
 
 /// Zeroes unused lanes and splats scalars, as the interpreter does.
@@ -204,12 +237,26 @@ fn point_value(f: &Facts) -> Option<f64> {
     (f.is_constant() && f.range[0].is_point() && lanes(f.ty) == 1).then(|| f.range[0].lo())
 }
 
+/// The Lipschitz bound of `x` as an operand of an operation whose result is `ty`: a scalar
+/// broadcast across n lanes moves every lane at once, so its stretch is sqrt(n) times its
+/// own (rule L8b: `length(p + p.x)` has L = 2.29, more than `1 + 1`).
+fn lip_in(x: &Facts, ty: Ty) -> Option<f64> {
+    let n = lanes(ty);
+    let l = lip(x)?;
+    Some(if lanes(x.ty) == 1 && n > 1 {
+        l * (n as f64).sqrt() * (1.0 + 1e-12)
+    } else {
+        l
+    })
+}
+
 /// Lipschitz of a lane-wise combination of two operands whose per-lane differences are
 /// each bounded by max(|Δa_i|, |Δb_i|) (min, max): scalars and constants give max(La, Lb);
-/// two varying vectors give sqrt(La² + Lb²).
-fn lanewise_max_lip(a: &Facts, b: &Facts) -> Option<f64> {
-    let (la, lb) = (lip(a)?, lip(b)?);
-    if lanes(a.ty) == 1 && lanes(b.ty) == 1 || la == 0.0 || lb == 0.0 {
+/// two varying vectors give sqrt(La² + Lb²), a broadcast scalar counted in every lane
+/// (rule L8b).
+fn lanewise_max_lip(a: &Facts, b: &Facts, ty: Ty) -> Option<f64> {
+    let (la, lb) = (lip_in(a, ty)?, lip_in(b, ty)?);
+    if lanes(ty) == 1 || la == 0.0 || lb == 0.0 {
         Some(la.max(lb))
     } else {
         Some((la * la + lb * lb).sqrt())
@@ -429,9 +476,25 @@ fn fold_constant(_cx: &Ctx, fs: &[Facts], op: &Op, ty: Ty) -> Option<Facts> {
         Op::Swizzle(_, s) => lanes64::swizzle(vals[0].0, *s, ty),
         _ => return None,
     };
+    // The program computes in f32: a value finite in f64 only is not finite (rule L0b).
+    let v32 = {
+        use crate::interp::value::lanes32 as l32;
+        let vals: Vec<(glam::Vec4, Ty)> = vals.iter().map(|(v, t)| (v.as_vec4(), *t)).collect();
+        match op {
+            Op::Neg(_) => -vals[0].0,
+            Op::Binary(b, _, _) => l32::binary(*b, vals[0].0, vals[1].0, ty),
+            Op::Math(m, _) => l32::math(*m, &vals, ty),
+            Op::Compose(_) => l32::compose(&vals, ty),
+            Op::Swizzle(_, s) => l32::swizzle(vals[0].0, *s, ty),
+            _ => return None,
+        }
+    };
+    let w = ty.width();
     let lanes = v.to_array();
-    if lanes.iter().any(|x| !x.is_finite()) {
-        return None;
+    if lanes[..w].iter().any(|x| !x.is_finite())
+        || v32.to_array()[..w].iter().any(|x| !x.is_finite())
+    {
+        return Some(not_finite(ty, None));
     }
     Some(constant(ty, lanes.map(Interval::point)))
 }
@@ -466,8 +529,13 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
         BinaryOp::Add | BinaryOp::Sub => {
             let sub = op == BinaryOp::Sub;
             f.range = map_range2(a, b, |x, y| if sub { x.sub(y) } else { x.add(y) });
-            if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
-                set_lip(&mut f, Some(la + lb), "L2"); // rule L2
+            // rule L2, a broadcast scalar counted in every lane (rule L8b).
+            if let (Some(la), Some(lb)) = (lip_in(a, ty), lip_in(b, ty)) {
+                set_lip(
+                    &mut f,
+                    Some(la + lb),
+                    if a.ty == b.ty { "L2" } else { "L8b" },
+                );
             }
             if let (Some(aa), Some(bb)) = (&a.affine, &b.affine) {
                 let mut m = [[0.0; 3]; 4];
@@ -515,7 +583,7 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
                     .map(|r| r.mig())
                     .fold(f64::INFINITY, f64::min)
             };
-            if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
+            if let (Some(la), Some(lb)) = (lip_in(a, ty), lip_in(b, ty)) {
                 if inf_b > 0.0 {
                     // The quotient rule over a convex domain: |d(a/b)| <= (La sup|b| +
                     // Lb sup|a|) / inf|b|², which is La / inf|b| for constant b (rule L3/L6).
@@ -642,7 +710,13 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
     let deps = ops
         .iter()
         .fold([0u8; 4], |acc, o| union_deps(&acc, &o.deps));
-    f.deps = deps;
+    // rule L8c: a builtin that mixes lanes makes every output lane depend on every input
+    // lane; merging lane by lane would make `normalize(vec2(1, p.y)).x` constant in p.
+    f.deps = if m.mixes_lanes() {
+        [ops.iter().fold(0, |acc, o| acc | all_deps(o)); 4]
+    } else {
+        deps
+    };
     let la = lip(a);
     let all_const = ops.iter().all(|o| o.is_constant());
     use MathFn::*;
@@ -672,7 +746,7 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
                     Interval::max
                 },
             );
-            set_lip(&mut f, lanewise_max_lip(a, b), "L4");
+            set_lip(&mut f, lanewise_max_lip(a, b, ty), "L4");
             if ty == Ty::F32 {
                 super::csg::min_max(&mut f, a, b, m == Min);
             }
@@ -682,7 +756,7 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
             f.range = [0, 1, 2, 3].map(|k| a.range[k].clamp(lo.range[k], hi.range[k]));
             if lo.is_constant() && hi.is_constant() {
                 set_lip(&mut f, la, "L4");
-            } else if let (Some(x), Some(y), Some(z)) = (la, lip(lo), lip(hi)) {
+            } else if let (Some(x), Some(y), Some(z)) = (la, lip_in(lo, ty), lip_in(hi, ty)) {
                 set_lip(&mut f, Some((x * x + y * y + z * z).sqrt()), "L4");
             }
         }

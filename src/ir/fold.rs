@@ -1,12 +1,14 @@
 //! Constant folding and simple identities, applied as nodes are added to a [`Graph`].
 //!
-//! Folding evaluates with the interpreter's own f64 semantics
-//! ([`crate::interp::value::lanes64`]), so a folded constant is exactly what the
-//! interpreter would have computed. A result that is not finite is left unfolded: shader
-//! languages have no literal for it, and the linter wants to see the operation.
+//! The language computes in f32, so folding evaluates with the interpreter's own f32
+//! semantics ([`crate::interp::value::lanes32`]): a folded constant is what the f32
+//! interpreter (and so, within the GPU's rounding, a shader) would have computed, and the
+//! f64 reference reads the same constant (`(1e8 + 1.0) - 1e8` folds to 0 for both). A
+//! result that is not finite in f32 is left unfolded: shader languages have no literal for
+//! it, and the checker reports it (`E0406`).
 
 use super::{BinaryOp, Graph, Node, NodeId, Op, Ty, F64};
-use crate::interp::value::lanes64 as l;
+use crate::interp::value::{lanes32 as l, lanes64};
 use crate::span::Span;
 
 pub(crate) enum Folded {
@@ -26,7 +28,7 @@ pub fn const_value(g: &Graph, id: NodeId) -> Option<([f64; 4], Ty)> {
                 let (v, t) = const_value(g, p)?;
                 vals.push((glam::DVec4::from_array(v), t));
             }
-            Some((l::compose(&vals, node.ty).to_array(), node.ty))
+            Some((lanes64::compose(&vals, node.ty).to_array(), node.ty))
         }
         _ => None,
     }
@@ -86,8 +88,10 @@ fn materialize(g: &mut Graph, v: [f64; 4], ty: Ty, span: Span) -> Option<NodeId>
     }
 }
 
-fn evaluate(g: &Graph, node: &Node) -> Option<[f64; 4]> {
-    let val = |id: NodeId| const_value(g, id).map(|(v, t)| (glam::DVec4::from_array(v), t));
+/// The node's value in f32 when all its arguments are constants (as f64 lanes).
+pub(crate) fn evaluate(g: &Graph, node: &Node) -> Option<[f64; 4]> {
+    let val =
+        |id: NodeId| const_value(g, id).map(|(v, t)| (glam::DVec4::from_array(v).as_vec4(), t));
     let v = match &node.op {
         Op::Neg(a) => -val(*a)?.0,
         Op::Not(a) => l::boolean(!l::truth(val(*a)?.0)),
@@ -100,7 +104,7 @@ fn evaluate(g: &Graph, node: &Node) -> Option<[f64; 4]> {
         Op::Select(c, a, b) => l::select(val(*c)?.0, val(*a)?.0, val(*b)?.0),
         _ => return None,
     };
-    Some(v.to_array())
+    Some(v.as_dvec4().to_array())
 }
 
 pub(crate) fn fold(g: &mut Graph, node: Node, span: Span) -> Folded {

@@ -163,6 +163,16 @@ pub enum MathFn {
 }
 
 impl MathFn {
+    /// Whether an output lane may depend on other input lanes than its own (`normalize`,
+    /// `cross`, and the reductions to a scalar). Every other builtin works lane by lane,
+    /// a scalar argument broadcast to every lane.
+    pub fn mixes_lanes(self) -> bool {
+        matches!(
+            self,
+            MathFn::Normalize | MathFn::Length | MathFn::Distance | MathFn::Dot | MathFn::Cross
+        )
+    }
+
     pub const ALL: &'static [MathFn] = &[
         MathFn::Abs,
         MathFn::Sign,

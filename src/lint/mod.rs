@@ -86,7 +86,7 @@ pub const UNGUARDED: Code = Code {
     code: "SDF008",
     name: "unguarded-operation",
     level: Level::Warning,
-    summary: "a division, sqrt, log or normalize whose argument may be 0 or negative",
+    summary: "a division, sqrt, log or normalize whose argument may be 0 or negative, or a constant that may not be finite in f32",
 };
 pub const F32_MAGNITUDE: Code = Code {
     code: "SDF009",
@@ -318,7 +318,7 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                 scene,
                 id,
                 format!("{}{}", h.describe(), wher),
-                "guard the argument (e.g. `max(x, 1e-6)`), or narrow the parameters' ranges".into(),
+                h.help().into(),
             ));
         }
         if let (Op::Call(..), Some(dom)) = (&node.op, analysis.domain) {

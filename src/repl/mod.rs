@@ -620,12 +620,13 @@ impl Session {
                 }
                 let mut v = [0.0; 4];
                 for (slot, &(at, word)) in v.iter_mut().zip(values) {
-                    *slot = coordinate(file, at, word)?;
+                    // A param is an f32 uniform: its value is the nearest f32.
+                    *slot = coordinate(file, at, word)? as f32 as f64;
                     if let Some((lo, hi)) = p.range {
                         if *slot < lo || *slot > hi {
                             return Err(vec![Diagnostic::error(
                                 "R0002",
-                                format!("`{name}` must lie in [{lo}, {hi}]"),
+                                format!("`{name}` must lie in [{}, {}]", lo as f32, hi as f32),
                             )
                             .at(span(at, word), "outside the param's range")]);
                         }

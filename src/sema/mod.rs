@@ -476,12 +476,44 @@ impl<'a> Lower<'a> {
         let result = result.ok()?;
         let ret = graph.node(result).ty;
         let (graph, result) = graph.compact(result);
+        self.check_constants(&graph);
         Some(Body {
             graph,
             args: Vec::new(),
             ret,
             result,
         })
+    }
+
+    /// Reports every live operation on constants that folding left alone because its
+    /// value is not finite in f32 (`1e30 * 1e30`, `sqrt(-1.0)`): no shader can hold it, and
+    /// no fact may rely on it. Dead branches were dropped by compaction, so only values the
+    /// program can reach are reported; each at the innermost operation.
+    fn check_constants(&mut self, g: &ir::Graph) {
+        for (id, node) in g.nodes() {
+            if matches!(node.op, Op::Const(_) | Op::Bool(_) | Op::Compose(_)) {
+                continue;
+            }
+            let Some(v) = ir::fold::evaluate(g, node) else {
+                continue;
+            };
+            let w = node.ty.width();
+            if v[..w].iter().all(|x| x.is_finite()) {
+                continue;
+            }
+            let what = if v[..w].iter().any(|x| x.is_nan()) {
+                "is not a number"
+            } else {
+                "is infinite"
+            };
+            let d = Diagnostic::error(
+                "E0406",
+                format!("this constant expression {what} in `f32`"),
+            )
+            .at(g.span(id), format!("evaluates to {}", fmt_lanes(&v[..w])))
+            .note("numbers are f32: every value must stay within ±3.4028235e38 and inside each function's domain");
+            self.report(d);
+        }
     }
 
     fn check_unused_fns(&mut self, tree: &'a ast::File) {
@@ -582,6 +614,7 @@ impl<'a> Lower<'a> {
         let result = result.ok()?;
         let ret = ret.or(declared)?;
         let (graph, result) = graph.compact(result);
+        self.check_constants(&graph);
         Some(Body {
             graph,
             args: arg_list,
@@ -1078,17 +1111,19 @@ impl<'a> Lower<'a> {
             ExprKind::Error => Err(Poisoned),
             ExprKind::Paren(inner) => self.expr(inner),
             ExprKind::Number(text) => {
-                let v: f64 = text.parse().unwrap_or(f64::INFINITY);
-                if !v.is_finite() || v.abs() > f32::MAX as f64 {
+                // Numbers are f32: a literal is its nearest f32, and one that rounds to
+                // infinity is too large (3.4028235e38, f32::MAX as printed, is not).
+                let v = text.parse::<f64>().unwrap_or(f64::INFINITY) as f32;
+                if !v.is_finite() {
                     let d = Diagnostic::error(
                         "E0401",
                         format!("number `{text}` is too large for `f32`"),
                     )
-                    .at(e.span, format!("the largest `f32` is about {:e}", f32::MAX));
+                    .at(e.span, format!("the largest `f32` is {:e}", f32::MAX));
                     self.report(d);
                     return Err(Poisoned);
                 }
-                self.add(Op::Const(F64(v)), Ty::F32, e.span)
+                self.add(Op::Const(F64(v as f64)), Ty::F32, e.span)
             }
             ExprKind::Bool(b) => self.add(Op::Bool(*b), Ty::Bool, e.span),
             ExprKind::Name(name) => self.name(name, e.span),
@@ -1708,5 +1743,24 @@ fn reserved(prelude: &Prelude, name: &str) -> Option<&'static str> {
         Some("a library function")
     } else {
         None
+    }
+}
+
+/// Lanes of a constant as the checker prints them: `inf`, `NaN`, `vec2(1, inf)`.
+fn fmt_lanes(v: &[f64]) -> String {
+    let one = |x: f64| {
+        if x.is_nan() {
+            "NaN".to_string()
+        } else {
+            format!("{}", x as f32)
+        }
+    };
+    match v {
+        [x] => one(*x),
+        _ => format!(
+            "vec{}({})",
+            v.len(),
+            v.iter().map(|&x| one(x)).collect::<Vec<_>>().join(", ")
+        ),
     }
 }

@@ -968,3 +968,23 @@ fn exact_3d_primitives_agree_with_a_fine_reference() {
     }
     assert!(checked > 2 * (names.len() - 1), "{checked} scenes checked");
 }
+
+#[test]
+fn constants_are_the_f32_values_the_program_holds() {
+    // (1e8 + 1.0) - 1e8 folds to 0 as in f32 (f64 would give 1), the largest f32 as printed
+    // is a literal, and a radius of 0.1 is the f32 0.1 (slightly above 0.1) everywhere: in
+    // the f64 reference and in the analysis' boxes.
+    let path = crate::support::data_dir().join("ok/f32_constants.sdf");
+    let scene = crate::support::load_file(&path).unwrap();
+    let r = 0.1f32 as f64;
+    let ev = NodeEval::new(&scene);
+    assert_eq!(ev.field(&[1.0, 0.0]), 1.0 - r);
+    let a = analysis::analyze(&scene, &analysis::Options::default());
+    let inside = a.scene().inside.aabb.expect("a disc has an inside box");
+    assert!(inside.max[0] >= r && inside.min[0] <= -r, "{inside:?}");
+    // A param value is its nearest f32 too: 0.1 lies in a range that starts at 0.1.
+    let src =
+        "param r: f32 = 0.5 in [0.1, 1.0];\nscene(p: vec2) -> f32 { return sd_circle(p, r); }";
+    let scene = load_text("range.sdf", src).unwrap();
+    assert_eq!(scene.params[0].range, Some((r, 1.0)));
+}

@@ -1,6 +1,6 @@
 //! Evaluation tests from `tests/data/eval/*.sdf`: each file carries `// eval: X, Y[, Z] => V`
-//! lines with analytic values; the f64 interpreter must match to 1e-9 (absolute plus
-//! relative), the f32 one to 1e-4.
+//! lines with analytic values; the f64 interpreter must match to 2e-7 (absolute plus
+//! relative: it computes with the f32 values of the literals), the f32 one to 1e-4.
 
 use crate::support::*;
 
@@ -63,7 +63,9 @@ fn library_functions_match_analytic_values() {
                 continue;
             }
             let got = ev64.field(&c.point);
-            let tol = 1e-9 * (1.0 + c.value.abs());
+            // Literals are f32 (relative rounding 2^-24), so the f64 interpreter computes
+            // the formula at constants a few 1e-8 away from the decimal ones.
+            let tol = 2e-7 * (1.0 + c.value.abs());
             let close = (got - c.value).abs() <= tol; // false for NaN
             if !close {
                 failures.push(format!(

@@ -151,17 +151,18 @@ pub fn parse_params(scene: &sdfc::Scene, texts: &[String]) -> Result<Vec<(usize,
         };
         let mut v = [0.0; 4];
         for (i, slot) in v.iter_mut().enumerate().take(info.ty.width()) {
-            *slot = if values.len() == 1 {
+            // A param is an f32 uniform: its value is the nearest f32.
+            *slot = (if values.len() == 1 {
                 values[0]
             } else {
                 values[i]
-            };
+            }) as f32 as f64;
         }
         if let Some((lo, hi)) = info.range {
             if v[..info.ty.width()].iter().any(|&x| x < lo || x > hi) {
                 eprintln!(
-                    "warning: `{}` = {value} lies outside its declared range [{lo}, {hi}]",
-                    info.name
+                    "warning: `{}` = {value} lies outside its declared range [{}, {}]",
+                    info.name, lo as f32, hi as f32
                 );
             }
         }

@@ -1,0 +1,617 @@
+//! Hunting the facts with random *expressions*, not only trees of primitives: every
+//! builtin and operator, scalars broadcast across vector lanes, swizzles, lane-mixing calls
+//! (`normalize`, `cross`, `dot`), selects, params, library calls with warped arguments, and
+//! constants that overflow f32.
+//!
+//! For each generated scene:
+//! - every claimed Lipschitz bound is attacked by a search for the steepest pair of points
+//!   (hill climbing on the slope `|v(a) - v(b)| / |a - b|` from random starts at random
+//!   separations, as well as random pairs), with the params at both ends of their ranges
+//!   and at their defaults;
+//! - a node with a Lipschitz bound must evaluate to a finite value in f64;
+//! - a node the analysis calls constant must be finite in f32 and lie in its range there;
+//! - scenes where some node claims a proven precision are checked near the surface by the
+//!   soundness suite's reference-distance check (`analysis::check`).
+//!
+//! `claims_the_issue_found_false_are_refuted` runs the same hunt on the four classes of
+//! false claims it was written to catch; before the fixes (rules L8b, L8c, L0b and folding
+//! in f32) each of them failed here.
+
+#![allow(clippy::needless_range_loop)]
+
+use sdfc::analysis::{self, eval::NodeEval, eval::NodeEval32, Status};
+use sdfc::ir::{Aabb, NodeId, Ty};
+
+use crate::analysis::Rng;
+use crate::support::load_text;
+
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum T {
+    S,
+    V2,
+    V3,
+}
+
+impl T {
+    fn name(self) -> &'static str {
+        match self {
+            T::S => "f32",
+            T::V2 => "vec2",
+            T::V3 => "vec3",
+        }
+    }
+    fn width(self) -> usize {
+        match self {
+            T::S => 1,
+            T::V2 => 2,
+            T::V3 => 3,
+        }
+    }
+}
+
+/// A random expression generator for scenes of dimension `dim` with a param `k` in [0, 1].
+struct Gen<'r> {
+    rng: &'r mut Rng,
+    dim: usize,
+}
+
+impl Gen<'_> {
+    fn konst(&mut self) -> String {
+        match self.rng.pick(12) {
+            0 => "0.0".into(),
+            _ => format!("{:.2}", self.rng.range(-2.0, 2.0)),
+        }
+    }
+
+    fn pos(&mut self) -> String {
+        format!("{:.2}", self.rng.range(0.2, 1.5))
+    }
+
+    fn vconst(&mut self, t: T) -> String {
+        let parts: Vec<String> = (0..t.width()).map(|_| self.konst()).collect();
+        format!("{}({})", t.name(), parts.join(", "))
+    }
+
+    fn point_as(&mut self, t: T) -> String {
+        let lanes = ["x", "y", "z"];
+        let pick = |g: &mut Self| lanes[g.rng.pick(g.dim)];
+        match (t, self.dim) {
+            (T::S, _) => format!("p.{}", pick(self)),
+            (T::V2, 2) if self.rng.pick(2) == 0 => "p".into(),
+            (T::V3, 3) if self.rng.pick(2) == 0 => "p".into(),
+            _ => {
+                let s: String = (0..t.width()).map(|_| pick(self)).collect();
+                format!("p.{s}")
+            }
+        }
+    }
+
+    fn leaf(&mut self, t: T) -> String {
+        match self.rng.pick(6) {
+            0..=2 => self.point_as(t),
+            3 => match t {
+                T::S => "k".into(),
+                _ => format!("{}(k)", t.name()),
+            },
+            _ => match t {
+                T::S => self.konst(),
+                _ => self.vconst(t),
+            },
+        }
+    }
+
+    fn other_vec(&mut self) -> T {
+        if self.rng.pick(2) == 0 {
+            T::V2
+        } else {
+            T::V3
+        }
+    }
+
+    fn expr(&mut self, t: T, depth: usize) -> String {
+        if depth == 0 || self.rng.pick(8) == 0 {
+            return self.leaf(t);
+        }
+        let d = depth - 1;
+        match t {
+            T::S => self.scalar(d),
+            _ => self.vector(t, d),
+        }
+    }
+
+    fn scalar(&mut self, d: usize) -> String {
+        let s = T::S;
+        match self.rng.pick(30) {
+            0 => format!("({} + {})", self.expr(s, d), self.expr(s, d)),
+            1 => format!("({} - {})", self.expr(s, d), self.expr(s, d)),
+            2 => format!("({} * {})", self.expr(s, d), self.expr(s, d)),
+            3 => format!("({} / (abs({}) + 0.5))", self.expr(s, d), self.expr(s, d)),
+            4 => format!("({} * {})", self.konst(), self.expr(s, d)),
+            5 => {
+                let f =
+                    ["sin", "cos", "abs", "atan", "-", "floor", "fract", "sign"][self.rng.pick(8)];
+                format!("{f}({})", self.expr(s, d))
+            }
+            6 => format!("exp(0.3 * {})", self.expr(s, d)),
+            7 => format!("sqrt(abs({}) + 0.1)", self.expr(s, d)),
+            8 => format!("sqrt({})", self.expr(s, d)),
+            9 => {
+                let f = ["min", "max"][self.rng.pick(2)];
+                format!("{f}({}, {})", self.expr(s, d), self.expr(s, d))
+            }
+            10 => format!("clamp({}, -1.0, 1.0)", self.expr(s, d)),
+            11 => format!(
+                "clamp({}, {}, {})",
+                self.expr(s, d),
+                self.expr(s, d),
+                self.expr(s, d)
+            ),
+            12 => format!("mix({}, {}, k)", self.expr(s, d), self.expr(s, d)),
+            13 | 14 => {
+                let v = self.other_vec();
+                let lane = ["x", "y", "z"][self.rng.pick(v.width())];
+                format!("{}.{lane}", self.expr(v, d))
+            }
+            15 => {
+                let v = self.other_vec();
+                format!("length({})", self.expr(v, d))
+            }
+            16 => {
+                let v = self.other_vec();
+                format!("dot({}, {})", self.expr(v, d), self.expr(v, d))
+            }
+            17 => {
+                let v = self.other_vec();
+                format!("distance({}, {})", self.expr(v, d), self.expr(v, d))
+            }
+            18 => format!(
+                "select({} > {}, {}, {})",
+                self.expr(s, d),
+                self.expr(s, d),
+                self.expr(s, d),
+                self.expr(s, d)
+            ),
+            19 => {
+                let f = ["atan2", "mod", "step", "pow"][self.rng.pick(4)];
+                format!("{f}({}, {})", self.expr(s, d), self.expr(s, d))
+            }
+            20 => format!("smoothstep(0.0, 1.0, {})", self.expr(s, d)),
+            21 | 22 => format!("sd_circle({}, {})", self.expr(T::V2, d), self.pos()),
+            23 => format!(
+                "sd_box({}, vec2({}, {}))",
+                self.expr(T::V2, d),
+                self.pos(),
+                self.pos()
+            ),
+            24 => format!("sd_sphere({}, {})", self.expr(T::V3, d), self.pos()),
+            25 => {
+                let f = ["op_union", "op_intersect", "op_subtract"][self.rng.pick(3)];
+                format!("{f}({}, {})", self.expr(s, d), self.expr(s, d))
+            }
+            26 => format!(
+                "op_smooth_union({}, {}, {})",
+                self.expr(s, d),
+                self.expr(s, d),
+                self.pos()
+            ),
+            // Constants that may not be finite in f32 over the param's range.
+            27 => {
+                let c = ["exp(k * 200.0)", "1.0 / k", "sqrt(k - 0.5)", "log(k)"][self.rng.pick(4)];
+                format!("({} + {c})", self.expr(s, d))
+            }
+            // Folding happens in f32: these overflow there (and are refused), or not.
+            28 => [
+                "1e20 * 1e20",
+                "1e19 * 1e19 * 1e-20",
+                "(1e8 + 1.0) - 1e8",
+                "3.4028235e38 * 0.5",
+            ][self.rng.pick(4)]
+            .into(),
+            _ => format!("(-{})", self.expr(s, d)),
+        }
+    }
+
+    fn vector(&mut self, t: T, d: usize) -> String {
+        let s = T::S;
+        match self.rng.pick(26) {
+            0 => format!("({} + {})", self.expr(t, d), self.expr(t, d)),
+            1 => format!("({} - {})", self.expr(t, d), self.expr(t, d)),
+            2 => format!("({} * {})", self.expr(t, d), self.expr(t, d)),
+            // Broadcasts (rule L8b).
+            3 | 4 => {
+                let op = ["+", "-", "*"][self.rng.pick(3)];
+                format!("({} {op} {})", self.expr(t, d), self.expr(s, d))
+            }
+            5 => format!("({} * {})", self.expr(s, d), self.expr(t, d)),
+            6 => format!("({} / (abs({}) + 0.5))", self.expr(t, d), self.expr(s, d)),
+            7 => format!(
+                "({} / (abs({}) + {}(0.5)))",
+                self.expr(s, d),
+                self.expr(t, d),
+                t.name()
+            ),
+            8 => {
+                let f = ["min", "max"][self.rng.pick(2)];
+                format!("{f}({}, {})", self.expr(t, d), self.expr(s, d))
+            }
+            9 => {
+                let f = ["min", "max"][self.rng.pick(2)];
+                format!("{f}({}, {})", self.expr(t, d), self.expr(t, d))
+            }
+            10 => format!(
+                "clamp({}, {}, {})",
+                self.expr(t, d),
+                self.expr(s, d),
+                self.expr(s, d)
+            ),
+            11 => format!("clamp({}, -1.0, 1.0)", self.expr(t, d)),
+            12 => format!(
+                "mix({}, {}, {})",
+                self.expr(t, d),
+                self.expr(t, d),
+                self.expr(s, d)
+            ),
+            13 => format!("mix({}, {}, k)", self.expr(t, d), self.expr(t, d)),
+            // Lane mixing (rule L8c).
+            14 | 15 => format!("normalize({})", self.expr(t, d)),
+            16 if t == T::V3 => format!("cross({}, {})", self.expr(t, d), self.expr(t, d)),
+            17 => {
+                let f = ["sin", "abs", "floor", "fract", "-", "cos"][self.rng.pick(6)];
+                format!("{f}({})", self.expr(t, d))
+            }
+            18 => match t {
+                T::V2 => format!("vec2({}, {})", self.expr(s, d), self.expr(s, d)),
+                _ => format!("vec3({}, {})", self.expr(T::V2, d), self.expr(s, d)),
+            },
+            19 => match t {
+                T::V2 => format!("{}.yx", self.expr(T::V3, d)),
+                _ => format!("{}.xyx", self.expr(T::V2, d)),
+            },
+            20 => format!("{}({})", t.name(), self.expr(s, d)),
+            21 if t == T::V2 => format!("rotate({}, {})", self.expr(t, d), self.expr(s, d)),
+            21 => format!("rotate_y({}, {})", self.expr(t, d), self.expr(s, d)),
+            22 => format!(
+                "select({} > {}, {}, {})",
+                self.expr(s, d),
+                self.expr(s, d),
+                self.expr(t, d),
+                self.expr(t, d)
+            ),
+            23 => format!("translate({}, {})", self.expr(t, d), self.vconst(t)),
+            _ => self.leaf(t),
+        }
+    }
+}
+
+fn scene_text(dim: usize, body: &str) -> String {
+    format!(
+        "bounds box(vec{dim}(-2.0), vec{dim}(2.0));\nparam k: f32 = 0.5 in [0.0, 1.0];\n\
+         scene(p: vec{dim}) -> f32 {{ return {body}; }}\n"
+    )
+}
+
+/// A claimed bound that a pair of points refutes.
+#[derive(Debug)]
+pub struct Refuted {
+    pub what: String,
+}
+
+fn norm(v: &glam::DVec4, w: usize) -> f64 {
+    v.to_array()[..w].iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+fn dist(x: &[f64], y: &[f64]) -> f64 {
+    x.iter()
+        .zip(y)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// What the hunt of one scene looked at.
+#[derive(Default, Debug)]
+pub struct Hunted {
+    pub claims: usize,
+    pub climbs: usize,
+    pub evaluations: usize,
+    pub precision_checked: bool,
+}
+
+/// Hunts every claim of the analysis of `src`; the first refuted claim, if any.
+pub fn hunt(name: &str, src: &str, seed: u64) -> Result<Hunted, Refuted> {
+    let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let a = analysis::analyze(&scene, &analysis::Options::default());
+    let dom: Aabb = scene.bounds.expect("hunted scenes have bounds");
+    let dim = scene.dim;
+    let g = &scene.field.graph;
+    let mut rng = Rng::new(seed);
+    let mut out = Hunted::default();
+    let diag = (0..dim)
+        .map(|k| (dom.max[k] - dom.min[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let clamp = |x: Vec<f64>| -> Vec<f64> {
+        x.iter()
+            .enumerate()
+            .map(|(k, c)| c.clamp(dom.min[k], dom.max[k]))
+            .collect()
+    };
+    let random_point = |rng: &mut Rng| -> Vec<f64> {
+        (0..dim)
+            .map(|k| rng.range(dom.min[k], dom.max[k]))
+            .collect()
+    };
+    let claimed: Vec<(NodeId, f64, usize)> = g
+        .nodes()
+        .filter(|(_, n)| n.ty != Ty::Bool)
+        .filter_map(|(id, n)| a.node(id).lipschitz().map(|l| (id, l, n.ty.width())))
+        .collect();
+    out.claims = claimed.len();
+    let describe = |id: NodeId| {
+        let f = a.node(id);
+        format!("{:?} (rule {})", g.node(id).op, f.lipschitz_rule)
+    };
+
+    // Params at their defaults and at both ends of their declared ranges.
+    let settings: Vec<Vec<[f64; 4]>> = {
+        let ends = |pick: usize| -> Vec<[f64; 4]> {
+            scene
+                .params
+                .iter()
+                .map(|p| match (pick, p.range) {
+                    (1, Some((lo, _))) => [lo; 4],
+                    (2, Some((_, hi))) => [hi; 4],
+                    _ => p.default,
+                })
+                .collect()
+        };
+        (0..3).map(ends).collect()
+    };
+
+    for values in &settings {
+        let mut ev = NodeEval::new(&scene);
+        let mut ev32 = NodeEval32::new(&scene);
+        for (i, v) in values.iter().enumerate() {
+            ev.set_param(i, *v);
+            ev32.set_param(i, *v);
+        }
+        let nodes = |x: &[f64]| ev.field_nodes(x);
+        // Constants: finite in f32 and inside their ranges there; values with a bound:
+        // finite in f64.
+        for _ in 0..20 {
+            let x = random_point(&mut rng);
+            let x32: Vec<f32> = x.iter().map(|&c| c as f32).collect();
+            let v = nodes(&x);
+            let v32 = ev32.field_nodes(&x32);
+            for (id, node) in g.nodes() {
+                let f = a.node(id);
+                if node.ty == Ty::Bool {
+                    continue;
+                }
+                let w = node.ty.width();
+                let lanes = v[id.index()].to_array();
+                if f.lipschitz().is_some() && lanes[..w].iter().any(|c| !c.is_finite()) {
+                    return Err(Refuted {
+                        what: format!(
+                            "{} claims L = {:?} but is {:?} at {x:?}",
+                            describe(id),
+                            f.lipschitz(),
+                            &lanes[..w]
+                        ),
+                    });
+                }
+                if f.is_constant() {
+                    let l32 = v32[id.index()].to_array();
+                    for k in 0..w {
+                        let c = l32[k] as f64;
+                        let r = f.range[k];
+                        let s = 1e-5 * (1.0 + c.abs());
+                        if !c.is_finite() || c < r.lo() - s || c > r.hi() + s {
+                            return Err(Refuted {
+                                what: format!(
+                                    "{:?} is constant in the point with range {r}, but is {c} in f32",
+                                    node.op
+                                ),
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        // Random pairs over all claimed nodes, then steepest-pair climbs on a few of them.
+        let check_pair = |x: &[f64], y: &[f64], vx: &[glam::DVec4], vy: &[glam::DVec4]| {
+            let dxy = dist(x, y);
+            for &(id, l, w) in &claimed {
+                let d = norm(&(vx[id.index()] - vy[id.index()]), w);
+                let mag = norm(&vx[id.index()], w).max(norm(&vy[id.index()], w));
+                if d > l * dxy + 1e-9 * (1.0 + mag) {
+                    return Err(Refuted {
+                        what: format!(
+                            "{} claims L = {l} but |Δv| = {d} over |Δx| = {dxy} (slope {}) at {x:?} / {y:?}",
+                            describe(id),
+                            d / dxy
+                        ),
+                    });
+                }
+            }
+            Ok(())
+        };
+        for i in 0..60 {
+            let x = random_point(&mut rng);
+            let y = if i % 2 == 0 {
+                random_point(&mut rng)
+            } else {
+                let h = diag * 10f64.powf(-rng.range(0.5, 4.0));
+                clamp(x.iter().map(|c| c + rng.range(-h, h)).collect())
+            };
+            if dist(&x, &y) < 1e-9 {
+                continue;
+            }
+            check_pair(&x, &y, &nodes(&x), &nodes(&y))?;
+            out.evaluations += 2;
+        }
+        // The result first, then up to three other claimed nodes.
+        let mut targets: Vec<(NodeId, f64, usize)> = claimed
+            .iter()
+            .copied()
+            .filter(|(id, _, _)| *id == scene.field.result)
+            .collect();
+        let others: Vec<_> = claimed
+            .iter()
+            .copied()
+            .filter(|(id, l, _)| *id != scene.field.result && *l > 0.0)
+            .collect();
+        for _ in 0..3.min(others.len()) {
+            targets.push(others[rng.pick(others.len())]);
+        }
+        for (id, l, w) in targets {
+            out.climbs += 1;
+            let slope = |x: &[f64], y: &[f64]| -> (f64, f64) {
+                let (vx, vy) = (nodes(x), nodes(y));
+                let d = norm(&(vx[id.index()] - vy[id.index()]), w);
+                let mag = norm(&vx[id.index()], w).max(norm(&vy[id.index()], w));
+                let dxy = dist(x, y);
+                (d / dxy, (d - 1e-9 * (1.0 + mag)) / dxy)
+            };
+            for _start in 0..6 {
+                let mut x = random_point(&mut rng);
+                let mut step = diag * 10f64.powf(-rng.range(0.5, 3.5));
+                let mut y = clamp(x.iter().map(|c| c + rng.range(-step, step)).collect());
+                if dist(&x, &y) < 1e-9 * diag {
+                    continue;
+                }
+                let (mut best, _) = slope(&x, &y);
+                for _it in 0..40 {
+                    let nx = clamp(x.iter().map(|c| c + rng.range(-step, step)).collect());
+                    let ny = clamp(y.iter().map(|c| c + rng.range(-step, step)).collect());
+                    out.evaluations += 2;
+                    if dist(&nx, &ny) < 1e-7 * diag {
+                        step *= 0.7;
+                        continue;
+                    }
+                    let (s, strict) = slope(&nx, &ny);
+                    if strict > l {
+                        return Err(Refuted {
+                            what: format!(
+                                "{} claims L = {l} but the steepest-pair search found slope {s} at {nx:?} / {ny:?} (params {values:?})",
+                                describe(id)
+                            ),
+                        });
+                    }
+                    if s > best {
+                        best = s;
+                        x = nx;
+                        y = ny;
+                    } else {
+                        step *= 0.85;
+                    }
+                }
+            }
+        }
+    }
+
+    // Proven precision: against the reference distance near the surface.
+    let proven = g.nodes().any(|(id, n)| {
+        n.ty == Ty::F32
+            && a.node(id)
+                .precision()
+                .is_some_and(|p| p.status == Status::Proven)
+    });
+    if proven {
+        let checked = std::panic::catch_unwind(|| crate::analysis::check(name, src));
+        if let Err(e) = checked {
+            let what = e
+                .downcast_ref::<String>()
+                .cloned()
+                .unwrap_or_else(|| "the reference-distance check failed".into());
+            return Err(Refuted { what });
+        }
+        out.precision_checked = true;
+    }
+    Ok(out)
+}
+
+/// Generates `count` random scenes of dimension `dim` that load, and hunts each.
+fn hunt_random(dim: usize, count: usize, seed: u64) {
+    let mut rng = Rng::new(seed);
+    let (mut loaded, mut refused, mut claims, mut climbs, mut evals, mut precise) =
+        (0, 0, 0, 0, 0, 0);
+    let mut tries = 0;
+    while loaded < count {
+        tries += 1;
+        assert!(tries < count * 4, "too many generated scenes fail to load");
+        let body = Gen { rng: &mut rng, dim }.expr(T::S, 4);
+        let src = scene_text(dim, &body);
+        let name = format!("hunt{dim}d_{tries}.sdf");
+        if load_text(&name, &src).is_err() {
+            // Constants that overflow f32 are refused by the checker (E0406).
+            refused += 1;
+            continue;
+        }
+        loaded += 1;
+        match hunt(&name, &src, seed ^ tries as u64) {
+            Ok(h) => {
+                claims += h.claims;
+                climbs += h.climbs;
+                evals += h.evaluations;
+                precise += h.precision_checked as usize;
+            }
+            Err(r) => panic!("{name}: {}\nscene:\n{src}", r.what),
+        }
+    }
+    eprintln!(
+        "hunt {dim}D: {loaded} scenes ({refused} refused), {claims} Lipschitz claims, {climbs} steepest-pair climbs, {evals} evaluations, {precise} precision checks"
+    );
+    assert!(claims > count, "the generator must produce claims to hunt");
+    assert!(climbs > count / 2);
+}
+
+#[test]
+fn random_2d_expressions_claim_nothing_false() {
+    hunt_random(2, 400, 0x2d_5eed);
+}
+
+#[test]
+fn random_3d_expressions_claim_nothing_false() {
+    hunt_random(3, 250, 0x3d_5eed);
+}
+
+/// The review's examples of each class of false claim, hunted the same way.
+#[test]
+fn claims_the_issue_found_false_are_refuted() {
+    let cases = [
+        // Lane-mixing builtins (rule L8c).
+        (
+            2,
+            "sd_box(rotate(p, 3.0 * normalize(vec2(1.0, p.y)).x), vec2(1.0, 0.25))",
+        ),
+        (
+            2,
+            "select(normalize(vec2(1.0, p.y)).x > 0.8, p.x, p.x + 0.63)",
+        ),
+        (3, "p.x + cross(vec3(1.0, 0.0, 0.0), vec3(0.0, 0.0, p.z)).y"),
+        // Broadcast scalars (rule L8b).
+        (3, "length(p + p.x)"),
+        (3, "sd_sphere(p + 0.3 * sin(4.0 * p.x), 1.0)"),
+        (2, "length(min(vec2(0.5, -0.5), p.x))"),
+        (2, "length(p.x / vec2(1.0, 2.0))"),
+        // Constants that are not finite in f32 (rule L0b).
+        (2, "sd_box(rotate(p, exp(k * 200.0)), vec2(1.0, 0.25))"),
+        (2, "sd_circle(p, 1.0) + sqrt(k - 0.5)"),
+    ];
+    let mut refuted = Vec::new();
+    for (i, (dim, body)) in cases.iter().enumerate() {
+        let src = scene_text(*dim, body);
+        let name = format!("case{i}.sdf");
+        if let Err(r) = hunt(&name, &src, 7 + i as u64) {
+            refuted.push(format!("{name} `{body}`: {}", r.what));
+        }
+    }
+    assert!(
+        refuted.is_empty(),
+        "{} of {} claims refuted:\n{}",
+        refuted.len(),
+        cases.len(),
+        refuted.join("\n")
+    );
+}
