@@ -1,10 +1,21 @@
 //! Evaluating every node of the scene's field graph at a point, in f64: what the sampled
 //! estimates (rule S2, Theorem 1's witnesses) and the reference distance read.
+//!
+//! A sampled rule that needs a few nodes evaluates only their [`Cone`] (the nodes they
+//! depend on), with the same operations in the same order as a whole-graph evaluation, so
+//! the values are the same to the bit and the cost of a site is the size of its operands,
+//! not of the scene.
 
 use glam::DVec4;
 
 use crate::interp::value::lanes64;
-use crate::ir::{Body, Op, Scene, Ty};
+use crate::ir::{Body, Node, NodeId, Op, Scene, Ty};
+
+/// The nodes of the field graph some roots depend on, in index (topological) order.
+#[derive(Clone, Debug)]
+pub struct Cone {
+    nodes: Vec<NodeId>,
+}
 
 /// Evaluates bodies of one scene at single points with the parameters at their defaults.
 pub struct NodeEval<'s> {
@@ -31,6 +42,43 @@ impl<'s> NodeEval<'s> {
         out
     }
 
+    /// The nodes of the field graph that `roots` depend on (the roots included). Costs the
+    /// size of the cone, not of the graph.
+    pub fn cone(&self, roots: &[NodeId]) -> Cone {
+        let g = &self.scene.field.graph;
+        let mut seen = crate::ir::hash::FastSet::default();
+        let mut stack: Vec<NodeId> = roots
+            .iter()
+            .copied()
+            .filter(|id| id.index() < g.len())
+            .collect();
+        let mut nodes = Vec::new();
+        while let Some(id) = stack.pop() {
+            if !seen.insert(id) {
+                continue;
+            }
+            nodes.push(id);
+            g.node(id).op.each_arg(|a| stack.push(a));
+        }
+        nodes.sort_unstable();
+        Cone { nodes }
+    }
+
+    /// Evaluates the nodes of `cone` at `p` into `buf` (indexed by [`NodeId`]; the entries
+    /// of nodes outside the cone are left as they are). `buf` is grown to the graph's size.
+    pub fn eval_cone(&self, cone: &Cone, p: &[f64], buf: &mut Vec<DVec4>) {
+        let g = &self.scene.field.graph;
+        if buf.len() < g.len() {
+            buf.resize(g.len(), DVec4::ZERO);
+        }
+        let c = |i: usize| p.get(i).copied().unwrap_or(0.0);
+        let point = DVec4::new(c(0), c(1), c(2), 0.0);
+        for &id in &cone.nodes {
+            let v = self.node(g, g.node(id), &[point], buf);
+            buf[id.index()] = v;
+        }
+    }
+
     /// The field at `p`.
     pub fn field(&self, p: &[f64]) -> f64 {
         let v = self.field_nodes(p);
@@ -43,33 +91,32 @@ impl<'s> NodeEval<'s> {
         let g = &body.graph;
         buf.clear();
         for (_, node) in g.nodes() {
-            let v = match &node.op {
-                Op::Const(x) => lanes64::scalar(x.0),
-                Op::Bool(b) => lanes64::boolean(*b),
-                Op::Arg(i) => args.get(*i as usize).copied().unwrap_or_default(),
-                Op::Param(i) => self.params.get(*i as usize).copied().unwrap_or_default(),
-                Op::Neg(a) => -buf[a.index()],
-                Op::Not(a) => lanes64::boolean(!lanes64::truth(buf[a.index()])),
-                Op::Binary(op, a, b) => {
-                    lanes64::binary(*op, buf[a.index()], buf[b.index()], node.ty)
-                }
-                Op::Math(f, a) => with_args(a, buf, g, |vals| lanes64::math(*f, vals, node.ty)),
-                Op::Compose(parts) => {
-                    with_args(parts, buf, g, |vals| lanes64::compose(vals, node.ty))
-                }
-                Op::Swizzle(a, s) => lanes64::swizzle(buf[a.index()], *s, node.ty),
-                Op::Select(c, a, b) => {
-                    lanes64::select(buf[c.index()], buf[a.index()], buf[b.index()])
-                }
-                Op::Call(f, a) => {
-                    let vals: Vec<DVec4> = a.iter().map(|id| buf[id.index()]).collect();
-                    let mut inner = Vec::new();
-                    self.body(&self.scene.function(*f).body, &vals, &mut inner)
-                }
-            };
+            let v = self.node(g, node, args, buf);
             buf.push(v);
         }
         buf.get(body.result.index()).copied().unwrap_or_default()
+    }
+
+    /// The value of one node of `g`, its arguments' values read from `buf`.
+    fn node(&self, g: &crate::ir::Graph, node: &Node, args: &[DVec4], buf: &[DVec4]) -> DVec4 {
+        match &node.op {
+            Op::Const(x) => lanes64::scalar(x.0),
+            Op::Bool(b) => lanes64::boolean(*b),
+            Op::Arg(i) => args.get(*i as usize).copied().unwrap_or_default(),
+            Op::Param(i) => self.params.get(*i as usize).copied().unwrap_or_default(),
+            Op::Neg(a) => -buf[a.index()],
+            Op::Not(a) => lanes64::boolean(!lanes64::truth(buf[a.index()])),
+            Op::Binary(op, a, b) => lanes64::binary(*op, buf[a.index()], buf[b.index()], node.ty),
+            Op::Math(f, a) => with_args(a, buf, g, |vals| lanes64::math(*f, vals, node.ty)),
+            Op::Compose(parts) => with_args(parts, buf, g, |vals| lanes64::compose(vals, node.ty)),
+            Op::Swizzle(a, s) => lanes64::swizzle(buf[a.index()], *s, node.ty),
+            Op::Select(c, a, b) => lanes64::select(buf[c.index()], buf[a.index()], buf[b.index()]),
+            Op::Call(f, a) => {
+                let vals: Vec<DVec4> = a.iter().map(|id| buf[id.index()]).collect();
+                let mut inner = Vec::new();
+                self.body(&self.scene.function(*f).body, &vals, &mut inner)
+            }
+        }
     }
 }
 

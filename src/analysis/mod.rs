@@ -174,13 +174,13 @@ pub(crate) struct Ctx<'s> {
     pub delta: f64,
     pub opts: &'s Options,
     pub eval: NodeEval<'s>,
-    witness_values: OnceCell<Vec<([f64; 3], Vec<DVec4>)>>,
+    witness_points: OnceCell<Vec<[f64; 3]>>,
 }
 
 impl Ctx<'_> {
-    /// Node values of the field graph on a grid over the domain (the witness points).
-    fn witness_values(&self) -> &[([f64; 3], Vec<DVec4>)] {
-        self.witness_values.get_or_init(|| {
+    /// A grid over the domain: the witness points.
+    fn witness_points(&self) -> &[[f64; 3]] {
+        self.witness_points.get_or_init(|| {
             let Some(d) = self.domain else {
                 return Vec::new();
             };
@@ -193,8 +193,7 @@ impl Ctx<'_> {
                         let t = |c: usize, k: usize| {
                             d.min[k] + (d.max[k] - d.min[k]) * (c as f64 + 0.5) / n as f64
                         };
-                        let p = [t(i, 0), t(j, 1), if self.dim == 3 { t(k, 2) } else { 0.0 }];
-                        out.push((p, self.eval.field_nodes(&p[..self.dim])));
+                        out.push([t(i, 0), t(j, 1), if self.dim == 3 { t(k, 2) } else { 0.0 }]);
                     }
                 }
             }
@@ -205,7 +204,8 @@ impl Ctx<'_> {
     /// Whether sampled points show `h` (min / max of the two nodes, b negated for a
     /// difference) both below and above zero by more than rounding could explain.
     /// A thin solid can fall between grid points, so the lowest and highest grid points
-    /// start a pattern search before the answer is no.
+    /// start a pattern search before the answer is no. Only the two operands' nodes are
+    /// evaluated, so a site costs the size of its operands, not of the scene.
     pub(crate) fn witnesses(&self, (a, b, kind): (NodeId, NodeId, t1::Kind)) -> bool {
         let h_of = |v: &[DVec4]| {
             let (x, y) = (v[a.index()].x, v[b.index()].x);
@@ -216,10 +216,17 @@ impl Ctx<'_> {
             };
             (h, 1e-9 * (1.0 + x.abs() + y.abs()))
         };
-        let values = self.witness_values();
+        let Some(d) = self.domain else { return false };
+        let cone = self.eval.cone(&[a, b]);
+        let buf = std::cell::RefCell::new(Vec::new());
+        let h_at = |p: &[f64; 3]| {
+            let mut buf = buf.borrow_mut();
+            self.eval.eval_cone(&cone, &p[..self.dim], &mut buf);
+            h_of(&buf)
+        };
         let (mut lo, mut hi) = ((f64::INFINITY, [0.0; 3]), (f64::NEG_INFINITY, [0.0; 3]));
-        for (p, v) in values {
-            let (h, _) = h_of(v);
+        for p in self.witness_points() {
+            let (h, _) = h_at(p);
             if h < lo.0 {
                 lo = (h, *p);
             }
@@ -227,13 +234,12 @@ impl Ctx<'_> {
                 hi = (h, *p);
             }
         }
-        let Some(d) = self.domain else { return false };
         let search = |start: [f64; 3], sign: f64| -> bool {
             let mut p = start;
             let mut step = (d.max[0] - d.min[0]) / 64.0;
-            let mut best = sign * h_of(&self.eval.field_nodes(&p[..self.dim])).0;
+            let mut best = sign * h_at(&p).0;
             for _ in 0..200 {
-                let (h, m) = h_of(&self.eval.field_nodes(&p[..self.dim]));
+                let (h, m) = h_at(&p);
                 if sign * h < -m {
                     return true;
                 }
@@ -242,7 +248,7 @@ impl Ctx<'_> {
                     for s in [-1.0, 1.0] {
                         let mut q = p;
                         q[k] = (q[k] + s * step).clamp(d.min[k], d.max[k]);
-                        let hq = sign * h_of(&self.eval.field_nodes(&q[..self.dim])).0;
+                        let hq = sign * h_at(&q).0;
                         if hq < best {
                             best = hq;
                             p = q;
@@ -278,7 +284,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
         delta,
         opts,
         eval: NodeEval::new(scene),
-        witness_values: OnceCell::new(),
+        witness_points: OnceCell::new(),
     };
     let p = rules::point_facts(scene.dim, domain.as_ref());
     let mut facts = rules::body_facts(&cx, &scene.field, &[p], true);

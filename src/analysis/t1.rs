@@ -2,7 +2,10 @@
 //! disjoint surface boxes (rule S1, proven) or from samples near the contact (rule S2,
 //! estimated).
 
+use std::cell::RefCell;
+
 use super::boxes;
+use super::eval::Cone;
 use super::facts::{Contact, Facts, Precision, Region, Status};
 use super::reference::ZeroSet;
 use super::Ctx;
@@ -115,9 +118,17 @@ fn estimate_sigma(
     } else {
         cx.opts.grid_3d
     };
+    // Each operand alone: only the nodes it depends on, so a site costs its operands' size.
     let eval = &cx.eval;
-    let fa = |p: &[f64]| eval.field_nodes(p)[a.index()].x;
-    let fb = |p: &[f64]| eval.field_nodes(p)[b.index()].x;
+    let (cone_a, cone_b) = (eval.cone(&[a]), eval.cone(&[b]));
+    let buf = RefCell::new(Vec::new());
+    let value = |cone: &Cone, id: NodeId, p: &[f64]| {
+        let mut buf = buf.borrow_mut();
+        eval.eval_cone(cone, p, &mut buf);
+        buf[id.index()].x
+    };
+    let fa = |p: &[f64]| value(&cone_a, a, p);
+    let fb = |p: &[f64]| value(&cone_b, b, p);
     let za = ZeroSet::sample(&fa, domain, cx.dim, n);
     let zb = ZeroSet::sample(&fb, domain, cx.dim, n);
     if za.is_empty() || zb.is_empty() {
