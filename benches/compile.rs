@@ -15,9 +15,15 @@
 //! The scenes are `common::csg_source_decimals` with six decimals, so that constants are
 //! rarely shared and the IR nodes, the source and the library calls grow in step.
 //!
+//! Then a second shape, where the analysis once grew with the square of the scene: a 2D
+//! union of N = 20, 80 and 320 small intersections (`common::intersections_source`), each
+//! intersection a Theorem 1 site whose sampling reads only its own operands. It prints
+//! the load, analysis and lint times with their growth (4 is linear: N grows 4x a row).
+//!
 //! `cargo bench --bench compile` runs criterion groups (source to WGSL and the tape build at
 //! 1k and 10k nodes, in-process), then the child processes and their tables;
-//! `cargo bench --bench compile -- --summary` only the tables.
+//! `cargo bench --bench compile -- --summary` only the tables, `-- --sites` only the second
+//! shape's.
 
 mod common;
 
@@ -33,6 +39,8 @@ const WGSL: Options = Options {
 };
 
 const SIZES: [usize; 3] = [1_000, 10_000, 100_000];
+/// Intersections in the union of the second table.
+const SITES: [usize; 3] = [20, 80, 320];
 const DECIMALS: usize = 6;
 
 /// The calling thread's CPU time, where the system gives it (Linux).
@@ -349,6 +357,58 @@ fn criterion_groups() {
     c.final_summary();
 }
 
+/// Load, analysis and lint time of the union of `n` intersections, in this process (one
+/// run each at the larger sizes: the analysis takes seconds there).
+fn sites_row(n: usize) -> (usize, usize, [Time; 3]) {
+    let src = common::intersections_source(n, 7);
+    let scene = sdfc::load("sites.sdf", &src).expect("loads");
+    let runs = if n > 100 { 1 } else { 3 };
+    let load = best_time(runs, Duration::ZERO, || {
+        std::hint::black_box(sdfc::load("sites.sdf", &src).expect("loads"));
+    });
+    let opts = sdfc::analysis::Options::default();
+    let analysis = best_time(runs, Duration::ZERO, || {
+        std::hint::black_box(sdfc::analysis::analyze(&scene, &opts));
+    });
+    let config = sdfc::lint::Config::default();
+    let lint = best_time(runs, Duration::ZERO, || {
+        let a = sdfc::analysis::analyze(&scene, &sdfc::lint::analysis_options(&config));
+        std::hint::black_box(sdfc::lint::lint(&scene, &a, &src, &config));
+    });
+    (scene.field.graph.len(), src.len(), [load, analysis, lint])
+}
+
+fn print_sites() {
+    println!();
+    println!(
+        "A 2D union of N small intersections (Theorem 1 sites), thread CPU ms, ratios row to row"
+    );
+    println!("(N grows 4x a row, so 4 is linear):");
+    println!(
+        "{:>5} {:>7} {:>8} | {:>9} {:>6} | {:>11} {:>6} | {:>9} {:>6}",
+        "N", "nodes", "source", "load ms", "ratio", "analysis ms", "ratio", "lint ms", "ratio"
+    );
+    let mut prev: Option<[f64; 3]> = None;
+    for n in SITES {
+        let (nodes, bytes, t) = sites_row(n);
+        let now = [t[0].cpu, t[1].cpu, t[2].cpu];
+        let p = |k: usize| prev.map(|p| p[k]);
+        println!(
+            "{:>5} {:>7} {:>6}KB | {:>9.2} {:>6} | {:>11.1} {:>6} | {:>9.1} {:>6}",
+            n,
+            nodes,
+            bytes / 1024,
+            now[0],
+            ratio(now[0], p(0)),
+            now[1],
+            ratio(now[1], p(1)),
+            now[2],
+            ratio(now[2], p(2)),
+        );
+        prev = Some(now);
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.iter().any(|a| a == "--list") {
@@ -360,6 +420,10 @@ fn main() {
             .and_then(|s| s.parse().ok())
             .expect("--prims takes a count");
         println!("{}", measure(n_prims).to_line());
+        return;
+    }
+    if args.iter().any(|a| a == "--sites") {
+        print_sites();
         return;
     }
     if !args.iter().any(|a| a == "--summary") {
@@ -454,4 +518,5 @@ fn main() {
             above as f64 / r.nodes.max(1) as f64
         );
     }
+    print_sites();
 }

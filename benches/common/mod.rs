@@ -148,3 +148,23 @@ pub fn points(n: usize, seed: u64) -> [Vec<f64>; 3] {
     }
     out
 }
+
+/// A 2D union of `n` small intersections (a disc cut by a box, each its own Theorem 1
+/// site), with bounds: the shape whose analysis once grew with the square of `n`.
+pub fn intersections_source(n: usize, seed: u64) -> String {
+    let mut rng = Rng(seed);
+    let mut src = String::from("bounds box(vec2(-4.0), vec2(4.0));\nscene(p: vec2) -> f32 {\n");
+    src.push_str("    let d0 = 1e30;\n");
+    for i in 0..n {
+        let (x, y) = (rng.num(-3.0, 3.0), rng.num(-3.0, 3.0));
+        let r = rng.num(0.1, 0.3);
+        src.push_str(&format!(
+            "    let d{} = min(d{i}, max(sd_circle(p - vec2({x:.3}, {y:.3}), {r:.3}), sd_box(p - vec2({:.3}, {y:.3}), vec2({:.3}))));\n",
+            i + 1,
+            x + 0.5 * r,
+            r,
+        ));
+    }
+    src.push_str(&format!("    return d{n};\n}}\n"));
+    src
+}

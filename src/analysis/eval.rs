@@ -6,6 +6,8 @@
 //! the values are the same to the bit and the cost of a site is the size of its operands,
 //! not of the scene.
 
+use std::cell::RefCell;
+
 use glam::DVec4;
 
 use crate::interp::value::lanes64;
@@ -21,6 +23,8 @@ pub struct Cone {
 pub struct NodeEval<'s> {
     scene: &'s Scene,
     params: Vec<DVec4>,
+    /// Buffers for library bodies, reused from call to call (a stack: bodies nest).
+    spare: RefCell<Vec<Vec<DVec4>>>,
 }
 
 impl<'s> NodeEval<'s> {
@@ -30,7 +34,11 @@ impl<'s> NodeEval<'s> {
             .iter()
             .map(|p| lanes64::from_f64(p.default, p.ty))
             .collect();
-        NodeEval { scene, params }
+        NodeEval {
+            scene,
+            params,
+            spare: RefCell::new(Vec::new()),
+        }
     }
 
     /// The values of every node of the field graph at `p`.
@@ -112,9 +120,19 @@ impl<'s> NodeEval<'s> {
             Op::Swizzle(a, s) => lanes64::swizzle(buf[a.index()], *s, node.ty),
             Op::Select(c, a, b) => lanes64::select(buf[c.index()], buf[a.index()], buf[b.index()]),
             Op::Call(f, a) => {
-                let vals: Vec<DVec4> = a.iter().map(|id| buf[id.index()]).collect();
-                let mut inner = Vec::new();
-                self.body(&self.scene.function(*f).body, &vals, &mut inner)
+                let mut inner = self.spare.borrow_mut().pop().unwrap_or_default();
+                let mut vals = [DVec4::ZERO; 8];
+                let v = if a.len() <= vals.len() {
+                    for (slot, id) in vals.iter_mut().zip(a.iter()) {
+                        *slot = buf[id.index()];
+                    }
+                    self.body(&self.scene.function(*f).body, &vals[..a.len()], &mut inner)
+                } else {
+                    let vals: Vec<DVec4> = a.iter().map(|id| buf[id.index()]).collect();
+                    self.body(&self.scene.function(*f).body, &vals, &mut inner)
+                };
+                self.spare.borrow_mut().push(inner);
+                v
             }
         }
     }
