@@ -23,13 +23,20 @@ pub fn describe(name: &str, f: &Facts) -> String {
     };
     let p = match f.precision() {
         Some(p) => format!(
-            "precision >= {} {} ({}, {})",
+            "precision >= {} {} ({}, {}){}",
             short(p.value),
             p.region.name(),
             p.rule,
             match p.status {
                 Status::Proven => "proven".to_string(),
-                Status::Estimated { samples } => format!("estimated, {samples} samples"),
+                Status::Estimated { samples } => {
+                    format!("estimated from {samples} samples, erring low; not a proof")
+                }
+            },
+            if p.rule.starts_with("T1") {
+                "; Theorem 1 is a worst case, often 10-100x below the true precision, which `sdfc precision-map` measures"
+            } else {
+                ""
             }
         ),
         None => "precision unknown".into(),

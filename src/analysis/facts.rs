@@ -86,8 +86,10 @@ pub struct Contact {
     pub angle: f64,
     /// Surface sample points used.
     pub samples: usize,
-    /// The reference's two-sided resolution.
+    /// The reference's two-sided resolution (0 when certified).
     pub resolution: f64,
+    /// σ is a certified lower bound (rule S3), not a sampled estimate (rule S2).
+    pub certified: bool,
 }
 
 /// The lanes of a value as affine functions of the scene point: lane `i` is
@@ -150,6 +152,75 @@ pub struct Facts {
     /// For a primitive evaluated in a repetition cell: its half-extent and the half cell
     /// along an axis where the shape crosses the cell (rule L10's hypothesis fails).
     pub crosses_cell: Option<(f64, f64)>,
+    /// The field as a known closed form (a scalar node only), from which Theorem 1 takes its
+    /// zero set's diameter and a certified σ (rule S3).
+    pub form: Option<Form>,
+    /// The value as a sum of squares of exact affine scalars (`x * x + y * y`,
+    /// `dot(v, v)`), so that its `sqrt` can be recognised as a distance to a point.
+    pub sumsq: Option<SumSq>,
+}
+
+/// `Σ (m_i · p + b_i)²` over `n` rows `[m_i, b_i]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SumSq {
+    pub rows: [[f64; 4]; 3],
+    pub n: usize,
+}
+
+impl SumSq {
+    pub fn join(self, o: SumSq) -> Option<SumSq> {
+        if self.n + o.n > 3 {
+            return None;
+        }
+        let mut rows = self.rows;
+        rows[self.n..self.n + o.n].copy_from_slice(&o.rows[..o.n]);
+        Some(SumSq {
+            rows,
+            n: self.n + o.n,
+        })
+    }
+}
+
+/// A scalar field known exactly in closed form, with `s != 0`: `s (|p - c| - r)` (its zero
+/// set a circle or sphere for r > 0, the point c for r = 0, empty for r < 0) or
+/// `s (n · p + d)` with |n| = 1 (a line or plane). Coordinates beyond the scene's dimension
+/// are 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Form {
+    Ball { c: [f64; 3], r: f64, s: f64 },
+    Plane { n: [f64; 3], d: f64, s: f64 },
+}
+
+impl Form {
+    /// `k f` for a constant k != 0.
+    pub fn scaled(self, k: f64) -> Option<Form> {
+        let ok = |s: f64| (s != 0.0 && s.is_finite()).then_some(s);
+        Some(match self {
+            Form::Ball { c, r, s } => Form::Ball {
+                c,
+                r,
+                s: ok(s * k)?,
+            },
+            Form::Plane { n, d, s } => Form::Plane {
+                n,
+                d,
+                s: ok(s * k)?,
+            },
+        })
+    }
+
+    /// `f - v` for a constant v: a ball's radius grows by v / s; a plane moves.
+    pub fn offset(self, v: f64) -> Option<Form> {
+        let f = match self {
+            Form::Ball { c, r, s } => Form::Ball { c, r: r + v / s, s },
+            Form::Plane { n, d, s } => Form::Plane { n, d: d - v / s, s },
+        };
+        let finite = match f {
+            Form::Ball { r, .. } => r.is_finite(),
+            Form::Plane { d, .. } => d.is_finite(),
+        };
+        finite.then_some(f)
+    }
 }
 
 /// An operation whose argument's range allows a value it is undefined at.
@@ -221,6 +292,8 @@ impl Facts {
             hazard: None,
             t1_unmet: None,
             crosses_cell: None,
+            form: None,
+            sumsq: None,
         }
     }
 

@@ -27,6 +27,7 @@ mod map;
 mod prims;
 pub mod reference;
 mod rules;
+pub mod sigma;
 mod t1;
 
 use std::cell::OnceCell;
@@ -34,17 +35,21 @@ use std::cell::OnceCell;
 use glam::DVec4;
 
 pub use describe::{describe, exactness_name};
-pub use facts::{Affine, BoxFact, Contact, Facts, Hazard, Precision, Region, Status, Warp};
+pub use facts::{Affine, BoxFact, Contact, Facts, Form, Hazard, Precision, Region, Status, Warp};
 pub use interval::Interval;
 pub use map::{precision_map, precision_map_slice, MapError, PrecisionMap, Slice};
 
 use crate::ir::{Aabb, BinaryOp, Node, NodeId, Op, Scene, Ty, F64};
 use eval::NodeEval;
 
+/// δ of Theorem 1 when none is given: the tracers' default tolerance ε, as in the paper,
+/// where δ is the distance below which sphere tracing stops.
+pub const DEFAULT_DELTA: f64 = 1e-3;
+
 /// How the analysis samples and what it reports.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Options {
-    /// δ of Theorem 1's region; default 5% of the domain's diagonal.
+    /// δ of Theorem 1's region; default [`DEFAULT_DELTA`] (the tracers' ε).
     pub delta: Option<f64>,
     /// Cells per axis of the sampled zero sets (rule S2) in 2D and 3D.
     pub grid_2d: usize,
@@ -274,9 +279,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
     let domain = scene.bounds.filter(|b| {
         (0..scene.dim).all(|k| b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] < b.max[k])
     });
-    let delta = opts
-        .delta
-        .unwrap_or_else(|| domain.map(|d| 0.05 * boxes::diagonal(&d)).unwrap_or(1e-3));
+    let delta = opts.delta.unwrap_or(DEFAULT_DELTA);
     let cx = Ctx {
         scene,
         dim: scene.dim,

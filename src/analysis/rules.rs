@@ -6,7 +6,7 @@
 //! Every claim cites its rule (`// rule L2`); a node without an applicable rule keeps the
 //! honest answer: unknown, unbounded.
 
-use super::facts::{Affine, BoxFact, Facts, Hazard, Precision, Warp};
+use super::facts::{Affine, BoxFact, Facts, Form, Hazard, Precision, SumSq, Warp};
 use super::interval::Interval;
 use super::{boxes, t1, Ctx};
 use crate::ir::{Aabb, BinaryOp, Body, MathFn, NodeId, Op, Ty};
@@ -50,6 +50,7 @@ pub(crate) fn body_facts(cx: &Ctx, body: &Body, args: &[Facts], top: bool) -> Ve
         if f.is_constant() && (f.hazard.is_some() || !finite_in_f32(&f)) {
             f = not_finite(f.ty, f.hazard);
         }
+        form_facts(&mut f, cx.dim);
         out.push(f);
     }
     out
@@ -93,6 +94,53 @@ fn not_finite(ty: Ty, hazard: Option<(Hazard, Option<&'static str>)>) -> Facts {
     let mut f = Facts::unknown(ty);
     f.hazard = Some(hazard.unwrap_or((Hazard::NonFinite, None)));
     f
+}
+
+/// rule F0: a field known in closed form, `s (|p - c| - r)` with r >= 0 or `s (n · p + d)`,
+/// is |s| times the exact distance to a sphere, a point or a plane: L = |s| and precision
+/// |s| on both sides, with the sphere's boxes. Only ever refines what the other rules found.
+fn form_facts(f: &mut Facts, dim: usize) {
+    let Some(form) = f.form else { return };
+    let (s, ball) = match form {
+        Form::Ball { c, r, s } if r >= 0.0 => (s, Some((c, r))),
+        Form::Ball { .. } => return,
+        Form::Plane { s, .. } => (s, None),
+    };
+    let q = s.abs();
+    if !(q > 0.0 && q.is_finite()) {
+        return;
+    }
+    refine_lip(f, Some(q), "F0");
+    for side in [&mut f.q_out, &mut f.q_in] {
+        if side.map_or(true, |(old, _)| old < q) {
+            *side = Some((q, "F0"));
+        }
+    }
+    if let Some((c, r)) = ball {
+        let pad = |x: f64| x.abs() * 1e-9 + 1e-12;
+        let mut bx = Aabb {
+            min: c.map(|x| x - r - pad(x - r)),
+            max: c.map(|x| x + r + pad(x + r)),
+        };
+        for k in dim..3 {
+            bx.min[k] = 0.0;
+            bx.max[k] = 0.0;
+        }
+        let fact = BoxFact {
+            aabb: Some(bx),
+            rule: "F0",
+        };
+        if s > 0.0 && f.inside.aabb.is_none() {
+            f.inside = fact;
+        }
+        if s < 0.0 && f.outside.aabb.is_none() {
+            f.outside = fact;
+        }
+        if f.surface.aabb.is_none() {
+            f.surface = fact;
+        }
+        f.diam_lo = f.diam_lo.max(2.0 * r * (1.0 - 1e-12));
+    }
 }
 
 /// Zeroes unused lanes and splats scalars, as the interpreter does.
@@ -367,6 +415,14 @@ fn node_facts(
             let mut f = binary(*bop, at(a), at(b), ty);
             if *bop == BinaryOp::Mul && a == b {
                 f.range = map_range(at(a), Interval::sqr);
+                if ty == Ty::F32 {
+                    f.sumsq = affine_rows(at(a));
+                }
+            }
+            if *bop == BinaryOp::Add {
+                if let (Some(x), Some(y)) = (at(a).sumsq, at(b).sumsq) {
+                    f.sumsq = x.join(y);
+                }
             }
             f
         }
@@ -374,6 +430,15 @@ fn node_facts(
             let ops: Vec<&Facts> = a.iter().map(at).collect();
             let same = a.len() == 2 && a[0] == a[1];
             let mut f = math(*m, &ops, ty, same);
+            match m {
+                MathFn::Dot if same => f.sumsq = affine_rows(ops[0]),
+                MathFn::Sqrt => f.form = ops[0].sumsq.and_then(|q| sqrt_form(cx, q)),
+                MathFn::Length => f.form = ball_form(cx, ops[0]),
+                MathFn::Distance => {
+                    f.form = ball_form(cx, &binary(BinaryOp::Sub, ops[0], ops[1], ops[0].ty))
+                }
+                _ => {}
+            }
             if top && matches!(m, MathFn::Min | MathFn::Max) && ty == Ty::F32 && a.len() == 2 {
                 let kind = if *m == MathFn::Min {
                     t1::Kind::Union
@@ -519,6 +584,8 @@ fn neg(a: &Facts) -> Facts {
     f.outside = a.inside;
     f.regional = a.regional;
     f.normalized_by = None;
+    f.form = a.form.and_then(|x| x.scaled(-1.0));
+    f.sumsq = None;
     f
 }
 
@@ -624,7 +691,83 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
             f.deps = [all_deps(a) | all_deps(b); 4];
         }
     }
+    if ty == Ty::F32 {
+        f.form = binary_form(op, a, b);
+    }
     f
+}
+
+/// The closed form of `a op b` when one side has one and the other is a known constant.
+fn binary_form(op: BinaryOp, a: &Facts, b: &Facts) -> Option<Form> {
+    let (va, vb) = (point_value(a), point_value(b));
+    match (op, a.form, b.form) {
+        (BinaryOp::Sub, Some(x), _) => x.offset(vb?),
+        (BinaryOp::Sub, _, Some(x)) => x.scaled(-1.0)?.offset(-va?),
+        (BinaryOp::Add, Some(x), _) => x.offset(-vb?),
+        (BinaryOp::Add, _, Some(x)) => x.offset(-va?),
+        (BinaryOp::Mul, Some(x), _) => x.scaled(vb?),
+        (BinaryOp::Mul, _, Some(x)) => x.scaled(va?),
+        (BinaryOp::Div, Some(x), _) => x.scaled(1.0 / vb.filter(|k| *k != 0.0)?),
+        _ => None,
+    }
+}
+
+/// The value of an interval known up to the outward rounding of exact arithmetic on
+/// constants (a few ulps), as its midpoint.
+fn nearly_point(x: Interval) -> Option<f64> {
+    let m = 0.5 * (x.lo() + x.hi());
+    (x.hi() - x.lo() <= 1e-12 * (1.0 + m.abs()) && m.is_finite()).then_some(m)
+}
+
+/// The lanes of an exact affine value as rows `[m, b]` (a sum of their squares is `v · v`).
+fn affine_rows(v: &Facts) -> Option<SumSq> {
+    let a = v.affine?;
+    let w = lanes(v.ty);
+    let mut rows = [[0.0; 4]; 3];
+    for i in 0..w.min(3) {
+        let b = nearly_point(a.b[i])?;
+        rows[i] = [a.m[i][0], a.m[i][1], a.m[i][2], b];
+    }
+    (w <= 3).then_some(SumSq { rows, n: w })
+}
+
+/// `sqrt(Σ (m_i · p + b_i)²)` is `length(M p + b)`: a ball form when M is a similarity.
+fn sqrt_form(cx: &Ctx, q: SumSq) -> Option<Form> {
+    if q.n != cx.dim {
+        return None;
+    }
+    let mut m = [[0.0; 3]; 4];
+    let mut b = [Interval::point(0.0); 4];
+    for i in 0..q.n {
+        m[i] = [q.rows[i][0], q.rows[i][1], q.rows[i][2]];
+        b[i] = Interval::point(q.rows[i][3]);
+    }
+    let mut v = Facts::unknown(if cx.dim == 2 { Ty::Vec2 } else { Ty::Vec3 });
+    v.affine = Some(Affine { m, b });
+    ball_form(cx, &v)
+}
+
+/// `length(v)` for `v = M p + b` with M a similarity of the scene's space (scale σ) and b
+/// known exactly: `σ |p - c|` with `c = -Mᵀ b / σ²`.
+fn ball_form(cx: &Ctx, v: &Facts) -> Option<Form> {
+    let a = v.affine?;
+    let w = lanes(v.ty);
+    if w != cx.dim || !v.ty.is_vector() {
+        return None;
+    }
+    let sigma = similarity(&a, w, cx.dim)?;
+    let mut c = [0.0; 3];
+    for i in 0..w {
+        let bi = nearly_point(a.b[i])?;
+        for k in 0..cx.dim {
+            c[k] -= a.m[i][k] * bi / (sigma * sigma);
+        }
+    }
+    c.iter().all(|x| x.is_finite()).then_some(Form::Ball {
+        c,
+        r: 0.0,
+        s: sigma,
+    })
 }
 
 /// `a * b` stays affine when `b` is an exactly known scalar constant.
@@ -964,6 +1107,8 @@ fn compose(parts: Vec<&Facts>, ty: Ty) -> Facts {
             g.outside = BoxFact::UNBOUNDED;
             g.surface = BoxFact::UNBOUNDED;
             g.warp = None;
+            g.form = None;
+            g.sumsq = None;
             if lanes(ty) > 1 {
                 // A splat repeats one scalar: its stretch is sqrt(width) times the scalar's.
                 g.lipschitz = one.lipschitz.map(|l| l * (lanes(ty) as f64).sqrt());
@@ -1037,6 +1182,17 @@ fn call_rules(
 
 /// Also gives warps to non-call nodes: called once per node by [`finish`].
 pub(crate) fn finish(cx: &Ctx, f: &mut Facts) {
+    if let (Some(a), Ty::F32, None) = (f.affine, f.ty, f.form) {
+        // A scalar affine in p with an exact offset: s (n · p + d), a line or plane.
+        let norm = a.m[0].iter().map(|x| x * x).sum::<f64>().sqrt();
+        if let (true, Some(b)) = (norm > 0.0 && norm.is_finite(), nearly_point(a.b[0])) {
+            f.form = Some(Form::Plane {
+                n: a.m[0].map(|x| x / norm),
+                d: b / norm,
+                s: norm,
+            });
+        }
+    }
     if let Some(a) = f.affine {
         let w = f.ty.width();
         let sim = if f.ty.is_vector() && w <= cx.dim {

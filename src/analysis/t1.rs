@@ -1,6 +1,8 @@
-//! Theorem 1 of the paper in shared/paper, read literally (rule T1), with σ(δ) from
-//! disjoint surface boxes (rule S1, proven) or from samples near the contact (rule S2,
-//! estimated).
+//! Theorem 1 of the paper in shared/paper, read literally (rule T1), with σ(δ) certified
+//! from the operands' closed forms (rule S3, proven), from disjoint surface boxes (rule S1,
+//! proven) or from samples near the contact (rule S2, estimated, erring low). δ is the
+//! tracer's tolerance (1e-3 unless set), and the diameter is the zero set's own where its
+//! closed form is known.
 
 use std::cell::RefCell;
 
@@ -8,7 +10,7 @@ use super::boxes;
 use super::eval::Cone;
 use super::facts::{Contact, Facts, Precision, Region, Status};
 use super::reference::ZeroSet;
-use super::Ctx;
+use super::{sigma, Ctx};
 use crate::ir::NodeId;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,6 +26,7 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
     if h.global_precision().is_some() {
         return;
     }
+
     let Some(domain) = cx.domain else { return };
     // Hypotheses: both operands have global precision and L <= 1. A regional (T1 or U1)
     // precision cannot feed another T1: that is not proven.
@@ -32,25 +35,40 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
     if !hyp(a.1) || !hyp(b.1) {
         return;
     }
-    // The bounded operand plays f: {f >= 0} bounded for a union, {f <= 0} otherwise. Pick
-    // the one whose zero set has the smaller box diagonal.
+    // The bounded operand plays f: {f >= 0} bounded for a union, {f <= 0} otherwise. Its
+    // zero set's diameter comes from its closed form where one is known (a disc's diameter,
+    // not its box's diagonal), else from its surface box (an upper bound) and the lower
+    // bound its primitives give. Pick the one with the smaller diameter.
     let bounded = |x: &Facts| match kind {
         Kind::Union => x.outside.aabb.is_some(),
         _ => x.inside.aabb.is_some(),
     };
-    let mut best: Option<(&Facts, f64)> = None;
+    let mut best: Option<(f64, f64)> = None;
+    let mut point_set = false;
     for x in [a.1, b.1] {
-        if !bounded(x) || x.diam_lo <= 0.0 {
+        if !bounded(x) {
             continue;
         }
-        let Some(sb) = x.surface.aabb else { continue };
-        let diam = boxes::diagonal(&sb);
-        if best.map_or(true, |(_, d)| diam < d) {
-            best = Some((x, diam));
+        let (hi, lo) = match x.form.and_then(sigma::diameter) {
+            Some(d) => (d, d),
+            None => match x.surface.aabb {
+                Some(sb) => (boxes::diagonal(&sb), x.diam_lo),
+                None => continue,
+            },
+        };
+        if lo <= 0.0 {
+            point_set |= x.form.and_then(sigma::diameter) == Some(0.0);
+            continue;
+        }
+        if best.map_or(true, |(d, _)| hi < d) {
+            best = Some((hi, lo));
         }
     }
-    let Some((f, diam_hi)) = best else {
+    let Some((diam_hi, diam_lo)) = best else {
         h.t1_unmet = Some(match kind {
+            _ if point_set => {
+                "the bounded operand's zero set is a single point, and Theorem 1 needs 0 < δ <= its diameter"
+            }
             Kind::Union => {
                 "neither operand has a bounded outside {f >= 0} with a known surface size"
             }
@@ -62,30 +80,52 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
     if !cx.witnesses(h_id(cx, a.0, b.0, kind)) {
         return;
     }
-    let delta = cx.delta.min(f.diam_lo);
+
+    let delta = cx.delta.min(diam_lo);
     if delta <= 0.0 || diam_hi <= 0.0 || !diam_hi.is_finite() {
         return;
     }
     let (Some(qa), Some(qb)) = (a.1.global_precision(), b.1.global_precision()) else {
         return;
     };
-    let _ = f;
     let qmin = qa.min(qb);
     // rule S1: disjoint surface boxes with gap γ give σ(δ) >= min(δ, γ).
     let gap = match (a.1.surface.aabb, b.1.surface.aabb) {
         (Some(x), Some(y)) => boxes::gap(&x, &y),
         _ => 0.0,
     };
-    let (sigma, status, rule) = if gap > 0.0 {
-        (delta.min(gap), Status::Proven, "T1+S1")
-    } else {
-        match estimate_sigma(cx, &domain, a.0, b.0, delta) {
+    // rule S3: both zero sets in closed form give a certified lower bound on σ(δ).
+    let certified = match (a.1.form, b.1.form) {
+        (Some(x), Some(y)) => sigma::sigma_lower(x, y, delta),
+        _ => None,
+    };
+    let s1 = (gap > 0.0).then(|| delta.min(gap));
+    let (sigma, status, rule, delta) = match certified.filter(|s| s1.map_or(true, |g| *s >= g)) {
+        Some(s) => {
+            h.contact = Some(Contact {
+                delta,
+                sigma: s,
+                // The angle of two lines with this σ: σ = δ sin(θ / 2).
+                angle: 2.0 * (s / delta).clamp(0.0, 1.0).asin(),
+                samples: 0,
+                resolution: 0.0,
+                certified: true,
+            });
+            (s, Status::Proven, "T1+S3", delta)
+        }
+        None if s1.is_some() => (delta.min(gap), Status::Proven, "T1+S1", delta),
+        None => match estimate_sigma(cx, &domain, a.0, b.0, delta, diam_lo) {
             Some(c) => {
                 h.contact = Some(c);
-                (c.sigma, Status::Estimated { samples: c.samples }, "T1+S2")
+                (
+                    c.sigma,
+                    Status::Estimated { samples: c.samples },
+                    "T1+S2",
+                    c.delta,
+                )
             }
             None => return,
-        }
+        },
     };
     let q = 0.25 * sigma / diam_hi * qmin;
     if q > 0.0 && q.is_finite() {
@@ -103,15 +143,21 @@ fn h_id(_cx: &Ctx, a: NodeId, b: NodeId, kind: Kind) -> (NodeId, NodeId, Kind) {
     (a, b, kind)
 }
 
-/// rule S2: σ(δ) estimated from the sampled zero sets F of a and G of b. Points of F within
-/// the reference resolution of G stand for F ∩ G; σ is the distance between the parts of F
-/// and G farther than δ/2 from them, capped at δ. An upper estimate, never a certificate.
+/// rule S2: σ(δ) estimated from the sampled zero sets F̃ of a and G̃ of b, whose points lie
+/// on the zero sets and come within the reference resolution h of each of their points.
+/// Points of F̃ within h of G̃ stand for F ∩ G. Sampling cannot resolve σ below a few h,
+/// so the estimate is made at δ' = max(δ, 8h) (at most the diameter) and the precision is
+/// stated at least δ' from the surface, where Theorem 1 holds as well. To err low, less is
+/// cut around the contact than σ's δ'/2 (δ'/2 - 4h), and the distance between what is left
+/// is taken 2h short: σ̃ = min(δ', d - 2h). It stays an estimate: a near miss within 2h of
+/// touching looks like a contact at this resolution.
 fn estimate_sigma(
     cx: &Ctx,
     domain: &crate::ir::Aabb,
     a: NodeId,
     b: NodeId,
     delta: f64,
+    diam_lo: f64,
 ) -> Option<Contact> {
     let n = if cx.dim == 2 {
         cx.opts.grid_2d
@@ -135,6 +181,10 @@ fn estimate_sigma(
         return None;
     }
     let h = za.resolution().max(zb.resolution());
+    let delta = delta.max(8.0 * h);
+    if delta > diam_lo {
+        return None;
+    }
     let pa = za.points();
     let pb = zb.points();
     let mut inter: Vec<[f64; 3]> = pa
@@ -147,7 +197,8 @@ fn estimate_sigma(
             .filter(|p| za.distance_upto(&p[..], h) <= h)
             .copied(),
     );
-    let far = |p: &[f64; 3]| inter.iter().all(|q| dist(p, q) >= delta / 2.0);
+    let cut = delta / 2.0 - 4.0 * h;
+    let far = |p: &[f64; 3]| inter.iter().all(|q| dist(p, q) >= cut);
     let fa2: Vec<[f64; 3]> = pa.iter().filter(|p| far(p)).copied().collect();
     let fb2: Vec<[f64; 3]> = pb.iter().filter(|p| far(p)).copied().collect();
     // The contact angle: the acute angle between the zero sets at the sampled contact
@@ -174,18 +225,20 @@ fn estimate_sigma(
             angle = angle.min(alpha.min(std::f64::consts::PI - alpha));
         }
     }
-    let mut sigma = delta;
+    let mut d = f64::INFINITY;
     for p in &fa2 {
         for q in &fb2 {
-            sigma = sigma.min(dist(p, q));
+            d = d.min(dist(p, q));
         }
     }
-    Some(Contact {
+    let sigma = delta.min(d - 2.0 * h);
+    (sigma > 0.0).then_some(Contact {
         delta,
         sigma,
         angle,
         samples: pa.len() + pb.len(),
         resolution: h,
+        certified: false,
     })
 }
 

@@ -248,6 +248,32 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
             "no precision is known for the field outside the solid, where the tracer runs".into(),
             "build it from exact primitives with isometries and disjoint unions, give the scene `bounds` so Theorem 1 can apply, or add `// sdfc: allow(SDF003)`".into(),
         )),
+        Some(p) if matches!(p.status, Status::Estimated { .. }) => {
+            let how = f
+                .contact
+                .filter(|c| !c.certified)
+                .map(|c| {
+                    format!(
+                        ": σ(δ) was sampled at resolution {} (it errs low by construction, but a near miss within 2×{} of touching cannot be told from a contact)",
+                        short(c.resolution),
+                        short(c.resolution)
+                    )
+                })
+                .unwrap_or_default();
+            out.push(finding(
+                PRECISION_UNKNOWN,
+                scene,
+                root,
+                format!(
+                    "no precision is proven outside the solid; the only one known is an estimate, {} {} (rule {}, {}){how}",
+                    short(p.value),
+                    region_text(p.region),
+                    p.rule,
+                    status_text(p.status),
+                ),
+                "make the operands that meet closed forms the analysis knows (circles, spheres, lines, planes: rule S3 proves σ for them), keep their surfaces apart (rule S1), or add `// sdfc: allow(SDF003)`".into(),
+            ))
+        }
         Some(p) if p.value < config.min_precision => out.push(finding(
             PRECISION_LOW,
             scene,
@@ -283,14 +309,23 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                     NEAR_TANGENT,
                     scene,
                     id,
-                    format!(
-                        "the operands meet almost tangentially: estimated contact angle {}°, σ(δ)/δ = {} at δ = {} ({} samples, resolution {})",
-                        short(c.angle.to_degrees()),
-                        short(ratio),
-                        short(c.delta),
-                        c.samples,
-                        short(c.resolution)
-                    ),
+                    if c.certified {
+                        format!(
+                            "the operands meet almost tangentially: σ(δ)/δ = {} at δ = {} (rule S3, proven from their closed forms; two lines with this σ cross at {}°)",
+                            short(ratio),
+                            short(c.delta),
+                            short(c.angle.to_degrees()),
+                        )
+                    } else {
+                        format!(
+                            "the operands meet almost tangentially: estimated contact angle {}°, σ(δ)/δ = {} at δ = {} ({} samples, resolution {})",
+                            short(c.angle.to_degrees()),
+                            short(ratio),
+                            short(c.delta),
+                            c.samples,
+                            short(c.resolution)
+                        )
+                    },
                     "move the operands apart or make them cross at a larger angle; a tangential contact drives the precision to 0".into(),
                 ));
             }

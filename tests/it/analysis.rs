@@ -528,17 +528,40 @@ fn disjoint_union_is_exact_and_overlap_is_exact_outside() {
 
 #[test]
 fn theorem1_with_disjoint_surfaces_is_proven() {
-    // The union of the complement of one disc with another disc: {f >= 0} is the first
-    // disc (bounded), the surface boxes are disjoint, so S1 gives σ = min(δ, γ).
+    // The union of the complement of one square with another square: {f >= 0} is the first
+    // square (bounded), the surface boxes are disjoint, so S1 gives σ = min(δ, γ) = δ, and
+    // the diameter is the box diagonal √2.
     let src = scene2(
-        "return min(-sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));",
+        "return min(-sd_box(p - vec2(-1.0, 0.0), vec2(0.5)), sd_box(p - vec2(1.0, 0.0), vec2(0.5)));",
     );
     let s = load_text("t1", &src).unwrap();
     let a = analysis::analyze(&s, &analysis::Options::default());
     let p = a.scene().precision().expect("a precision");
     assert_eq!(p.rule, "T1+S1");
     assert_eq!(p.status, Status::Proven);
+    let paper = 0.25 * analysis::DEFAULT_DELTA / 2f64.sqrt();
+    assert!(
+        p.value <= paper && p.value >= paper * (1.0 - 1e-6),
+        "{}",
+        p.value
+    );
     check("t1", &src);
+    // The same with discs: both zero sets are circles, so σ is certified from them (rule
+    // S3, here = δ as they are apart) and the diameter is the disc's, 1, not its box's √2.
+    let src = scene2(
+        "return min(-sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));",
+    );
+    let s = load_text("t1c", &src).unwrap();
+    let a = analysis::analyze(&s, &analysis::Options::default());
+    let p = a.scene().precision().expect("a precision");
+    assert_eq!(p.rule, "T1+S3");
+    let paper = 0.25 * analysis::DEFAULT_DELTA / 1.0;
+    assert!(
+        p.value <= paper && p.value >= paper * (1.0 - 1e-6),
+        "{}",
+        p.value
+    );
+    check("t1c", &src);
 }
 
 #[test]
@@ -987,4 +1010,201 @@ fn constants_are_the_f32_values_the_program_holds() {
         "param r: f32 = 0.5 in [0.1, 1.0];\nscene(p: vec2) -> f32 { return sd_circle(p, r); }";
     let scene = load_text("range.sdf", src).unwrap();
     assert_eq!(scene.params[0].range, Some((r, 1.0)));
+}
+
+/// σ(δ) of two zero sets in the plane, each a circle `(cx, cy, r)` or a line `(px, py, angle)`,
+/// by brute force: both sampled at spacing δ/400, the points within δ/2 of the analytic
+/// F ∩ G dropped, the nearest remaining pair among points within δ of the other set.
+fn brute_sigma(f: Zero2, g: Zero2, meet: &[[f64; 2]], delta: f64) -> f64 {
+    let step = delta / 400.0;
+    let pts = |s: Zero2, other: Zero2| -> Vec<[f64; 2]> {
+        let (n, at): (usize, Box<dyn Fn(usize) -> [f64; 2]>) = match s {
+            Zero2::Circle(c, r) => {
+                let n = (std::f64::consts::TAU * r / step) as usize;
+                (
+                    n,
+                    Box::new(move |i| {
+                        let t = std::f64::consts::TAU * i as f64 / n as f64;
+                        [c[0] + r * t.cos(), c[1] + r * t.sin()]
+                    }),
+                )
+            }
+            Zero2::Line(o, u) => {
+                let n = (8.0 / step) as usize;
+                (
+                    n,
+                    Box::new(move |i| {
+                        let t = -4.0 + 8.0 * i as f64 / n as f64;
+                        [o[0] + t * u[0], o[1] + t * u[1]]
+                    }),
+                )
+            }
+        };
+        (0..n)
+            .map(at)
+            .filter(|p| meet.iter().all(|q| dist2(*p, *q) >= delta / 2.0))
+            .filter(|p| other.distance(*p) < delta)
+            .collect()
+    };
+    let (pf, pg) = (pts(f, g), pts(g, f));
+    let mut best = delta;
+    for p in &pf {
+        for q in &pg {
+            best = best.min(dist2(*p, *q));
+        }
+    }
+    best
+}
+
+#[derive(Clone, Copy)]
+enum Zero2 {
+    Circle([f64; 2], f64),
+    Line([f64; 2], [f64; 2]),
+}
+
+impl Zero2 {
+    fn distance(self, p: [f64; 2]) -> f64 {
+        match self {
+            Zero2::Circle(c, r) => (dist2(p, c) - r).abs(),
+            Zero2::Line(o, u) => ((p[0] - o[0]) * u[1] - (p[1] - o[1]) * u[0]).abs(),
+        }
+    }
+}
+
+fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+/// Whether a claimed Theorem 1 precision is at most the paper's value (2.2) computed with
+/// the exact σ(δ) and the exact diameter, and no more than 2% below it.
+fn matches_the_paper(claimed: f64, sigma_exact: f64, diam: f64, q: f64) -> Result<(), String> {
+    let paper = 0.25 * sigma_exact / diam * q;
+    if claimed > paper * (1.0 + 1e-9) + 1e-15 {
+        return Err(format!("claims {claimed}, above the paper's {paper}"));
+    }
+    if claimed < 0.98 * paper {
+        return Err(format!("claims {claimed}, far below the paper's {paper}"));
+    }
+    Ok(())
+}
+
+/// A scene, its two zero sets in the plane, F ∩ G, and the bounded zero set's diameter.
+type T1Case = (&'static str, String, Zero2, Zero2, Vec<[f64; 2]>, f64);
+
+#[test]
+fn theorem1_is_the_papers_bound_with_the_exact_sigma() {
+    // Each case: the scene, the zero sets in the plane (a 3D case by its cross-section
+    // through the sphere's centre), F ∩ G, the diameter of the bounded operand's zero set.
+    let c = |x: f64, y: f64, r: f64| Zero2::Circle([x, y], r);
+    let h = (0.81f64 - 0.09).sqrt();
+    let lens_meet = [[0.6 - h, 0.0], [0.6 + h, 0.0]];
+    let horizontal = Zero2::Line([0.0, 0.0], [1.0, 0.0]);
+    // Two circles: centres (0, 0) and (1.2, 0.5), radii 1 and 0.7.
+    let (d, r1, r2) = (1.3f64, 1.0f64, 0.7f64);
+    let a = (d * d + r1 * r1 - r2 * r2) / (2.0 * d);
+    let hh = (r1 * r1 - a * a).sqrt();
+    let e = [1.2 / d, 0.5 / d];
+    let m = [a * e[0], a * e[1]];
+    let two_meet = [
+        [m[0] - hh * e[1], m[1] + hh * e[0]],
+        [m[0] + hh * e[1], m[1] - hh * e[0]],
+    ];
+    let sub_meet = {
+        // |p| = 1 and |p - (0.9, 0)| = 0.6: x = (1 + 0.81 - 0.36) / 1.8.
+        let x = (1.0 + 0.81 - 0.36) / 1.8;
+        let y = (1.0f64 - x * x).sqrt();
+        [[x, y], [x, -y]]
+    };
+    let cases: Vec<T1Case> = vec![
+        (
+            "disc cut by a half-plane",
+            scene2(
+                "return max(sd_circle(p - vec2(0.6, 0.3), 0.9), sd_plane(p, vec2(0.0, 1.0), 0.0));",
+            ),
+            c(0.6, 0.3, 0.9),
+            horizontal,
+            lens_meet.to_vec(),
+            1.8,
+        ),
+        (
+            "the same as raw math",
+            scene2(
+                "let x = p.x - 0.6; let y = p.y - 0.3; return max(sqrt(x * x + y * y) - 0.9, p.y);",
+            ),
+            c(0.6, 0.3, 0.9),
+            horizontal,
+            lens_meet.to_vec(),
+            1.8,
+        ),
+        (
+            "the same with length",
+            scene2(
+                "return op_intersect(length(p - vec2(0.6, 0.3)) - 0.9, dot(p, vec2(0.0, 1.0)));",
+            ),
+            c(0.6, 0.3, 0.9),
+            horizontal,
+            lens_meet.to_vec(),
+            1.8,
+        ),
+        (
+            "the same with dot",
+            scene2("let v = p - vec2(0.6, 0.3); return max(sqrt(dot(v, v)) - 0.9, p.y);"),
+            c(0.6, 0.3, 0.9),
+            horizontal,
+            lens_meet.to_vec(),
+            1.8,
+        ),
+        (
+            "two discs",
+            scene2("return max(sd_circle(p, 1.0), sd_circle(p - vec2(1.2, 0.5), 0.7));"),
+            c(0.0, 0.0, 1.0),
+            c(1.2, 0.5, 0.7),
+            two_meet.to_vec(),
+            1.4,
+        ),
+        (
+            "a disc minus a disc",
+            scene2("return op_subtract(sd_circle(p, 1.0), sd_circle(p - vec2(0.9, 0.0), 0.6));"),
+            c(0.0, 0.0, 1.0),
+            c(0.9, 0.0, 0.6),
+            sub_meet.to_vec(),
+            2.0,
+        ),
+        (
+            "a ball cut by a half-space",
+            scene3("return max(sd_sphere(p - vec3(0.2, 0.3, 0.1), 0.9), p.y);"),
+            c(0.6, 0.3, 0.9),
+            horizontal,
+            lens_meet.to_vec(),
+            1.8,
+        ),
+    ];
+    for (name, src, f, g, meet, diam) in &cases {
+        let scene = load_text(name, src).unwrap();
+        for delta in [analysis::DEFAULT_DELTA, 0.05] {
+            let opts = analysis::Options {
+                delta: Some(delta),
+                ..Default::default()
+            };
+            let a = analysis::analyze(&scene, &opts);
+            let p = a
+                .scene()
+                .precision()
+                .unwrap_or_else(|| panic!("{name}: no precision"));
+            assert_eq!(p.rule, "T1+S3", "{name}");
+            assert_eq!(p.status, Status::Proven, "{name}");
+            assert_eq!(p.region, Region::AwayFrom { delta }, "{name}");
+            let sigma = brute_sigma(*f, *g, meet, delta);
+            if let Err(e) = matches_the_paper(p.value, sigma, *diam, 1.0) {
+                panic!("{name} at δ = {delta}: {e}");
+            }
+            // The check can fail: a bound 1.5 times too large is caught.
+            assert!(
+                matches_the_paper(1.5 * p.value, sigma, *diam, 1.0).is_err(),
+                "{name}: a 1.5x bound passes"
+            );
+        }
+        // And the claim survives the sampled soundness checks.
+        check(name, src);
+    }
 }

@@ -77,7 +77,9 @@ pub fn facts_json(f: &Facts) -> Value {
         "range": range,
         "contact": f.contact.map(|c| json!({
             "delta": c.delta, "sigma": c.sigma, "angle_degrees": c.angle.to_degrees(), "samples": c.samples,
-            "resolution": c.resolution, "status": "estimated", "rule": "S2",
+            "resolution": c.resolution,
+            "status": if c.certified { "proven" } else { "estimated" },
+            "rule": if c.certified { "S3" } else { "S2" },
         })),
         "stretch": f.warp.map(|w| json!({
             "upper": f.lipschitz().map(num).unwrap_or(Value::Null),
