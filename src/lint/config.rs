@@ -2,6 +2,9 @@
 
 use super::{code, Code, Level};
 
+/// The largest `sdfc.toml` read (a reader stops one byte after it).
+pub const MAX_CONFIG_BYTES: usize = 1 << 20;
+
 /// What the linter checks against. Flags override the `sdfc.toml` table, which overrides
 /// these defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -50,6 +53,12 @@ pub enum ConfigError {
     UnknownLint(String),
     #[error("unknown key `lint.{0}`")]
     UnknownKey(String),
+    #[error("`{key}` must be {expected}, not {value}")]
+    Value {
+        key: &'static str,
+        expected: &'static str,
+        value: f64,
+    },
 }
 
 impl Config {
@@ -74,6 +83,50 @@ impl Config {
         }
         let c = code(what).ok_or_else(|| ConfigError::UnknownLint(what.to_string()))?;
         self.deny.push(c);
+        Ok(())
+    }
+
+    /// Checks that every threshold is a number the lints can compare with: NaN or an
+    /// infinity would turn a lint off (every comparison with NaN is false) or on for good.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        // Each threshold must be finite; the Lipschitz limit positive, the others at least 0.
+        let positive = |x: f64| x > 0.0;
+        let at_least_0 = |x: f64| x >= 0.0;
+        let checks = [
+            (
+                "max-lipschitz",
+                self.max_lipschitz,
+                "a positive finite number",
+                positive(self.max_lipschitz),
+            ),
+            (
+                "min-precision",
+                self.min_precision,
+                "a finite number at least 0",
+                at_least_0(self.min_precision),
+            ),
+            (
+                "tangent-ratio",
+                self.tangent_ratio,
+                "a finite number at least 0",
+                at_least_0(self.tangent_ratio),
+            ),
+            (
+                "f32-ratio",
+                self.f32_ratio,
+                "a finite number at least 0",
+                at_least_0(self.f32_ratio),
+            ),
+        ];
+        for (key, value, expected, ok) in checks {
+            if !(value.is_finite() && ok) {
+                return Err(ConfigError::Value {
+                    key,
+                    expected,
+                    value,
+                });
+            }
+        }
         Ok(())
     }
 
@@ -138,6 +191,6 @@ impl Config {
                 other => return Err(ConfigError::UnknownKey(other.to_string())),
             }
         }
-        Ok(())
+        self.check()
     }
 }

@@ -9,7 +9,7 @@
 mod config;
 pub mod format;
 
-pub use config::{Config, ConfigError};
+pub use config::{Config, ConfigError, MAX_CONFIG_BYTES};
 
 use crate::analysis::{self, Analysis, Facts, Region, Status};
 use crate::ir::{NodeId, Op, Scene};

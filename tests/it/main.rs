@@ -10,6 +10,7 @@ mod frontend;
 mod fuzz;
 #[cfg(feature = "gpu")]
 mod gpu;
+mod limits;
 mod lint;
 mod render;
 mod repl;

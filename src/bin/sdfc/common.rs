@@ -45,9 +45,29 @@ pub enum Source {
     NotUtf8(String, usize),
 }
 
+/// Reads at most `limit` bytes of `path`: its bytes, or why not (it cannot be opened or
+/// read, or it is longer than `limit`, `what` naming the kind of file in the message).
+/// Reads at most `limit + 1` bytes, so an endless file (`/dev/zero`, a pipe) costs no more
+/// than a file just over the limit.
+pub fn read_limited(path: &Path, limit: usize, what: &str) -> Result<Vec<u8>, String> {
+    use std::io::Read as _;
+    let cannot = |e: std::io::Error| format!("cannot read `{}`: {e}", path.display());
+    let file = std::fs::File::open(path).map_err(cannot)?;
+    let mut bytes = Vec::new();
+    file.take(limit as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(cannot)?;
+    if bytes.len() > limit {
+        return Err(format!(
+            "cannot read `{}`: it is larger than the limit on {what} ({limit} bytes)",
+            path.display()
+        ));
+    }
+    Ok(bytes)
+}
+
 pub fn read_source(path: &Path) -> Result<Source, String> {
-    let bytes =
-        std::fs::read(path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+    let bytes = read_limited(path, sdfc::syntax::MAX_SOURCE_BYTES, "sources")?;
     match String::from_utf8(bytes) {
         Ok(s) => Ok(Source::Text(s)),
         Err(e) => {
@@ -170,6 +190,20 @@ pub fn parse_params(scene: &sdfc::Scene, texts: &[String]) -> Result<Vec<(usize,
     Ok(params)
 }
 
+/// A finite number, for float options (`value_parser = common::finite`): NaN and the
+/// infinities are refused as usage errors, so no threshold or setting is silently off.
+pub fn finite(text: &str) -> Result<f64, String> {
+    let x: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}` is not a number"))?;
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(format!("`{text}` is not a finite number"))
+    }
+}
+
 /// A comma-separated list of finite numbers.
 pub fn parse_numbers(text: &str) -> Option<Vec<f64>> {
     text.split(',')
@@ -215,6 +249,38 @@ pub fn proven_precision(scene: &sdfc::Scene) -> Option<sdfc::interp::trace::Prec
             "proven by the analysis (inside: rule {rule_in}, outside: rule {rule_out})"
         ),
     })
+}
+
+/// Whether `a` and `b` name the same existing file: the same device and inode where the
+/// system has them (hard links, symbolic links, `./x` and `x` alike), else the same
+/// canonical path.
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// Refuses an output path that is one of the inputs (`sdfc compile x.sdf -o x.sdf`):
+/// prints why and returns `Err(USAGE)`, before anything is computed or written, so the
+/// input stays as it was.
+pub fn refuse_input_as_output(output: &Path, inputs: &[&Path]) -> Result<(), u8> {
+    if let Some(input) = inputs.iter().find(|i| same_file(output, i)) {
+        eprintln!(
+            "error: the output `{}` is the input `{}`; refusing to write over it",
+            output.display(),
+            input.display()
+        );
+        return Err(USAGE);
+    }
+    Ok(())
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename. Prints

@@ -49,6 +49,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
+    if let Some(out) = &args.output {
+        if let Err(code) = common::refuse_input_as_output(out, &[&args.file]) {
+            return code;
+        }
+    }
     let mut files = SourceMap::new();
     let mut scene = match common::load(&mut files, &args.file, color) {
         Ok(s) => s,

@@ -23,10 +23,10 @@ pub struct Args {
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Report a precision below Q (SDF004).
-    #[arg(long, value_name = "Q")]
+    #[arg(long, value_name = "Q", value_parser = common::finite)]
     pub min_precision: Option<f64>,
     /// Report a Lipschitz bound above L (SDF001); default 1.
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", value_parser = common::finite)]
     pub max_lipschitz: Option<f64>,
     /// Treat a lint (code or name) as an error, or `warnings` for all; repeatable.
     #[arg(long, value_name = "CODE|warnings")]
@@ -50,8 +50,9 @@ pub fn find_config(file: &Path) -> Option<PathBuf> {
 pub fn config_for(file: &Path, flags: &Args) -> Result<Config, String> {
     let mut config = Config::default();
     if let Some(path) = find_config(file) {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
+        let bytes = common::read_limited(&path, lint::MAX_CONFIG_BYTES, "configuration files")?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| format!("cannot read `{}`: it is not valid UTF-8", path.display()))?;
         config
             .apply_toml(&text)
             .map_err(|e| format!("{}: {e}", path.display()))?;
@@ -66,6 +67,7 @@ pub fn config_for(file: &Path, flags: &Args) -> Result<Config, String> {
         config.deny(d).map_err(|e| e.to_string())?;
     }
     config.normalize |= flags.normalize;
+    config.check().map_err(|e| e.to_string())?;
     Ok(config)
 }
 

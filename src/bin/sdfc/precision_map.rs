@@ -104,6 +104,9 @@ fn image(m: &PrecisionMap) -> Image {
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
+    if let Err(code) = common::refuse_input_as_output(&args.output, &[&args.file]) {
+        return code;
+    }
     let mut files = SourceMap::new();
     let scene = match common::load(&mut files, &args.file, color) {
         Ok(s) => s,

@@ -62,13 +62,13 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = VariantArg::Plain)]
     pub variant: VariantArg,
     /// Stop distance.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, value_parser = common::finite)]
     pub epsilon: f64,
     /// Most steps per ray.
     #[arg(long = "max-steps", default_value_t = 256)]
     pub max_steps: u32,
     /// Over-relaxation factor in [1, 2) (default 1.6 for an exact field, else 1.2).
-    #[arg(long)]
+    #[arg(long, value_parser = common::finite)]
     pub omega: Option<f64>,
     /// A precision q (or `Q_INSIDE,Q_OUTSIDE`) you vouch for, for `--variant certified`.
     /// sdfc does not prove it; outputs say so.
@@ -108,6 +108,9 @@ pub enum Backend {
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
+    if let Err(code) = common::refuse_input_as_output(&args.output, &[&args.file]) {
+        return code;
+    }
     let mut files = SourceMap::new();
     let mut scene = match common::load(&mut files, &args.file, color) {
         Ok(s) => s,
@@ -138,6 +141,10 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     };
     if !(args.epsilon.is_finite() && args.epsilon > 0.0) {
         eprintln!("error: `--epsilon` must be a positive number");
+        return common::USAGE;
+    }
+    if let Some(w) = args.omega.filter(|w| !(1.0..2.0).contains(w)) {
+        eprintln!("error: `--omega {w}`: the over-relaxation factor must lie in [1, 2)");
         return common::USAGE;
     }
     let opts = RenderOptions {

@@ -42,6 +42,11 @@ pub struct Args {
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
+    if let Some(plot) = &args.plot {
+        if let Err(code) = common::refuse_input_as_output(plot, &[&args.file]) {
+            return code;
+        }
+    }
     let mut files = SourceMap::new();
     let scene = match common::load(&mut files, &args.file, color) {
         Ok(s) => s,
