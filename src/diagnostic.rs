@@ -148,7 +148,7 @@ fn severity_word(s: Severity) -> &'static str {
     }
 }
 
-fn to_codespan(d: &Diagnostic) -> cs::Diagnostic<crate::span::FileId> {
+fn to_codespan(d: &Diagnostic, files: &SourceMap) -> cs::Diagnostic<crate::span::FileId> {
     let severity = match d.severity {
         Severity::Note => cs::Severity::Note,
         Severity::Warning => cs::Severity::Warning,
@@ -164,7 +164,11 @@ fn to_codespan(d: &Diagnostic) -> cs::Diagnostic<crate::span::FileId> {
             } else {
                 cs::LabelStyle::Secondary
             };
-            cs::Label::new(style, l.span.file, l.span.range()).with_message(&l.message)
+            // The first line starts after a byte-order mark, so nothing points into it.
+            let bom = files.bom_len(l.span.file);
+            let r = l.span.range();
+            let range = r.start.max(bom)..r.end.max(bom);
+            cs::Label::new(style, l.span.file, range).with_message(&l.message)
         })
         .collect();
     cs::Diagnostic::new(severity)
@@ -186,7 +190,7 @@ pub fn render(files: &SourceMap, diagnostics: &[Diagnostic], color: ColorChoice)
     let config = term::Config::default();
     let mut out = Vec::new();
     for d in diagnostics.iter().take(MAX_RENDERED) {
-        let cs = to_codespan(d);
+        let cs = to_codespan(d, files);
         let result = match color {
             ColorChoice::Never => {
                 let mut s = String::new();

@@ -96,6 +96,16 @@ impl SourceMap {
             .unwrap_or("")
     }
 
+    /// The length of the byte-order mark at the start of a file (0 when it has none): the
+    /// lexer skips it and the first line starts after it.
+    pub fn bom_len(&self, file: FileId) -> usize {
+        if self.text(file).starts_with('\u{feff}') {
+            '\u{feff}'.len_utf8()
+        } else {
+            0
+        }
+    }
+
     /// One-based line and column (in characters) of a byte offset.
     pub fn line_col(&self, file: FileId, offset: u32) -> (usize, usize) {
         let text = self.text(file);
@@ -106,7 +116,12 @@ impl SourceMap {
         let before = &text[..offset];
         let line = before.matches('\n').count() + 1;
         let line_start = before.rfind('\n').map(|i| i + 1).unwrap_or(0);
-        let col = text[line_start..offset].chars().count() + 1;
+        // A byte-order mark at the start of the file is not a column.
+        let col = text[line_start..offset]
+            .trim_start_matches('\u{feff}')
+            .chars()
+            .count()
+            + 1;
         (line, col)
     }
 }
@@ -149,7 +164,8 @@ impl<'a> codespan_reporting::files::Files<'a> for SourceMap {
         line_index: usize,
     ) -> Result<Range<usize>, codespan_reporting::files::Error> {
         let text = self.source(id)?;
-        let mut start = 0;
+        // A byte-order mark at the start of the file is not part of the first line.
+        let mut start = if line_index == 0 { self.bom_len(id) } else { 0 };
         for _ in 0..line_index {
             match text[start..].find('\n') {
                 Some(i) => start += i + 1,

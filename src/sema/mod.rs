@@ -431,7 +431,11 @@ impl<'a> Lower<'a> {
                 }
                 Item::Error(_) => continue,
             };
-            if let Some(reason) = reserved(self.prelude, &name.name) {
+            // Functions and values have separate names: only a function can clash with a
+            // builtin or library function (`fn length`); a param or const may be called
+            // `box`, `f32` or `length`.
+            let is_fn = matches!(global, Global::Fn(_));
+            if let Some(reason) = reserved(self.prelude, &name.name).filter(|_| is_fn) {
                 let d = Diagnostic::error(
                     "E0201",
                     format!("`{}` is {reason} and cannot be redefined", name.name),

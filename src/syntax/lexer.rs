@@ -42,9 +42,15 @@ pub struct Lexer<'s> {
 }
 
 impl<'s> Lexer<'s> {
+    /// A lexer over `source`. A UTF-8 byte-order mark at the start is skipped: tokens after
+    /// it keep their byte offsets in the whole text.
     pub fn new(source: &'s str) -> Lexer<'s> {
+        let mut inner = Token::lexer(source);
+        if source.starts_with('\u{feff}') {
+            inner.bump('\u{feff}'.len_utf8());
+        }
         Lexer {
-            inner: Token::lexer(source).spanned(),
+            inner: inner.spanned(),
             depth: 0,
             stopped: false,
             errors: Vec::new(),

@@ -277,6 +277,12 @@ fn parse_diagnostic(
             if first_on_line && expected.iter().any(|e| e == "\";\"") {
                 d = d.note("is a `;` missing at the end of the previous line?");
             }
+            if token.is_keyword() && expected.iter().any(|e| e == "Ident") {
+                d = d.note(format!(
+                    "`{}` is a keyword and cannot be used as a name",
+                    token.text()
+                ));
+            }
             d
         }
         ParseError::ExtraToken {

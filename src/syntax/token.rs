@@ -131,6 +131,25 @@ impl std::fmt::Display for Token<'_> {
 }
 
 impl Token<'_> {
+    /// Whether the token is one of the reserved words (`docs/language.md`, 2.3).
+    pub fn is_keyword(&self) -> bool {
+        matches!(
+            self,
+            Token::Fn
+                | Token::Let
+                | Token::Const
+                | Token::Param
+                | Token::In
+                | Token::Bounds
+                | Token::Camera
+                | Token::Return
+                | Token::If
+                | Token::Else
+                | Token::True
+                | Token::False
+        )
+    }
+
     /// The fixed spelling of a punctuation or keyword token.
     pub fn text(&self) -> &'static str {
         match self {
