@@ -212,3 +212,29 @@ fn outputs_never_overwrite_an_input() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn facts_json_keeps_every_binding_of_a_shadowed_name() {
+    let file = path(&data_dir().join("analysis/shadowed_lets.sdf"));
+    let (code, out, stderr) = sdfc(&["facts", "--format", "json", &file]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+    let lets = v["lets"].as_array().expect("`lets` is a list");
+    let d: Vec<&serde_json::Value> = lets.iter().filter(|l| l["name"] == "d").collect();
+    assert_eq!(d.len(), 3, "{lets:#?}");
+    let lines: Vec<u64> = d.iter().filter_map(|l| l["line"].as_u64()).collect();
+    assert_eq!(lines, [5, 6, 7]);
+    // Each binding has its own facts: the lone disc is exact, the union is not.
+    assert_eq!(d[0]["facts"]["exactness"], "exact");
+    assert!(d.iter().all(|l| l["facts"]["lipschitz"].is_number()));
+    assert!(lets.iter().any(|l| l["name"] == "e"));
+    // `named` still maps each name to its last binding.
+    assert_eq!(v["named"]["d"], d[2]["facts"]);
+    let (code, out, _) = sdfc(&["facts", &file]);
+    assert_eq!(code, 0);
+    for line in [5, 6, 7] {
+        assert!(out.contains(&format!("d (line {line}):")), "{out}");
+    }
+    assert!(out.contains("\ne:"), "{out}");
+}
+

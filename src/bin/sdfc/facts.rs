@@ -87,24 +87,73 @@ pub fn facts_json(f: &Facts) -> Value {
     })
 }
 
-/// The named sub-expressions: `let` names bound to nodes of the field graph.
-fn named(scene: &sdfc::Scene) -> Vec<(String, NodeId)> {
+/// A named sub-expression: a `let` name bound to a node of the field graph, with the
+/// one-based line and column where that node starts.
+struct Named {
+    name: String,
+    id: NodeId,
+    line: usize,
+    column: usize,
+}
+
+/// The named sub-expressions in graph (evaluation) order, every binding of a shadowed name
+/// included.
+fn named(files: &SourceMap, scene: &sdfc::Scene) -> Vec<Named> {
     let g = &scene.field.graph;
+    let text = files.text(scene.file);
+    // Line starts once, so many names cost a search each, not a scan of the file each.
+    let starts: Vec<usize> = std::iter::once(0)
+        .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+        .collect();
     g.nodes()
-        .filter_map(|(id, _)| g.name(id).map(|n| (n.to_string(), id)))
+        .filter_map(|(id, _)| {
+            let name = g.name(id)?;
+            let span = g.span(id);
+            let offset = if span.file == scene.file {
+                (span.start as usize).min(text.len())
+            } else {
+                0
+            };
+            let line = starts.partition_point(|&s| s <= offset);
+            let start = starts[line - 1];
+            let column = text
+                .get(start..offset)
+                .map(|t| t.trim_start_matches('\u{feff}').chars().count() + 1)
+                .unwrap_or(1);
+            Some(Named {
+                name: name.to_string(),
+                id,
+                line,
+                column,
+            })
+        })
         .collect()
 }
 
-pub fn document(scene: &sdfc::Scene, a: &Analysis) -> Value {
+pub fn document(files: &SourceMap, scene: &sdfc::Scene, a: &Analysis) -> Value {
+    let all = named(files, scene);
+    // `named`: one entry per name, the last binding (as before `lets`); `lets`: every one.
     let mut subs = serde_json::Map::new();
-    for (name, id) in named(scene) {
-        subs.insert(name, facts_json(a.node(id)));
+    for n in &all {
+        subs.insert(n.name.clone(), facts_json(a.node(n.id)));
     }
+    let lets: Vec<Value> = all
+        .iter()
+        .map(|n| {
+            json!({
+                "name": n.name,
+                "line": n.line,
+                "column": n.column,
+                "facts": facts_json(a.node(n.id)),
+            })
+        })
+        .collect();
     json!({
         "scene": facts_json(a.scene()),
         "domain": a.domain.map(|d| json!({ "min": d.min, "max": d.max })),
         "normalize": a.normalize.map(|n| json!({ "divisor": n.divisor, "rule": n.rule })),
         "named": subs,
+        "lets": lets,
     })
 }
 
@@ -120,7 +169,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     };
     let a = analysis::analyze(&scene, &opts);
     match args.format {
-        Format::Json => println!("{:#}", document(&scene, &a)),
+        Format::Json => println!("{:#}", document(&files, &scene, &a)),
         Format::Human => {
             let mut out = analysis::describe("scene", a.scene());
             if let Some(n) = a.normalize {
@@ -129,9 +178,20 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
                     n.divisor, n.rule
                 ));
             }
-            for (name, id) in named(&scene) {
+            let all = named(&files, &scene);
+            let mut bindings: std::collections::HashMap<&str, usize> = Default::default();
+            for n in &all {
+                *bindings.entry(n.name.as_str()).or_default() += 1;
+            }
+            for n in &all {
+                // A shadowed name says which binding it is.
+                let label = if bindings[n.name.as_str()] > 1 {
+                    format!("{} (line {})", n.name, n.line)
+                } else {
+                    n.name.clone()
+                };
                 out.push('\n');
-                out.push_str(&analysis::describe(&name, a.node(id)));
+                out.push_str(&analysis::describe(&label, a.node(n.id)));
             }
             println!("{out}");
         }
