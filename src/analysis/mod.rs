@@ -20,6 +20,7 @@
 mod boxes;
 mod csg;
 mod describe;
+mod empty;
 pub mod eval;
 mod facts;
 pub mod interval;
@@ -34,6 +35,7 @@ use std::cell::OnceCell;
 use glam::DVec4;
 
 pub use describe::{describe, exactness_name};
+pub use empty::{empty_solids, EmptyIntersection, EmptySolids};
 pub use facts::{Affine, BoxFact, Contact, Facts, Hazard, Precision, Region, Status, Warp};
 pub use interval::Interval;
 pub use map::{precision_map, precision_map_slice, MapError, PrecisionMap, Slice};

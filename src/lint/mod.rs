@@ -100,6 +100,12 @@ pub const PARAM_RANGE: Code = Code {
     level: Level::Warning,
     summary: "a parameter's range makes a finding fire that its default does not",
 };
+pub const EMPTY_INTERSECTION: Code = Code {
+    code: "SDF011",
+    name: "empty-intersection",
+    level: Level::Warning,
+    summary: "an intersection's operands cannot meet (disjoint boxes): its solid is empty",
+};
 
 /// Every lint, in code order.
 pub const CODES: &[Code] = &[
@@ -113,6 +119,7 @@ pub const CODES: &[Code] = &[
     UNGUARDED,
     F32_MAGNITUDE,
     PARAM_RANGE,
+    EMPTY_INTERSECTION,
 ];
 
 /// Looks a lint up by code or name (case-insensitive).
@@ -264,6 +271,35 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
         )),
         Some(_) => {}
     }
+    // rule: disjoint inside boxes prove an intersection empty.
+    let empty = analysis::empty_solids(scene, analysis);
+    for e in &empty.intersections {
+        let whole = if e.node == root {
+            "; it is the whole field, so the scene has no surface at all"
+        } else {
+            ""
+        };
+        out.push(finding(
+            EMPTY_INTERSECTION,
+            scene,
+            e.node,
+            format!(
+                "the operands of this intersection cannot meet: their solids lie in the disjoint boxes {} and {}, so the intersection is empty{whole}",
+                box_text(&e.boxes[0], scene.dim),
+                box_text(&e.boxes[1], scene.dim)
+            ),
+            "move the operands so they overlap, or use a union (`min`, `op_union`) if both shapes are meant to be there".into(),
+        ));
+    }
+    if empty.scene && !empty.intersections.iter().any(|e| e.node == root) {
+        out.push(finding(
+            EMPTY_INTERSECTION,
+            scene,
+            root,
+            "the field's solid is empty: every part of it is an intersection whose operands cannot meet, so the scene has no surface at all".into(),
+            "fix the empty intersections reported above".into(),
+        ));
+    }
     for (id, node) in g.nodes() {
         let nf = &analysis.facts[id.index()];
         if let Some(reason) = nf.t1_unmet {
@@ -362,6 +398,15 @@ pub(crate) fn short(x: f64) -> String {
     } else {
         format!("{x:.3e}")
     }
+}
+
+/// `[min, max]` of a box over the scene's coordinates.
+fn box_text(b: &crate::ir::Aabb, dim: usize) -> String {
+    let v = |x: &[f64; 3]| {
+        let parts: Vec<String> = x[..dim.min(3)].iter().map(|&c| short(c)).collect();
+        format!("({})", parts.join(", "))
+    };
+    format!("[{}, {}]", v(&b.min), v(&b.max))
 }
 
 fn region_text(r: Region) -> String {

@@ -238,3 +238,47 @@ fn facts_json_keeps_every_binding_of_a_shadowed_name() {
     assert!(out.contains("\ne:"), "{out}");
 }
 
+/// The SDF011 findings of a 2D scene's body.
+fn empty_findings(body: &str) -> Vec<sdfc::lint::Finding> {
+    let src = format!("bounds box(vec2(-4.0), vec2(4.0));\nscene(p: vec2) -> f32 {{\n{body}\n}}\n");
+    let scene = sdfc::load("empty.sdf", &src).expect("loads");
+    let config = sdfc::lint::Config::default();
+    let a = sdfc::analysis::analyze(&scene, &sdfc::lint::analysis_options(&config));
+    sdfc::lint::lint(&scene, &a, &src, &config)
+        .into_iter()
+        .filter(|f| f.code == sdfc::lint::EMPTY_INTERSECTION)
+        .collect()
+}
+
+#[test]
+fn empty_intersections_are_reported_only_when_proven() {
+    let apart = "sd_circle(p - vec2(1.5, 0.0), 0.5), sd_circle(p + vec2(1.5, 0.0), 0.5)";
+    for op in ["max", "op_intersect"] {
+        let found = empty_findings(&format!("    return {op}({apart});"));
+        assert_eq!(found.len(), 1, "{op}: {found:#?}");
+        assert!(found[0].message.contains("no surface at all"), "{found:#?}");
+    }
+    // Inside a union with a disc, the intersection is empty but the scene is not.
+    let found = empty_findings(&format!(
+        "    let e = max({apart});\n    return min(e, sd_circle(p, 0.25));"
+    ));
+    assert_eq!(found.len(), 1, "{found:#?}");
+    assert!(!found[0].message.contains("no surface"), "{found:#?}");
+    // A union of two empty intersections is empty as a whole: one finding each, and one
+    // for the scene.
+    let found = empty_findings(&format!(
+        "    let e = max({apart});\n    let f = max(sd_circle(p - vec2(0.0, 2.0), 0.5), sd_circle(p + vec2(0.0, 2.0), 0.5));\n    return min(e, f);"
+    ));
+    assert_eq!(found.len(), 3, "{found:#?}");
+    assert!(found
+        .iter()
+        .any(|f| f.message.starts_with("the field's solid is empty")));
+    // Overlapping or touching operands, and an unbounded operand, are not reported.
+    for body in [
+        "    return max(sd_circle(p - vec2(0.25, 0.0), 0.5), sd_circle(p + vec2(0.25, 0.0), 0.5));",
+        "    return max(sd_box(p - vec2(1.0, 0.0), vec2(1.0)), sd_box(p + vec2(1.0, 0.0), vec2(1.0)));",
+        "    return max(sd_circle(p - vec2(1.5, 0.0), 0.5), p.x + 1.0);",
+    ] {
+        assert!(empty_findings(body).is_empty(), "{body}");
+    }
+}
