@@ -34,7 +34,7 @@ pub fn describe(name: &str, f: &Facts) -> String {
                 }
             },
             if p.rule.starts_with("T1") {
-                "; Theorem 1 is a worst case, often 10-100x below the true precision, which `sdfc precision-map` measures"
+                "; Theorem 1 is a worst case that shrinks with δ, often far below the true precision (`sdfc precision-map` measures it)"
             } else {
                 ""
             }

@@ -25,6 +25,8 @@ pub struct Config {
     pub allow: Vec<Code>,
     /// Analyse the normalised field (`--normalize`).
     pub normalize: bool,
+    /// Theorem 1's δ: the tracer's tolerance ε (default `analysis::DEFAULT_DELTA`).
+    pub delta: f64,
 }
 
 impl Default for Config {
@@ -38,6 +40,7 @@ impl Default for Config {
             deny_warnings: false,
             allow: Vec::new(),
             normalize: false,
+            delta: crate::analysis::DEFAULT_DELTA,
         }
     }
 }
@@ -117,6 +120,12 @@ impl Config {
                 "a finite number at least 0",
                 at_least_0(self.f32_ratio),
             ),
+            (
+                "delta",
+                self.delta,
+                "a positive finite number",
+                positive(self.delta),
+            ),
         ];
         for (key, value, expected, ok) in checks {
             if !(value.is_finite() && ok) {
@@ -171,6 +180,7 @@ impl Config {
                 "max-lipschitz" => self.max_lipschitz = num()?,
                 "tangent-ratio" => self.tangent_ratio = num()?,
                 "f32-ratio" => self.f32_ratio = num()?,
+                "delta" => self.delta = num()?,
                 "normalize" => {
                     self.normalize = value.as_bool().ok_or_else(|| ConfigError::Type {
                         key: key.clone(),

@@ -194,6 +194,7 @@ pub fn lint(scene: &Scene, analysis: &Analysis, source: &str, config: &Config) -
 pub fn analysis_options(config: &Config) -> analysis::Options {
     analysis::Options {
         normalize: config.normalize,
+        delta: Some(config.delta),
         ..analysis::Options::default()
     }
 }

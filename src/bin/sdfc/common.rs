@@ -205,6 +205,16 @@ pub fn finite(text: &str) -> Result<f64, String> {
     }
 }
 
+/// A positive finite number (a clap value parser).
+pub fn positive(text: &str) -> Result<f64, String> {
+    let x = finite(text)?;
+    if x > 0.0 {
+        Ok(x)
+    } else {
+        Err(format!("`{text}` is not a positive number"))
+    }
+}
+
 /// A comma-separated list of finite numbers.
 pub fn parse_numbers(text: &str) -> Option<Vec<f64>> {
     text.split(',')

@@ -26,6 +26,10 @@ pub struct Args {
     /// Divide the field by its Lipschitz bound when that exceeds 1, and report the divisor.
     #[arg(long)]
     pub normalize: bool,
+    /// Theorem 1's δ, the distance from the surface beyond which its precision holds: the
+    /// tracer's tolerance ε; default 1e-3.
+    #[arg(long, value_name = "D", value_parser = common::positive)]
+    pub delta: Option<f64>,
 }
 
 fn box_json(b: &BoxFact) -> Value {
@@ -167,6 +171,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     };
     let opts = analysis::Options {
         normalize: args.normalize,
+        delta: args.delta,
         ..analysis::Options::default()
     };
     let a = analysis::analyze(&scene, &opts);

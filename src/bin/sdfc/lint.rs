@@ -34,6 +34,10 @@ pub struct Args {
     /// Analyse the field divided by its Lipschitz bound when that exceeds 1.
     #[arg(long)]
     pub normalize: bool,
+    /// Theorem 1's δ, the distance from the surface beyond which its precision holds: the
+    /// tracer's tolerance ε; default 1e-3.
+    #[arg(long, value_name = "D", value_parser = common::positive)]
+    pub delta: Option<f64>,
     #[arg(long, value_enum, default_value_t = Format::Human)]
     pub format: Format,
 }
@@ -67,6 +71,9 @@ pub fn config_for(file: &Path, flags: &Args) -> Result<Config, String> {
         config.deny(d).map_err(|e| e.to_string())?;
     }
     config.normalize |= flags.normalize;
+    if let Some(d) = flags.delta {
+        config.delta = d;
+    }
     config.check().map_err(|e| e.to_string())?;
     Ok(config)
 }
