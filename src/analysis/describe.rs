@@ -17,9 +17,13 @@ pub fn exactness_name(f: &Facts) -> &'static str {
 
 /// `NAME: exactness; L <= ... (rule); precision >= ... (rule, status)` and the boxes.
 pub fn describe(name: &str, f: &Facts) -> String {
-    let l = match f.lipschitz() {
-        Some(l) => format!("L <= {} ({})", short(l), f.lipschitz_rule),
-        None => "L unknown".into(),
+    let l = match (f.lipschitz(), f.closer) {
+        (Some(l), _) => format!("L <= {} ({})", short(l), f.lipschitz_rule),
+        (None, Some((q, rule))) => format!(
+            "L unknown, but |f| <= {} × distance (closer factor, {rule})",
+            short(q)
+        ),
+        (None, None) => "L unknown".into(),
     };
     let p = match f.precision() {
         Some(p) => format!(

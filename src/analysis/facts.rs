@@ -155,6 +155,9 @@ pub struct Facts {
     /// The field as a known closed form (a scalar node only), from which Theorem 1 takes its
     /// zero set's diameter and a certified σ (rule S3).
     pub form: Option<Form>,
+    /// A closer factor Q (Definition 3: |f| <= Q d(p, Z_f)) found without a Lipschitz
+    /// bound, with its rule; [`Facts::closer_factor`] is the best of it and the bound.
+    pub closer: Option<(f64, &'static str)>,
     /// The value as a sum of squares of exact affine scalars (`x * x + y * y`,
     /// `dot(v, v)`), so that its `sqrt` can be recognised as a distance to a point.
     pub sumsq: Option<SumSq>,
@@ -293,6 +296,7 @@ impl Facts {
             t1_unmet: None,
             crosses_cell: None,
             form: None,
+            closer: None,
             sumsq: None,
         }
     }
@@ -300,6 +304,18 @@ impl Facts {
     /// The Lipschitz bound, for codegen's normalisation (divide by it when above 1).
     pub fn lipschitz(&self) -> Option<f64> {
         self.lipschitz
+    }
+
+    /// The best known closer factor Q (|f| <= Q d(p, Z_f), the paper's Definition 3) and
+    /// its rule: a Lipschitz bound is one (rule C0: restrict the Lipschitz inequality to
+    /// pairs with one point on Z_f), and some fields have one without a Lipschitz bound
+    /// (rule C2). Dividing by Q gives a field that never over-estimates the distance.
+    pub fn closer_factor(&self) -> Option<(f64, &'static str)> {
+        let from_l = self.lipschitz.map(|l| (l, "C0"));
+        match (from_l, self.closer) {
+            (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
+            (a, b) => a.or(b),
+        }
     }
 
     /// The exactness class the facts prove. A finite Lipschitz bound L <= 1 makes the field

@@ -104,11 +104,16 @@ pub struct Normalize {
 
 /// The normalisation plan for facts: `Some` when the Lipschitz bound is known and above 1.
 pub fn normalize(facts: &Facts) -> Option<Normalize> {
-    let l = facts.lipschitz()?;
-    (l > 1.0).then_some(Normalize {
-        divisor: l,
-        rule: "P4",
-    })
+    // The Lipschitz bound when known; else a closer factor, which is all that dividing
+    // needs for the field never to over-estimate the distance (Definition 3).
+    let (l, rule) = match facts.lipschitz() {
+        Some(l) => (l, "P4"),
+        None => (
+            facts.closer.map(|(q, _)| q)?,
+            "P4 with a closer factor (C2)",
+        ),
+    };
+    (l > 1.0).then_some(Normalize { divisor: l, rule })
 }
 
 /// The scene whose field is `k * field`, with `k` the largest `f32` at or below
@@ -315,7 +320,8 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 fn apply_normalize(f: &mut Facts, divisor: f64) {
     let k = 1.0 / divisor;
     f.lipschitz = f.lipschitz.map(|l| l * k);
-    f.lipschitz_rule = "P4";
+    f.lipschitz_rule = if f.lipschitz.is_some() { "P4" } else { "-" };
+    f.closer = f.closer.map(|(q, _)| (q * k, "P4"));
     f.q_out = f.q_out.map(|(q, _)| (q * k, "P4"));
     f.q_in = f.q_in.map(|(q, _)| (q * k, "P4"));
     f.regional = f.regional.map(|p| Precision {

@@ -637,7 +637,10 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
             }
             f.affine = scale_affine(a, b).or_else(|| scale_affine(b, a));
             if ty == Ty::F32 {
-                scale_rules(&mut f, a, b).or_else(|| scale_rules(&mut f, b, a));
+                scale_rules(&mut f, a, b)
+                    .or_else(|| scale_rules(&mut f, b, a))
+                    .or_else(|| positive_factor(&mut f, a, b))
+                    .or_else(|| positive_factor(&mut f, b, a));
             }
         }
         BinaryOp::Div => {
@@ -693,8 +696,27 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
     }
     if ty == Ty::F32 {
         f.form = binary_form(op, a, b);
+        f.closer = closer_of(op, a, b);
     }
     f
+}
+
+/// rule C2: a field times (or over) a scalar that never vanishes keeps its zero set, so a
+/// closer factor scales by the factor's largest magnitude (over, its smallest): no bound
+/// on the field's own range is needed, as L5 needs one.
+fn closer_of(op: BinaryOp, a: &Facts, b: &Facts) -> Option<(f64, &'static str)> {
+    let away =
+        |g: &Facts| lanes(g.ty) == 1 && g.range[0].mig() > 0.0 && g.range[0].mag().is_finite();
+    let q = match op {
+        BinaryOp::Mul => [(a, b), (b, a)]
+            .iter()
+            .filter(|(x, g)| lanes(x.ty) == 1 && away(g))
+            .filter_map(|(x, g)| Some(x.closer_factor()?.0 * g.range[0].mag()))
+            .fold(None, |m: Option<f64>, q| Some(m.map_or(q, |m| m.min(q)))),
+        BinaryOp::Div if away(b) => a.closer_factor().map(|(q, _)| q / b.range[0].mig()),
+        _ => None,
+    }?;
+    finite(q).map(|q| (q, "C2"))
 }
 
 /// The closed form of `a op b` when one side has one and the other is a known constant.
@@ -795,6 +817,22 @@ fn scale_rules(f: &mut Facts, a: &Facts, k: &Facts) -> Option<()> {
     Some(())
 }
 
+/// rule P4b: `f g` with g >= c > 0 over the domain (varying or not) keeps f's zero set and
+/// sides, and |f g| >= c |f| >= c q d: the precision scales by c, the boxes stay.
+fn positive_factor(f: &mut Facts, a: &Facts, g: &Facts) -> Option<()> {
+    if lanes(g.ty) != 1 || lanes(a.ty) != 1 || g.range[0].lo() <= 0.0 {
+        return None;
+    }
+    let c = g.range[0].lo();
+    f.q_out = a.q_out.map(|(q, _)| (q * c, "P4b"));
+    f.q_in = a.q_in.map(|(q, _)| (q * c, "P4b"));
+    f.inside = a.inside;
+    f.outside = a.outside;
+    f.surface = a.surface;
+    f.diam_lo = a.diam_lo;
+    Some(())
+}
+
 fn scale_field(f: &mut Facts, a: &Facts, k: f64) {
     f.q_out = a.q_out.map(|(q, _)| (q * k, "P4"));
     f.q_in = a.q_in.map(|(q, _)| (q * k, "P4"));
@@ -867,6 +905,8 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
         Abs => {
             f.range = map_range(a, Interval::abs);
             set_lip(&mut f, la, "L4");
+            // |f| has f's zero set and magnitude: the same closer factor.
+            f.closer = if ty == Ty::F32 { a.closer } else { None };
             if ty == Ty::F32 {
                 // |f| has the zero set of f and |f| = |f|: its precision is f's global
                 // precision; its solid is the zero set (rule B2's first step).

@@ -240,13 +240,28 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
             format!("divide the field by {} or pass --normalize", short(l)),
         )),
         Some(_) => {}
-        None => out.push(finding(
-            LIPSCHITZ_UNKNOWN,
-            scene,
-            root,
-            "no Lipschitz bound is known for the field".into(),
-            lipschitz_help(analysis),
-        )),
+        // A closer factor at most the limit is all tracing needs: |f| <= Q d, so a step of
+        // f never passes the surface.
+        None => match f.closer {
+            Some((q, _)) if q <= config.max_lipschitz * (1.0 + 1e-9) => {}
+            Some((q, rule)) => out.push(finding(
+                LIPSCHITZ_UNKNOWN,
+                scene,
+                root,
+                format!(
+                    "no Lipschitz bound is known for the field, and its closer factor is {} (rule {rule}): |f| may exceed the distance up to that factor",
+                    short(q)
+                ),
+                format!("divide the field by {} or pass --normalize", short(q)),
+            )),
+            None => out.push(finding(
+                LIPSCHITZ_UNKNOWN,
+                scene,
+                root,
+                "no Lipschitz bound is known for the field".into(),
+                lipschitz_help(analysis),
+            )),
+        },
     }
     match f.precision().filter(|p| p.region != Region::Inside) {
         None => out.push(finding(

@@ -241,10 +241,10 @@ pub fn check(name: &str, src: &str) -> Tally {
             if d - h > margin {
                 continue;
             }
-            if let Some(l) = f.lipschitz() {
+            if let Some((l, rule)) = f.closer_factor() {
                 assert!(
                     v.abs() <= l * (d + h) + slack(v),
-                    "{name}: node {id:?}: |f| = {} > L (d + h) = {l} * ({d} + {h}) at {x:?}",
+                    "{name}: node {id:?}: |f| = {} > Q (d + h) = {l} * ({d} + {h}) at {x:?} (rule {rule})",
                     v.abs()
                 );
             }
@@ -1207,4 +1207,40 @@ fn theorem1_is_the_papers_bound_with_the_exact_sigma() {
         // And the claim survives the sampled soundness checks.
         check(name, src);
     }
+}
+
+#[test]
+fn closer_factors_and_positive_factors_hold() {
+    // A disc times a positive modulation: L5 needs the field's range, C2 does not, and gives
+    // a smaller closer factor (1.5 against L5's 2.6); P4b keeps a precision of 1.1.
+    let src = scene2("return sd_circle(p, 1.0) * (1.3 + 0.2 * sin(3.0 * p.x));");
+    let s = load_text("closer", &src).unwrap();
+    let a = analysis::analyze(&s, &analysis::Options::default());
+    let f = a.scene();
+    let (q, rule) = f.closer_factor().expect("a closer factor");
+    assert_eq!(rule, "C2");
+    assert!(
+        (q - 1.5).abs() < 1e-6 && f.lipschitz().is_some_and(|l| l > q),
+        "{q}"
+    );
+    let p = f.precision().expect("a precision");
+    assert_eq!(p.rule, "P4b");
+    assert!((p.value - 1.1).abs() < 1e-6, "{}", p.value);
+    check("closer", &src);
+    // Without bounds there is no Lipschitz bound at all, but the closer factor stays, and
+    // normalising divides by it.
+    let src = "scene(p: vec2) -> f32 { return sd_circle(p, 1.0) * (1.3 + 0.2 * sin(3.0 * p.x)); }";
+    let s = load_text("closer_unbounded", src).unwrap();
+    let opts = analysis::Options {
+        normalize: true,
+        ..Default::default()
+    };
+    let a = analysis::analyze(&s, &opts);
+    let n = a.normalize.expect("a normalisation plan");
+    assert!((n.divisor - 1.5).abs() < 1e-6);
+    assert!(a.scene().lipschitz().is_none());
+    assert!(a
+        .scene()
+        .closer_factor()
+        .is_some_and(|(q, _)| q <= 1.0 + 1e-9));
 }

@@ -89,6 +89,7 @@ pub fn facts_json(f: &Facts) -> Value {
             "upper": f.lipschitz().map(num).unwrap_or(Value::Null),
             "lower": w.lower, "bijective": w.bijective, "rule": w.rule,
         })),
+        "closer": f.closer_factor().map(|(q, rule)| json!({ "value": q, "rule": rule })),
         "normalized_by": f.normalized_by,
     })
 }
