@@ -322,8 +322,14 @@ pub fn normalize(scene: &Scene, file: &Path) -> (Scene, Option<String>) {
     let a = analysis::analyze(scene, &opts);
     if let Some(plan) = a.normalize {
         let note = format!(
-            "the field is divided by {} (rule {}), its proven Lipschitz bound",
-            plan.divisor, plan.rule
+            "the field is divided by {} (rule {}), its proven {}",
+            plan.divisor,
+            plan.rule,
+            if a.scene().lipschitz().is_some() {
+                "Lipschitz bound"
+            } else {
+                "closer factor"
+            }
         );
         return (analysis::normalized_scene(scene, &plan), Some(note));
     }
