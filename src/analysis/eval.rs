@@ -19,7 +19,7 @@ pub struct Cone {
 }
 
 macro_rules! node_eval {
-    ($name:ident, $lanes:ident, $R:ty, $with:ident) => {
+    ($name:ident, $lanes:ident, $R:ty) => {
         /// Evaluates bodies of one scene at single points with the parameters at their
         /// defaults (or as set).
         pub struct $name<'s> {
@@ -139,9 +139,9 @@ macro_rules! node_eval {
                     Op::Binary(op, a, b) => {
                         $lanes::binary(*op, buf[a.index()], buf[b.index()], node.ty)
                     }
-                    Op::Math(f, a) => $with(a, buf, g, |vals| $lanes::math(*f, vals, node.ty)),
+                    Op::Math(f, a) => with_args(a, buf, g, |vals| $lanes::math(*f, vals, node.ty)),
                     Op::Compose(parts) => {
-                        $with(parts, buf, g, |vals| $lanes::compose(vals, node.ty))
+                        with_args(parts, buf, g, |vals| $lanes::compose(vals, node.ty))
                     }
                     Op::Swizzle(a, s) => $lanes::swizzle(buf[a.index()], *s, node.ty),
                     Op::Select(c, a, b) => {
@@ -169,48 +169,26 @@ macro_rules! node_eval {
     };
 }
 
-node_eval!(NodeEval, lanes64, f64, with_args);
-node_eval!(NodeEval32, lanes32, f32, with_args32);
+node_eval!(NodeEval, lanes64, f64);
+node_eval!(NodeEval32, lanes32, f32);
 
 /// Calls `k` with the argument values and types of a node, on the stack for up to four
-/// arguments (the common case: no allocation per node and point).
-fn with_args(
+/// arguments (the common case: no allocation per node and point). `V` is a lane vector of
+/// either precision.
+fn with_args<V: Copy + Default>(
     ids: &[crate::ir::NodeId],
-    buf: &[glam::DVec4],
+    buf: &[V],
     g: &crate::ir::Graph,
-    k: impl FnOnce(&[(glam::DVec4, Ty)]) -> glam::DVec4,
-) -> glam::DVec4 {
+    k: impl FnOnce(&[(V, Ty)]) -> V,
+) -> V {
     if ids.len() <= 4 {
-        let mut vals = [(glam::DVec4::ZERO, Ty::F32); 4];
+        let mut vals = [(V::default(), Ty::F32); 4];
         for (slot, id) in vals.iter_mut().zip(ids) {
             *slot = (buf[id.index()], g.node(*id).ty);
         }
         k(&vals[..ids.len()])
     } else {
-        let vals: Vec<(glam::DVec4, Ty)> = ids
-            .iter()
-            .map(|id| (buf[id.index()], g.node(*id).ty))
-            .collect();
-        k(&vals)
-    }
-}
-
-/// Calls `k` with the argument values and types of a node, on the stack for up to four
-/// arguments (the common case: no allocation per node and point).
-fn with_args32(
-    ids: &[crate::ir::NodeId],
-    buf: &[glam::Vec4],
-    g: &crate::ir::Graph,
-    k: impl FnOnce(&[(glam::Vec4, Ty)]) -> glam::Vec4,
-) -> glam::Vec4 {
-    if ids.len() <= 4 {
-        let mut vals = [(glam::Vec4::ZERO, Ty::F32); 4];
-        for (slot, id) in vals.iter_mut().zip(ids) {
-            *slot = (buf[id.index()], g.node(*id).ty);
-        }
-        k(&vals[..ids.len()])
-    } else {
-        let vals: Vec<(glam::Vec4, Ty)> = ids
+        let vals: Vec<(V, Ty)> = ids
             .iter()
             .map(|id| (buf[id.index()], g.node(*id).ty))
             .collect();
