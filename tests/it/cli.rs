@@ -114,3 +114,30 @@ fn closed_stdout_is_not_a_crash() {
         assert_eq!(out.status.code(), Some(0), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn theorem1_delta_is_the_tracers_tolerance_unless_set() {
+    let f = path(&data_dir().join("lint/sdf006_fire.sdf"));
+    let (code, stdout, _) = sdfc(&["facts", &f]);
+    assert_eq!(code, 0);
+    assert!(
+        stdout.contains("at least 0.001 from the surface (T1+S3, proven)"),
+        "{stdout}"
+    );
+    let (code, stdout, _) = sdfc(&["facts", &f, "--delta", "0.05"]);
+    assert_eq!(code, 0);
+    assert!(
+        stdout.contains("at least 0.05 from the surface"),
+        "{stdout}"
+    );
+    let (_, stdout, _) = sdfc(&["facts", &f, "--epsilon", "0.01", "--format", "json"]);
+    assert!(stdout.contains("\"delta\": 0.01"), "{stdout}");
+    for bad in ["0", "-1", "nan", "inf"] {
+        assert_eq!(sdfc(&["facts", &f, "--delta", bad]).0, 2, "--delta {bad}");
+        assert_eq!(
+            sdfc(&["lint", &f, &format!("--delta={bad}")]).0,
+            2,
+            "--delta {bad}"
+        );
+    }
+}

@@ -27,8 +27,8 @@ pub struct Args {
     #[arg(long)]
     pub normalize: bool,
     /// Theorem 1's δ, the distance from the surface beyond which its precision holds: the
-    /// tracer's tolerance ε; default 1e-3.
-    #[arg(long, value_name = "D", value_parser = common::positive)]
+    /// tracer's tolerance ε (hence the alias); default 1e-3.
+    #[arg(long, visible_alias = "epsilon", value_name = "D", value_parser = common::positive)]
     pub delta: Option<f64>,
 }
 
