@@ -11,7 +11,8 @@
 //! - a node with a Lipschitz bound must evaluate to a finite value in f64;
 //! - a node the analysis calls constant must be finite in f32 and lie in its range there;
 //! - scenes where some node claims a proven precision are checked near the surface by the
-//!   soundness suite's reference-distance check (`analysis::check`).
+//!   soundness suite's reference-distance check (`analysis::check`; the first 40 such
+//!   scenes of each run, as it costs a fine grid per node).
 //!
 //! `claims_the_issue_found_false_are_refuted` runs the same hunt on the four classes of
 //! false claims it was written to catch; before the fixes (rules L8b, L8c, L0b and folding
@@ -318,7 +319,7 @@ pub struct Hunted {
 }
 
 /// Hunts every claim of the analysis of `src`; the first refuted claim, if any.
-pub fn hunt(name: &str, src: &str, seed: u64) -> Result<Hunted, Refuted> {
+pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted, Refuted> {
     let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
     let a = analysis::analyze(&scene, &analysis::Options::default());
     let dom: Aabb = scene.bounds.expect("hunted scenes have bounds");
@@ -517,7 +518,7 @@ pub fn hunt(name: &str, src: &str, seed: u64) -> Result<Hunted, Refuted> {
                 .precision()
                 .is_some_and(|p| p.status == Status::Proven)
     });
-    if proven {
+    if proven && precision {
         let checked = std::panic::catch_unwind(|| crate::analysis::check(name, src));
         if let Err(e) = checked {
             let what = e
@@ -549,7 +550,9 @@ fn hunt_random(dim: usize, count: usize, seed: u64) {
             continue;
         }
         loaded += 1;
-        match hunt(&name, &src, seed ^ tries as u64) {
+        // The reference-distance check costs a fine grid per node: the first 40 scenes that
+        // claim a precision get it, every scene gets the Lipschitz hunt.
+        match hunt(&name, &src, seed ^ tries as u64, precise < 40) {
             Ok(h) => {
                 claims += h.claims;
                 climbs += h.climbs;
@@ -603,7 +606,7 @@ fn claims_the_issue_found_false_are_refuted() {
     for (i, (dim, body)) in cases.iter().enumerate() {
         let src = scene_text(*dim, body);
         let name = format!("case{i}.sdf");
-        if let Err(r) = hunt(&name, &src, 7 + i as u64) {
+        if let Err(r) = hunt(&name, &src, 7 + i as u64, true) {
             refuted.push(format!("{name} `{body}`: {}", r.what));
         }
     }
