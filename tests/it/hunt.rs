@@ -309,6 +309,19 @@ fn dist(x: &[f64], y: &[f64]) -> f64 {
         .sqrt()
 }
 
+/// The f64 rounding a difference of values may carry: relative to the value itself, and to
+/// the largest intermediate of the evaluation (`(f + 1e8) - 1e8` cancels to within an ulp
+/// of 1e8, not of f), which no claim about the real-valued field can be blamed for.
+fn rounding(mag: f64, vx: &[glam::DVec4], vy: &[glam::DVec4]) -> f64 {
+    let big = vx
+        .iter()
+        .chain(vy)
+        .flat_map(|v| v.to_array())
+        .filter(|c| c.is_finite())
+        .fold(0.0f64, |m, c| m.max(c.abs()));
+    1e-9 * (1.0 + mag) + 1e-13 * big
+}
+
 /// What the hunt of one scene looked at.
 #[derive(Default, Debug)]
 pub struct Hunted {
@@ -425,7 +438,7 @@ pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted,
             for &(id, l, w) in &claimed {
                 let d = norm(&(vx[id.index()] - vy[id.index()]), w);
                 let mag = norm(&vx[id.index()], w).max(norm(&vy[id.index()], w));
-                if d > l * dxy + 1e-9 * (1.0 + mag) {
+                if d > l * dxy + rounding(mag, vx, vy) {
                     return Err(Refuted {
                         what: format!(
                             "{} claims L = {l} but |Δv| = {d} over |Δx| = {dxy} (slope {}) at {x:?} / {y:?}",
@@ -472,7 +485,7 @@ pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted,
                 let d = norm(&(vx[id.index()] - vy[id.index()]), w);
                 let mag = norm(&vx[id.index()], w).max(norm(&vy[id.index()], w));
                 let dxy = dist(x, y);
-                (d / dxy, (d - 1e-9 * (1.0 + mag)) / dxy)
+                (d / dxy, (d - rounding(mag, &vx, &vy)) / dxy)
             };
             for _start in 0..6 {
                 let mut x = random_point(&mut rng);
@@ -533,7 +546,15 @@ pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted,
 }
 
 /// Generates `count` random scenes of dimension `dim` that load, and hunts each.
+/// `SDFC_HUNT_SCALE=N` hunts N times as many scenes and `SDFC_HUNT_SEED=S` varies the seed,
+/// for a longer hunt by hand (`cargo test --release --test it hunt`).
 fn hunt_random(dim: usize, count: usize, seed: u64) {
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<u64>().ok());
+    let count = count * env("SDFC_HUNT_SCALE").unwrap_or(1).max(1) as usize;
+    let seed = seed
+        ^ env("SDFC_HUNT_SEED")
+            .unwrap_or(0)
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15);
     let mut rng = Rng::new(seed);
     let (mut loaded, mut refused, mut claims, mut climbs, mut evals, mut precise) =
         (0, 0, 0, 0, 0, 0);
