@@ -158,6 +158,9 @@ pub struct Facts {
     /// A closer factor Q (Definition 3: |f| <= Q d(p, Z_f)) found without a Lipschitz
     /// bound, with its rule; [`Facts::closer_factor`] is the best of it and the bound.
     pub closer: Option<(f64, &'static str)>,
+    /// The value may be NaN somewhere in the domain (an operation on it, or on one of its
+    /// arguments, has a hazard): it then has no metric facts, only its range and hazard.
+    pub may_nan: bool,
     /// The value as a sum of squares of exact affine scalars (`x * x + y * y`,
     /// `dot(v, v)`), so that its `sqrt` can be recognised as a distance to a point.
     pub sumsq: Option<SumSq>,
@@ -297,6 +300,7 @@ impl Facts {
             crosses_cell: None,
             form: None,
             closer: None,
+            may_nan: false,
             sumsq: None,
         }
     }

@@ -107,7 +107,14 @@ impl Interval {
     }
 
     pub fn add(self, o: Interval) -> Interval {
-        Interval::out(self.lo + o.lo, self.hi + o.hi)
+        let r = Interval::out(self.lo + o.lo, self.hi + o.hi);
+        // A sum of non-negative reals is non-negative: rounding must not take a sum of
+        // squares below 0 (where `sqrt` would look like a hazard).
+        if self.lo >= 0.0 && o.lo >= 0.0 {
+            r.max(Interval::point(0.0))
+        } else {
+            r
+        }
     }
 
     pub fn sub(self, o: Interval) -> Interval {

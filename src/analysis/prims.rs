@@ -364,19 +364,32 @@ fn shape_facts(shape: Shape, args: &[Facts], dim: usize) -> Option<(Option<Aabb>
 
 /// rule P0 with L7 / P1 / M3: a known primitive evaluated at `w(p)`, claiming what its
 /// [`Shape::claim`] allows.
-pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) {
+/// Returns whether the shape's conditions hold (and so its closed form applies).
+pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) -> bool {
     let (w, rest) = match ops.split_first() {
         Some(x) => x,
-        None => return,
+        None => return false,
     };
     // Claim less where an argument varies with the point: the primitive's formula is exact
-    // only for fixed sizes.
-    if rest.iter().any(|a| !a.is_constant()) {
-        return;
+    // only for fixed sizes. An argument that may be NaN claims nothing either.
+    if rest.iter().any(|a| !a.is_constant()) || ops.iter().any(|a| a.may_nan) {
+        return false;
     }
     let Some((local_box, diam_lo)) = shape_facts(shape, rest, w.ty.width()) else {
-        return;
+        return false;
     };
+    apply_shape(cx, f, shape, w, local_box, diam_lo);
+    true
+}
+
+fn apply_shape(
+    cx: &Ctx,
+    f: &mut Facts,
+    shape: Shape,
+    w: &Facts,
+    local_box: Option<Aabb>,
+    diam_lo: f64,
+) {
     // rule L10's hypothesis: the shape must lie inside its repetition cell.
     if let (Some(cell), Some(b)) = (w.repeat, local_box) {
         for k in 0..w.ty.width() {

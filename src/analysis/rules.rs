@@ -38,16 +38,26 @@ pub(crate) fn body_facts(cx: &Ctx, body: &Body, args: &[Facts], top: bool) -> Ve
             if f.hazard.is_some() {
                 // The operation may give NaN, which no interval holds and which `min`,
                 // `max` and `clamp` then drop in favour of the other operand: no range
-                // narrower than the whole line is sound downstream.
+                // narrower than the whole line is sound downstream, and no Lipschitz
+                // bound holds for a value that may not be a number.
                 let w = if node.ty.width() == 1 {
                     4
                 } else {
                     node.ty.width()
                 };
                 f.range[..w].fill(Interval::ENTIRE);
+                f.lipschitz = None;
+                f.lipschitz_rule = "-";
+            }
+            // A NaN reaching a node leaves nothing true of it but "it may be anything": no
+            // bound, no precision, no box (NaN is on neither side of a surface).
+            if f.hazard.is_some() || node.op.args().iter().any(|a| out[a.index()].may_nan) {
+                f = may_be_nan(f, node.ty);
             }
         }
-        if f.is_constant() && (f.hazard.is_some() || !finite_in_f32(&f)) {
+        if f.is_constant()
+            && (f.hazard.is_some() || !finite_in_f32(&f) || squares_overflow(&out, &node.op))
+        {
             f = not_finite(f.ty, f.hazard);
         }
         form_facts(&mut f, cx.dim);
@@ -77,6 +87,37 @@ fn hazard(fs: &[Facts], op: &Op) -> Option<(Hazard, Option<&'static str>)> {
         _ => return None,
     };
     Some((h, None))
+}
+
+/// The facts of a value that may be NaN: its dependencies and hazard, nothing more.
+fn may_be_nan(f: Facts, ty: Ty) -> Facts {
+    let mut g = fit(Facts::unknown(ty), ty);
+    g.deps = f.deps;
+    g.hazard = f.hazard;
+    g.may_nan = true;
+    g
+}
+
+/// Whether `length`, `distance` or `normalize` may overflow in f32 inside, squaring lanes
+/// whose sum of squares exceeds the largest f32 though the result itself would not.
+fn squares_overflow(fs: &[Facts], op: &Op) -> bool {
+    let sq = |f: &Facts| -> f64 {
+        f.range[..f.ty.width()]
+            .iter()
+            .map(|r| r.mag().powi(2))
+            .sum()
+    };
+    let v = match op {
+        Op::Math(MathFn::Length | MathFn::Normalize, a) => sq(&fs[a[0].index()]),
+        Op::Math(MathFn::Distance, a) => {
+            let (x, y) = (&fs[a[0].index()], &fs[a[1].index()]);
+            (0..x.ty.width())
+                .map(|k| x.range[k].sub(y.range[k]).mag().powi(2))
+                .sum()
+        }
+        _ => return false,
+    };
+    v.is_nan() || v > f32::MAX as f64
 }
 
 /// Whether every used lane of a value's range is a finite f32 range.
@@ -1212,9 +1253,21 @@ fn call_rules(
     top: bool,
     _id: NodeId,
 ) {
+    // Operator and transform rules reason about numbers: a body that may give NaN keeps the
+    // facts of a value that may be NaN (a primitive's declared closed form may still hold).
+    if (f.may_nan || ops.iter().any(|o| o.may_nan)) && !matches!(decl, EntryFacts::Primitive(_)) {
+        *f = may_be_nan(f.clone(), f.ty);
+        return;
+    }
     match decl {
         EntryFacts::Generic => {}
-        EntryFacts::Primitive(shape) => super::prims::apply(cx, f, shape, ops),
+        EntryFacts::Primitive(shape) => {
+            // The declared closed form is the proof: a hazard its body's loose ranges show
+            // is not a NaN the formula can produce where its conditions hold.
+            if super::prims::apply(cx, f, shape, ops) {
+                f.may_nan = false;
+            }
+        }
         EntryFacts::Operator(rule) => operator(cx, f, rule, ops, ids, top),
         EntryFacts::Transform(rule) => transform(f, rule, ops),
     }

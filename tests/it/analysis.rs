@@ -11,8 +11,8 @@
 //!   (`analysis::reference` over the domain grown by a quarter of its width on each side,
 //!   2D: 192 cells per axis, 3D: 36; h = cell diagonal + bisection tolerance) at 600
 //!   sampled points within the margin of the reference, `|v| <= L (d + h)` and `|v| >= q (d - h)` in the
-//!   claim's region. Nodes whose zero set the grid cannot see (no sign change) are skipped
-//!   for this check and counted.
+//!   claim's region. Nodes whose zero set the grid cannot see (no sign change, or a range
+//!   on one side of 0) are skipped for this check and counted.
 //!
 //! A failure here means a rule claims too much: fix or weaken the rule, never the slack.
 
@@ -209,7 +209,10 @@ pub fn check(name: &str, src: &str) -> Tally {
         let n = if dim == 2 { 192 } else { 36 };
         let field = |p: &[f64]| ev.field_nodes(p)[id.index()].x;
         let zs = ZeroSet::sample(&field, &big, dim, n);
-        if zs.is_empty() {
+        // A field that never changes sign (|d|, a squared distance) has a zero set the grid
+        // sees only where a sample lands on it: its reference distance would be wrong.
+        let unsigned = f.range[0].lo() >= 0.0 || f.range[0].hi() <= 0.0;
+        if zs.is_empty() || unsigned {
             tally.invisible += 1;
             continue;
         }

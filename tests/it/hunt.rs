@@ -397,6 +397,11 @@ pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted,
             let x32: Vec<f32> = x.iter().map(|&c| c as f32).collect();
             let v = nodes(&x);
             let v32 = ev32.field_nodes(&x32);
+            let big32 = v32
+                .iter()
+                .flat_map(|v| v.to_array())
+                .filter(|c| c.is_finite())
+                .fold(0.0f64, |m, c| m.max(c.abs() as f64));
             for (id, node) in g.nodes() {
                 let f = a.node(id);
                 if node.ty == Ty::Bool {
@@ -419,7 +424,10 @@ pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted,
                     for k in 0..w {
                         let c = l32[k] as f64;
                         let r = f.range[k];
-                        let s = 1e-5 * (1.0 + c.abs());
+                        // f32 rounding, relative to the value and to the evaluation's
+                        // largest intermediate (`(k + 1e8) - 1e8` is 0 in f32): the facts
+                        // are about exact arithmetic on the f32 constants.
+                        let s = 1e-5 * (1.0 + c.abs()) + 4.0 * f32::EPSILON as f64 * big32;
                         if !c.is_finite() || c < r.lo() - s || c > r.hi() + s {
                             return Err(Refuted {
                                 what: format!(
@@ -550,7 +558,8 @@ pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted,
 /// for a longer hunt by hand (`cargo test --release --test it hunt`).
 fn hunt_random(dim: usize, count: usize, seed: u64) {
     let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<u64>().ok());
-    let count = count * env("SDFC_HUNT_SCALE").unwrap_or(1).max(1) as usize;
+    let scale = env("SDFC_HUNT_SCALE").unwrap_or(1).max(1) as usize;
+    let count = count * scale;
     let seed = seed
         ^ env("SDFC_HUNT_SEED")
             .unwrap_or(0)
@@ -573,7 +582,7 @@ fn hunt_random(dim: usize, count: usize, seed: u64) {
         loaded += 1;
         // The reference-distance check costs a fine grid per node: the first 40 scenes that
         // claim a precision get it, every scene gets the Lipschitz hunt.
-        match hunt(&name, &src, seed ^ tries as u64, precise < 40) {
+        match hunt(&name, &src, seed ^ tries as u64, precise < 40 * scale) {
             Ok(h) => {
                 claims += h.claims;
                 climbs += h.climbs;
@@ -622,6 +631,10 @@ fn claims_the_issue_found_false_are_refuted() {
         // Constants that are not finite in f32 (rule L0b).
         (2, "sd_box(rotate(p, exp(k * 200.0)), vec2(1.0, 0.25))"),
         (2, "sd_circle(p, 1.0) + sqrt(k - 0.5)"),
+        // Found by longer hunts: a sqrt of a negative value that the point cancels out of,
+        // and a length whose squares overflow f32 though the length itself would not.
+        (3, "sqrt(1.86 * sd_sphere(p.xyz - p, 1.45))"),
+        (2, "sd_circle(3.4028235e38 * 0.5 * vec2(k), 1.12)"),
     ];
     let mut refuted = Vec::new();
     for (i, (dim, body)) in cases.iter().enumerate() {
