@@ -12,11 +12,12 @@
 //! - a node the analysis calls constant must be finite in f32 and lie in its range there;
 //! - scenes where some node claims a proven precision are checked near the surface by the
 //!   soundness suite's reference-distance check (`analysis::check`; the first 40 such
-//!   scenes of each run, as it costs a fine grid per node).
+//!   scenes of each run, times `SDFC_HUNT_SCALE`, as it costs a fine grid per node).
 //!
 //! `claims_the_issue_found_false_are_refuted` runs the same hunt on the four classes of
-//! false claims it was written to catch; before the fixes (rules L8b, L8c, L0b and folding
-//! in f32) each of them failed here.
+//! false claims it was written to catch (before the fixes, rules L8b, L8c, L0b and folding
+//! in f32, each of them failed here), and on what longer hunts by hand found since
+//! (`SDFC_HUNT_SCALE=3 SDFC_HUNT_SEED=S cargo test --release --test it hunt`).
 
 #![allow(clippy::needless_range_loop)]
 
@@ -635,6 +636,14 @@ fn claims_the_issue_found_false_are_refuted() {
         // and a length whose squares overflow f32 though the length itself would not.
         (3, "sqrt(1.86 * sd_sphere(p.xyz - p, 1.45))"),
         (2, "sd_circle(3.4028235e38 * 0.5 * vec2(k), 1.12)"),
+        // A smooth union with an operand that is NaN over part of the domain: it had the
+        // other operand's boxes.
+        (
+            2,
+            "op_smooth_union(-sd_box(p, vec2(0.98, 0.99)), sqrt(select(p.y > -0.97, p.x, 1.55)), 0.36)",
+        ),
+        // |dot(c, p)| never changes sign: its precision is checked by pairs, not the grid.
+        (2, "abs(dot(vec2(-1.02, -0.64), p))"),
     ];
     let mut refuted = Vec::new();
     for (i, (dim, body)) in cases.iter().enumerate() {
