@@ -35,22 +35,10 @@ pub(crate) fn body_facts(cx: &Ctx, body: &Body, args: &[Facts], top: bool) -> Ve
             if !matches!(node.op, Op::Math(..)) {
                 f.t1_unmet = None;
             }
-            if f.hazard.is_some() {
-                // The operation may give NaN, which no interval holds and which `min`,
-                // `max` and `clamp` then drop in favour of the other operand: no range
-                // narrower than the whole line is sound downstream, and no Lipschitz
-                // bound holds for a value that may not be a number.
-                let w = if node.ty.width() == 1 {
-                    4
-                } else {
-                    node.ty.width()
-                };
-                f.range[..w].fill(Interval::ENTIRE);
-                f.lipschitz = None;
-                f.lipschitz_rule = "-";
-            }
-            // A NaN reaching a node leaves nothing true of it but "it may be anything": no
-            // bound, no precision, no box (NaN is on neither side of a surface).
+            // An operation with a hazard may give NaN, and a NaN reaching a node leaves
+            // nothing true of it: no interval holds NaN (and `min`, `max`, `clamp` drop it
+            // in favour of the other operand, so no narrower range is sound downstream),
+            // and it has no bound, precision or box (NaN is on neither side of a surface).
             if f.hazard.is_some() || node.op.args().iter().any(|a| out[a.index()].may_nan) {
                 f = may_be_nan(f, node.ty);
             }
@@ -574,27 +562,10 @@ fn fold_constant(_cx: &Ctx, fs: &[Facts], op: &Op, ty: Ty) -> Option<Facts> {
         let r = f.range;
         vals.push((DVec4::new(r[0].lo(), r[1].lo(), r[2].lo(), r[3].lo()), f.ty));
     }
-    let v = match op {
-        Op::Neg(_) => -vals[0].0,
-        Op::Binary(b, _, _) => lanes64::binary(*b, vals[0].0, vals[1].0, ty),
-        Op::Math(m, _) => lanes64::math(*m, &vals, ty),
-        Op::Compose(_) => lanes64::compose(&vals, ty),
-        Op::Swizzle(_, s) => lanes64::swizzle(vals[0].0, *s, ty),
-        _ => return None,
-    };
+    let v = lanes64::apply(op, &vals, ty)?;
     // The program computes in f32: a value finite in f64 only is not finite (rule L0b).
-    let v32 = {
-        use crate::interp::value::lanes32 as l32;
-        let vals: Vec<(glam::Vec4, Ty)> = vals.iter().map(|(v, t)| (v.as_vec4(), *t)).collect();
-        match op {
-            Op::Neg(_) => -vals[0].0,
-            Op::Binary(b, _, _) => l32::binary(*b, vals[0].0, vals[1].0, ty),
-            Op::Math(m, _) => l32::math(*m, &vals, ty),
-            Op::Compose(_) => l32::compose(&vals, ty),
-            Op::Swizzle(_, s) => l32::swizzle(vals[0].0, *s, ty),
-            _ => return None,
-        }
-    };
+    let vals32: Vec<(glam::Vec4, Ty)> = vals.iter().map(|(v, t)| (v.as_vec4(), *t)).collect();
+    let v32 = crate::interp::value::lanes32::apply(op, &vals32, ty)?;
     let w = ty.width();
     let lanes = v.to_array();
     if lanes[..w].iter().any(|x| !x.is_finite())
@@ -726,7 +697,7 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
             if ty == Ty::F32 && b.is_constant() && b.range[0].lo() > 0.0 {
                 // rule P4 with k = 1/b: precision scales by 1/sup b, boxes and signs stay.
                 let k = 1.0 / b.range[0].hi();
-                scale_field(&mut f, a, k);
+                scale_field(&mut f, a, k, "P4");
             }
         }
         _ => {
@@ -854,7 +825,7 @@ fn scale_rules(f: &mut Facts, a: &Facts, k: &Facts) -> Option<()> {
     if !k.is_constant() || lanes(k.ty) != 1 || k.range[0].lo() <= 0.0 {
         return None;
     }
-    scale_field(f, a, k.range[0].lo());
+    scale_field(f, a, k.range[0].lo(), "P4");
     Some(())
 }
 
@@ -864,19 +835,15 @@ fn positive_factor(f: &mut Facts, a: &Facts, g: &Facts) -> Option<()> {
     if lanes(g.ty) != 1 || lanes(a.ty) != 1 || g.range[0].lo() <= 0.0 {
         return None;
     }
-    let c = g.range[0].lo();
-    f.q_out = a.q_out.map(|(q, _)| (q * c, "P4b"));
-    f.q_in = a.q_in.map(|(q, _)| (q * c, "P4b"));
-    f.inside = a.inside;
-    f.outside = a.outside;
-    f.surface = a.surface;
-    f.diam_lo = a.diam_lo;
+    scale_field(f, a, g.range[0].lo(), "P4b");
     Some(())
 }
 
-fn scale_field(f: &mut Facts, a: &Facts, k: f64) {
-    f.q_out = a.q_out.map(|(q, _)| (q * k, "P4"));
-    f.q_in = a.q_in.map(|(q, _)| (q * k, "P4"));
+/// `k f` (k > 0, or k the least value of a positive factor): the precision scales by k,
+/// the zero set, sides and boxes stay.
+fn scale_field(f: &mut Facts, a: &Facts, k: f64, rule: &'static str) {
+    f.q_out = a.q_out.map(|(q, _)| (q * k, rule));
+    f.q_in = a.q_in.map(|(q, _)| (q * k, rule));
     f.regional = a.regional.map(|p| Precision {
         value: p.value * k,
         ..p

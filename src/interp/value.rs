@@ -7,7 +7,7 @@
 //! the same functions fold constants in the lowering, so there is one definition of what an
 //! operation means on the CPU.
 
-use crate::ir::{BinaryOp, MathFn, Swizzle, Ty};
+use crate::ir::{BinaryOp, MathFn, Op, Swizzle, Ty};
 
 macro_rules! lanes {
     ($module:ident, $R:ty, $V4:ty) => {
@@ -191,6 +191,22 @@ macro_rules! lanes {
                 } else {
                     b
                 }
+            }
+
+            /// The value of an operation on argument values given in `op`'s order, for
+            /// the operations that compute (not constants, arguments, params or calls).
+            pub fn apply(op: &Op, args: &[(V4, Ty)], ty: Ty) -> Option<V4> {
+                let a = |i: usize| args.get(i).map(|x| x.0);
+                Some(match op {
+                    Op::Neg(_) => -a(0)?,
+                    Op::Not(_) => boolean(!truth(a(0)?)),
+                    Op::Binary(b, _, _) => binary(*b, a(0)?, a(1)?, ty),
+                    Op::Math(m, _) => math(*m, args, ty),
+                    Op::Compose(_) => compose(args, ty),
+                    Op::Swizzle(_, s) => swizzle(a(0)?, *s, ty),
+                    Op::Select(..) => select(a(0)?, a(1)?, a(2)?),
+                    _ => return None,
+                })
             }
 
             /// A value from f64 components (a constant or a parameter), rounded once.

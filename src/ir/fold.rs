@@ -90,20 +90,25 @@ fn materialize(g: &mut Graph, v: [f64; 4], ty: Ty, span: Span) -> Option<NodeId>
 
 /// The node's value in f32 when all its arguments are constants (as f64 lanes).
 pub(crate) fn evaluate(g: &Graph, node: &Node) -> Option<[f64; 4]> {
-    let val =
-        |id: NodeId| const_value(g, id).map(|(v, t)| (glam::DVec4::from_array(v).as_vec4(), t));
-    let v = match &node.op {
-        Op::Neg(a) => -val(*a)?.0,
-        Op::Not(a) => l::boolean(!l::truth(val(*a)?.0)),
-        Op::Binary(op, a, b) => l::binary(*op, val(*a)?.0, val(*b)?.0, node.ty),
-        Op::Math(f, args) => {
-            let vals: Option<Vec<_>> = args.iter().map(|&a| val(a)).collect();
-            l::math(*f, &vals?, node.ty)
-        }
-        Op::Swizzle(a, s) => l::swizzle(val(*a)?.0, *s, node.ty),
-        Op::Select(c, a, b) => l::select(val(*c)?.0, val(*a)?.0, val(*b)?.0),
-        _ => return None,
-    };
+    if matches!(node.op, Op::Compose(_)) {
+        return None;
+    }
+    // The arguments' values on the stack (no operation that folds reads more than four):
+    // this runs for every node the lowering adds.
+    let mut vals = [(glam::Vec4::ZERO, Ty::F32); 4];
+    let (mut n, mut all) = (0, true);
+    node.op
+        .each_arg(|id| match (const_value(g, id), vals.get_mut(n)) {
+            (Some((v, t)), Some(slot)) => {
+                *slot = (glam::DVec4::from_array(v).as_vec4(), t);
+                n += 1;
+            }
+            _ => all = false,
+        });
+    if !all {
+        return None;
+    }
+    let v = l::apply(&node.op, &vals[..n], node.ty)?;
     Some(v.as_dvec4().to_array())
 }
 
