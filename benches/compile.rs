@@ -2,7 +2,7 @@
 //!
 //! For each size, in the same run: parsing, checking and lowering (`sdfc::load`); lowering
 //! that scene to a validated WGSL compute shader (`sdfc::codegen::compile`); building the
-//! evaluation tape (`sdfc::interp::Tape::new`, f64 and f32); and, as a yardstick, naga
+//! evaluation tape (`sdfc::eval::Tape::new`, f64 and f32); and, as a yardstick, naga
 //! itself reading the WGSL we emitted back in (`naga::front::wgsl::parse_str`), validating
 //! it (`naga::valid::Validator::validate`) and writing it out (`naga::back::wgsl`). Each
 //! time is the best of several runs, as thread CPU time and as wall-clock time, with the
@@ -31,7 +31,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use sdfc::codegen::{Options, Stage, Target};
-use sdfc::interp::Tape;
+use sdfc::eval::Tape;
 
 const WGSL: Options = Options {
     target: Target::Wgsl,

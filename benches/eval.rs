@@ -15,8 +15,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
-use sdfc::interp::tape::{Real, Tape, Workspace};
-use sdfc::interp::{Evaluator32, Evaluator64};
+use sdfc::eval::tape::{Real, Tape, Workspace};
+use sdfc::eval::{Evaluator32, Evaluator64};
 
 /// Points per measured call.
 const N_POINTS: usize = 4096;
@@ -347,7 +347,7 @@ fn summary(cases: &[Case], quick: bool) {
 /// The kinds of step in each case's f32 fused program, most frequent first: what is left
 /// for fusing to take.
 fn mix(cases: &[Case]) {
-    use sdfc::interp::tape::Step;
+    use sdfc::eval::tape::Step;
     for case in cases {
         let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
         for step in case.tape.program32().steps() {

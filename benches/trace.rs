@@ -12,9 +12,9 @@
 use std::path::Path;
 use std::time::Instant;
 
-use sdfc::interp::render::{render_with, Engine, RenderOptions, Tracing};
-use sdfc::interp::skip::SkipField;
-use sdfc::interp::Tape;
+use sdfc::eval::Tape;
+use sdfc::render::skip::SkipField;
+use sdfc::render::{render_with, Engine, RenderOptions, Tracing};
 
 fn load(name: &str) -> sdfc::Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))

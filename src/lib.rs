@@ -27,12 +27,15 @@
 pub mod analysis;
 pub mod codegen;
 pub mod diagnostic;
+pub mod eval;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod interp;
 pub mod ir;
 pub mod lint;
+pub mod render;
 pub mod repl;
+pub mod report;
 pub mod sema;
 pub mod span;
 pub mod stdlib;

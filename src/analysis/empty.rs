@@ -6,7 +6,7 @@
 
 use super::boxes;
 use super::Analysis;
-use crate::interp::skip::{group_of, Kind};
+use crate::analysis::skip::{group_of, Kind};
 use crate::ir::{Aabb, NodeId, Scene};
 
 /// An intersection whose operands' solids cannot meet.

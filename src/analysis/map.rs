@@ -6,8 +6,8 @@
 //! For a slice the reference is the 3D distance to the 3D zero set (its nearest point may
 //! lie off the slice), not the distance to the curve the slice cuts out.
 
-use super::eval::NodeEval;
 use super::reference::ZeroSet;
+use crate::eval::nodes::NodeEval;
 use crate::ir::{Aabb, Scene};
 
 /// A plane `axis = value` through a 3D scene (axis 0, 1, 2 for x, y, z).

@@ -21,7 +21,6 @@ mod boxes;
 mod csg;
 mod describe;
 mod empty;
-pub mod eval;
 mod facts;
 pub mod interval;
 mod map;
@@ -29,6 +28,9 @@ mod prims;
 pub mod reference;
 mod rules;
 pub mod sigma;
+pub mod skip;
+/// The old path of [`crate::eval::nodes`], kept for one release.
+pub use crate::eval::nodes as eval;
 mod t1;
 
 use std::cell::OnceCell;
@@ -41,8 +43,8 @@ pub use facts::{Affine, BoxFact, Contact, Facts, Form, Hazard, Precision, Region
 pub use interval::Interval;
 pub use map::{precision_map, precision_map_slice, MapError, PrecisionMap, Slice};
 
+use crate::eval::nodes::NodeEval;
 use crate::ir::{Aabb, BinaryOp, Node, NodeId, Op, Scene, Ty, F64};
-use eval::NodeEval;
 
 /// δ of Theorem 1 when none is given: the tracers' default tolerance ε, as in the paper,
 /// where δ is the distance below which sphere tracing stops.
@@ -143,7 +145,7 @@ pub fn normalized_scene(scene: &Scene, plan: &Normalize) -> Scene {
 fn scaled_into_groups(out: &mut Scene, scene: &Scene, id: NodeId, c: NodeId) -> NodeId {
     let graph = &scene.field.graph;
     let span = graph.span(id);
-    if let Some((_, [a, b])) = crate::interp::skip::group_of(scene, id) {
+    if let Some((_, [a, b])) = crate::analysis::skip::group_of(scene, id) {
         // The group's own operation (a `min`/`max`, or a call of `op_union`/`op_intersect`)
         // over the scaled operands.
         let rebuilt = |sa: NodeId, sb: NodeId| match &graph.node(id).op {

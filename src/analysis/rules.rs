@@ -547,7 +547,7 @@ fn node_facts(
 /// An operation on exactly known constants: its value in the interpreter's f64 semantics,
 /// so that affine coefficients (`cos(a)` of a constant angle) stay exact.
 fn fold_constant(_cx: &Ctx, fs: &[Facts], op: &Op, ty: Ty) -> Option<Facts> {
-    use crate::interp::value::lanes64;
+    use crate::ir::value::lanes64;
     use glam::DVec4;
     let args = match op {
         Op::Neg(_) | Op::Binary(..) | Op::Math(..) | Op::Compose(_) | Op::Swizzle(..) => op.args(),
@@ -565,7 +565,7 @@ fn fold_constant(_cx: &Ctx, fs: &[Facts], op: &Op, ty: Ty) -> Option<Facts> {
     let v = lanes64::apply(op, &vals, ty)?;
     // The program computes in f32: a value finite in f64 only is not finite (rule L0b).
     let vals32: Vec<(glam::Vec4, Ty)> = vals.iter().map(|(v, t)| (v.as_vec4(), *t)).collect();
-    let v32 = crate::interp::value::lanes32::apply(op, &vals32, ty)?;
+    let v32 = crate::ir::value::lanes32::apply(op, &vals32, ty)?;
     let w = ty.width();
     let lanes = v.to_array();
     if lanes[..w].iter().any(|x| !x.is_finite())

@@ -7,10 +7,10 @@
 use std::cell::RefCell;
 
 use super::boxes;
-use super::eval::Cone;
 use super::facts::{Contact, Facts, Precision, Region, Status};
 use super::reference::ZeroSet;
 use super::{sigma, Ctx};
+use crate::eval::nodes::Cone;
 use crate::ir::NodeId;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -370,7 +370,7 @@ fn distance_view(
     col
 }
 
-/// Shading constants shared with the CPU renderer (`interp::render`).
+/// Shading constants shared with the CPU renderer (`render`).
 const LIGHT: [f32; 3] = [0.48, 0.75, 0.45];
 const NEUTRAL: [f32; 3] = [0.80, 0.78, 0.74];
 const BACKGROUND_LOW: [f32; 3] = [0.30, 0.33, 0.38];

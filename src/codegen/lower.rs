@@ -1,5 +1,5 @@
 //! IR bodies to naga functions, one node to one expression, with the interpreter's
-//! semantics (`crate::interp::value`).
+//! semantics (`crate::ir::value`).
 
 use naga::{
     BinaryOperator as B, Expression, Function, FunctionArgument, FunctionResult, Handle, Literal,

@@ -396,7 +396,7 @@ fn build_module(
         Some(plan) => {
             let mut parts = Vec::with_capacity(plan.leaves.len());
             for (k, id) in plan.leaves.iter().enumerate() {
-                let body = crate::interp::skip::sub_body(scene, *id);
+                let body = crate::analysis::skip::sub_body(scene, *id);
                 let part = lower::lower_body(&env, &format!("{PART_PREFIX}{k}"), &body)?;
                 parts.push(module.functions.append(part, Span::UNDEFINED));
             }

@@ -1,7 +1,7 @@
 //! The `skip_bounded` option: `scene_sdf` with bounding-box guards (rule K1).
 //!
 //! The field's top unions and intersections follow the interpreter's skip plan
-//! ([`crate::interp::skip::Plan`]): each operand becomes a function `scene_part_K`, and
+//! ([`crate::analysis::skip::Plan`]): each operand becomes a function `scene_part_K`, and
 //! `scene_sdf` folds them into a running `best` value, calling an operand that has a box only
 //! when `if dist_to_box < best` says it can matter (for an intersection: when the point is
 //! inside the operand's `outside` box or `best < -dist`). Unions of many operands are
@@ -16,7 +16,7 @@ use naga::{
 
 use super::builder::{FnBuilder, Types, H};
 use crate::analysis;
-use crate::interp::skip::{Child, Kind, Node, Plan};
+use crate::analysis::skip::{Child, Kind, Node, Plan};
 use crate::ir::{Aabb, Scene};
 
 /// The relative margin box distances are taken short by (64 f32 units of roundoff), so an

@@ -1,14 +1,14 @@
 //! Constant folding and simple identities, applied as nodes are added to a [`Graph`].
 //!
 //! The language computes in f32, so folding evaluates with the interpreter's own f32
-//! semantics ([`crate::interp::value::lanes32`]): a folded constant is what the f32
+//! semantics ([`crate::ir::value::lanes32`]): a folded constant is what the f32
 //! interpreter (and so, within the GPU's rounding, a shader) would have computed, and the
 //! f64 reference reads the same constant (`(1e8 + 1.0) - 1e8` folds to 0 for both). A
 //! result that is not finite in f32 is left unfolded: shader languages have no literal for
 //! it, and the checker reports it (`E0406`).
 
 use super::{BinaryOp, Graph, Node, NodeId, Op, Ty, F64};
-use crate::interp::value::{lanes32 as l, lanes64};
+use crate::ir::value::{lanes32 as l, lanes64};
 use crate::span::Span;
 
 pub(crate) enum Folded {

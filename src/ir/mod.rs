@@ -12,6 +12,7 @@
 pub(crate) mod fold;
 mod graph;
 pub(crate) mod hash;
+pub mod value;
 
 pub use fold::const_value;
 pub use graph::{Graph, MAX_NODES};

@@ -26,7 +26,7 @@ use std::collections::HashMap;
 
 use crate::codegen;
 use crate::diagnostic::{self, ColorChoice, Diagnostic};
-use crate::interp::{Evaluator32, Evaluator64};
+use crate::eval::{Evaluator32, Evaluator64};
 use crate::ir::{Node, Op, Scene, Swizzle, Ty, F64};
 use crate::sema;
 use crate::span::{FileId, SourceMap, Span};
@@ -425,7 +425,7 @@ impl Session {
 
     /// `:trace OX OY [OZ] DX DY [DZ] [VARIANT]`: one ray through the interpreter's tracer.
     fn trace(&self, file: FileId, input: &str, from: usize, here: Span) -> Answer {
-        use crate::interp::trace::{Ray, TraceOptions, Variant};
+        use crate::render::trace::{Ray, TraceOptions, Variant};
         let words = input::words(input, from);
         let scene = self.scene(file, here)?;
         let dim = scene.dim;

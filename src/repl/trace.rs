@@ -1,10 +1,10 @@
-//! `:trace`: one ray through [`crate::interp::trace`], with the field at every evaluation.
+//! `:trace`: one ray through [`crate::render::trace`], with the field at every evaluation.
 //!
 //! The tracer is the interpreter's; this module only wraps the evaluator it runs on so the
 //! distances it sees along the ray can be shown, and formats the result.
 
-use crate::interp::trace::{FieldEval, Ray, RayHit, Real, TraceOptions, Tracer};
 use crate::ir::Scene;
+use crate::render::trace::{FieldEval, Ray, RayHit, Real, TraceOptions, Tracer};
 
 use super::{number, Precision};
 

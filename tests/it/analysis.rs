@@ -19,7 +19,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use sdfc::analysis::reference::ZeroSet;
-use sdfc::analysis::{self, eval::NodeEval, Facts, Region, Status};
+use sdfc::analysis::{self, Facts, Region, Status};
+use sdfc::eval::nodes::NodeEval;
 use sdfc::ir::{Aabb, Ty};
 
 use crate::support::load_text;
@@ -901,7 +902,7 @@ fn precision_map_cli_draws_a_3d_slice() {
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("slice z=0.25"), "{stdout}");
     assert!(stdout.contains("measured minimum ratio"), "{stdout}");
-    let img = sdfc::interp::image::decode_png(&std::fs::read(&out).unwrap()).unwrap();
+    let img = sdfc::render::image::decode_png(&std::fs::read(&out).unwrap()).unwrap();
     assert_eq!((img.width(), img.height()), (3 * 48 + 8, 48));
     // The minimum is marked in red in the ratio panel.
     let red = (0..48)

@@ -49,8 +49,8 @@ fn library_functions_match_analytic_values() {
         if cases.is_empty() {
             failures.push(format!("{}: has no `// eval:` lines", path.display()));
         }
-        let mut ev64 = sdfc::interp::Evaluator64::new(&scene);
-        let mut ev32 = sdfc::interp::Evaluator32::new(&scene);
+        let mut ev64 = sdfc::eval::Evaluator64::new(&scene);
+        let mut ev32 = sdfc::eval::Evaluator32::new(&scene);
         for c in cases {
             n_cases += 1;
             if c.point.len() != scene.dim {

@@ -62,16 +62,16 @@ fn the_smallest_programs_work_as_written() {
         "scene(p: vec3) -> f32 { return sd_sphere(p - vec3(1.0, 0.0, 0.0), 0.5); }",
     )
     .expect("3D sphere");
-    assert_eq!(sdfc::interp::eval_f64(&s3, &[1.0, 0.0, 0.0]), Ok(-0.5));
-    assert_eq!(sdfc::interp::eval_f64(&s3, &[3.0, 0.0, 0.0]), Ok(1.5));
+    assert_eq!(sdfc::eval::eval_f64(&s3, &[1.0, 0.0, 0.0]), Ok(-0.5));
+    assert_eq!(sdfc::eval::eval_f64(&s3, &[3.0, 0.0, 0.0]), Ok(1.5));
     let s2 = sdfc::load(
         "b.sdf",
         "scene(p: vec2) -> f32 { return sd_circle(p - vec2(1.0, 0.0), 0.5); }",
     )
     .expect("2D circle");
     assert_eq!(s2.dim, 2);
-    assert_eq!(sdfc::interp::eval_f64(&s2, &[1.0, 2.0]), Ok(1.5));
-    assert_eq!(sdfc::interp::eval_f32(&s2, &[1.0, 0.0]), Ok(-0.5));
+    assert_eq!(sdfc::eval::eval_f64(&s2, &[1.0, 2.0]), Ok(1.5));
+    assert_eq!(sdfc::eval::eval_f32(&s2, &[1.0, 0.0]), Ok(-0.5));
 }
 
 #[test]
@@ -90,7 +90,7 @@ fn user_functions_are_inlined_and_shared() {
     assert_eq!(scene.functions.len(), 1);
     assert_eq!(scene.functions[0].name, "sd_sphere");
     // min(x, x) stays (no folding of non-constant min), but is cheap.
-    assert_eq!(sdfc::interp::eval_f64(&scene, &[2.0, 0.0, 0.0]), Ok(2.0));
+    assert_eq!(sdfc::eval::eval_f64(&scene, &[2.0, 0.0, 0.0]), Ok(2.0));
 }
 
 #[test]
@@ -117,7 +117,7 @@ fn constants_are_folded() {
 fn early_return_and_if_chains_select() {
     let src = "scene(p: vec2) -> f32 {\n  if p.x > 1.0 { return 10.0; }\n  let y = if p.y > 0.0 { 1.0 } else if p.y < -1.0 { 2.0 } else { 3.0 };\n  return y;\n}";
     let scene = sdfc::load("t.sdf", src).expect("loads");
-    let at = |x: f64, y: f64| sdfc::interp::eval_f64(&scene, &[x, y]).expect("2D");
+    let at = |x: f64, y: f64| sdfc::eval::eval_f64(&scene, &[x, y]).expect("2D");
     assert_eq!(at(2.0, 0.0), 10.0);
     assert_eq!(at(0.0, 0.5), 1.0);
     assert_eq!(at(0.0, -2.0), 2.0);

@@ -5,8 +5,8 @@
 
 use std::sync::OnceLock;
 
+use sdfc::eval::Evaluator32;
 use sdfc::gpu::Gpu;
-use sdfc::interp::Evaluator32;
 
 use crate::support::*;
 
@@ -180,7 +180,7 @@ fn differing(a: &[u8], b: &[u8], tol: u8) -> usize {
 #[test]
 fn offscreen_render_matches_the_cpu_renderer() {
     let Some(gpu) = gpu() else { return };
-    use sdfc::interp::render::{camera_for, render, view_2d, RenderOptions};
+    use sdfc::render::{camera_for, render, view_2d, RenderOptions};
     // 3D scenes with and without bounds, a `color` function and a camera; one 2D scene is
     // checked for size only (its colour scheme is the shader's own).
     for name in [

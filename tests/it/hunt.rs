@@ -21,7 +21,8 @@
 
 #![allow(clippy::needless_range_loop)]
 
-use sdfc::analysis::{self, eval::NodeEval, eval::NodeEval32, Status};
+use sdfc::analysis::{self, Status};
+use sdfc::eval::nodes::{NodeEval, NodeEval32};
 use sdfc::ir::{Aabb, NodeId, Ty};
 
 use crate::analysis::Rng;

@@ -123,8 +123,8 @@ fn normalised_scene_is_a_distance_bound() {
     let path = data_dir().join("lint/sdf001_fire.sdf");
     let (scene, scaled) = normalised(&path);
     for p in [[0.0, 0.0], [0.3, -1.2], [1.9, 1.9]] {
-        let f = sdfc::interp::eval_f64(&scene, &p).unwrap();
-        let g = sdfc::interp::eval_f64(&scaled, &p).unwrap();
+        let f = sdfc::eval::eval_f64(&scene, &p).unwrap();
+        let g = sdfc::eval::eval_f64(&scaled, &p).unwrap();
         assert!(
             g.abs() <= f.abs() / 2.0 && (g - f / 2.0).abs() < 1e-7,
             "{f} {g}"
@@ -266,7 +266,7 @@ fn facts_json_has_the_documented_fields() {
 /// `k min(a, b)` for `k > 0`), so rule K1 still finds the operands and their boxes.
 #[test]
 fn normalised_union_keeps_its_operands_for_skipping() {
-    use sdfc::interp::tape::{Tape, Workspace32, Workspace64};
+    use sdfc::eval::tape::{Tape, Workspace32, Workspace64};
     let path = data_dir().join("analysis/stretched_union.sdf");
     let (scene, scaled) = normalised(&path);
     // k = 1/2 exactly here, so the values are the field's halves, to the bit.

@@ -11,6 +11,7 @@ mod fuzz;
 #[cfg(feature = "gpu")]
 mod gpu;
 mod hunt;
+mod layers;
 mod limits;
 mod lint;
 mod render;

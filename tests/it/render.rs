@@ -5,10 +5,10 @@
 //! `tests/data/golden/*.png`; `UPDATE_GOLDEN=1 cargo test --test it golden` rewrites them
 //! (look at them before committing).
 
-use sdfc::interp::image::{decode_png, encode_png, Image};
-use sdfc::interp::render::{render, RenderError, RenderOptions, View};
-use sdfc::interp::report::{format_report, pareto_front, plot, report, Format, ReportOptions};
-use sdfc::interp::trace::{Precision, TraceOptions};
+use sdfc::render::image::{decode_png, encode_png, Image};
+use sdfc::render::trace::{Precision, TraceOptions};
+use sdfc::render::{render, RenderError, RenderOptions, View};
+use sdfc::report::{format_report, pareto_front, plot, report, Format, ReportOptions};
 
 use crate::support::*;
 
@@ -135,7 +135,7 @@ fn the_progress_callback_sees_every_row() {
     assert_eq!(rows.into_inner(), 48);
 }
 
-fn small_report(scene_file: &str, precision: Option<Precision>) -> sdfc::interp::report::Report {
+fn small_report(scene_file: &str, precision: Option<Precision>) -> sdfc::report::Report {
     let scene = load_file(&examples_dir().join(scene_file)).expect("loads");
     let opts = ReportOptions {
         width: 20,
@@ -350,7 +350,7 @@ fn render_and_report_from_the_command_line() {
 
 #[test]
 fn k1_skipping_leaves_renders_of_exact_operands_unchanged() {
-    use sdfc::interp::render::{render_with, Engine, Tracing};
+    use sdfc::render::{render_with, Engine, Tracing};
     let scene = load_file(&examples_dir().join("crowd.sdf")).expect("loads");
     for view in [View::Shaded, View::Steps, View::Normals] {
         for f32 in [false, true] {

@@ -3,9 +3,9 @@
 //! why, the f32-against-f64 difference is measured and printed, and where f32 goes badly
 //! wrong the report says so.
 
-use sdfc::interp::render::{render, trace_frame, Frame, RenderOptions, View};
-use sdfc::interp::report::{report, ReportOptions};
-use sdfc::interp::trace::{Stop, TraceOptions, Variant};
+use sdfc::render::trace::{Stop, TraceOptions, Variant};
+use sdfc::render::{render, trace_frame, Frame, RenderOptions, View};
+use sdfc::report::{report, ReportOptions};
 
 use crate::support::*;
 

@@ -5,8 +5,8 @@
 
 use std::path::PathBuf;
 
-use sdfc::interp::tape::{Instr, Step, Tape, BATCH};
-use sdfc::interp::{EvalError, Evaluator32, Evaluator64, Workspace32, Workspace64};
+use sdfc::eval::tape::{Instr, Step, Tape, BATCH};
+use sdfc::eval::{EvalError, Evaluator32, Evaluator64, Workspace32, Workspace64};
 
 use crate::support::*;
 

@@ -1,12 +1,12 @@
 //! The sphere tracer: step counts against the precision bound, certificates against exact
 //! distances, termination and finiteness on every example and variant.
 
-use sdfc::interp::render::{trace_frame, RenderOptions};
-use sdfc::interp::trace::{
+use sdfc::ir::Aabb;
+use sdfc::render::trace::{
     clip_to_box, head_on_step_bound, tracer32, tracer64, Precision, Ray, RayHit, Stop,
     TraceOptions, Variant,
 };
-use sdfc::ir::Aabb;
+use sdfc::render::{trace_frame, RenderOptions};
 
 use crate::support::*;
 
@@ -371,7 +371,7 @@ fn over_relaxation_matches_the_reference_on_exact_scenes() {
 }
 
 /// Whether the f32 tape is bit-for-bit the f32 reference evaluator here (x86 with SSE2, see
-/// `interp::tape`); elsewhere only the f64 traces are compared exactly.
+/// `eval::tape`); elsewhere only the f64 traces are compared exactly.
 const F32_EXACT: bool = cfg!(all(
     any(target_arch = "x86", target_arch = "x86_64"),
     target_feature = "sse2"
@@ -379,7 +379,7 @@ const F32_EXACT: bool = cfg!(all(
 
 #[test]
 fn the_wavefront_tracer_traces_exactly_as_the_scalar_tracer() {
-    use sdfc::interp::render::{trace_frame_with, Engine, Tracing};
+    use sdfc::render::{trace_frame_with, Engine, Tracing};
     let mut scenes: Vec<_> = sdf_files(&examples_dir());
     scenes.extend(sdf_files(&data_dir().join("stiff")));
     let mut compared = 0;
@@ -453,8 +453,8 @@ fn points_in(b: &Aabb, n: usize) -> Vec<[f64; 3]> {
 
 /// The K1 field and the whole tape at `pts`, in f64.
 fn skip_and_whole(scene: &sdfc::Scene, pts: &[[f64; 3]]) -> (Vec<f64>, Vec<f64>, bool) {
-    use sdfc::interp::skip::SkipField;
-    use sdfc::interp::{Tape, Workspace64};
+    use sdfc::eval::{Tape, Workspace64};
+    use sdfc::render::skip::SkipField;
     let skip = SkipField::analyse(scene, &[]).expect("a union with boxes");
     let tape = Tape::new(scene);
     let [xs, ys, zs]: [Vec<f64>; 3] = std::array::from_fn(|k| pts.iter().map(|p| p[k]).collect());
@@ -540,7 +540,7 @@ fn k1_skips_intersection_operands_outside_their_outside_box() {
             return max(max(slab, a), max(b, c));\n\
         }\n";
     let scene = load_text("holes.sdf", src).expect("loads");
-    use sdfc::interp::skip::SkipField;
+    use sdfc::render::skip::SkipField;
     // The holes' pair `max(b, c)` is one operand (small), with an `outside` box.
     let skip = SkipField::analyse(&scene, &[]).expect("the holes have outside boxes");
     assert!(skip.skippable() >= 1, "{}", skip.skippable());

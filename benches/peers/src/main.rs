@@ -13,7 +13,7 @@ use fidget::context::Tree;
 use fidget::jit::JitShape;
 use fidget::shape::EzShape;
 use fidget::vm::VmShape;
-use sdfc::interp::tape::{Binary, Mode, Opcode, Output, Program, Tape, Unary, Workspace32};
+use sdfc::eval::tape::{Binary, Mode, Opcode, Output, Program, Tape, Unary, Workspace32};
 
 const N_POINTS: usize = 4096;
 

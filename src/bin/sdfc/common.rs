@@ -223,7 +223,7 @@ pub fn parse_numbers(text: &str) -> Option<Vec<f64>> {
 }
 
 /// `--assume-precision Q` or `Q_INSIDE,Q_OUTSIDE`: a precision the user vouches for.
-pub fn parse_precision(text: Option<&str>) -> Result<Option<sdfc::interp::trace::Precision>, u8> {
+pub fn parse_precision(text: Option<&str>) -> Result<Option<sdfc::render::trace::Precision>, u8> {
     let Some(text) = text else {
         return Ok(None);
     };
@@ -239,7 +239,7 @@ pub fn parse_precision(text: Option<&str>) -> Result<Option<sdfc::interp::trace:
         eprintln!("error: `--assume-precision {text}`: q must lie in (0, 1]");
         return Err(USAGE);
     }
-    Ok(Some(sdfc::interp::trace::Precision {
+    Ok(Some(sdfc::render::trace::Precision {
         inside: q.0,
         outside: q.1,
         source: "asserted with --assume-precision, not proven by sdfc".to_string(),
@@ -248,12 +248,12 @@ pub fn parse_precision(text: Option<&str>) -> Result<Option<sdfc::interp::trace:
 
 /// The precision the analysis proves for the scene's field, when it proves one on both sides
 /// of the surface and the field is a distance bound (the certified stop needs both).
-pub fn proven_precision(scene: &sdfc::Scene) -> Option<sdfc::interp::trace::Precision> {
+pub fn proven_precision(scene: &sdfc::Scene) -> Option<sdfc::render::trace::Precision> {
     let analysis = sdfc::analysis::analyze(scene, &sdfc::analysis::Options::default());
     let facts = analysis.scene();
     let lipschitz = facts.lipschitz?;
     let ((q_in, rule_in), (q_out, rule_out)) = (facts.q_in?, facts.q_out?);
-    (lipschitz <= 1.0 && q_in > 0.0 && q_out > 0.0).then(|| sdfc::interp::trace::Precision {
+    (lipschitz <= 1.0 && q_in > 0.0 && q_out > 0.0).then(|| sdfc::render::trace::Precision {
         inside: q_in.min(1.0),
         outside: q_out.min(1.0),
         source: format!(

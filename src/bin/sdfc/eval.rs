@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use sdfc::diagnostic::ColorChoice;
-use sdfc::interp::{Evaluator32, Evaluator64};
+use sdfc::eval::{Evaluator32, Evaluator64};
 use sdfc::span::SourceMap;
 
 use crate::common::{self, parse_numbers};

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use sdfc::analysis::{self, PrecisionMap, Slice};
 use sdfc::diagnostic::ColorChoice;
-use sdfc::interp::image::{encode_png, Image};
+use sdfc::render::image::{encode_png, Image};
 use sdfc::span::SourceMap;
 
 use crate::common;

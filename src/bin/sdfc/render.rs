@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use sdfc::diagnostic::ColorChoice;
-use sdfc::interp::image::encode_png;
-use sdfc::interp::render::{render_with, Engine, RenderOptions, Tracing, View};
-use sdfc::interp::trace::{Stop, TraceOptions, Variant};
+use sdfc::render::image::encode_png;
+use sdfc::render::trace::{Stop, TraceOptions, Variant};
+use sdfc::render::{render_with, Engine, RenderOptions, Tracing, View};
 use sdfc::span::SourceMap;
 
 use crate::common;
@@ -267,7 +267,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
 
 #[cfg(feature = "gpu")]
 fn render_gpu(args: &Args, scene: &sdfc::Scene, opts: &RenderOptions) -> u8 {
-    use sdfc::interp::image::Image;
+    use sdfc::render::image::Image;
     if opts.view != View::Shaded || args.f32 || args.variant != VariantArg::Plain {
         eprintln!(
             "error: `--backend gpu` renders the emitted shader: shaded view, f32 and plain tracing only"
@@ -280,10 +280,10 @@ fn render_gpu(args: &Args, scene: &sdfc::Scene, opts: &RenderOptions) -> u8 {
         return common::USAGE;
     };
     let camera = if scene.dim == 2 {
-        let (centre, pixel) = sdfc::interp::render::view_2d(scene, w, h);
+        let (centre, pixel) = sdfc::render::view_2d(scene, w, h);
         sdfc::gpu::camera_2d(centre, pixel, h32)
     } else {
-        sdfc::interp::render::camera_for(scene)
+        sdfc::render::camera_for(scene)
     };
     let mut values = scene.default_params();
     for (i, v) in &opts.params {

@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 
 use sdfc::diagnostic::ColorChoice;
-use sdfc::interp::image::encode_png;
-use sdfc::interp::report::{format_report, plot, report, Format, ReportOptions};
+use sdfc::render::image::encode_png;
+use sdfc::report::{format_report, plot, report, Format, ReportOptions};
 use sdfc::span::SourceMap;
 
 use crate::common;

@@ -14,14 +14,14 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::interp::image::{text_width, Image};
-use crate::interp::render::{
-    camera_for, scale_warnings, trace_frame, Frame, RenderError, RenderOptions, View,
-};
-use crate::interp::trace::{
+use crate::ir::Scene;
+use crate::render::image::{text_width, Image};
+use crate::render::trace::{
     clip_to_box, head_on_step_bound, tracer64, Precision, Ray, Stop, TraceOptions, Variant,
 };
-use crate::ir::Scene;
+use crate::render::{
+    camera_for, scale_warnings, trace_frame, Frame, RenderError, RenderOptions, View,
+};
 
 /// The grid a report measures.
 #[derive(Clone, Debug, PartialEq)]
@@ -354,7 +354,7 @@ fn head_on(scene: &Scene, opts: &ReportOptions, prec: &Precision) -> Vec<HeadOn>
         };
         let mut tr = tracer64(scene, &topts);
         for (i, v) in &opts.params {
-            crate::interp::trace::FieldEval::set_param(tr.eval_mut(), *i, *v);
+            crate::render::trace::FieldEval::set_param(tr.eval_mut(), *i, *v);
         }
         let f0 = tr.field_at(cam.eye);
         let Some(g) = tr.normal_central(cam.eye) else {

@@ -1,6 +1,6 @@
 //! A straightforward evaluator: every node of a body in index order, one point at a time.
 
-use crate::interp::value::{lanes32, lanes64};
+use crate::ir::value::{lanes32, lanes64};
 use crate::ir::{Body, Op, Scene};
 
 macro_rules! evaluator {

@@ -9,7 +9,7 @@
 
 use std::cell::RefCell;
 
-use crate::interp::value::{lanes32, lanes64};
+use crate::ir::value::{lanes32, lanes64};
 use crate::ir::{Body, Node, NodeId, Op, Scene, Ty};
 
 /// The nodes of the field graph some roots depend on, in index (topological) order.

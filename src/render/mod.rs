@@ -2,9 +2,9 @@
 //!
 //! By default ([`Tracing::Wavefront`]) the frame is cut into bands of rows, the bands are
 //! spread over the cores, and each band's rays march together through the batched tape
-//! ([`super::wavefront`]), which gives the scalar tracer's results exactly.
+//! ([`wavefront`]), which gives the scalar tracer's results exactly.
 //! [`Tracing::Scalar`] traces one ray at a time through the reference evaluator, and
-//! [`Engine::skip_bounded`] adds K1 bounding-box skipping ([`super::skip`]).
+//! [`Engine::skip_bounded`] adds K1 bounding-box skipping ([`skip`]).
 //!
 //! 3D scenes are traced from the scene's camera, or from a default framing of its bounds
 //! (or from (0, 0, 5) towards the origin), and shown as a shaded image, a heat map of the
@@ -13,14 +13,19 @@
 //! white. The pixels of every view are finite bytes, whatever the field does: a pixel whose
 //! field value is not finite is drawn magenta and counted.
 
+pub mod image;
+pub mod skip;
+pub mod trace;
+pub mod wavefront;
+
 use rayon::prelude::*;
 
-use crate::interp::image::{heat, to_u8, Image};
-use crate::interp::skip::SkipField;
-use crate::interp::trace::{normalize3, FieldEval, Ray, RayHit, Real, Stop, TraceOptions, Tracer};
-use crate::interp::wavefront::{WaveReal, Wavefront};
-use crate::interp::{Evaluator32, Evaluator64, Tape};
+use crate::eval::{Evaluator32, Evaluator64, Tape};
 use crate::ir::{Camera, Scene};
+use crate::render::image::{heat, to_u8, Image};
+use crate::render::skip::SkipField;
+use crate::render::trace::{normalize3, FieldEval, Ray, RayHit, Real, Stop, TraceOptions, Tracer};
+use crate::render::wavefront::Wavefront;
 
 /// What a render shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -442,7 +447,7 @@ fn rows_3d<E: FieldEval, F: Fn() -> E + Sync>(
     progress: Option<&(dyn Fn() + Sync)>,
 ) -> (Vec<Row>, Vec<String>)
 where
-    E::R: WaveReal,
+    E::R: Real,
 {
     let mut notes = Tracer::new(scene, make(), topts).notes().to_vec();
     // The f32 tape equals the f32 reference evaluator bit for bit only where glam's vector
@@ -552,7 +557,7 @@ fn rows_wavefront<E: FieldEval, F: Fn() -> E + Sync>(
     skip: Option<&SkipField>,
 ) -> Vec<Row>
 where
-    E::R: WaveReal,
+    E::R: Real,
 {
     let (w, h) = (opts.width, opts.height);
     let band = (BAND_RAYS / w.max(1)).clamp(1, h.max(1));
@@ -710,7 +715,7 @@ fn steps_view(image: &mut Image, frame: &Frame) {
         let th = 5 * scale;
         let label_y = y0 - th - 2 * scale;
         let hi = max_steps.to_string();
-        let hw = crate::interp::image::text_width(&hi, scale);
+        let hw = crate::render::image::text_width(&hi, scale);
         image.fill_rect(
             0,
             label_y - scale,

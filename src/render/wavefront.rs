@@ -12,14 +12,10 @@
 //! every hit, one tape call. The reference variant's bisection and the `color` function stay
 //! scalar (they run once per pixel).
 
-use crate::interp::skip::SkipField;
-use crate::interp::tape::{self, Tape, Workspace};
-use crate::interp::trace::{self, tetra_normal, FieldEval, Ray, RayHit, RayState, Tracer};
-
-/// A float type both the tracer and the tape run in (f32 and f64).
-pub trait WaveReal: trace::Real + tape::Real {}
-
-impl<T: trace::Real + tape::Real> WaveReal for T {}
+use crate::eval::tape::{Tape, Workspace};
+use crate::eval::Real;
+use crate::render::skip::SkipField;
+use crate::render::trace::{self, tetra_normal, FieldEval, Ray, RayHit, RayState, Tracer};
 
 /// Counts of one wavefront run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -31,7 +27,7 @@ pub struct WaveStats {
 }
 
 /// Scratch space and the field of one worker's wavefront traces.
-pub struct Wavefront<'a, R: WaveReal> {
+pub struct Wavefront<'a, R: Real> {
     tape: &'a Tape,
     skip: Option<&'a SkipField>,
     ws: Workspace<R>,
@@ -42,7 +38,7 @@ pub struct Wavefront<'a, R: WaveReal> {
     stats: WaveStats,
 }
 
-impl<'a, R: WaveReal> Wavefront<'a, R> {
+impl<'a, R: Real> Wavefront<'a, R> {
     /// A wavefront over `tape` (params already set); with `skip`, marching evaluates the
     /// skip field instead (normals always use the whole tape).
     pub fn new(tape: &'a Tape, skip: Option<&'a SkipField>) -> Wavefront<'a, R> {
@@ -135,9 +131,9 @@ impl<'a, R: WaveReal> Wavefront<'a, R> {
         self.zs.clear();
         for p in points {
             for q in tracer.tetra_points(*p) {
-                self.xs.push(<R as trace::Real>::from_f64(q[0]));
-                self.ys.push(<R as trace::Real>::from_f64(q[1]));
-                self.zs.push(<R as trace::Real>::from_f64(q[2]));
+                self.xs.push(<R as Real>::from_f64(q[0]));
+                self.ys.push(<R as Real>::from_f64(q[1]));
+                self.zs.push(<R as Real>::from_f64(q[2]));
             }
         }
         // A skip field that changes no value gives the same normals for less work.
@@ -145,7 +141,7 @@ impl<'a, R: WaveReal> Wavefront<'a, R> {
         self.eval_gathered(3, whole);
         self.fs
             .chunks_exact(4)
-            .map(|v| tetra_normal([0, 1, 2, 3].map(|i| trace::Real::to_f64(v[i]))))
+            .map(|v| tetra_normal([0, 1, 2, 3].map(|i| Real::to_f64(v[i]))))
             .collect()
     }
 
@@ -153,7 +149,7 @@ impl<'a, R: WaveReal> Wavefront<'a, R> {
     fn eval_gathered(&mut self, dim: usize, whole: bool) {
         let n = self.xs.len();
         self.fs.clear();
-        self.fs.resize(n, <R as tape::Real>::ZERO);
+        self.fs.resize(n, <R as Real>::ZERO);
         let ok = match self.skip {
             Some(skip) if !whole => {
                 skip.eval(
@@ -172,7 +168,7 @@ impl<'a, R: WaveReal> Wavefront<'a, R> {
         if !ok {
             // The slices have equal lengths by construction; should that ever fail, the
             // rays stop with a non-finite field rather than use stale values.
-            self.fs.fill(<R as tape::Real>::from_f64(f64::NAN));
+            self.fs.fill(<R as Real>::from_f64(f64::NAN));
         }
     }
 }

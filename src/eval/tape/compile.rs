@@ -4,7 +4,7 @@
 use std::collections::hash_map::Entry;
 
 use super::{
-    binary, boolean, fuse, truth, unary, Binary, Instr, Mode, Opcode, Output, Program, Real, Step,
+    binary, boolean, truth, unary, Binary, Instr, Mode, Opcode, Output, Program, Real,
     Unary,
 };
 use crate::ir::hash::FastMap;
@@ -559,7 +559,6 @@ impl<R: Real> Builder<'_, R> {
             S::Val(v) => Output::Reg(v),
             S::Imm(k) => Output::Imm(k),
         };
-        let mut imms = self.imms;
         let param_imms: Vec<u32> = self
             .param_slots
             .iter()
@@ -567,24 +566,6 @@ impl<R: Real> Builder<'_, R> {
             .flatten()
             .copied()
             .collect();
-        let mut plain = fuse::allocate(ssa.iter().map(|&i| Step::Op(i)).collect(), n_vals, output);
-        let steps = fuse::fuse(&ssa, output, n_vals, &mut imms, &param_imms);
-        let fused = fuse::allocate(steps, n_vals, output);
-        // The unfused steps are all single instructions: kept once, as `instrs`.
-        let instrs = std::mem::take(&mut plain.steps)
-            .into_iter()
-            .filter_map(|s| match s {
-                Step::Op(i) => Some(i),
-                _ => None,
-            })
-            .collect();
-        Program {
-            instrs,
-            n_regs: plain.n_regs,
-            plain,
-            imms,
-            params: self.param_slots,
-            fused,
-        }
+        Program::assemble(ssa, n_vals, output, self.imms, self.param_slots, param_imms)
     }
 }

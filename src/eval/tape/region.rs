@@ -1,0 +1,1 @@
+//! Evaluation over boxes (intervals) and the tape simplified for a box.
