@@ -84,11 +84,7 @@ impl<R: Real> Program<R> {
         params: Vec<[Option<u32>; 4]>,
         param_imms: Vec<u32>,
     ) -> Program<R> {
-        let mut plain = fuse::allocate(
-            ssa.iter().map(|&i| Step::Op(i)).collect(),
-            n_vals,
-            output,
-        );
+        let mut plain = fuse::allocate(ssa.iter().map(|&i| Step::Op(i)).collect(), n_vals, output);
         let steps = fuse::fuse(&ssa, output, n_vals, &mut imms, &param_imms);
         let fused = fuse::allocate(steps, n_vals, output);
         // The unfused steps are all single instructions: kept once, as `instrs`.

@@ -14,6 +14,7 @@ mod hunt;
 mod layers;
 mod limits;
 mod lint;
+mod region;
 mod render;
 mod repl;
 mod stiff;

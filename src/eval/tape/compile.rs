@@ -4,8 +4,7 @@
 use std::collections::hash_map::Entry;
 
 use super::{
-    binary, boolean, truth, unary, Binary, Instr, Mode, Opcode, Output, Program, Real,
-    Unary,
+    binary, boolean, truth, unary, Binary, Instr, Mode, Opcode, Output, Program, Real, Unary,
 };
 use crate::ir::hash::FastMap;
 use crate::ir::{BinaryOp, Body, MathFn, Op, Scene, Ty};

@@ -1,1 +1,780 @@
-//! Evaluation over boxes (intervals) and the tape simplified for a box.
+//! Evaluation over boxes, and the tape simplified for a box.
+//!
+//! [`Program::eval_region`] runs the program's SSA instructions on intervals: each value is
+//! an [`Interval`] that holds every value the point evaluator can return for any point of
+//! the box (its own rounding included), and a flag for whether it may be NaN. Params enter
+//! as their value, or as their declared range ([`Region::set_param_range`]).
+//!
+//! Why no outward rounding is needed for `+ - * /`, `sqrt` and the other exactly rounded
+//! operations: the interval's ends are computed in the program's own precision with the
+//! same round-to-nearest as the point evaluator, and rounding is monotone, so for `x` in
+//! `[a, b]` and `y` in `[c, d]`, `fl(x + y)` lies in `[fl(a + c), fl(b + d)]` (the same for
+//! the corners of a product or a quotient). The library's `exp`, `ln`, `sin` and the other
+//! transcendental functions are not exactly rounded; their ends are widened by
+//! [`LIBM_ULPS`] units in the last place, sound while the platform's functions are within
+//! 1.5 units of the exact value (they are within 1 on the platforms this runs on).
+//!
+//! Operations that may produce NaN or an infinity over part of a box (`sqrt` of a range
+//! reaching below 0, a division by a range holding 0, `ln`, `pow`, `inf - inf`) set the
+//! NaN flag and give the whole line where the ends are unknown, never a narrower answer.
+//!
+//! Each `min`, `max` and select records a [`Choice`]: whether one operand decided it at
+//! every point of the box. [`Program::simplify`] then rewrites the program for that box:
+//! a decided operation becomes its operand, the instructions nothing reads any more are
+//! dropped, and the rest is fused and allocated afresh. For every point of the box the
+//! simplified program performs the same operations on the same values as the full one,
+//! so it gives the same bits.
+
+use super::isa::{Binary, Instr, Mode, Opcode, Output, Real, Unary};
+use super::Program;
+
+/// Units in the last place the ends of a transcendental function's range are widened by.
+pub const LIBM_ULPS: u32 = 4;
+
+/// A closed range of values `[lo, hi]`, and whether NaN is among them too.
+///
+/// `lo` and `hi` bound the values that are not NaN; a value that is only ever NaN is the
+/// whole line with `nan` set.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval<R> {
+    pub lo: R,
+    pub hi: R,
+    pub nan: bool,
+}
+
+fn is_nan<R: Real>(x: R) -> bool {
+    x.partial_cmp(&x).is_none()
+}
+
+fn inf<R: Real>() -> R {
+    R::from_f64(f64::INFINITY)
+}
+
+fn min2<R: Real>(a: R, b: R) -> R {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+fn max2<R: Real>(a: R, b: R) -> R {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
+fn down<R: Real>(mut x: R, n: u32) -> R {
+    for _ in 0..n {
+        x = x.next_down();
+    }
+    x
+}
+
+fn up<R: Real>(mut x: R, n: u32) -> R {
+    for _ in 0..n {
+        x = x.next_up();
+    }
+    x
+}
+
+impl<R: Real> Interval<R> {
+    /// Every value, and NaN if `nan`.
+    pub fn whole(nan: bool) -> Self {
+        Interval {
+            lo: -inf::<R>(),
+            hi: inf::<R>(),
+            nan,
+        }
+    }
+
+    /// One value (NaN gives the whole line, flagged).
+    pub fn point(x: R) -> Self {
+        if is_nan(x) {
+            Self::whole(true)
+        } else {
+            Interval {
+                lo: x,
+                hi: x,
+                nan: false,
+            }
+        }
+    }
+
+    /// `[lo, hi]`; ends that are NaN widen to the whole line on their side.
+    pub fn new(lo: R, hi: R) -> Self {
+        let lo = if is_nan(lo) { -inf::<R>() } else { lo };
+        let hi = if is_nan(hi) { inf::<R>() } else { hi };
+        Interval { lo, hi, nan: false }
+    }
+
+    fn with_nan(mut self, nan: bool) -> Self {
+        self.nan |= nan;
+        self
+    }
+
+    /// Whether `x` is one of the values.
+    pub fn contains(&self, x: R) -> bool {
+        if is_nan(x) {
+            self.nan
+        } else {
+            self.lo <= x && x <= self.hi
+        }
+    }
+
+    /// Whether 0 lies in the range.
+    pub fn has_zero(&self) -> bool {
+        self.lo <= R::ZERO && self.hi >= R::ZERO
+    }
+
+    fn unbounded(&self) -> bool {
+        self.lo == -inf::<R>() || self.hi == inf::<R>()
+    }
+
+    /// The smallest range holding both.
+    pub fn hull(self, o: Self) -> Self {
+        Interval {
+            lo: min2(self.lo, o.lo),
+            hi: max2(self.hi, o.hi),
+            nan: self.nan || o.nan,
+        }
+    }
+
+    /// Widened by `n` units in the last place on each side.
+    fn widen(self, n: u32) -> Self {
+        Interval {
+            lo: down(self.lo, n),
+            hi: up(self.hi, n),
+            nan: self.nan,
+        }
+    }
+
+    fn truthy(&self) -> bool {
+        // NaN is true (`x != 0`).
+        self.lo > R::ZERO || self.hi < R::ZERO
+    }
+
+    fn falsy(&self) -> bool {
+        !self.nan && self.lo == R::ZERO && self.hi == R::ZERO
+    }
+}
+
+fn boolean<R: Real>(t: bool, f: bool) -> Interval<R> {
+    match (t, f) {
+        (true, _) => Interval::point(R::ONE),
+        (_, true) => Interval::point(R::ZERO),
+        _ => Interval::new(R::ZERO, R::ONE),
+    }
+}
+
+/// The hull of the products (or quotients) of the corners, NaN corners left out.
+fn corners<R: Real>(vals: [R; 4], nan: bool) -> Interval<R> {
+    let mut lo = inf::<R>();
+    let mut hi = -inf::<R>();
+    let mut any = false;
+    for v in vals {
+        if !is_nan(v) {
+            any = true;
+            lo = min2(lo, v);
+            hi = max2(hi, v);
+        }
+    }
+    if any {
+        Interval { lo, hi, nan }
+    } else {
+        Interval::whole(true)
+    }
+}
+
+/// A monotone function applied to the ends (`increasing` or not), widened for the
+/// library's rounding.
+fn monotone<R: Real>(x: Interval<R>, f: impl Fn(R) -> R, increasing: bool) -> Interval<R> {
+    let (a, b) = (f(x.lo), f(x.hi));
+    let (lo, hi) = if increasing { (a, b) } else { (b, a) };
+    Interval::new(lo, hi).widen(LIBM_ULPS).with_nan(x.nan)
+}
+
+fn clamp_to<R: Real>(x: Interval<R>, lo: f64, hi: f64) -> Interval<R> {
+    Interval {
+        lo: max2(x.lo, R::from_f64(lo)),
+        hi: min2(x.hi, R::from_f64(hi)),
+        nan: x.nan,
+    }
+}
+
+/// Whether `[a, b]` holds a point `c + k·period` (with a small margin for the rounding of
+/// the test itself).
+fn holds_phase(a: f64, b: f64, c: f64, period: f64) -> bool {
+    let margin = 1e-9 * (1.0 + a.abs().max(b.abs()));
+    let k = ((a - margin - c) / period).ceil();
+    c + k * period <= b + margin
+}
+
+fn trig<R: Real>(x: Interval<R>, sin: bool) -> Interval<R> {
+    let f = |v: R| if sin { v.sin() } else { v.cos() };
+    let (a, b) = (x.lo.to_f64(), x.hi.to_f64());
+    if !(a.is_finite() && b.is_finite()) || b - a >= std::f64::consts::TAU || a.abs() > 1e6 {
+        // Infinite arguments give NaN.
+        return Interval::new(-R::ONE, R::ONE).with_nan(x.nan || x.unbounded());
+    }
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    let (top, bottom) = if sin {
+        (half_pi, -half_pi)
+    } else {
+        (0.0, std::f64::consts::PI)
+    };
+    let (fa, fb) = (f(x.lo), f(x.hi));
+    let mut r = Interval::new(min2(fa, fb), max2(fa, fb)).widen(LIBM_ULPS);
+    if holds_phase(a, b, top, std::f64::consts::TAU) {
+        r.hi = R::ONE;
+    }
+    if holds_phase(a, b, bottom, std::f64::consts::TAU) {
+        r.lo = -R::ONE;
+    }
+    clamp_to(r, -1.0, 1.0).with_nan(x.nan)
+}
+
+fn unary<R: Real>(op: Unary, x: Interval<R>) -> Interval<R> {
+    let zero = R::ZERO;
+    match op {
+        Unary::Neg => Interval {
+            lo: -x.hi,
+            hi: -x.lo,
+            nan: x.nan,
+        },
+        Unary::Abs => {
+            let (a, b) = (x.lo.abs(), x.hi.abs());
+            let lo = if x.has_zero() { zero } else { min2(a, b) };
+            Interval {
+                lo,
+                hi: max2(a, b),
+                nan: x.nan,
+            }
+        }
+        Unary::Square => {
+            let (a, b) = (x.lo.abs(), x.hi.abs());
+            let m = min2(a, b);
+            let lo = if x.has_zero() { zero } else { m * m };
+            let n = max2(a, b);
+            Interval {
+                lo,
+                hi: n * n,
+                nan: x.nan,
+            }
+        }
+        Unary::Sign => {
+            let mut r: Option<Interval<R>> = None;
+            let mut add = |v: R| {
+                let p = Interval::point(v);
+                r = Some(r.map_or(p, |q| q.hull(p)));
+            };
+            if x.hi > zero {
+                add(R::ONE);
+            }
+            if x.lo < zero {
+                add(-R::ONE);
+            }
+            if x.has_zero() {
+                add(zero);
+            }
+            r.unwrap_or(Interval::whole(true)).with_nan(x.nan)
+        }
+        Unary::Floor => Interval::new(x.lo.floor(), x.hi.floor()).with_nan(x.nan),
+        Unary::Ceil => Interval::new(x.lo.ceil(), x.hi.ceil()).with_nan(x.nan),
+        Unary::Round => Interval::new(x.lo.round(), x.hi.round()).with_nan(x.nan),
+        Unary::Trunc => Interval::new(x.lo.trunc(), x.hi.trunc()).with_nan(x.nan),
+        Unary::Sqrt => {
+            if x.hi < zero {
+                return Interval::whole(true);
+            }
+            let lo = if x.lo < zero { zero } else { x.lo.sqrt() };
+            Interval {
+                lo,
+                hi: x.hi.sqrt(),
+                nan: x.nan || x.lo < zero,
+            }
+        }
+        Unary::Exp => clamp_to(monotone(x, |v| v.exp(), true), 0.0, f64::INFINITY),
+        Unary::Exp2 => clamp_to(monotone(x, |v| v.exp2(), true), 0.0, f64::INFINITY),
+        Unary::Ln | Unary::Log2 => {
+            if x.hi < zero {
+                return Interval::whole(true);
+            }
+            let f = |v: R| if op == Unary::Ln { v.ln() } else { v.log2() };
+            let lo = if x.lo <= zero {
+                -inf::<R>()
+            } else {
+                down(f(x.lo), LIBM_ULPS)
+            };
+            Interval {
+                lo,
+                hi: up(f(x.hi), LIBM_ULPS),
+                nan: x.nan || x.lo < zero,
+            }
+        }
+        Unary::Sin => trig(x, true),
+        Unary::Cos => trig(x, false),
+        Unary::Tan => {
+            let (a, b) = (x.lo.to_f64(), x.hi.to_f64());
+            let pi = std::f64::consts::PI;
+            if !(a.is_finite() && b.is_finite())
+                || b - a >= pi
+                || a.abs() > 1e6
+                || holds_phase(a, b, std::f64::consts::FRAC_PI_2, pi)
+            {
+                return Interval::whole(x.nan || x.unbounded());
+            }
+            monotone(x, |v| v.tan(), true)
+        }
+        Unary::Asin | Unary::Acos => {
+            let one = R::ONE;
+            if x.hi < -one || x.lo > one {
+                return Interval::whole(true);
+            }
+            let outside = x.lo < -one || x.hi > one;
+            let d = clamp_to(x, -1.0, 1.0);
+            let r = if op == Unary::Asin {
+                monotone(d, |v| v.asin(), true)
+            } else {
+                monotone(d, |v| v.acos(), false)
+            };
+            r.with_nan(outside)
+        }
+        Unary::Atan => {
+            let h = std::f64::consts::FRAC_PI_2;
+            clamp_to(monotone(x, |v| v.atan(), true), -h - 1e-6, h + 1e-6)
+        }
+        Unary::Not => boolean(x.falsy(), x.truthy()),
+    }
+}
+
+/// Which operand decided a `min`, `max` or select at every point of a box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Choice {
+    /// Either may win somewhere (or the instruction chooses nothing).
+    Both,
+    /// Always the first operand (`min`/`max`: `a`; select: its `then` value).
+    First,
+    /// Always the second (`min`/`max`: `b`; select: its `else` value).
+    Second,
+}
+
+fn binary<R: Real>(op: Binary, x: Interval<R>, y: Interval<R>) -> (Interval<R>, Choice) {
+    let nan = x.nan || y.nan;
+    let ninf = -inf::<R>();
+    let pinf = inf::<R>();
+    let r = match op {
+        Binary::Add => {
+            let bad = (x.lo == ninf && y.hi == pinf) || (x.hi == pinf && y.lo == ninf);
+            Interval::new(x.lo + y.lo, x.hi + y.hi).with_nan(nan || bad)
+        }
+        Binary::Sub => {
+            let bad = (x.hi == pinf && y.hi == pinf) || (x.lo == ninf && y.lo == ninf);
+            Interval::new(x.lo - y.hi, x.hi - y.lo).with_nan(nan || bad)
+        }
+        Binary::Mul => {
+            let bad = (x.has_zero() && y.unbounded()) || (y.has_zero() && x.unbounded());
+            corners(
+                [x.lo * y.lo, x.lo * y.hi, x.hi * y.lo, x.hi * y.hi],
+                nan || bad,
+            )
+        }
+        Binary::Div => {
+            if y.has_zero() {
+                Interval::whole(true)
+            } else {
+                let bad = x.unbounded() && y.unbounded();
+                corners(
+                    [x.lo / y.lo, x.lo / y.hi, x.hi / y.lo, x.hi / y.hi],
+                    nan || bad,
+                )
+            }
+        }
+        Binary::Min => {
+            // `if y < x { y } else { x }`: NaN in either keeps `x`.
+            let mut r = Interval {
+                lo: min2(x.lo, y.lo),
+                hi: min2(x.hi, y.hi),
+                nan: x.nan,
+            };
+            if y.nan {
+                r = r.hull(Interval { nan: false, ..x });
+            }
+            let choice = if x.hi <= y.lo {
+                Choice::First
+            } else if !nan && y.hi < x.lo {
+                Choice::Second
+            } else {
+                Choice::Both
+            };
+            return (r, choice);
+        }
+        Binary::Max => {
+            let mut r = Interval {
+                lo: max2(x.lo, y.lo),
+                hi: max2(x.hi, y.hi),
+                nan: x.nan,
+            };
+            if y.nan {
+                r = r.hull(Interval { nan: false, ..x });
+            }
+            let choice = if x.lo >= y.hi {
+                Choice::First
+            } else if !nan && y.lo > x.hi {
+                Choice::Second
+            } else {
+                Choice::Both
+            };
+            return (r, choice);
+        }
+        Binary::Pow => {
+            if x.lo > R::ZERO && !x.unbounded() && !y.unbounded() {
+                let p = |a: R, b: R| a.powf(b);
+                let c = corners(
+                    [p(x.lo, y.lo), p(x.lo, y.hi), p(x.hi, y.lo), p(x.hi, y.hi)],
+                    nan,
+                );
+                clamp_to(c.widen(LIBM_ULPS), 0.0, f64::INFINITY)
+            } else {
+                Interval::whole(true)
+            }
+        }
+        Binary::Atan2 => {
+            // `atan2(y = x, x = y)`: monotone along every edge of a box right of the axis.
+            let pi = std::f64::consts::PI;
+            if y.lo > R::ZERO && !x.unbounded() && !y.unbounded() {
+                let p = |a: R, b: R| a.atan2(b);
+                corners(
+                    [p(x.lo, y.lo), p(x.lo, y.hi), p(x.hi, y.lo), p(x.hi, y.hi)],
+                    nan,
+                )
+                .widen(LIBM_ULPS)
+            } else {
+                Interval::new(R::from_f64(-pi), R::from_f64(pi))
+                    .widen(LIBM_ULPS)
+                    .with_nan(nan)
+            }
+        }
+        Binary::Step => {
+            // `if y < x { 0 } else { 1 }`.
+            let zero = !nan && y.hi < x.lo;
+            let one = x.hi <= y.lo;
+            boolean(one, zero)
+        }
+        Binary::Lt => boolean(!nan && x.hi < y.lo, x.lo >= y.hi),
+        Binary::Le => boolean(!nan && x.hi <= y.lo, x.lo > y.hi),
+        Binary::Gt => boolean(!nan && x.lo > y.hi, x.hi <= y.lo),
+        Binary::Ge => boolean(!nan && x.lo >= y.hi, x.hi < y.lo),
+        Binary::Eq => {
+            let single = x.lo == x.hi && y.lo == y.hi && x.lo == y.lo;
+            boolean(!nan && single, x.hi < y.lo || y.hi < x.lo)
+        }
+        Binary::Ne => {
+            let single = x.lo == x.hi && y.lo == y.hi && x.lo == y.lo;
+            boolean(x.hi < y.lo || y.hi < x.lo, !nan && single)
+        }
+        Binary::And => boolean(x.truthy() && y.truthy(), x.falsy() || y.falsy()),
+        Binary::Or => boolean(x.truthy() || y.truthy(), x.falsy() && y.falsy()),
+    };
+    (r, Choice::Both)
+}
+
+/// Scratch space for evaluating programs over boxes, and what the last evaluation chose.
+#[derive(Clone, Debug, Default)]
+pub struct Region<R> {
+    vals: Vec<Interval<R>>,
+    imms: Vec<Interval<R>>,
+    choices: Vec<Choice>,
+    /// Params taken as a range instead of their value: (index, low, high).
+    ranges: Vec<(usize, f64, f64)>,
+}
+
+impl<R: Real> Region<R> {
+    pub fn new() -> Self {
+        Region {
+            vals: Vec::new(),
+            imms: Vec::new(),
+            choices: Vec::new(),
+            ranges: Vec::new(),
+        }
+    }
+
+    /// Takes param `index` as every value in `[lo, hi]` (each component), so that an
+    /// evaluation, and a program simplified from it, hold for every value in the range.
+    pub fn set_param_range(&mut self, index: usize, lo: f64, hi: f64) {
+        self.ranges.retain(|r| r.0 != index);
+        self.ranges.push((index, lo, hi));
+    }
+
+    /// What the last evaluation chose, one entry per SSA instruction.
+    pub fn choices(&self) -> &[Choice] {
+        &self.choices
+    }
+
+    /// How many `min`, `max` and selects the last evaluation decided.
+    pub fn decided(&self) -> usize {
+        self.choices.iter().filter(|c| **c != Choice::Both).count()
+    }
+}
+
+/// Where a simplified instruction finds an operand: an SSA value or an immediate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Src {
+    Val(u32),
+    Imm(u32),
+}
+
+impl<R: Real> Program<R> {
+    /// The field at `out.len()` points on this thread, running the fused steps: how a
+    /// simplified program is evaluated. Each coordinate slice must be at least that long
+    /// (`zs` is not read by a 2D program; pass any slice).
+    pub fn eval_points(
+        &self,
+        ws: &mut super::Workspace<R>,
+        [xs, ys, zs]: [&[R]; 3],
+        out: &mut [R],
+    ) -> Result<(), super::EvalError> {
+        let n = out.len();
+        for got in [xs.len(), ys.len()] {
+            if got < n {
+                return Err(super::EvalError::Length { expected: n, got });
+            }
+        }
+        let zs = if self.plain.inputs[2].is_some() || self.fused.inputs[2].is_some() {
+            if zs.len() < n {
+                return Err(super::EvalError::Length {
+                    expected: n,
+                    got: zs.len(),
+                });
+            }
+            zs
+        } else {
+            xs
+        };
+        for (i, chunk) in out.chunks_mut(super::BATCH).enumerate() {
+            let r = i * super::BATCH..i * super::BATCH + chunk.len();
+            self.run_batch(true, ws, [&xs[r.clone()], &ys[r.clone()], &zs[r]], chunk);
+        }
+        Ok(())
+    }
+
+    /// The number of SSA instructions (what region evaluation and simplification walk).
+    pub fn ssa_len(&self) -> usize {
+        self.ssa.len()
+    }
+
+    /// The field over the box `bx` (`[low, high]` per axis; a 2D program ignores z), with
+    /// the choices recorded in `region` for [`Self::simplify`].
+    pub fn eval_region(&self, region: &mut Region<R>, bx: [[R; 2]; 3]) -> Interval<R> {
+        let Region {
+            vals,
+            imms,
+            choices,
+            ranges,
+        } = region;
+        imms.clear();
+        imms.extend(self.imms.iter().map(|&v| Interval::point(v)));
+        for &(index, lo, hi) in ranges.iter() {
+            for slot in self.params.get(index).into_iter().flatten().flatten() {
+                if let Some(iv) = imms.get_mut(*slot as usize) {
+                    *iv = Interval::new(R::from_f64(lo), R::from_f64(hi));
+                }
+            }
+        }
+        vals.clear();
+        vals.resize(self.n_vals, Interval::whole(true));
+        for (v, [lo, hi]) in vals.iter_mut().zip(bx) {
+            *v = Interval::new(lo, hi);
+        }
+        choices.clear();
+        choices.reserve(self.ssa.len());
+        let whole = Interval::whole(true);
+        for ins in &self.ssa {
+            let val = |k: u32| vals.get(k as usize).copied().unwrap_or(whole);
+            let imm = |k: u32| imms.get(k as usize).copied().unwrap_or(whole);
+            let (iv, choice) = match ins.op {
+                Opcode::Unary(u) => (unary(u, val(ins.a)), Choice::Both),
+                Opcode::Binary(b, mode) => {
+                    let (x, y) = match mode {
+                        Mode::RegReg => (val(ins.a), val(ins.b)),
+                        Mode::RegImm => (val(ins.a), imm(ins.b)),
+                        Mode::ImmReg => (imm(ins.a), val(ins.b)),
+                    };
+                    binary(b, x, y)
+                }
+                Opcode::Splat => (imm(ins.a), Choice::Both),
+                Opcode::Select => {
+                    let (c, t, e) = (val(ins.a), val(ins.b), val(ins.c));
+                    if c.truthy() {
+                        (t, Choice::First)
+                    } else if c.falsy() {
+                        (e, Choice::Second)
+                    } else {
+                        (t.hull(e), Choice::Both)
+                    }
+                }
+            };
+            if let Some(slot) = vals.get_mut(ins.out as usize) {
+                *slot = iv;
+            }
+            choices.push(choice);
+        }
+        match self.ssa_output {
+            Output::Reg(v) => vals.get(v as usize).copied().unwrap_or(whole),
+            Output::Imm(k) => imms.get(k as usize).copied().unwrap_or(whole),
+        }
+    }
+
+    /// This program simplified for the box `region` was last evaluated over (with this
+    /// program): every decided `min`, `max` and select replaced by its operand, dead
+    /// instructions dropped, fused and allocated afresh. At every point of that box it
+    /// returns the same bits as `self`.
+    pub fn simplify(&self, region: &Region<R>) -> Program<R> {
+        let n_in = 3usize;
+        let mut src: Vec<Src> = (0..self.n_vals as u32).map(Src::Val).collect();
+        let resolve = |src: &[Src], s: Src| match s {
+            Src::Val(v) => src.get(v as usize).copied().unwrap_or(s),
+            Src::Imm(_) => s,
+        };
+        let operand = |ins: &Instr, first: bool| -> Src {
+            match ins.op {
+                Opcode::Binary(_, Mode::RegImm) if !first => Src::Imm(ins.b),
+                Opcode::Binary(_, Mode::ImmReg) if first => Src::Imm(ins.a),
+                Opcode::Binary(..) => Src::Val(if first { ins.a } else { ins.b }),
+                Opcode::Select => Src::Val(if first { ins.b } else { ins.c }),
+                _ => Src::Val(ins.a),
+            }
+        };
+        let mut kept = vec![false; self.ssa.len()];
+        for (k, ins) in self.ssa.iter().enumerate() {
+            let choice = region.choices.get(k).copied().unwrap_or(Choice::Both);
+            let decides = matches!(
+                ins.op,
+                Opcode::Binary(Binary::Min | Binary::Max, _) | Opcode::Select
+            );
+            if decides && choice != Choice::Both {
+                let s = resolve(&src, operand(ins, choice == Choice::First));
+                if let Some(slot) = src.get_mut(ins.out as usize) {
+                    *slot = s;
+                }
+            } else {
+                kept[k] = true;
+            }
+        }
+        // What the result needs, walking back from it.
+        let root = resolve(
+            &src,
+            match self.ssa_output {
+                Output::Reg(v) => Src::Val(v),
+                Output::Imm(k) => Src::Imm(k),
+            },
+        );
+        let mut live = vec![false; self.n_vals];
+        if let Src::Val(v) = root {
+            if let Some(l) = live.get_mut(v as usize) {
+                *l = true;
+            }
+        }
+        for (k, ins) in self.ssa.iter().enumerate().rev() {
+            if !kept[k] || !live.get(ins.out as usize).copied().unwrap_or(false) {
+                kept[k] = false;
+                continue;
+            }
+            for s in reg_operands(ins) {
+                if let Src::Val(v) = resolve(&src, Src::Val(s)) {
+                    if let Some(l) = live.get_mut(v as usize) {
+                        *l = true;
+                    }
+                }
+            }
+        }
+        // Renumber the kept values densely; an operand that became an immediate where the
+        // instruction reads a register is splatted into one first.
+        let mut new_id = vec![u32::MAX; self.n_vals];
+        for (i, id) in new_id.iter_mut().enumerate().take(n_in) {
+            *id = i as u32;
+        }
+        let mut next = n_in as u32;
+        let mut out: Vec<Instr> = Vec::with_capacity(kept.iter().filter(|k| **k).count());
+        let mut splats: Vec<(u32, u32)> = Vec::new();
+        let mut reg = |s: Src, new_id: &[u32], out: &mut Vec<Instr>, next: &mut u32| -> u32 {
+            match resolve(&src, s) {
+                Src::Val(v) => new_id.get(v as usize).copied().unwrap_or(0),
+                Src::Imm(k) => {
+                    if let Some(&(_, r)) = splats.iter().find(|(i, _)| *i == k) {
+                        return r;
+                    }
+                    let r = *next;
+                    *next += 1;
+                    out.push(Instr {
+                        op: Opcode::Splat,
+                        out: r,
+                        a: k,
+                        b: 0,
+                        c: 0,
+                    });
+                    splats.push((k, r));
+                    r
+                }
+            }
+        };
+        for (k, ins) in self.ssa.iter().enumerate() {
+            if !kept[k] {
+                continue;
+            }
+            let mut n = *ins;
+            match ins.op {
+                Opcode::Unary(_) => n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next),
+                Opcode::Binary(_, Mode::RegReg) => {
+                    n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
+                    n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
+                }
+                Opcode::Binary(_, Mode::RegImm) => {
+                    n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
+                }
+                Opcode::Binary(_, Mode::ImmReg) => {
+                    n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
+                }
+                Opcode::Splat => {}
+                Opcode::Select => {
+                    n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
+                    n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
+                    n.c = reg(Src::Val(ins.c), &new_id, &mut out, &mut next);
+                }
+            }
+            n.out = next;
+            if let Some(id) = new_id.get_mut(ins.out as usize) {
+                *id = next;
+            }
+            next += 1;
+            out.push(n);
+        }
+        let output = match root {
+            Src::Val(v) => Output::Reg(new_id.get(v as usize).copied().unwrap_or(0)),
+            Src::Imm(k) => Output::Imm(k),
+        };
+        Program::assemble(
+            out,
+            next as usize,
+            output,
+            self.imms.clone(),
+            self.params.clone(),
+            self.param_imms.clone(),
+        )
+    }
+}
+
+/// The SSA values an instruction reads from registers.
+fn reg_operands(ins: &Instr) -> impl Iterator<Item = u32> {
+    let (regs, n) = match ins.op {
+        Opcode::Unary(_) => ([ins.a, 0, 0], 1),
+        Opcode::Binary(_, Mode::RegReg) => ([ins.a, ins.b, 0], 2),
+        Opcode::Binary(_, Mode::RegImm) => ([ins.a, 0, 0], 1),
+        Opcode::Binary(_, Mode::ImmReg) => ([ins.b, 0, 0], 1),
+        Opcode::Splat => ([0, 0, 0], 0),
+        Opcode::Select => ([ins.a, ins.b, ins.c], 3),
+    };
+    regs.into_iter().take(n)
+}

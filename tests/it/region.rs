@@ -1,0 +1,307 @@
+//! Region evaluation: the interval of the tape over a box holds every value the point
+//! evaluator returns in it (f64 and f32, rounding included), and the tape simplified for
+//! a box gives the full tape's bits at every point of the box. Every test scene, random
+//! boxes of many sizes, params at their values and over their declared ranges.
+
+use std::path::PathBuf;
+
+use sdfc::eval::tape::region::{Interval, Region};
+use sdfc::eval::tape::{Program, Real, Tape, Workspace};
+
+use crate::support::*;
+
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+}
+
+fn scenes() -> Vec<PathBuf> {
+    let mut files = sdf_files(&examples_dir());
+    for dir in ["ok", "eval", "tape", "stiff", "lint"] {
+        files.extend(sdf_files(&data_dir().join(dir)));
+    }
+    files
+}
+
+/// A random box in or around `[lo, hi]`: widths from the whole domain down to a few
+/// units of roundoff, some on an axis, some degenerate (a point).
+fn random_box(rng: &mut Rng, lo: [f64; 3], hi: [f64; 3]) -> [[f64; 2]; 3] {
+    let size = 10f64.powf(-rng.range(0.0, 6.0));
+    std::array::from_fn(|k| {
+        let span = (hi[k] - lo[k]).max(1e-3) * 1.2;
+        let w = span * size * rng.unit();
+        let c = lo[k] - 0.1 * span + rng.unit() * span;
+        match rng.next() % 16 {
+            0 => [0.0, w],
+            1 => [-w, 0.0],
+            2 => [c, c],
+            _ => [c - 0.5 * w, c + 0.5 * w],
+        }
+    })
+}
+
+struct Check<'a, R: Real> {
+    name: &'a str,
+    prog: &'a Program<R>,
+    region: Region<R>,
+    ws: Workspace<R>,
+    ws_simple: Workspace<R>,
+    failures: Vec<String>,
+    decided: usize,
+    evaluated: usize,
+    full_ops: usize,
+    simple_ops: usize,
+}
+
+impl<'a, R: Real> Check<'a, R> {
+    fn new(name: &'a str, prog: &'a Program<R>) -> Self {
+        Check {
+            name,
+            prog,
+            region: Region::new(),
+            ws: Workspace::new(),
+            ws_simple: Workspace::new(),
+            failures: Vec::new(),
+            decided: 0,
+            evaluated: 0,
+            full_ops: 0,
+            simple_ops: 0,
+        }
+    }
+
+    /// Evaluates the box, then `n` points in it (corners included) with the full and the
+    /// simplified program.
+    fn run(&mut self, bx: [[f64; 2]; 3], rng: &mut Rng, n: usize) {
+        let b: [[R; 2]; 3] = bx.map(|[l, h]| [R::from_f64(l), R::from_f64(h)]);
+        // The box in R: its ends rounded, the points drawn between them.
+        let iv: Interval<R> = self.prog.eval_region(&mut self.region, b);
+        let simple = self.prog.simplify(&self.region);
+        self.decided += self.region.decided();
+        self.evaluated += 1;
+        self.full_ops += self.prog.steps().len();
+        self.simple_ops += simple.steps().len();
+        let mut pts: [Vec<R>; 3] = Default::default();
+        for i in 0..n {
+            for k in 0..3 {
+                let [l, h] = b[k];
+                let v = match i {
+                    0 => l,
+                    1 => h,
+                    _ if i < 8 => {
+                        if (i >> k) & 1 == 1 {
+                            h
+                        } else {
+                            l
+                        }
+                    }
+                    _ => {
+                        let t = R::from_f64(rng.unit());
+                        let v = l + (h - l) * t;
+                        if v < l {
+                            l
+                        } else if v > h {
+                            h
+                        } else {
+                            v
+                        }
+                    }
+                };
+                pts[k].push(v);
+            }
+        }
+        let mut full = vec![R::ZERO; n];
+        let mut simp = vec![R::ZERO; n];
+        let inputs = [&pts[0][..], &pts[1][..], &pts[2][..]];
+        if let Err(e) = self.prog.eval_points(&mut self.ws, inputs, &mut full) {
+            self.failures.push(format!("{}: {e}", self.name));
+            return;
+        }
+        if let Err(e) = simple.eval_points(&mut self.ws_simple, inputs, &mut simp) {
+            self.failures.push(format!("{}: {e}", self.name));
+            return;
+        }
+        for i in 0..n {
+            let p = [pts[0][i], pts[1][i], pts[2][i]];
+            if !iv.contains(full[i]) && self.failures.len() < 20 {
+                self.failures.push(format!(
+                    "{} ({}): value {:?} at {p:?} outside the box's interval {iv:?}, box {bx:?}",
+                    self.name,
+                    R::NAME,
+                    full[i]
+                ));
+            }
+            if full[i].bits() != simp[i].bits() && self.failures.len() < 20 {
+                self.failures.push(format!(
+                    "{} ({}): simplified program gives {:?}, full {:?} at {p:?}, box {bx:?}",
+                    self.name,
+                    R::NAME,
+                    simp[i],
+                    full[i]
+                ));
+            }
+        }
+    }
+}
+
+fn check_scene<R: Real>(
+    name: &str,
+    scene: &sdfc::Scene,
+    prog: &Program<R>,
+    ranges: bool,
+    seed: u64,
+) -> (Vec<String>, usize, usize, usize, usize) {
+    let (lo, hi) = match scene.bounds {
+        Some(b) => (b.min, b.max),
+        None => ([-3.0; 3], [3.0; 3]),
+    };
+    let mut rng = Rng(seed);
+    let mut c = Check::new(name, prog);
+    if ranges {
+        for (i, p) in scene.params.iter().enumerate() {
+            if let Some((l, h)) = p.range {
+                c.region.set_param_range(i, l, h);
+            }
+        }
+    }
+    for _ in 0..60 {
+        let bx = random_box(&mut rng, lo, hi);
+        c.run(bx, &mut rng, 24);
+    }
+    (c.failures, c.decided, c.evaluated, c.full_ops, c.simple_ops)
+}
+
+#[test]
+fn intervals_hold_every_point_value_and_simplified_tapes_are_bit_exact() {
+    let files = scenes();
+    assert!(files.len() > 80, "too few scenes: {}", files.len());
+    let mut failures = Vec::new();
+    let (mut decided, mut boxes, mut full, mut simple) = (0, 0, 0, 0);
+    for (n, path) in files.iter().enumerate() {
+        let name = display_name(path);
+        let Ok(scene) = load_file(path) else {
+            continue; // lint cases that are meant not to load
+        };
+        let tape = Tape::new(&scene);
+        for (f, d, b, fo, so) in [
+            check_scene(&name, &scene, tape.program64(), false, n as u64),
+            check_scene(&name, &scene, tape.program32(), false, n as u64 + 7),
+        ] {
+            failures.extend(f);
+            decided += d;
+            boxes += b;
+            full += fo;
+            simple += so;
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // The check must have exercised simplification, not only evaluated boxes.
+    assert!(boxes > 5000, "{boxes} boxes");
+    assert!(
+        decided > 500,
+        "only {decided} choices decided over {boxes} boxes"
+    );
+    assert!(
+        simple < full,
+        "simplification dropped nothing: {simple} of {full} steps"
+    );
+}
+
+#[test]
+fn params_over_their_declared_ranges_hold_for_every_value() {
+    let mut failures = Vec::new();
+    let mut any = 0;
+    for (n, path) in scenes().iter().enumerate() {
+        let name = display_name(path);
+        let Ok(scene) = load_file(path) else {
+            continue;
+        };
+        if !scene.params.iter().any(|p| p.range.is_some()) {
+            continue;
+        }
+        any += 1;
+        // Each param moved across its range: the box's interval (taken over the whole range)
+        // must still hold the values, and the simplified tape (valid for the whole range)
+        // must still be bit-exact.
+        for t in [0.0, 0.37, 1.0] {
+            let mut tape = Tape::new(&scene);
+            for (i, p) in scene.params.iter().enumerate() {
+                if let Some((l, h)) = p.range {
+                    let v = l + t * (h - l);
+                    tape.set_param(i, [v; 4]);
+                }
+            }
+            let (f, ..) = check_scene(&name, &scene, tape.program64(), true, n as u64);
+            failures.extend(f);
+            let (f, ..) = check_scene(&name, &scene, tape.program32(), true, n as u64 + 3);
+            failures.extend(f);
+        }
+    }
+    assert!(any >= 3, "only {any} scenes with ranged params");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn a_decided_union_keeps_one_side_and_an_undecided_one_both() {
+    let scene = load_text(
+        "u.sdf",
+        "scene(p: vec2) -> f32 { return min(length(p - vec2(-2.0, 0.0)) - 0.5, length(p - vec2(2.0, 0.0)) - 0.5); }",
+    )
+    .expect("loads");
+    let tape = Tape::new(&scene);
+    let prog = tape.program64();
+    let mut region = Region::new();
+    // Near the left circle: the right one cannot win.
+    let iv = prog.eval_region(&mut region, [[-2.5, -1.5], [-0.5, 0.5], [0.0, 0.0]]);
+    assert!(iv.lo <= -0.5 && iv.hi >= 0.2, "{iv:?}");
+    assert_eq!(region.decided(), 1);
+    let left = prog.simplify(&region);
+    assert!(
+        left.ssa_len() < prog.ssa_len() / 2 + 2,
+        "{} of {}",
+        left.ssa_len(),
+        prog.ssa_len()
+    );
+    // Over both: nothing decided, nothing dropped.
+    prog.eval_region(&mut region, [[-3.0, 3.0], [-1.0, 1.0], [0.0, 0.0]]);
+    assert_eq!(region.decided(), 0);
+    assert_eq!(prog.simplify(&region).ssa_len(), prog.ssa_len());
+}
+
+#[test]
+fn operations_that_may_be_nan_or_infinite_say_so() {
+    let cases = [
+        ("sqrt(p.x)", [-1.0, 1.0], true),
+        ("sqrt(p.x)", [0.0, 1.0], false),
+        ("1.0 / p.x", [-1.0, 1.0], true),
+        ("log(p.x)", [-1.0, 1.0], true),
+        ("log(p.x)", [0.0, 1.0], false),
+        ("pow(p.x, 0.5)", [-1.0, 1.0], true),
+        ("asin(p.x)", [-2.0, 0.0], true),
+        ("asin(p.x)", [-1.0, 1.0], false),
+    ];
+    for (expr, [lo, hi], nan) in cases {
+        let src = format!("scene(p: vec2) -> f32 {{ return {expr}; }}");
+        let scene = load_text("n.sdf", &src).expect("loads");
+        let tape = Tape::new(&scene);
+        let mut region = Region::new();
+        let iv = tape
+            .program64()
+            .eval_region(&mut region, [[lo, hi], [0.0, 0.0], [0.0, 0.0]]);
+        assert_eq!(iv.nan, nan, "{expr} over [{lo}, {hi}]: {iv:?}");
+    }
+}
