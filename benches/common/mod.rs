@@ -168,3 +168,83 @@ pub fn intersections_source(n: usize, seed: u64) -> String {
     src.push_str(&format!("    return d{n};\n}}\n"));
     src
 }
+
+/// A page of generated lettering, 2D: `rows` lines of `cols` glyphs, each glyph the union
+/// of four strokes (segments of width 0.02, arcs and small bars), all glyphs in one union.
+/// The shape of a page of text drawn as an SDF: thousands of tape instructions of small
+/// parts, most of them far from any one point.
+pub fn lettering_source(rows: usize, cols: usize, seed: u64) -> String {
+    let mut rng = Rng(seed);
+    let mut src = String::from("bounds box(vec2(-1.0), vec2(1.0));\n\nscene(p: vec2) -> f32 {\n");
+    let cell = 1.8 / cols.max(rows) as f64;
+    let mut names = Vec::new();
+    for r in 0..rows {
+        for c in 0..cols {
+            let gx = -0.9 + (c as f64 + 0.5) * cell;
+            let gy = 0.9 - (r as f64 + 0.5) * cell;
+            let h = 0.35 * cell;
+            let mut strokes = Vec::new();
+            for _ in 0..4 {
+                let pt = |rng: &mut Rng| (gx + rng.range(-h, h), gy + rng.range(-h, h));
+                let s = match rng.next() % 3 {
+                    0 => {
+                        let (ax, ay) = pt(&mut rng);
+                        let (bx, by) = pt(&mut rng);
+                        format!(
+                            "sd_segment(p, vec2({ax:.4}, {ay:.4}), vec2({bx:.4}, {by:.4})) - {:.4}",
+                            0.06 * cell
+                        )
+                    }
+                    1 => {
+                        let (cx, cy) = pt(&mut rng);
+                        let a = rng.range(0.5, 2.8);
+                        format!(
+                            "sd_arc(p - vec2({cx:.4}, {cy:.4}), vec2({:.4}, {:.4}), {:.4}, {:.4})",
+                            a.sin(),
+                            a.cos(),
+                            0.5 * h,
+                            0.06 * cell
+                        )
+                    }
+                    _ => {
+                        let (cx, cy) = pt(&mut rng);
+                        format!(
+                            "sd_box(p - vec2({cx:.4}, {cy:.4}), vec2({:.4}, {:.4}))",
+                            rng.range(0.05, 0.4) * h,
+                            0.06 * cell
+                        )
+                    }
+                };
+                strokes.push(s);
+            }
+            let name = format!("g{}", names.len());
+            src.push_str(&format!(
+                "    let {name} = min(min({}, {}), min({}, {}));\n",
+                strokes[0], strokes[1], strokes[2], strokes[3]
+            ));
+            names.push(name);
+        }
+    }
+    // A balanced union of the glyphs.
+    let mut level = names;
+    let mut k = 0;
+    while level.len() > 1 {
+        let mut next = Vec::new();
+        for pair in level.chunks(2) {
+            if pair.len() == 2 {
+                let name = format!("u{k}");
+                k += 1;
+                src.push_str(&format!(
+                    "    let {name} = min({}, {});\n",
+                    pair[0], pair[1]
+                ));
+                next.push(name);
+            } else {
+                next.push(pair[0].clone());
+            }
+        }
+        level = next;
+    }
+    src.push_str(&format!("    return {};\n}}\n", level[0]));
+    src
+}

@@ -109,6 +109,32 @@ impl<R: Real> Program<R> {
         }
     }
 
+    /// As [`Self::assemble`], the fused form only: what a simplified program runs. Its
+    /// [`Self::instrs`] are empty and its unfused form is the fused one.
+    fn assemble_fused(
+        ssa: Vec<Instr>,
+        n_vals: usize,
+        output: Output,
+        mut imms: Vec<R>,
+        params: Vec<[Option<u32>; 4]>,
+        param_imms: Vec<u32>,
+    ) -> Program<R> {
+        let steps = fuse::fuse(&ssa, output, n_vals, &mut imms, &param_imms);
+        let fused = fuse::allocate(steps, n_vals, output);
+        Program {
+            instrs: Vec::new(),
+            n_regs: fused.n_regs,
+            plain: fused.clone(),
+            imms,
+            params,
+            fused,
+            ssa,
+            n_vals,
+            ssa_output: output,
+            param_imms,
+        }
+    }
+
     pub fn instrs(&self) -> &[Instr] {
         &self.instrs
     }

@@ -163,13 +163,16 @@ fn glyph(ch: char) -> [u8; 5] {
     }
 }
 
-/// PNG bytes of an image (8-bit RGB, no interlacing).
+/// PNG bytes of an image (8-bit RGB, no interlacing), compressed with the encoder's fast
+/// setting: a 1024x1024 picture encodes in milliseconds instead of most of a second, for
+/// files a little larger.
 pub fn encode_png(image: &Image) -> Result<Vec<u8>, ImageError> {
     let mut out = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut out, image.width as u32, image.height as u32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
         let mut w = enc
             .write_header()
             .map_err(|e| ImageError::Encode(e.to_string()))?;

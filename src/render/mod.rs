@@ -15,6 +15,7 @@
 
 pub mod image;
 pub mod skip;
+pub mod tiles;
 pub mod trace;
 pub mod wavefront;
 
@@ -34,6 +35,9 @@ pub enum View {
     Steps,
     Normals,
     Depth,
+    /// 2D only: inside, outside, or within half a pixel of the surface; tiles wholly on
+    /// one side are filled without evaluating their pixels.
+    Sign,
 }
 
 impl View {
@@ -43,6 +47,7 @@ impl View {
             View::Steps => "steps",
             View::Normals => "normals",
             View::Depth => "depth",
+            View::Sign => "sign",
         }
     }
 }
@@ -99,8 +104,10 @@ pub struct Engine {
 pub enum RenderError {
     #[error("the image size {width}x{height} is not between 1x1 and 16384x16384")]
     Size { width: usize, height: usize },
-    #[error("the {view} view needs a 3D scene; 2D scenes have the distance-field view only")]
+    #[error("the {view} view needs a 3D scene; 2D scenes have the distance-field and sign views")]
     ViewNeeds3D { view: &'static str },
+    #[error("the sign view needs a 2D scene")]
+    ViewNeeds2D,
 }
 
 /// The per-pixel trace results of a 3D frame, rows top to bottom.
@@ -323,26 +330,39 @@ pub fn render_with(
 ) -> Result<Rendered, RenderError> {
     check_size(opts)?;
     if scene.dim == 2 {
-        if opts.view != View::Shaded {
+        if !matches!(opts.view, View::Shaded | View::Sign) {
             return Err(RenderError::ViewNeeds3D {
                 view: opts.view.name(),
             });
         }
-        return Ok(if opts.f32 {
-            render_2d(
+        let sign = opts.view == View::Sign;
+        // As in 3D: f32 by tiles only where the f32 tape is the f32 reference bit for bit.
+        let tracing = if opts.f32 && !F32_TAPE_EXACT {
+            Tracing::Scalar
+        } else {
+            engine.tracing
+        };
+        return Ok(match (tracing, opts.f32) {
+            (Tracing::Scalar, true) => render_2d(
                 scene,
                 || with_params(Evaluator32::new(scene), &opts.params),
                 opts,
+                sign,
                 progress,
-            )
-        } else {
-            render_2d(
+            ),
+            (Tracing::Scalar, false) => render_2d(
                 scene,
                 || with_params(Evaluator64::new(scene), &opts.params),
                 opts,
+                sign,
                 progress,
-            )
+            ),
+            (Tracing::Wavefront, true) => render_2d_tiles::<f32>(scene, opts, sign, progress),
+            (Tracing::Wavefront, false) => render_2d_tiles::<f64>(scene, opts, sign, progress),
         });
+    }
+    if opts.view == View::Sign {
+        return Err(RenderError::ViewNeeds2D);
     }
     let (rows, notes) = trace_rows(scene, opts, true, engine, progress);
     let (w, h) = (opts.width, opts.height);
@@ -640,7 +660,7 @@ fn shade_pixel<E: FieldEval>(
     let dir = normalize3(ray.dir).unwrap_or([0.0, 0.0, -1.0]);
     match view {
         // Steps and depth are normalised over the frame afterwards.
-        View::Steps | View::Depth => [0; 3],
+        View::Steps | View::Depth | View::Sign => [0; 3],
         View::Normals | View::Shaded if !hit.hit => {
             if view == View::Shaded {
                 to_u8(gamma(background(dir)))
@@ -751,15 +771,89 @@ pub fn view_2d(scene: &Scene, width: usize, height: usize) -> ([f64; 2], f64) {
     (c, px)
 }
 
+/// The pixel centres of a 2D frame, left to right and top to bottom.
+fn pixel_centres(scene: &Scene, w: usize, h: usize) -> (Vec<f64>, Vec<f64>, f64) {
+    let (c, px) = view_2d(scene, w, h);
+    let xs = (0..w)
+        .map(|x| c[0] + (x as f64 + 0.5 - 0.5 * w as f64) * px)
+        .collect();
+    let ys = (0..h)
+        .map(|y| c[1] - (y as f64 + 0.5 - 0.5 * h as f64) * px)
+        .collect();
+    (xs, ys, px)
+}
+
+/// The 2D views by region ([`tiles`]): the same pixels as [`render_2d`].
+fn render_2d_tiles<R: Real>(
+    scene: &Scene,
+    opts: &RenderOptions,
+    sign: bool,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> Rendered {
+    let (w, h) = (opts.width, opts.height);
+    let (xs, ys, px) = pixel_centres(scene, w, h);
+    let extent = px * w.max(h) as f64;
+    let xr: Vec<R> = xs.iter().map(|&x| R::from_f64(x)).collect();
+    let yr: Vec<R> = ys.iter().map(|&y| R::from_f64(y)).collect();
+    let half = R::from_f64(0.5 * px).to_f64();
+    let (pixels, stats) = tiles::render_tiles::<R>(
+        scene,
+        &opts.params,
+        &xr,
+        &yr,
+        sign.then_some(half),
+        progress,
+    );
+    let mut bad = 0;
+    let rgb: Vec<u8> = match pixels {
+        tiles::Pixels::Values(v) => v
+            .into_iter()
+            .flat_map(|d| {
+                if d.is_finite() {
+                    distance_colour(d, px, extent)
+                } else {
+                    bad += 1;
+                    [255, 0, 255]
+                }
+            })
+            .collect(),
+        tiles::Pixels::Classes(c) => c
+            .into_iter()
+            .flat_map(|k| {
+                bad += usize::from(k == tiles::SignClass::Bad);
+                k.colour()
+            })
+            .collect(),
+    };
+    let mut warnings = scale_warnings(scene, px, opts.f32);
+    if bad > 0 {
+        warnings.push(format!(
+            "{bad} pixel(s) have a field value that is not finite (drawn magenta)"
+        ));
+    }
+    let notes = vec![format!(
+        "tiles: {} boxes, {} pixels filled from intervals, {} evaluated with {:.1} of {} steps on average",
+        stats.boxes, stats.filled, stats.evaluated, stats.mean_steps, stats.full_steps
+    )];
+    Rendered {
+        image: Image::from_rgb(w, h, rgb).unwrap_or_else(|| Image::new(w, h, [0; 3])),
+        frame: None,
+        notes,
+        warnings,
+    }
+}
+
 fn render_2d<E: FieldEval, F: Fn() -> E + Sync>(
     scene: &Scene,
     make: F,
     opts: &RenderOptions,
+    sign: bool,
     progress: Option<&(dyn Fn() + Sync)>,
 ) -> Rendered {
     let (w, h) = (opts.width, opts.height);
     let (c, px) = view_2d(scene, w, h);
     let extent = px * w.max(h) as f64;
+    let half = E::R::from_f64(0.5 * px).to_f64();
     let rows: Vec<(Vec<u8>, usize)> = (0..h)
         .into_par_iter()
         .map_init(&make, |ev, y| {
@@ -771,6 +865,12 @@ fn render_2d<E: FieldEval, F: Fn() -> E + Sync>(
                     c[1] - (y as f64 + 0.5 - 0.5 * h as f64) * px,
                 ];
                 let d = ev.field(&p.map(E::R::from_f64)).to_f64();
+                if sign {
+                    let k = tiles::SignClass::of(d, half);
+                    bad += usize::from(k == tiles::SignClass::Bad);
+                    row.extend_from_slice(&k.colour());
+                    continue;
+                }
                 if !d.is_finite() {
                     bad += 1;
                     row.extend_from_slice(&[255, 0, 255]);

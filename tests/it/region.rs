@@ -305,3 +305,91 @@ fn operations_that_may_be_nan_or_infinite_say_so() {
         assert_eq!(iv.nan, nan, "{expr} over [{lo}, {hi}]: {iv:?}");
     }
 }
+
+fn scenes_2d() -> Vec<(String, sdfc::Scene)> {
+    let mut out = Vec::new();
+    for path in scenes() {
+        if let Ok(scene) = load_file(&path) {
+            if scene.dim == 2 {
+                out.push((display_name(&path), scene));
+            }
+        }
+    }
+    out
+}
+
+/// A page of many small parts, like lettering (the shape of scene the tiles are for).
+fn lettering() -> sdfc::Scene {
+    let mut src = String::from(
+        "bounds box(vec2(-1.0), vec2(1.0));\nscene(p: vec2) -> f32 {\n    let d0 = 1e3;\n",
+    );
+    let mut rng = Rng(11);
+    for i in 0..120 {
+        let (x, y) = (rng.range(-0.95, 0.95), rng.range(-0.95, 0.95));
+        let part = match i % 3 {
+            0 => format!(
+                "sd_segment(p, vec2({x:.4}, {y:.4}), vec2({:.4}, {:.4})) - 0.01",
+                x + rng.range(-0.1, 0.1),
+                y + rng.range(-0.1, 0.1)
+            ),
+            1 => format!("sd_arc(p - vec2({x:.4}, {y:.4}), vec2(0.8, 0.6), 0.05, 0.01)"),
+            _ => format!("sd_box(p - vec2({x:.4}, {y:.4}), vec2(0.04, 0.01))"),
+        };
+        src.push_str(&format!("    let d{} = min(d{i}, {part});\n", i + 1));
+    }
+    src.push_str("    return d120;\n}\n");
+    load_text("lettering.sdf", &src).expect("loads")
+}
+
+#[test]
+fn tiled_2d_renders_are_the_per_pixel_renders_byte_for_byte() {
+    use sdfc::render::{render_with, Engine, RenderOptions, Tracing, View};
+    let mut scenes = scenes_2d();
+    assert!(scenes.len() >= 10, "only {} 2D scenes", scenes.len());
+    scenes.push(("lettering".into(), lettering()));
+    let scalar = Engine {
+        tracing: Tracing::Scalar,
+        skip_bounded: false,
+    };
+    let mut failures = Vec::new();
+    let mut filled = 0;
+    for (name, scene) in &scenes {
+        for f32 in [false, true] {
+            for view in [View::Shaded, View::Sign] {
+                // Sizes that are no multiple of the tiles, so that edge tiles are partial.
+                let opts = RenderOptions {
+                    width: 300,
+                    height: 173,
+                    view,
+                    f32,
+                    ..RenderOptions::default()
+                };
+                let tiled = render_with(scene, &opts, &Engine::default(), None).expect("renders");
+                let plain = render_with(scene, &opts, &scalar, None).expect("renders");
+                if tiled.image != plain.image {
+                    let n = tiled
+                        .image
+                        .rgb()
+                        .iter()
+                        .zip(plain.image.rgb())
+                        .filter(|(a, b)| a != b)
+                        .count();
+                    failures.push(format!("{name} ({view:?}, f32 {f32}): {n} bytes differ"));
+                }
+                if view == View::Sign {
+                    filled += tiled
+                        .notes
+                        .iter()
+                        .filter(|n| !n.contains(" 0 pixels filled"))
+                        .count();
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // The sign view must have filled tiles from intervals, not evaluated everything.
+    assert!(
+        filled > scenes.len(),
+        "tiles filled in only {filled} sign renders"
+    );
+}

@@ -1,12 +1,30 @@
-//! sdfc's tape against fidget 0.5's VM and JIT float-slice evaluators, on the same scenes
-//! (the 100-sphere union and the generated 300-primitive CSG of `cargo bench --bench
-//! eval`) and the same points, in f32 (fidget evaluates in f32), one thread.
+//! sdfc against fidget 0.5, on the CPU, in f32 (fidget computes in f32), in one run.
 //!
-//! `cargo run --release --manifest-path benches/peers/Cargo.toml`
+//! 1. Points: sdfc's tape against fidget's VM and JIT float-slice evaluators, on the same
+//!    scenes (the 100-sphere union and the generated 300-primitive CSG of `cargo bench
+//!    --bench eval`) and the same points, one thread.
+//! 2. 2D renders ([`render2d`]): one 1024x1024 frame of the same square region (sdfc's
+//!    `view_2d` of the scene), fidget's 2D rasteriser (VM and JIT) against sdfc's tiled
+//!    2D render (sign and distance views), on one and two threads, best of five, for a
+//!    100-circle union and a generated page of lettering; the sign images of the two are
+//!    compared pixel by pixel.
+//!
+//! Both feed fidget the sdfc f32 tape itself, instruction by instruction ([`tree_of`]).
+//!
+//! Run from the repository root (its own crate, lock file and target directory, so fidget
+//! never enters sdfc's build; the first build fetches and compiles fidget):
+//!
+//! ```text
+//! CARGO_TARGET_DIR=target/peers cargo run --release --manifest-path benches/peers/Cargo.toml
+//! ... -- points     # only the point race
+//! ... -- render     # only the 2D render race (about a minute on two cores)
+//! ```
 
 #[path = "../../common/mod.rs"]
 mod common;
+mod render2d;
 
+use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
 use fidget::context::Tree;
@@ -34,9 +52,15 @@ fn ns_per_point(mut f: impl FnMut()) -> f64 {
 }
 
 /// The field `prog` computes, as a fidget tree: its instructions one by one, the same
-/// operations on the same constants (`None` if it uses one fidget has no counterpart for).
-fn tree_of(prog: &Program<f32>) -> Option<Tree> {
+/// operations on the same constants. An instruction fidget 0.5 has no one op for is
+/// written with the ops it has, to the same value in f32 (comparisons and the logic ops
+/// through `compare`, `not`, `and` and `or`, `select` as `and(c, a) + and(not(c), b)`,
+/// `sign` as `compare(x, 0)`, `trunc` and `step` from those); where the counterpart is
+/// only near (ties of `round`, `exp2`, `log2`) its name goes into `approx`. `Err` names
+/// the first instruction with no counterpart.
+fn tree_of(prog: &Program<f32>, approx: &mut BTreeSet<&'static str>) -> Result<Tree, String> {
     let imm = |k: u32| Tree::constant(prog.imms()[k as usize]);
+    let one = || Tree::constant(1.0);
     let mut regs: Vec<Tree> = vec![Tree::constant(0.0); prog.n_regs()];
     for (r, axis) in prog.inputs().iter().zip([Tree::x(), Tree::y(), Tree::z()]) {
         if let Some(r) = r {
@@ -52,10 +76,35 @@ fn tree_of(prog: &Program<f32>) -> Option<Tree> {
                     Unary::Neg => -x,
                     Unary::Square => x.square(),
                     Unary::Abs => x.abs(),
+                    // -1, 0 or 1, NaN for NaN: as sdfc's (which keeps the zero's sign).
+                    Unary::Sign => x.compare(Tree::constant(0.0)),
+                    Unary::Floor => x.floor(),
+                    Unary::Ceil => x.ceil(),
+                    Unary::Round => {
+                        // fidget rounds ties away from zero, sdfc to even.
+                        approx.insert("round (ties)");
+                        x.round()
+                    }
+                    Unary::Trunc => x.compare(Tree::constant(0.0)) * x.abs().floor(),
                     Unary::Sqrt => x.sqrt(),
+                    Unary::Exp => x.exp(),
+                    Unary::Exp2 => {
+                        approx.insert("exp2 (as exp(x ln 2))");
+                        (x * Tree::constant(std::f32::consts::LN_2)).exp()
+                    }
+                    Unary::Ln => x.ln(),
+                    Unary::Log2 => {
+                        approx.insert("log2 (as ln(x) / ln 2)");
+                        x.ln() * Tree::constant(std::f32::consts::LOG2_E)
+                    }
                     Unary::Sin => x.sin(),
                     Unary::Cos => x.cos(),
-                    _ => return None,
+                    Unary::Tan => x.tan(),
+                    Unary::Asin => x.asin(),
+                    Unary::Acos => x.acos(),
+                    Unary::Atan => x.atan(),
+                    // 1 for 0, else 0 (NaN is true), in both.
+                    Unary::Not => x.not(),
                 }
             }
             Opcode::Binary(op, mode) => {
@@ -64,6 +113,10 @@ fn tree_of(prog: &Program<f32>) -> Option<Tree> {
                     Mode::RegImm => (reg(ins.a), imm(ins.b)),
                     Mode::ImmReg => (imm(ins.a), reg(ins.b)),
                 };
+                // compare(a, b): -1, 0 or 1, NaN where unordered; not(NaN) is 0, so each
+                // comparison below is false on NaN, as sdfc's are (`!=` true).
+                let lt = |a: &Tree, b: &Tree| (a.compare(b.clone()) + one()).not();
+                let eq = |a: &Tree, b: &Tree| a.compare(b.clone()).not();
                 match op {
                     Binary::Add => a + b,
                     Binary::Sub => a - b,
@@ -71,21 +124,57 @@ fn tree_of(prog: &Program<f32>) -> Option<Tree> {
                     Binary::Div => a / b,
                     Binary::Min => a.min(b),
                     Binary::Max => a.max(b),
-                    _ => return None,
+                    Binary::Pow => match mode {
+                        Mode::RegImm
+                            if prog.imms()[ins.b as usize].fract() == 0.0
+                                && prog.imms()[ins.b as usize].abs() < 64.0 =>
+                        {
+                            approx.insert("pow (integer exponent, by squaring)");
+                            a.pow(prog.imms()[ins.b as usize] as i64)
+                        }
+                        _ => return Err("pow with a non-integer or non-constant exponent".into()),
+                    },
+                    Binary::Atan2 => a.atan2(b),
+                    // step(edge, x): 0 where x < edge, else 1 (NaN gives 1).
+                    Binary::Step => lt(&b, &a).not(),
+                    Binary::Lt => lt(&a, &b),
+                    Binary::Gt => lt(&b, &a),
+                    Binary::Le => lt(&a, &b) + eq(&a, &b),
+                    Binary::Ge => lt(&b, &a) + eq(&a, &b),
+                    Binary::Eq => eq(&a, &b),
+                    Binary::Ne => eq(&a, &b).not(),
+                    // and/or pass an operand through; two nots make it 1 or 0.
+                    Binary::And => a.and(b).not().not(),
+                    Binary::Or => a.or(b).not().not(),
                 }
             }
             Opcode::Splat => imm(ins.a),
-            Opcode::Select => return None,
+            // and(c, x) is 0 where c is 0, else x; exactly one term is live (NaN is true).
+            Opcode::Select => {
+                let c = reg(ins.a);
+                c.and(reg(ins.b)) + c.not().and(reg(ins.c))
+            }
         };
         regs[ins.out as usize] = value;
     }
-    Some(match prog.output() {
+    Ok(match prog.output() {
         Output::Reg(r) => regs[r as usize].clone(),
         Output::Imm(k) => imm(k),
     })
 }
 
 fn main() {
+    let which = std::env::args().nth(1).unwrap_or_default();
+    if which != "render" {
+        points();
+    }
+    if which != "points" {
+        render2d::main();
+    }
+}
+
+/// The point race: one batch of points through each evaluator.
+fn points() {
     let spheres = common::spheres(100, 1);
     let union = sdfc::load("union.sdf", &common::sphere_union_source(&spheres)).expect("loads");
     let csg = sdfc::load("csg.sdf", &common::csg_source(300, 2)).expect("loads");
@@ -103,7 +192,8 @@ fn main() {
 
 fn compare(name: &str, scene: &sdfc::Scene, xs: &[f32], ys: &[f32], zs: &[f32]) {
     let tape = Tape::new(scene);
-    let tree = tree_of(tape.program32()).expect("the scene uses only operations fidget has");
+    let tree = tree_of(tape.program32(), &mut BTreeSet::new())
+        .expect("the scene uses only operations fidget has");
     let vm = VmShape::from(tree.clone());
     let jit = JitShape::from(tree);
     let vm_tape = vm.ez_float_slice_tape();

@@ -18,6 +18,7 @@ pub enum ViewArg {
     Steps,
     Normals,
     Depth,
+    Sign,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -54,8 +55,9 @@ pub struct Args {
     /// Trace and evaluate in f32, as a GPU would, instead of the f64 reference.
     #[arg(long)]
     pub f32: bool,
-    /// What to show: shading, steps per pixel (a heat map), normals or depth. 2D scenes
-    /// always show the distance field.
+    /// What to show: shading, steps per pixel (a heat map), normals or depth (3D); for a
+    /// 2D scene the distance field (`shaded`, the default) or `sign` (inside, outside, or
+    /// within half a pixel of the surface).
     #[arg(long, value_enum, default_value_t = ViewArg::Shaded)]
     pub view: ViewArg,
     /// How the tracer steps and stops.
@@ -82,7 +84,9 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Backend::Cpu)]
     pub backend: Backend,
     /// The CPU tracer: rays marched together through the batched tape, or one at a time
-    /// through the reference evaluator (the same results, slower).
+    /// through the reference evaluator (the same results, slower). For 2D scenes:
+    /// `wavefront` evaluates by tiles (intervals, tapes simplified per tile), `scalar`
+    /// pixel by pixel; the same pixels.
     #[arg(long, value_enum, default_value_t = TracerArg::Wavefront)]
     pub tracer: TracerArg,
     /// Skip union operands whose bounding box is farther than the best value so far (rule
@@ -155,6 +159,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             ViewArg::Steps => View::Steps,
             ViewArg::Normals => View::Normals,
             ViewArg::Depth => View::Depth,
+            ViewArg::Sign => View::Sign,
         },
         f32: args.f32,
         trace: TraceOptions {
@@ -258,8 +263,14 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             }
         }
         None => eprintln!(
-            "rendered the 2D distance field, {}x{} in {secs:.3} s ({prec})",
-            opts.width, opts.height
+            "rendered the 2D {}, {}x{} in {secs:.3} s ({prec})",
+            if opts.view == View::Sign {
+                "sign view"
+            } else {
+                "distance field"
+            },
+            opts.width,
+            opts.height
         ),
     }
     common::OK

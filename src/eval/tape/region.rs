@@ -236,6 +236,7 @@ fn trig<R: Real>(x: Interval<R>, sin: bool) -> Interval<R> {
     clamp_to(r, -1.0, 1.0).with_nan(x.nan)
 }
 
+#[inline]
 fn unary<R: Real>(op: Unary, x: Interval<R>) -> Interval<R> {
     let zero = R::ZERO;
     match op {
@@ -361,6 +362,7 @@ pub enum Choice {
     Second,
 }
 
+#[inline]
 fn binary<R: Real>(op: Binary, x: Interval<R>, y: Interval<R>) -> (Interval<R>, Choice) {
     let nan = x.nan || y.nan;
     let ninf = -inf::<R>();
@@ -591,9 +593,11 @@ impl<R: Real> Program<R> {
         choices.clear();
         choices.reserve(self.ssa.len());
         let whole = Interval::whole(true);
+        // The SSA is built by the compiler: every operand names an earlier value or an
+        // immediate, and every output a value below `n_vals`.
         for ins in &self.ssa {
-            let val = |k: u32| vals.get(k as usize).copied().unwrap_or(whole);
-            let imm = |k: u32| imms.get(k as usize).copied().unwrap_or(whole);
+            let val = |k: u32| vals[k as usize];
+            let imm = |k: u32| imms[k as usize];
             let (iv, choice) = match ins.op {
                 Opcode::Unary(u) => (unary(u, val(ins.a)), Choice::Both),
                 Opcode::Binary(b, mode) => {
@@ -616,9 +620,7 @@ impl<R: Real> Program<R> {
                     }
                 }
             };
-            if let Some(slot) = vals.get_mut(ins.out as usize) {
-                *slot = iv;
-            }
+            vals[ins.out as usize] = iv;
             choices.push(choice);
         }
         match self.ssa_output {
@@ -755,7 +757,7 @@ impl<R: Real> Program<R> {
             Src::Val(v) => Output::Reg(new_id.get(v as usize).copied().unwrap_or(0)),
             Src::Imm(k) => Output::Imm(k),
         };
-        Program::assemble(
+        Program::assemble_fused(
             out,
             next as usize,
             output,
