@@ -189,12 +189,15 @@ impl SumSq {
 
 /// A scalar field known exactly in closed form, with `s != 0`: `s (|p - c| - r)` (its zero
 /// set a circle or sphere for r > 0, the point c for r = 0, empty for r < 0) or
-/// `s (n · p + d)` with |n| = 1 (a line or plane). Coordinates beyond the scene's dimension
-/// are 0.
+/// `s (n · p + d)` with |n| = 1 (a line or plane), or `s sd_box(M p + b, e)` with M
+/// invertible and every half-extent e_i > 0 (its zero set the boundary of the parallelogram
+/// or parallelepiped `o + Σ t_i a_i`, t_i in [0, 1]; only the zero set is claimed, and `a[2]`
+/// is 0 exactly in a 2D scene). Coordinates beyond the scene's dimension are 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Form {
     Ball { c: [f64; 3], r: f64, s: f64 },
     Plane { n: [f64; 3], d: f64, s: f64 },
+    Box { o: [f64; 3], a: [[f64; 3]; 3], s: f64 },
 }
 
 impl Form {
@@ -212,18 +215,27 @@ impl Form {
                 d,
                 s: ok(s * k)?,
             },
+            Form::Box { o, a, s } => Form::Box {
+                o,
+                a,
+                s: ok(s * k)?,
+            },
         })
     }
 
-    /// `f - v` for a constant v: a ball's radius grows by v / s; a plane moves.
+    /// `f - v` for a constant v: a ball's radius grows by v / s; a plane moves; a box
+    /// offset is a rounded box, no longer this form.
     pub fn offset(self, v: f64) -> Option<Form> {
         let f = match self {
             Form::Ball { c, r, s } => Form::Ball { c, r: r + v / s, s },
             Form::Plane { n, d, s } => Form::Plane { n, d: d - v / s, s },
+            Form::Box { .. } if v == 0.0 => self,
+            Form::Box { .. } => return None,
         };
         let finite = match f {
             Form::Ball { r, .. } => r.is_finite(),
             Form::Plane { d, .. } => d.is_finite(),
+            Form::Box { .. } => true,
         };
         finite.then_some(f)
     }

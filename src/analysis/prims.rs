@@ -379,6 +379,10 @@ pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) -> boo
         return false;
     };
     apply_shape(cx, f, shape, w, local_box, diam_lo);
+    if shape == Shape::Box && w.ty.width() == cx.dim {
+        // rule F0's box: the zero set in closed form, for Theorem 1's σ (rule S3).
+        f.form = super::sigma::box_form(w, &rest[0], cx.dim);
+    }
     true
 }
 

@@ -134,6 +134,13 @@ fn form_facts(f: &mut Facts, dim: usize) {
         Form::Ball { c, r, s } if r >= 0.0 => (s, Some((c, r))),
         Form::Ball { .. } => return,
         Form::Plane { s, .. } => (s, None),
+        // A box's metric facts are rule P0's; its closed form adds its exact diameter.
+        Form::Box { .. } => {
+            if let Some(d) = super::sigma::diameter(form) {
+                f.diam_lo = f.diam_lo.max(d * (1.0 - 1e-12));
+            }
+            return;
+        }
     };
     let q = s.abs();
     if !(q > 0.0 && q.is_finite()) {

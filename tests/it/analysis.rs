@@ -1019,9 +1019,29 @@ fn constants_are_the_f32_values_the_program_holds() {
 /// by brute force: both sampled at spacing δ/400, the points within δ/2 of the analytic
 /// F ∩ G dropped, the nearest remaining pair among points within δ of the other set.
 fn brute_sigma(f: Zero2, g: Zero2, meet: &[[f64; 2]], delta: f64) -> f64 {
+    brute_sigma_sets(&[f], &[g], meet, delta)
+}
+
+/// [`brute_sigma`] for zero sets made of several pieces (a box's four segments).
+fn brute_sigma_sets(f: &[Zero2], g: &[Zero2], meet: &[[f64; 2]], delta: f64) -> f64 {
     let step = delta / 400.0;
-    let pts = |s: Zero2, other: Zero2| -> Vec<[f64; 2]> {
+    let distance = |set: &[Zero2], p: [f64; 2]| {
+        set.iter()
+            .map(|z| z.distance(p))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let piece = |s: Zero2, other: &[Zero2]| -> Vec<[f64; 2]> {
         let (n, at): (usize, Box<dyn Fn(usize) -> [f64; 2]>) = match s {
+            Zero2::Seg(a, b) => {
+                let n = (dist2(a, b) / step) as usize + 1;
+                (
+                    n + 1,
+                    Box::new(move |i| {
+                        let t = i as f64 / n as f64;
+                        [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+                    }),
+                )
+            }
             Zero2::Circle(c, r) => {
                 let n = (std::f64::consts::TAU * r / step) as usize;
                 (
@@ -1046,8 +1066,11 @@ fn brute_sigma(f: Zero2, g: Zero2, meet: &[[f64; 2]], delta: f64) -> f64 {
         (0..n)
             .map(at)
             .filter(|p| meet.iter().all(|q| dist2(*p, *q) >= delta / 2.0))
-            .filter(|p| other.distance(*p) < delta)
+            .filter(|p| distance(other, *p) < delta)
             .collect()
+    };
+    let pts = |s: &[Zero2], other: &[Zero2]| -> Vec<[f64; 2]> {
+        s.iter().flat_map(|z| piece(*z, other)).collect()
     };
     let (pf, pg) = (pts(f, g), pts(g, f));
     let mut best = delta;
@@ -1063,6 +1086,8 @@ fn brute_sigma(f: Zero2, g: Zero2, meet: &[[f64; 2]], delta: f64) -> f64 {
 enum Zero2 {
     Circle([f64; 2], f64),
     Line([f64; 2], [f64; 2]),
+    /// The segment from the first point to the second (a box is four).
+    Seg([f64; 2], [f64; 2]),
 }
 
 impl Zero2 {
@@ -1070,8 +1095,44 @@ impl Zero2 {
         match self {
             Zero2::Circle(c, r) => (dist2(p, c) - r).abs(),
             Zero2::Line(o, u) => ((p[0] - o[0]) * u[1] - (p[1] - o[1]) * u[0]).abs(),
+            Zero2::Seg(a, b) => {
+                let (u, w) = ([b[0] - a[0], b[1] - a[1]], [p[0] - a[0], p[1] - a[1]]);
+                let t = ((u[0] * w[0] + u[1] * w[1]) / (u[0] * u[0] + u[1] * u[1])).clamp(0.0, 1.0);
+                dist2(p, [a[0] + t * u[0], a[1] + t * u[1]])
+            }
         }
     }
+}
+
+/// The edges of the rectangle of half-extents `e` turned by `angle` about its centre `c`:
+/// the zero set of `sd_box(rotate(p - c, -angle), e)`.
+fn box_edges(c: [f64; 2], e: [f64; 2], angle: f64) -> Vec<Zero2> {
+    let (co, si) = (angle.cos(), angle.sin());
+    let corner = |x: f64, y: f64| [c[0] + co * x - si * y, c[1] + si * x + co * y];
+    let k = [
+        corner(-e[0], -e[1]),
+        corner(e[0], -e[1]),
+        corner(e[0], e[1]),
+        corner(-e[0], e[1]),
+    ];
+    (0..4).map(|i| Zero2::Seg(k[i], k[(i + 1) % 4])).collect()
+}
+
+/// Where a line `o + t u` crosses the segments of a box (the segments' interiors).
+fn line_meets_box(o: [f64; 2], u: [f64; 2], edges: &[Zero2]) -> Vec<[f64; 2]> {
+    let mut out = Vec::new();
+    for e in edges {
+        let Zero2::Seg(a, b) = *e else { continue };
+        let v = [b[0] - a[0], b[1] - a[1]];
+        let cross = u[0] * v[1] - u[1] * v[0];
+        // o + t u = a + s v.
+        let w = [a[0] - o[0], a[1] - o[1]];
+        let s = (w[1] * u[0] - w[0] * u[1]) / cross;
+        if (0.0..=1.0).contains(&s) {
+            out.push([a[0] + s * v[0], a[1] + s * v[1]]);
+        }
+    }
+    out
 }
 
 fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {
@@ -1208,6 +1269,80 @@ fn theorem1_is_the_papers_bound_with_the_exact_sigma() {
             );
         }
         // And the claim survives the sampled soundness checks.
+        check(name, src);
+    }
+}
+
+#[test]
+fn theorem1_with_a_box_is_the_papers_bound_with_the_exact_sigma() {
+    // A box is four segments: its σ is certified (rule S3) and its diameter is its
+    // diagonal. Each case: the scene, the box's centre, half-extents and turn, the line
+    // `o + t u` that bounds the half-plane.
+    type BoxCase = (&'static str, String, [f64; 2], [f64; 2], f64, [f64; 2], [f64; 2]);
+    let a = 0.4f64;
+    let cases: Vec<BoxCase> = vec![
+        (
+            "a box cut by a half-plane",
+            scene2("return max(sd_box(p - vec2(0.1, 0.2), vec2(0.5, 0.3)), p.y - 0.3);"),
+            [0.1, 0.2],
+            [0.5, 0.3],
+            0.0,
+            [0.0, 0.3],
+            [1.0, 0.0],
+        ),
+        (
+            "a turned box cut by a tilted half-plane",
+            scene2(
+                "return max(sd_box(rotate(p - vec2(-0.1, 0.1), -0.4), vec2(0.6, 0.25)), sd_plane(p, vec2(0.6, 0.8), -0.05));",
+            ),
+            [-0.1, 0.1],
+            [0.6, 0.25],
+            a,
+            // 0.6 x + 0.8 y = 0.05: through (0.03, 0.04), along (0.8, -0.6).
+            [0.03, 0.04],
+            [0.8, -0.6],
+        ),
+        (
+            "the box minus a half-plane, through a translate",
+            scene2(
+                "return op_subtract(sd_box(translate(p, vec2(0.1, 0.2)), vec2(0.5, 0.3)), 0.2 - p.x);",
+            ),
+            [0.1, 0.2],
+            [0.5, 0.3],
+            0.0,
+            [0.2, 0.0],
+            [0.0, 1.0],
+        ),
+    ];
+    for (name, src, c, e, turn, o, u) in &cases {
+        let edges = box_edges(*c, *e, *turn);
+        let meet = line_meets_box(*o, *u, &edges);
+        assert_eq!(meet.len(), 2, "{name}");
+        let diam = 2.0 * (e[0] * e[0] + e[1] * e[1]).sqrt();
+        let line = [Zero2::Line(*o, *u)];
+        let scene = load_text(name, src).unwrap();
+        for delta in [analysis::DEFAULT_DELTA, 0.05] {
+            let opts = analysis::Options {
+                delta: Some(delta),
+                ..Default::default()
+            };
+            let a = analysis::analyze(&scene, &opts);
+            let p = a
+                .scene()
+                .precision()
+                .unwrap_or_else(|| panic!("{name}: no precision"));
+            assert_eq!(p.rule, "T1+S3", "{name}");
+            assert_eq!(p.status, Status::Proven, "{name}");
+            assert_eq!(p.region, Region::AwayFrom { delta }, "{name}");
+            let sigma = brute_sigma_sets(&edges, &line, &meet, delta);
+            if let Err(err) = matches_the_paper(p.value, sigma, diam, 1.0) {
+                panic!("{name} at δ = {delta}: {err}");
+            }
+            assert!(
+                matches_the_paper(1.5 * p.value, sigma, diam, 1.0).is_err(),
+                "{name}: a 1.5x bound passes"
+            );
+        }
         check(name, src);
     }
 }
