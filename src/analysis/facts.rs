@@ -195,9 +195,21 @@ impl SumSq {
 /// is 0 exactly in a 2D scene). Coordinates beyond the scene's dimension are 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Form {
-    Ball { c: [f64; 3], r: f64, s: f64 },
-    Plane { n: [f64; 3], d: f64, s: f64 },
-    Box { o: [f64; 3], a: [[f64; 3]; 3], s: f64 },
+    Ball {
+        c: [f64; 3],
+        r: f64,
+        s: f64,
+    },
+    Plane {
+        n: [f64; 3],
+        d: f64,
+        s: f64,
+    },
+    Box {
+        o: [f64; 3],
+        a: [[f64; 3]; 3],
+        s: f64,
+    },
 }
 
 impl Form {

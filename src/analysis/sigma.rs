@@ -39,10 +39,19 @@ enum Set2 {
 pub(crate) enum ZeroGeom {
     Empty,
     Point([f64; 3]),
-    Sphere { c: [f64; 3], r: f64 },
-    Plane { n: [f64; 3], d: f64 },
+    Sphere {
+        c: [f64; 3],
+        r: f64,
+    },
+    Plane {
+        n: [f64; 3],
+        d: f64,
+    },
     /// The boundary of `o + Σ t_i a_i`, t_i in [0, 1] (a parallelogram when `a[2]` is 0).
-    Box { o: [f64; 3], a: [[f64; 3]; 3] },
+    Box {
+        o: [f64; 3],
+        a: [[f64; 3]; 3],
+    },
 }
 
 pub(crate) fn zero_geom(f: Form) -> ZeroGeom {
@@ -123,7 +132,7 @@ fn invert(m: &[[f64; 3]; 4], dim: usize) -> Option<[[f64; 3]; 3]> {
     let mut inv = [[0.0; 3]; 3];
     if dim == 2 {
         let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-        if !(det.abs() > 1e-9 * scale) {
+        if det.is_nan() || !scale.is_finite() || det.abs() <= 1e-9 * scale {
             return None;
         }
         inv[0] = [m[1][1] / det, -m[0][1] / det, 0.0];
@@ -135,7 +144,7 @@ fn invert(m: &[[f64; 3]; 4], dim: usize) -> Option<[[f64; 3]; 3]> {
             m[i1][j1] * m[i2][j2] - m[i1][j2] * m[i2][j1]
         };
         let det = m[0][0] * c(0, 0) + m[0][1] * c(0, 1) + m[0][2] * c(0, 2);
-        if !(det.abs() > 1e-9 * scale) {
+        if det.is_nan() || !scale.is_finite() || det.abs() <= 1e-9 * scale {
             return None;
         }
         for (i, r) in inv.iter_mut().enumerate() {
@@ -193,10 +202,7 @@ pub fn sigma_lower(a: Form, b: Form, delta: f64) -> Option<f64> {
             let f = box_edges(o, a)?;
             let g: Vec<Piece> = match other {
                 Box { o, a } => box_edges(o, a)?.to_vec(),
-                Sphere { c, r } => vec![Piece::Circle {
-                    c: [c[0], c[1]],
-                    r,
-                }],
+                Sphere { c, r } => vec![Piece::Circle { c: [c[0], c[1]], r }],
                 Plane { n, d } => {
                     // n · p + d = 0 in the plane: through -d n, along n rotated by 90°.
                     let l = (n[0] * n[0] + n[1] * n[1]).sqrt();
@@ -754,11 +760,7 @@ fn sigma_pieces(f: &[Piece], g: &[Piece], delta: f64) -> Option<f64> {
             meet.extend(meet_pieces(*a, *b).ok()?);
         }
     }
-    let scale = f
-        .iter()
-        .chain(g)
-        .map(|p| p.scale())
-        .fold(0.0, f64::max);
+    let scale = f.iter().chain(g).map(|p| p.scale()).fold(0.0, f64::max);
     // F ∩ G is computed to rounding η: balls shrunk by η lie inside the true ones, so G'
     // is taken a little larger (which only lowers its distances), and samples are dropped
     // only well inside the balls.
@@ -1001,10 +1003,7 @@ mod tests {
     fn pieces(f: Form) -> Vec<Piece> {
         match zero_geom(f) {
             ZeroGeom::Box { o, a } => box_edges(o, a).unwrap().to_vec(),
-            ZeroGeom::Sphere { c, r } => vec![Piece::Circle {
-                c: [c[0], c[1]],
-                r,
-            }],
+            ZeroGeom::Sphere { c, r } => vec![Piece::Circle { c: [c[0], c[1]], r }],
             ZeroGeom::Plane { n, d } => vec![Piece::Line {
                 p: [-d * n[0], -d * n[1]],
                 u: [-n[1], n[0]],
@@ -1037,8 +1036,7 @@ mod tests {
                 let n = (length / h).ceil() as usize;
                 for i in 0..=n {
                     let x = s.at(lo + (hi - lo) * i as f64 / n as f64);
-                    if meet.iter().all(|m| dist(x, *m) >= delta / 2.0) && d_to(other, x) < delta
-                    {
+                    if meet.iter().all(|m| dist(x, *m) >= delta / 2.0) && d_to(other, x) < delta {
                         out.push(x);
                     }
                 }

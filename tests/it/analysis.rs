@@ -1127,7 +1127,7 @@ fn line_meets_box(o: [f64; 2], u: [f64; 2], edges: &[Zero2]) -> Vec<[f64; 2]> {
         let cross = u[0] * v[1] - u[1] * v[0];
         // o + t u = a + s v.
         let w = [a[0] - o[0], a[1] - o[1]];
-        let s = (w[1] * u[0] - w[0] * u[1]) / cross;
+        let s = (w[0] * u[1] - w[1] * u[0]) / cross;
         if (0.0..=1.0).contains(&s) {
             out.push([a[0] + s * v[0], a[1] + s * v[1]]);
         }
@@ -1278,7 +1278,15 @@ fn theorem1_with_a_box_is_the_papers_bound_with_the_exact_sigma() {
     // A box is four segments: its σ is certified (rule S3) and its diameter is its
     // diagonal. Each case: the scene, the box's centre, half-extents and turn, the line
     // `o + t u` that bounds the half-plane.
-    type BoxCase = (&'static str, String, [f64; 2], [f64; 2], f64, [f64; 2], [f64; 2]);
+    type BoxCase = (
+        &'static str,
+        String,
+        [f64; 2],
+        [f64; 2],
+        f64,
+        [f64; 2],
+        [f64; 2],
+    );
     let a = 0.4f64;
     let cases: Vec<BoxCase> = vec![
         (
