@@ -167,7 +167,7 @@ pub fn render_tiles<R: Real>(
                 .map(move |x| [x, y, TOP.min(w - x), TOP.min(h - y)])
         })
         .collect();
-    let top_programs: Vec<(Option<Program<R>>, Option<SignClass>)> = tops
+    let top_programs: Vec<TopTile<R>> = tops
         .par_iter()
         .map(|&t| {
             let mut region = Region::new();
@@ -216,7 +216,7 @@ pub fn render_tiles<R: Real>(
                         st.filled += tw * th;
                     }
                     (p, None) => {
-                        let p = p.as_ref().unwrap_or(prog);
+                        let p = p.as_deref().unwrap_or(prog);
                         tile(p, st, &grid, &mut t, [x0, y0, tw, th], 1);
                     }
                 }
@@ -282,11 +282,14 @@ pub fn render_tiles<R: Real>(
     (pixels, stats)
 }
 
+/// A top tile's program (`None`: the full one) or its fill.
+type TopTile<R> = (Option<Box<Program<R>>>, Option<SignClass>);
+
 /// What a tile's interval decides: a fill (sign view), or the program for the tile
 /// (`None`: the parent's, nothing was decided).
 enum Decided<R> {
     Fill(SignClass),
-    Program(Option<Program<R>>),
+    Program(Option<Box<Program<R>>>),
 }
 
 /// The box of the tile `[x, y, w, h]`: pixel centres run left to right in x and top to
@@ -315,7 +318,7 @@ fn decide<R: Real>(
             return Decided::Fill(SignClass::Inside);
         }
     }
-    Decided::Program((simplify && region.decided() > 0).then(|| prog.simplify(region)))
+    Decided::Program((simplify && region.decided() > 0).then(|| Box::new(prog.simplify(region))))
 }
 
 /// One tile at interval level `level` (1: 64 px, 2: 16 px, 3: 4 px): `[x, y, w, h]` in
