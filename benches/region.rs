@@ -10,7 +10,6 @@
 //! (default 5). `--size N` changes the frame size.
 
 #[path = "common/mod.rs"]
-#[allow(dead_code)]
 mod common;
 
 use std::time::Instant;
