@@ -17,7 +17,7 @@
 //! ```text
 //! CARGO_TARGET_DIR=target/peers cargo run --release --manifest-path benches/peers/Cargo.toml
 //! ... -- points     # only the point race
-//! ... -- render     # only the 2D render race (about a minute on two cores)
+//! ... -- render     # only the 2D render race (the whole run takes about 25 s on two cores)
 //! ```
 
 #[path = "../../common/mod.rs"]

@@ -9,13 +9,13 @@
 use std::collections::BTreeSet;
 use std::time::Instant;
 
+use fidget::eval::Function;
 use fidget::jit::JitShape;
 use fidget::raster::pixel::{self, EvalConfig, RenderConfig};
+use fidget::render::RenderHints;
 use fidget::render::{ImageSize, ThreadPool};
 use fidget::shape::{BoundShape, Shape};
 use fidget::vm::VmShape;
-use fidget::eval::Function;
-use fidget::render::RenderHints;
 use nalgebra::Matrix3;
 use sdfc::eval::tape::Tape;
 use sdfc::render::tiles::SignClass;
@@ -43,8 +43,9 @@ fn best_ms(mut f: impl FnMut()) -> f64 {
 /// over the box `[-1, 1]^2`.
 pub fn circle_union_source(n: usize, seed: u64) -> String {
     let mut rng = common::Rng(seed);
-    let mut src =
-        String::from("bounds box(vec2(-1.0), vec2(1.0));\n\nscene(p: vec2) -> f32 {\n    let d0 = 1e30;\n");
+    let mut src = String::from(
+        "bounds box(vec2(-1.0), vec2(1.0));\n\nscene(p: vec2) -> f32 {\n    let d0 = 1e30;\n",
+    );
     for i in 0..n {
         let (x, y, r) = (
             rng.range(-0.9, 0.9),
@@ -167,25 +168,34 @@ pub fn race(name: &str, scene: &sdfc::Scene) -> Vec<String> {
             .collect();
         // One thread: fidget's own single-threaded path (no pool).
         let threads_of = |i: usize| (THREADS[i] > 1).then(|| &fidget_pools[i]);
+        // fidget's distance counterpart: `pixel_perfect`, every pixel's value.
+        let cfg_dist = RenderConfig {
+            pixel_perfect: true,
+            ..cfg
+        };
         for (i, &n) in THREADS.iter().enumerate() {
-            let ms = best_ms(|| {
-                std::hint::black_box(fidget_render(&vm, &cfg, threads_of(i)));
-            });
-            rows.push(Row {
-                renderer: "fidget VM",
-                instrs: size,
-                threads: n,
-                ms,
-            });
-            let ms = best_ms(|| {
-                std::hint::black_box(fidget_render(&jit, &cfg, threads_of(i)));
-            });
-            rows.push(Row {
-                renderer: "fidget JIT",
-                instrs: size,
-                threads: n,
-                ms,
-            });
+            for (renderer, dist) in [
+                ("fidget VM", false),
+                ("fidget JIT", false),
+                ("fidget JIT dist", true),
+            ] {
+                let cfg = if dist { &cfg_dist } else { &cfg };
+                let ms = if renderer.contains("VM") {
+                    best_ms(|| {
+                        std::hint::black_box(fidget_render(&vm, cfg, threads_of(i)));
+                    })
+                } else {
+                    best_ms(|| {
+                        std::hint::black_box(fidget_render(&jit, cfg, threads_of(i)));
+                    })
+                };
+                rows.push(Row {
+                    renderer,
+                    instrs: size,
+                    threads: n,
+                    ms,
+                });
+            }
         }
         // Do they draw the same shape? sdfc's sign view against fidget's inside test,
         // over the pixels sdfc calls inside or outside (not those within half a pixel of
@@ -226,20 +236,33 @@ pub fn race(name: &str, scene: &sdfc::Scene) -> Vec<String> {
     }
     if !approx.is_empty() {
         let list: Vec<&str> = approx.into_iter().collect();
-        println!("{name}: near (not bit-equal) fidget counterparts used: {}", list.join(", "));
+        println!(
+            "{name}: near (not bit-equal) fidget counterparts used: {}",
+            list.join(", ")
+        );
     }
     for note in sdfc_sign.notes.iter().chain(&sdfc_sign.warnings) {
         println!("{name}: sdfc sign view: {note}");
     }
+    let sdfc_dist = render_with(scene, &dist_opts, &engine, None).expect("renders");
+    for note in sdfc_dist.notes.iter().chain(&sdfc_dist.warnings) {
+        println!("{name}: sdfc distance view: {note}");
+    }
 
-    let jit_ms = |n: usize| {
+    // Each row against fidget's JIT drawing the same kind of image on as many threads.
+    let jit_ms = |r: &Row| {
+        let peer = if r.renderer.contains("dist") {
+            "fidget JIT dist"
+        } else {
+            "fidget JIT"
+        };
         rows.iter()
-            .find(|r| r.renderer == "fidget JIT" && r.threads == n)
-            .map(|r| r.ms)
+            .find(|q| q.renderer == peer && q.threads == r.threads)
+            .map(|q| q.ms)
     };
     rows.iter()
         .map(|r| {
-            let vs = jit_ms(r.threads)
+            let vs = jit_ms(r)
                 .map(|j| format!("{:.2}x", r.ms / j))
                 .unwrap_or_else(|| "-".into());
             format!(
@@ -253,9 +276,22 @@ pub fn race(name: &str, scene: &sdfc::Scene) -> Vec<String> {
 /// The 2D scenes of the race, by name, and the table's heading.
 pub fn main() {
     let circles = sdfc::load("circles.sdf", &circle_union_source(100, 3)).expect("loads");
-    let (rows, cols) = (14, 16);
-    let lettering =
-        sdfc::load("lettering.sdf", &common::lettering_source(rows, cols, 5)).expect("loads");
+    // The smallest page of these whose f32 tape has at least 5,000 instructions.
+    let mut grids = [(6, 8), (8, 10), (10, 12), (12, 14), (14, 16)].into_iter();
+    let (rows, cols, lettering) = loop {
+        let (rows, cols) = grids.next().expect("a grid");
+        let scene =
+            sdfc::load("lettering.sdf", &common::lettering_source(rows, cols, 5)).expect("loads");
+        let tape = Tape::new(&scene);
+        if tape.program32().instrs().len() >= 5000 || grids.len() == 0 {
+            println!(
+                "lettering {rows}x{cols} glyphs: {} f32 tape instructions, {} fused steps",
+                tape.program32().instrs().len(),
+                tape.program32().steps().len()
+            );
+            break (rows, cols, scene);
+        }
+    };
     println!();
     let letter_name = format!("letter{rows}x{cols}");
     let mut table = Vec::new();
@@ -263,7 +299,7 @@ pub fn main() {
         table.extend(race(name, scene));
     }
     println!(
-        "2D render, {SIZE}x{SIZE}, f32, the same region; best of {RUNS} (ms) after a warm-up; instrs: the sdfc f32 tape's, fidget's VM tape's for fidget rows; vs JIT: the time over fidget JIT's on as many threads"
+        "2D render, {SIZE}x{SIZE}, f32, the same region; best of {RUNS} (ms) after a warm-up; instrs: the sdfc f32 tape's, fidget's VM tape's for fidget rows; fidget fills tiles from intervals as sdfc's sign view does, `dist` (pixel_perfect) gives every pixel's value as sdfc's distance view does; vs JIT: the time over fidget JIT's (dist rows over JIT dist) on as many threads"
     );
     println!(
         "{:<12} {:>6} {:<14} {:>7} {:>10} {:>9}",
