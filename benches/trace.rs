@@ -89,6 +89,7 @@ fn criterion_groups() {
     let skip = Engine {
         tracing: Tracing::Wavefront,
         skip_bounded: true,
+        ..Engine::default()
     };
     g.bench_function("snowman wavefront 128x128", |b| {
         b.iter(|| render(&snowman, 128, &Engine::default()))
@@ -115,10 +116,12 @@ fn main() {
     let scalar = Engine {
         tracing: Tracing::Scalar,
         skip_bounded: false,
+        ..Engine::default()
     };
     let skip = Engine {
         tracing: Tracing::Wavefront,
         skip_bounded: true,
+        ..Engine::default()
     };
     println!(
         "{} threads; best of {runs}; f64, plain tracing, ε = 1e-3, 256 steps",

@@ -84,6 +84,7 @@ impl<R: Real> Program<R> {
         params: Vec<[Option<u32>; 4]>,
         param_imms: Vec<u32>,
     ) -> Program<R> {
+        let (ssa, n_vals, output) = renumber(ssa, n_vals, output);
         let mut plain = fuse::allocate(ssa.iter().map(|&i| Step::Op(i)).collect(), n_vals, output);
         let steps = fuse::fuse(&ssa, output, n_vals, &mut imms, &param_imms);
         let fused = fuse::allocate(steps, n_vals, output);
@@ -401,6 +402,46 @@ impl Tape {
         }
         Ok((self.dim == 3).then_some(zs))
     }
+}
+
+/// The SSA values renumbered densely in schedule order (the point's coordinates stay
+/// `0..3`), so that region evaluation and simplification touch as many values as there
+/// are instructions, not as many as the compiler ever made.
+fn renumber(mut ssa: Vec<Instr>, n_vals: usize, output: Output) -> (Vec<Instr>, usize, Output) {
+    const N_IN: u32 = 3;
+    let mut id = vec![u32::MAX; n_vals.max(N_IN as usize)];
+    for (i, v) in id.iter_mut().enumerate().take(N_IN as usize) {
+        *v = i as u32;
+    }
+    let map = |id: &[u32], v: u32| id.get(v as usize).copied().unwrap_or(v);
+    for (k, ins) in ssa.iter_mut().enumerate() {
+        match ins.op {
+            Opcode::Unary(_) => ins.a = map(&id, ins.a),
+            Opcode::Binary(_, Mode::RegReg) => {
+                ins.a = map(&id, ins.a);
+                ins.b = map(&id, ins.b);
+            }
+            Opcode::Binary(_, Mode::RegImm) => ins.a = map(&id, ins.a),
+            Opcode::Binary(_, Mode::ImmReg) => ins.b = map(&id, ins.b),
+            Opcode::Splat => {}
+            Opcode::Select => {
+                ins.a = map(&id, ins.a);
+                ins.b = map(&id, ins.b);
+                ins.c = map(&id, ins.c);
+            }
+        }
+        let new = N_IN + k as u32;
+        if let Some(slot) = id.get_mut(ins.out as usize) {
+            *slot = new;
+        }
+        ins.out = new;
+    }
+    let output = match output {
+        Output::Reg(v) => Output::Reg(map(&id, v)),
+        imm => imm,
+    };
+    let n = N_IN as usize + ssa.len();
+    (ssa, n, output)
 }
 
 fn set_param<R: Real>(prog: &mut Program<R>, index: usize, value: [f64; 4]) {

@@ -88,8 +88,9 @@ pub enum Tracing {
     Wavefront,
 }
 
-/// How a render runs (not what it shows): the tracing engine and K1 skipping.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+/// How a render runs (not what it shows): the tracing engine, region pruning and K1
+/// skipping.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Engine {
     pub tracing: Tracing,
     /// Skip union operands whose box is farther than the best value (rule K1), and the
@@ -97,6 +98,25 @@ pub struct Engine {
     /// field). Images are unchanged where the skipped operands are exact outside; elsewhere
     /// the value is still a distance bound. Off by default.
     pub skip_bounded: bool,
+    /// 2D pictures by tiles ([`tiles`]: intervals, tapes simplified per tile; on by
+    /// default). The same pixels.
+    pub regions: bool,
+    /// 3D marching by region (wavefront only; off by default): tiles of rays and slabs of
+    /// depth, each with the tape simplified for the box it sweeps
+    /// ([`wavefront::Wavefront::trace_pruned`]). The same hits, steps and pixels; today it
+    /// costs more than it saves on the examples (see the README's performance section).
+    pub prune_3d: bool,
+}
+
+impl Default for Engine {
+    fn default() -> Self {
+        Engine {
+            tracing: Tracing::Wavefront,
+            skip_bounded: false,
+            regions: true,
+            prune_3d: false,
+        }
+    }
 }
 
 /// Why a render could not be made.
@@ -357,8 +377,26 @@ pub fn render_with(
                 sign,
                 progress,
             ),
-            (Tracing::Wavefront, true) => render_2d_tiles::<f32>(scene, opts, sign, progress),
-            (Tracing::Wavefront, false) => render_2d_tiles::<f64>(scene, opts, sign, progress),
+            (Tracing::Wavefront, true) if engine.regions => {
+                render_2d_tiles::<f32>(scene, opts, sign, progress)
+            }
+            (Tracing::Wavefront, false) if engine.regions => {
+                render_2d_tiles::<f64>(scene, opts, sign, progress)
+            }
+            (_, true) => render_2d(
+                scene,
+                || with_params(Evaluator32::new(scene), &opts.params),
+                opts,
+                sign,
+                progress,
+            ),
+            (_, false) => render_2d(
+                scene,
+                || with_params(Evaluator64::new(scene), &opts.params),
+                opts,
+                sign,
+                progress,
+            ),
         });
     }
     if opts.view == View::Sign {
@@ -496,6 +534,7 @@ where
             progress,
             &tape,
             skip.as_ref(),
+            engine.prune_3d,
         );
         return (rows, notes);
     }
@@ -575,12 +614,18 @@ fn rows_wavefront<E: FieldEval, F: Fn() -> E + Sync>(
     progress: Option<&(dyn Fn() + Sync)>,
     tape: &Tape,
     skip: Option<&SkipField>,
+    regions: bool,
 ) -> Vec<Row>
 where
     E::R: Real,
 {
     let (w, h) = (opts.width, opts.height);
-    let band = (BAND_RAYS / w.max(1)).clamp(1, h.max(1));
+    // Pruning by region wants tiles of rays: bands of 32 rows.
+    let band = if regions && skip.is_none() {
+        32.min(h.max(1))
+    } else {
+        (BAND_RAYS / w.max(1)).clamp(1, h.max(1))
+    };
     let bands: Vec<Vec<Row>> = (0..h.div_ceil(band))
         .into_par_iter()
         .map_init(
@@ -595,7 +640,11 @@ where
                 let band_rays: Vec<Ray> = (y0..y1)
                     .flat_map(|y| (0..w).map(move |x| rays.ray(x, y, w, h)))
                     .collect();
-                let hits = wave.trace(tracer, &band_rays);
+                let hits = if regions && skip.is_none() {
+                    wave.trace_pruned(tracer, &band_rays, w)
+                } else {
+                    wave.trace(tracer, &band_rays)
+                };
                 let mut normals = vec![None; hits.len()];
                 if shade {
                     let want: Vec<usize> = (0..hits.len())

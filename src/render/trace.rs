@@ -684,6 +684,16 @@ impl<R: Real> RayState<R> {
     pub fn steps(&self) -> u32 {
         self.steps
     }
+
+    /// The stretch of the ray the march runs over, `[t0, t1]` (clipped to the bounds).
+    pub fn span(&self) -> (f64, f64) {
+        (self.t0, self.t1)
+    }
+
+    /// Where the ray is now.
+    pub fn t(&self) -> R {
+        self.t
+    }
 }
 
 /// `v / |v|`, or `None` for a zero, tiny or non-finite vector.

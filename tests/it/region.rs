@@ -350,6 +350,7 @@ fn tiled_2d_renders_are_the_per_pixel_renders_byte_for_byte() {
     let scalar = Engine {
         tracing: Tracing::Scalar,
         skip_bounded: false,
+        ..Engine::default()
     };
     let mut failures = Vec::new();
     let mut filled = 0;
@@ -392,4 +393,44 @@ fn tiled_2d_renders_are_the_per_pixel_renders_byte_for_byte() {
         filled > scenes.len(),
         "tiles filled in only {filled} sign renders"
     );
+}
+
+#[test]
+fn pruned_3d_marching_gives_the_plain_wavefronts_hits_steps_and_pixels() {
+    use sdfc::render::{render_with, Engine, RenderOptions, View};
+    let mut files = sdf_files(&examples_dir());
+    files.extend(sdf_files(&data_dir().join("stiff")));
+    let pruned = Engine {
+        prune_3d: true,
+        ..Engine::default()
+    };
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    for path in &files {
+        let name = display_name(path);
+        let Ok(scene) = load_file(path) else {
+            continue;
+        };
+        if scene.dim != 3 {
+            continue;
+        }
+        for f32 in [false, true] {
+            // Two tile rows and partial tiles at the edges.
+            let opts = RenderOptions {
+                width: 72,
+                height: 40,
+                view: View::Shaded,
+                f32,
+                ..RenderOptions::default()
+            };
+            let a = render_with(&scene, &opts, &Engine::default(), None).expect("renders");
+            let b = render_with(&scene, &opts, &pruned, None).expect("renders");
+            checked += 1;
+            if a.image != b.image || a.frame != b.frame {
+                failures.push(format!("{name} (f32 {f32}): pruned marching differs"));
+            }
+        }
+    }
+    assert!(checked >= 20, "only {checked} renders compared");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -364,6 +364,7 @@ fn k1_skipping_leaves_renders_of_exact_operands_unchanged() {
             let engine = |skip_bounded| Engine {
                 tracing: Tracing::Wavefront,
                 skip_bounded,
+                ..Engine::default()
             };
             let plain = render_with(&scene, &opts, &engine(false), None).expect("renders");
             let skipped = render_with(&scene, &opts, &engine(true), None).expect("renders");

@@ -415,6 +415,7 @@ fn the_wavefront_tracer_traces_exactly_as_the_scalar_tracer() {
                 let engine = |tracing| Engine {
                     tracing,
                     skip_bounded: false,
+                    ..Engine::default()
                 };
                 let (scalar, n1) =
                     trace_frame_with(&scene, &ro, &engine(Tracing::Scalar), None).expect("traces");
