@@ -32,6 +32,7 @@ pub mod gpu;
 pub mod interp;
 pub mod ir;
 pub mod lint;
+pub mod look;
 pub mod repl;
 pub mod sema;
 pub mod span;

@@ -189,7 +189,17 @@ impl FnBuilder {
 
     // Conveniences for the hand-written entry points.
 
+    /// An f32 literal. The writers print a literal as the shortest decimal that reads back
+    /// as it, which for ±`f32::MAX` is `3.4028235e38`: larger than `f32::MAX` itself, so
+    /// compilers that check a literal's exact value before rounding reject it. That one value
+    /// is written as `(±f32::MAX / 2) * 2.0` instead, whose factors print within range and
+    /// whose product is exact.
     pub fn f(&mut self, x: f32) -> H {
+        if x.abs() == f32::MAX {
+            let half = self.expr(Expression::Literal(Literal::F32(x / 2.0)));
+            let two = self.expr(Expression::Literal(Literal::F32(2.0)));
+            return self.bin(BinaryOperator::Multiply, half, two);
+        }
         self.expr(Expression::Literal(Literal::F32(x)))
     }
 

@@ -8,14 +8,18 @@ use naga::{
 };
 
 use super::builder::{FnBuilder, Types, H};
+use crate::look;
+
+/// An f64 vector of the look as f32.
+fn f3(v: [f64; 3]) -> [f32; 3] {
+    v.map(|x| x as f32)
+}
 
 /// The sphere tracer's settings, written into the output so they can be read in one place.
 pub(crate) const MAX_STEPS: u32 = 256;
 pub(crate) const MAX_DISTANCE: f32 = 1000.0;
 pub(crate) const HIT_EPSILON: f32 = 0.001;
 const NORMAL_EPSILON: f32 = 0.0005;
-/// The 2D view draws this many isolines between its centre and its top edge.
-pub(crate) const ISOLINES_PER_HALF_HEIGHT: f32 = 12.0;
 
 /// Members of the `Frame` uniform, in order: name, type, byte offset.
 pub(crate) const FRAME_FIELDS: [(&str, &str, u32); 4] = [
@@ -277,15 +281,24 @@ pub(crate) fn fragment(
     let u = fb.index(uv0, 0);
     let v0 = fb.index(uv0, 1);
     let v = if y_down { fb.neg(v0) } else { v0 };
-    let half = fb.f(0.5);
-    let rad = fb.m1(M::Radians, fov);
-    let half_fov = fb.bin(B::Multiply, rad, half);
-    let tan_half = fb.m1(M::Tan, half_fov);
-    fb.name(tan_half, "tan_half_fov");
 
     let rgb = if dim == 2 {
-        distance_view(&mut fb, t, sdf, [u, v], eye, tan_half, res_y)
+        distance_view(&mut fb, t, sdf, [u, v], eye, look_at, res)
     } else {
+        // The field of view clamped as `look::fov` does (a non-finite one is the default).
+        let lo = fb.f(look::FOV_RANGE.0 as f32);
+        let hi = fb.f(look::FOV_RANGE.1 as f32);
+        let clamped = fb.m3(M::Clamp, fov, lo, hi);
+        let afov = fb.m1(M::Abs, fov);
+        let max = fb.f(f32::MAX);
+        let finite = fb.bin(B::LessEqual, afov, max);
+        let default = fb.f(look::DEFAULT_FOV as f32);
+        let fov = fb.select(finite, clamped, default);
+        let half = fb.f(0.5);
+        let rad = fb.m1(M::Radians, fov);
+        let half_fov = fb.bin(B::Multiply, rad, half);
+        let tan_half = fb.m1(M::Tan, half_fov);
+        fb.name(tan_half, "tan_half_fov");
         sphere_trace(
             &mut fb,
             t,
@@ -309,79 +322,91 @@ pub(crate) fn fragment(
     ));
 }
 
-/// The 2D view: the plane seen from `eye` (its `xy` the centre, `z` the distance).
+/// The 2D view (`look::distance_colour`): the region centred at `eye.xy` with half extents
+/// `look_at.xy`, widened to the viewport's aspect.
 fn distance_view(
     fb: &mut FnBuilder,
     t: &Types,
     sdf: Handle<Function>,
     uv: [H; 2],
     eye: H,
-    tan_half: H,
-    res_y: H,
+    look_at: H,
+    res: H,
 ) -> H {
-    let eye_z = fb.index(eye, 2);
-    let scale = fb.bin(B::Multiply, eye_z, tan_half);
-    fb.name(scale, "half_height");
+    // One pixel: max(2 half.x / res.x, 2 half.y / res.y), as `look::pixel_2d`.
+    let half = fb.swizzle(look_at, &[0, 1]);
+    let two = fb.f(2.0);
+    let two2 = fb.splat(VectorSize::Bi, two);
+    let full = fb.bin(B::Multiply, half, two2);
+    let per = fb.bin(B::Divide, full, res);
+    let (px_x, px_y) = (fb.index(per, 0), fb.index(per, 1));
+    let px = fb.m2(M::Max, px_x, px_y);
+    let tiny = fb.f(1e-30);
+    let px = fb.m2(M::Max, px, tiny);
+    fb.name(px, "pixel");
+    let (res_x, res_y) = (fb.index(res, 0), fb.index(res, 1));
+    let long = fb.m2(M::Max, res_x, res_y);
+    let extent = fb.bin(B::Multiply, px, long);
+    fb.name(extent, "extent");
+    // uv spans [-1, 1] vertically: half the viewport's height is res.y / 2 pixels.
+    let halfy = fb.f(0.5);
+    let hh = fb.bin(B::Multiply, res_y, halfy);
+    let scale = fb.bin(B::Multiply, hh, px);
     let centre = fb.swizzle(eye, &[0, 1]);
     let uv = fb.compose(t.vec2, uv.to_vec());
-    let offset = fb.bin(B::Multiply, uv, scale);
+    let scale2 = fb.splat(VectorSize::Bi, scale);
+    let offset = fb.bin(B::Multiply, uv, scale2);
     let p = fb.bin(B::Add, centre, offset);
     fb.name(p, "p");
     let d = fb.call(sdf, vec![p]);
     let zero = fb.f(0.0);
-    let inside = fb.bin(B::Less, d, zero);
-    let blue = fb.vec3(t, [0.65, 0.85, 1.0]);
-    let orange = fb.vec3(t, [0.9, 0.6, 0.3]);
-    let base = fb.select(inside, blue, orange);
+    let outside = fb.bin(B::Greater, d, zero);
+    let warm = fb.vec3(t, f3(look::OUTSIDE));
+    let cool = fb.vec3(t, f3(look::INSIDE));
+    let base = fb.select(outside, warm, cool);
     fb.name(base, "base");
-    // Darker away from the contour, with isolines at a spacing that follows the zoom.
     let ad = fb.m1(M::Abs, d);
     fb.name(ad, "dist");
-    let k = fb.f(-6.0);
-    let e = fb.bin(B::Multiply, k, ad);
+    let a = fb.bin(B::Divide, ad, extent);
+    // shade = 1 - FADE_DEPTH * exp(-FADE * a)
+    let k = fb.f(-look::FADE as f32);
+    let e = fb.bin(B::Multiply, k, a);
     let ex = fb.m1(M::Exp, e);
+    let depth = fb.f(look::FADE_DEPTH as f32);
+    let dex = fb.bin(B::Multiply, ex, depth);
     let one = fb.f(1.0);
-    let fade = fb.bin(B::Subtract, one, ex);
-    let c1 = fb.bin(B::Multiply, base, fade);
-    let k = fb.f(ISOLINES_PER_HALF_HEIGHT * std::f32::consts::TAU);
-    let freq = fb.bin(B::Divide, k, scale);
-    let ph = fb.bin(B::Multiply, freq, d);
+    let shade = fb.bin(B::Subtract, one, dex);
+    // iso = ISO_BASE + ISO_DEPTH * cos(TAU * ISOLINES * a)
+    let k = fb.f((std::f64::consts::TAU * look::ISOLINES) as f32);
+    let ph = fb.bin(B::Multiply, k, a);
     let cs = fb.m1(M::Cos, ph);
-    let amp = fb.f(0.2);
+    let amp = fb.f(look::ISO_DEPTH as f32);
     let wave = fb.bin(B::Multiply, amp, cs);
-    let lift = fb.f(0.8);
-    let bands = fb.bin(B::Add, lift, wave);
-    let c2 = fb.bin(B::Multiply, c1, bands);
-    fb.name(c2, "shaded");
-    // The zero contour, about 1.5 pixels wide, in black.
-    let two = fb.f(2.0);
-    let h2 = fb.bin(B::Multiply, scale, two);
-    let px = fb.bin(B::Divide, h2, res_y);
-    let w = fb.f(1.5);
-    let width = fb.bin(B::Multiply, px, w);
-    let zero = fb.f(0.0);
-    let s = fb.m3(M::SmoothStep, zero, width, ad);
-    let edge = fb.bin(B::Subtract, one, s);
+    let lift = fb.f(look::ISO_BASE as f32);
+    let iso = fb.bin(B::Add, lift, wave);
+    // The zero contour in white: edge = min(|d| / (CONTOUR_PIXELS px), 1).
+    let w = fb.f(look::CONTOUR_PIXELS as f32);
+    let width = fb.bin(B::Multiply, w, px);
+    let q = fb.bin(B::Divide, ad, width);
+    let edge = fb.m2(M::Min, q, one);
     fb.name(edge, "contour");
-    let black = fb.vec3(t, [0.0, 0.0, 0.0]);
-    let edge3 = fb.splat(VectorSize::Tri, edge);
-    let col = fb.m3(M::Mix, c2, black, edge3);
+    let k = fb.bin(B::Multiply, shade, iso);
+    let k = fb.bin(B::Multiply, k, edge);
+    let k3 = fb.splat(VectorSize::Tri, k);
+    let c = fb.bin(B::Multiply, base, k3);
+    let white = fb.bin(B::Subtract, one, edge);
+    let white3 = fb.splat(VectorSize::Tri, white);
+    let col = fb.bin(B::Add, c, white3);
     fb.name(col, "col");
     col
 }
 
-/// Shading constants shared with the CPU renderer (`interp::render`).
-const LIGHT: [f32; 3] = [0.48, 0.75, 0.45];
-const NEUTRAL: [f32; 3] = [0.80, 0.78, 0.74];
-const BACKGROUND_LOW: [f32; 3] = [0.30, 0.33, 0.38];
-const BACKGROUND_HIGH: [f32; 3] = [0.66, 0.74, 0.84];
-
-/// `pow(max(c, 0), 1 / 2.2)`: the display gamma the CPU renderer applies.
+/// `pow(max(c, 0), 1 / GAMMA)`: the display encoding of `look::gamma`.
 fn gamma(fb: &mut FnBuilder, c: H) -> H {
     let z = fb.f(0.0);
     let z3 = fb.splat(VectorSize::Tri, z);
     let c = fb.m2(M::Max, c, z3);
-    let e = fb.f(1.0 / 2.2);
+    let e = fb.f((1.0 / look::GAMMA) as f32);
     let e3 = fb.splat(VectorSize::Tri, e);
     fb.m2(M::Pow, c, e3)
 }
@@ -408,18 +433,30 @@ fn sphere_trace(
     tan_half: H,
     bounds: Option<crate::ir::Aabb>,
 ) -> H {
-    // Camera basis (a camera looking straight up or down falls back to +x as "right").
+    // The camera basis of `look::basis`: "up" is WORLD_UP, or VERTICAL_UP for a camera
+    // looking (almost) straight up or down; fallbacks where a vector vanishes.
     let to = fb.bin(B::Subtract, look_at, eye);
-    let forward = safe_unit(fb, to, 1e-12);
+    let to_len = fb.m1(M::Length, to);
+    let tiny = fb.f(1e-30);
+    let to_ok = fb.bin(B::Greater, to_len, tiny);
+    // Divide by max(|v|, tiny) rather than normalize: no NaN even in the unselected branch.
+    let to_n = safe_unit(fb, to, 1e-30);
+    let back = fb.vec3(t, f3(look::FORWARD_FALLBACK));
+    let forward = fb.select(to_ok, to_n, back);
     fb.name(forward, "forward");
-    let world_up = fb.vec3(t, [0.0, 1.0, 0.0]);
-    let r0 = fb.m2(M::Cross, forward, world_up);
+    let fy = fb.index(forward, 1);
+    let afy = fb.m1(M::Abs, fy);
+    let vertical = fb.f(look::VERTICAL as f32);
+    let is_vertical = fb.bin(B::Greater, afy, vertical);
+    let world_up = fb.vec3(t, f3(look::WORLD_UP));
+    let vertical_up = fb.vec3(t, f3(look::VERTICAL_UP));
+    let up0 = fb.select(is_vertical, vertical_up, world_up);
+    let r0 = fb.m2(M::Cross, forward, up0);
     let r0_len = fb.m1(M::Length, r0);
-    let tiny = fb.f(1e-6);
+    let tiny = fb.f(1e-30);
     let r0_ok = fb.bin(B::Greater, r0_len, tiny);
-    // Divide by max(|r0|, tiny) rather than normalize: no NaN even in the unselected branch.
-    let r0_n = safe_unit(fb, r0, 1e-6);
-    let x_axis = fb.vec3(t, [1.0, 0.0, 0.0]);
+    let r0_n = safe_unit(fb, r0, 1e-30);
+    let x_axis = fb.vec3(t, f3(look::RIGHT_FALLBACK));
     let right = fb.select(r0_ok, r0_n, x_axis);
     fb.name(right, "right");
     let up = fb.m2(M::Cross, right, forward);
@@ -550,8 +587,8 @@ fn sphere_trace(
     });
 
     // Background: a sky gradient on the ray's height, gamma-encoded (as the CPU renderer).
-    let lo = fb.vec3(t, BACKGROUND_LOW);
-    let hi = fb.vec3(t, BACKGROUND_HIGH);
+    let lo = fb.vec3(t, f3(look::BACKGROUND_LOW));
+    let hi = fb.vec3(t, f3(look::BACKGROUND_HIGH));
     let half = fb.f(0.5);
     let ry = fb.index(rd, 1);
     let m1 = fb.f(-1.0);
@@ -598,9 +635,8 @@ fn sphere_trace(
         let back = fb.neg(rd);
         let n = fb.select(ok, gn, back);
         fb.name(n, "normal");
-        // light = 0.12 + 0.08 * sky + 0.8 * lambert, as the CPU renderer.
-        let len = (LIGHT[0] * LIGHT[0] + LIGHT[1] * LIGHT[1] + LIGHT[2] * LIGHT[2]).sqrt();
-        let light_dir = fb.vec3(t, LIGHT.map(|x| x / len));
+        // look::shade: light = AMBIENT + SKY * sky + DIFFUSE * lambert.
+        let light_dir = fb.vec3(t, f3(look::light_dir()));
         let ndl = fb.m2(M::Dot, n, light_dir);
         let zero = fb.f(0.0);
         let lambert = fb.m2(M::Max, ndl, zero);
@@ -609,9 +645,9 @@ fn sphere_trace(
         let half = fb.f(0.5);
         let sky = fb.bin(B::Multiply, ny, half);
         let sky = fb.bin(B::Add, sky, half);
-        let c_amb = fb.f(0.12);
-        let c_sky = fb.f(0.08);
-        let c_lam = fb.f(0.8);
+        let c_amb = fb.f(look::AMBIENT as f32);
+        let c_sky = fb.f(look::SKY as f32);
+        let c_lam = fb.f(look::DIFFUSE as f32);
         let a = fb.bin(B::Multiply, c_sky, sky);
         let b = fb.bin(B::Multiply, c_lam, lambert);
         let shade = fb.bin(B::Add, c_amb, a);
@@ -623,7 +659,7 @@ fn sphere_trace(
                 let o = fb.vec3(t, [1.0; 3]);
                 fb.m3(M::Clamp, raw, z, o)
             }
-            None => fb.vec3(t, NEUTRAL),
+            None => fb.vec3(t, f3(look::NEUTRAL)),
         };
         let shade3 = fb.splat(VectorSize::Tri, shade);
         let lit = fb.bin(B::Multiply, albedo, shade3);

@@ -76,7 +76,7 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
         };
         let ty = node.ty;
         let h = match &node.op {
-            Op::Const(x) => fb.expr(Expression::Literal(Literal::F32(x.0 as f32))),
+            Op::Const(x) => fb.f(x.0 as f32),
             Op::Bool(b) => fb.expr(Expression::Literal(Literal::Bool(*b))),
             Op::Arg(i) => {
                 if *i as usize >= body.args.len() {

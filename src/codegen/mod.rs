@@ -9,8 +9,12 @@
 
 mod builder;
 mod entry;
+pub mod layout;
 mod lower;
+mod shadertoy;
 mod skip;
+
+pub use shadertoy::shadertoy;
 
 use std::fmt::Write as _;
 
@@ -57,7 +61,7 @@ pub struct Extras {
 }
 
 /// Shader source text.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Output {
     pub code: String,
     /// `code.len()`.
@@ -66,6 +70,11 @@ pub struct Output {
     pub functions: usize,
     /// Where the uniforms live, so a host program can fill them without reading `code`.
     pub uniforms: UniformLayout,
+    /// Everything a host needs to bind, fill and draw the shader (what `sdfc compile
+    /// --layout` writes as JSON): buffers with their GLSL block names, every param's slot,
+    /// default and range, the `Frame` defaults that reproduce `sdfc render`, the bounds, the
+    /// draw call and the colour encoding.
+    pub layout: layout::ShaderLayout,
 }
 
 /// The uniform buffers of a compiled scene (std140-compatible layouts, little-endian f32).
@@ -158,22 +167,23 @@ pub fn compile_with(
                 .is_some_and(|n| n.starts_with(PART_PREFIX))
         })
         .count();
-    let mut code = match options.target {
-        Target::Wgsl => {
-            let text = naga::back::wgsl::write_string(
-                &module,
-                &info,
-                naga::back::wgsl::WriterFlags::empty(),
-            )
-            .map_err(|e| CodegenError::Backend {
-                target: "WGSL",
-                message: error_chain(&e),
-            })?;
-            let header = header(&module, &layout, options, None);
-            format!("{header}\n{text}")
-        }
-        Target::Glsl => write_glsl(&module, &info, &layout, options)?,
-    };
+    let (mut code, blocks): (String, std::collections::HashMap<String, String>) =
+        match options.target {
+            Target::Wgsl => {
+                let text = naga::back::wgsl::write_string(
+                    &module,
+                    &info,
+                    naga::back::wgsl::WriterFlags::empty(),
+                )
+                .map_err(|e| CodegenError::Backend {
+                    target: "WGSL",
+                    message: error_chain(&e),
+                })?;
+                let header = header(&module, &layout, options, None);
+                (format!("{header}\n{text}"), Default::default())
+            }
+            Target::Glsl => write_glsl(&module, &info, &layout, options)?,
+        };
     if !code.ends_with('\n') {
         code.push('\n');
     }
@@ -195,11 +205,20 @@ pub fn compile_with(
             0
         },
     };
+    let layout = layout::describe(
+        scene,
+        options,
+        &uniforms.params,
+        uniforms.params_size,
+        &|name| has_global(&module, name),
+        &|name| blocks.get(name).cloned(),
+    );
     Ok(Output {
         bytes: code.len(),
         code,
         functions,
         uniforms,
+        layout,
     })
 }
 
@@ -217,6 +236,9 @@ struct Layout {
     params_size: u32,
     camera: crate::ir::Camera,
     dim: usize,
+    bounds: Option<crate::ir::Aabb>,
+    /// The names of the params no included body reads.
+    unused: Vec<String>,
     /// What the `skip_bounded` option did, when asked for.
     skip: Option<String>,
 }
@@ -437,11 +459,9 @@ fn build_module(
             )
         }
     }
-    let camera = scene.camera.unwrap_or(crate::ir::Camera {
-        eye: [0.0, 0.0, 5.0],
-        target: [0.0; 3],
-        fov: 45.0,
-    });
+    // The defaults are the framing `sdfc render` uses, so a host that keeps them draws
+    // what `render` draws.
+    let camera = crate::look::frame_camera(scene);
     Ok((
         module,
         Layout {
@@ -450,6 +470,14 @@ fn build_module(
             params_size,
             camera,
             dim: scene.dim,
+            bounds: scene.bounds,
+            unused: scene
+                .params
+                .iter()
+                .zip(&used)
+                .filter(|(_, u)| !**u)
+                .map(|(p, _)| p.name.clone())
+                .collect(),
             skip: skip_note,
         },
     ))
@@ -472,6 +500,25 @@ fn fmt_vec(v: &[f64]) -> String {
     }
     let parts: Vec<String> = v.iter().map(|&x| fmt_num(x)).collect();
     format!("({})", parts.join(", "))
+}
+
+/// What a `Frame` member means for a scene of dimension `dim`.
+pub(crate) fn frame_meaning(name: &str, dim: usize) -> String {
+    match (name, dim) {
+        ("resolution", _) => "framebuffer size in device pixels (not CSS pixels)".to_string(),
+        ("fov", 2) => "unused by 2D scenes".to_string(),
+        ("fov", _) => format!(
+            "vertical field of view in degrees, clamped to [{}, {}]",
+            crate::look::FOV_RANGE.0,
+            crate::look::FOV_RANGE.1
+        ),
+        ("eye", 2) => "xy: the view's centre, z unused".to_string(),
+        ("eye", _) => "camera position".to_string(),
+        (_, 2) => "xy: half the width and height of the region shown (widened to the \
+                   viewport's aspect), z unused"
+            .to_string(),
+        _ => "point the camera looks at".to_string(),
+    }
 }
 
 /// Maps a global's name to its GLSL block name.
@@ -530,20 +577,15 @@ fn header(
             glsl_name("frame")
         );
         for (name, ty, offset) in entry::FRAME_FIELDS {
-            let note = match (name, layout.dim) {
-                ("resolution", _) => "framebuffer size in pixels".to_string(),
-                ("fov", _) => format!(
-                    "vertical field of view in degrees, default {}",
-                    fmt_num(c.fov)
-                ),
-                ("eye", 2) => format!(
-                    "xy: the view's centre, z: its distance from the plane, default {}",
-                    fmt_vec(&c.eye)
-                ),
-                ("eye", _) => format!("camera position, default {}", fmt_vec(&c.eye)),
-                (_, 2) => "unused by 2D scenes".to_string(),
-                _ => format!("point the camera looks at, default {}", fmt_vec(&c.target)),
+            let default = match (name, layout.dim) {
+                ("resolution", _) | ("fov", 2) => String::new(),
+                ("fov", _) => format!(", default {}", fmt_num(c.fov)),
+                ("eye", 2) => format!(", default {}", fmt_vec(&c.eye[..2])),
+                ("eye", _) => format!(", default {}", fmt_vec(&c.eye)),
+                (_, 2) => format!(", default {}", fmt_vec(&c.target[..2])),
+                _ => format!(", default {}", fmt_vec(&c.target)),
             };
+            let note = format!("{}{default}", frame_meaning(name, layout.dim));
             let _ = writeln!(h, "//   offset {offset:>3}: {name}: {ty} ({note})");
         }
     }
@@ -564,14 +606,57 @@ fn header(
     if !any {
         let _ = writeln!(h, "// no uniforms or buffers");
     }
+    if !layout.unused.is_empty() && options.stage != Stage::Vertex {
+        let _ = writeln!(
+            h,
+            "// params this shader does not read (no slot; later offsets leave no room): {}",
+            layout.unused.join(", ")
+        );
+    }
+    if options.stage != Stage::Compute {
+        let _ = writeln!(
+            h,
+            "// draw: 3 vertices as a triangle list, no vertex buffers or attributes (`vs_main` makes a full-screen triangle from the vertex index)"
+        );
+    }
+    if options.stage == Stage::Fragment {
+        let _ = writeln!(
+            h,
+            "// output: rgba at location 0, alpha 1, {}: render into a unorm target, not an sRGB one",
+            if layout.dim == 3 {
+                format!("already gamma-encoded (c^(1/{}))", crate::look::GAMMA)
+            } else {
+                "display values as written".to_string()
+            }
+        );
+        match layout.bounds {
+            Some(b) if layout.dim == 3 => {
+                let _ = writeln!(
+                    h,
+                    "// bounds: {} to {}: rays are clipped to this box, and the default camera frames it",
+                    fmt_vec(&b.min),
+                    fmt_vec(&b.max)
+                );
+            }
+            Some(b) => {
+                let _ = writeln!(
+                    h,
+                    "// bounds: {} to {}: the default region shown",
+                    fmt_vec(&b.min[..2]),
+                    fmt_vec(&b.max[..2])
+                );
+            }
+            None => {}
+        }
+    }
     if let Some(note) = &layout.skip {
         let _ = writeln!(h, "// {note}");
     }
     if options.stage == Stage::Fragment && layout.dim == 2 {
         let _ = writeln!(
             h,
-            "// 2D view: inside blue, outside orange, isolines every (eye.z * tan(fov / 2)) / {} units, the zero contour black",
-            entry::ISOLINES_PER_HALF_HEIGHT
+            "// 2D view: outside warm, inside cool, isolines every 1/{} of the view's longer side, the zero contour white",
+            crate::look::ISOLINES
         );
     } else if options.stage == Stage::Fragment {
         let _ = writeln!(
@@ -590,7 +675,7 @@ fn write_glsl(
     info: &naga::valid::ModuleInfo,
     layout: &Layout,
     options: &Options,
-) -> Result<String, CodegenError> {
+) -> Result<(String, std::collections::HashMap<String, String>), CodegenError> {
     use naga::back::glsl;
     let (version, shader_stage, entry_point) = match options.stage {
         Stage::Fragment => (
@@ -659,5 +744,9 @@ fn write_glsl(
     // `#version` must stay the first line (GLSL ES 3.00 drivers insist), so the header
     // follows it.
     let (first, rest) = text.split_once('\n').unwrap_or((text.as_str(), ""));
-    Ok(format!("{first}\n{header}{rest}"))
+    let blocks = ["params", "frame", "points", "distances"]
+        .into_iter()
+        .filter_map(|g| Some((g.to_string(), instance(g)?)))
+        .collect();
+    Ok((format!("{first}\n{header}{rest}"), blocks))
 }

@@ -32,27 +32,14 @@ pub struct Gpu {
     info: wgpu::AdapterInfo,
 }
 
-/// The default camera of a 3D scene without one; the emitted shader uses the same.
-pub const DEFAULT_CAMERA: Camera = Camera {
-    eye: [0.0, 0.0, 5.0],
-    target: [0.0, 0.0, 0.0],
-    fov: 45.0,
-};
+/// The fallback camera of a 3D scene without a camera or bounds; the emitted shader's
+/// defaults are [`crate::look::frame_camera`].
+pub const DEFAULT_CAMERA: Camera = crate::look::FALLBACK_CAMERA;
 
 /// The `Frame` camera that makes the shader's 2D view show the region centred at `centre`
-/// with `pixel` world units per pixel, on an image `height` pixels high.
+/// with `pixel` world units per pixel, on an image `height` pixels high (any width).
 pub fn camera_2d(centre: [f64; 2], pixel: f64, height: u32) -> Camera {
-    let fov = 45.0f64;
-    let half_height = 0.5 * pixel * f64::from(height);
-    Camera {
-        eye: [
-            centre[0],
-            centre[1],
-            half_height / (fov.to_radians() * 0.5).tan(),
-        ],
-        target: [centre[0], centre[1], 0.0],
-        fov,
-    }
+    crate::look::camera_2d(centre, [0.0, 0.5 * pixel * f64::from(height)])
 }
 
 impl Gpu {
@@ -164,8 +151,8 @@ impl Gpu {
 
     /// Renders the scene offscreen with its vertex and fragment entry points: `width *
     /// height` RGBA8 pixels, row by row from the top. `camera` fills the `Frame` uniform
-    /// (for 2D scenes `eye.xy` is the view's centre and `eye.z` its distance; see
-    /// [`camera_2d`]).
+    /// (for 2D scenes `eye.xy` is the view's centre and `look_at.xy` the half extents of the
+    /// region to show; see [`crate::look::camera_2d`]).
     pub fn render(
         &self,
         scene: &Scene,

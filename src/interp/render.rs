@@ -21,6 +21,7 @@ use crate::interp::trace::{normalize3, FieldEval, Ray, RayHit, Real, Stop, Trace
 use crate::interp::wavefront::{WaveReal, Wavefront};
 use crate::interp::{Evaluator32, Evaluator64, Tape};
 use crate::ir::{Camera, Scene};
+use crate::look;
 
 /// What a render shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -151,20 +152,8 @@ pub struct CameraRays {
 
 impl CameraRays {
     pub fn new(cam: &Camera) -> CameraRays {
-        let back = [0.0, 0.0, -1.0];
-        let forward = normalize3(sub(cam.target, cam.eye)).unwrap_or(back);
-        let world_up = if forward[1].abs() > 0.999 {
-            [0.0, 0.0, -1.0]
-        } else {
-            [0.0, 1.0, 0.0]
-        };
-        let right = normalize3(cross(forward, world_up)).unwrap_or([1.0, 0.0, 0.0]);
-        let up = cross(right, forward);
-        let fov = if cam.fov.is_finite() {
-            cam.fov.clamp(1.0, 170.0)
-        } else {
-            45.0
-        };
+        let look::Basis { forward, right, up } = look::basis(cam.eye, cam.target);
+        let fov = look::fov(cam.fov);
         CameraRays {
             eye: cam.eye,
             forward,
@@ -188,34 +177,9 @@ impl CameraRays {
     }
 }
 
-/// The scene's camera, or a framing of its bounds (the sphere on its largest extent) from the
-/// front, a little above and to the
-/// right, or (0, 0, 5) looking at the origin; fov 45 degrees.
+/// The camera a render uses: the scene's, or a framing of its bounds ([`look::camera`]).
 pub fn camera_for(scene: &Scene) -> Camera {
-    if let Some(c) = scene.camera {
-        return c;
-    }
-    let fov = 45.0_f64;
-    match scene.bounds {
-        Some(b) if b.min.iter().chain(&b.max).all(|x| x.is_finite()) => {
-            let c: [f64; 3] = std::array::from_fn(|i| 0.5 * (b.min[i] + b.max[i]));
-            // The sphere inscribed in the box's largest extent: boxes drawn around a ground
-            // plane would otherwise push the camera far away.
-            let r = 0.5 * (0..3).fold(0.0f64, |m, i| m.max(b.max[i] - b.min[i]));
-            let dist = (r / (fov.to_radians() / 2.0).sin()).max(1e-30);
-            let dir = normalize3([0.45, 0.4, 1.0]).unwrap_or([0.0, 0.0, 1.0]);
-            Camera {
-                eye: std::array::from_fn(|i| c[i] + dir[i] * dist),
-                target: c,
-                fov,
-            }
-        }
-        _ => Camera {
-            eye: [0.0, 0.0, 5.0],
-            target: [0.0; 3],
-            fov,
-        },
-    }
+    look::camera(scene)
 }
 
 /// The largest coordinate magnitude rays meet: the bounds' corners and the camera's eye.
@@ -614,15 +578,6 @@ fn needs_normal(view: View, hit: &RayHit) -> bool {
     hit.hit && matches!(view, View::Normals | View::Shaded)
 }
 
-const LIGHT: [f64; 3] = [0.48, 0.75, 0.45];
-const NEUTRAL: [f64; 3] = [0.80, 0.78, 0.74];
-
-fn background(dir: [f64; 3]) -> [f64; 3] {
-    let s = 0.5 + 0.5 * dir[1].clamp(-1.0, 1.0);
-    let (lo, hi) = ([0.30, 0.33, 0.38], [0.66, 0.74, 0.84]);
-    std::array::from_fn(|i| lo[i] + (hi[i] - lo[i]) * s)
-}
-
 /// A pixel's colour; `normal` is [`Tracer::normal_tetra`] at the hit where
 /// [`needs_normal`] says so.
 fn shade_pixel<E: FieldEval>(
@@ -638,7 +593,7 @@ fn shade_pixel<E: FieldEval>(
         View::Steps | View::Depth => [0; 3],
         View::Normals | View::Shaded if !hit.hit => {
             if view == View::Shaded {
-                to_u8(gamma(background(dir)))
+                to_u8(look::gamma(look::background(dir)))
             } else {
                 [0; 3]
             }
@@ -648,12 +603,8 @@ fn shade_pixel<E: FieldEval>(
             if view == View::Normals {
                 return to_u8(n.map(|x| 0.5 + 0.5 * x));
             }
-            let base = material(tracer, hit.point, n).unwrap_or(NEUTRAL);
-            let l = normalize3(LIGHT).unwrap_or([0.0, 1.0, 0.0]);
-            let lambert = dot(n, l).max(0.0);
-            let sky = 0.5 + 0.5 * n[1];
-            let light = 0.12 + 0.08 * sky + 0.8 * lambert;
-            to_u8(gamma(base.map(|c| c * light)))
+            let base = material(tracer, hit.point, n).unwrap_or(look::NEUTRAL);
+            to_u8(look::gamma(look::shade(base, n)))
         }
     }
 }
@@ -666,10 +617,6 @@ fn material<E: FieldEval>(tracer: &mut Tracer<E>, p: [f64; 3], n: [f64; 3]) -> O
     c.iter()
         .all(|x| x.is_finite())
         .then(|| c.map(|x| x.clamp(0.0, 1.0)))
-}
-
-fn gamma(c: [f64; 3]) -> [f64; 3] {
-    c.map(|x| x.max(0.0).powf(1.0 / 2.2))
 }
 
 fn depth_view(image: &mut Image, frame: &Frame) {
@@ -730,20 +677,11 @@ fn steps_view(image: &mut Image, frame: &Frame) {
     }
 }
 
-/// The region a 2D view shows: the bounds, or [-2, 2]^2, widened to the image's aspect.
+/// The region a 2D view shows ([`look::region_2d`]), widened to the image's aspect.
 /// Returns the centre and the size of one pixel.
 pub fn view_2d(scene: &Scene, width: usize, height: usize) -> ([f64; 2], f64) {
-    let (lo, hi) = match scene.bounds {
-        Some(b) if b.min.iter().chain(&b.max).all(|x| x.is_finite()) => {
-            ([b.min[0], b.min[1]], [b.max[0], b.max[1]])
-        }
-        _ => ([-2.0, -2.0], [2.0, 2.0]),
-    };
-    let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
-    let px = ((hi[0] - lo[0]) / width.max(1) as f64)
-        .max((hi[1] - lo[1]) / height.max(1) as f64)
-        .max(1e-300);
-    (c, px)
+    let (c, half) = look::region_2d(scene);
+    (c, look::pixel_2d(half, width, height))
 }
 
 fn render_2d<E: FieldEval, F: Fn() -> E + Sync>(
@@ -795,35 +733,6 @@ fn render_2d<E: FieldEval, F: Fn() -> E + Sync>(
     }
 }
 
-/// Warm outside, cool inside, darker near the surface, isolines every 1/20 of the view,
-/// and the zero contour in white (about 1.5 pixels wide).
 fn distance_colour(d: f64, px: f64, extent: f64) -> [u8; 3] {
-    let base = if d > 0.0 {
-        [0.90, 0.60, 0.30]
-    } else {
-        [0.40, 0.65, 0.90]
-    };
-    let a = d.abs() / extent.max(1e-300);
-    let shade = 1.0 - (-12.0 * a).exp() * 0.6;
-    let iso = 0.85 + 0.15 * (std::f64::consts::TAU * 20.0 * a).cos();
-    let mut col = base.map(|x| x * shade * iso);
-    let edge = (d.abs() / (1.5 * px)).min(1.0);
-    col = col.map(|x| x * edge + (1.0 - edge));
-    to_u8(col)
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
+    to_u8(look::distance_colour(d, px, extent))
 }

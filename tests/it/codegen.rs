@@ -160,11 +160,21 @@ fn only_live_params_become_uniforms() {
     .expect("loads");
     let out = compile(&scene, &Options::default()).expect("compiles");
     assert!(out.code.contains("struct Params"), "{}", out.code);
+    let code: Vec<&str> = out.code.lines().filter(|l| !l.starts_with("//")).collect();
     assert!(
-        !out.code.contains("unused"),
+        !code.join("\n").contains("unused"),
         "a dead param in\n{}",
         out.code
     );
+    // The header says it has no slot, and the layout agrees.
+    assert!(
+        out.code.contains(
+            "params this shader does not read (no slot; later offsets leave no room): unused"
+        ),
+        "{}",
+        out.code
+    );
+    assert!(!out.layout.params[0].used && out.layout.params[0].offset.is_none());
     // WGSL layout: f32 at 0, vec3 aligned to 16.
     assert!(out.code.contains("offset   0: radius: f32"), "{}", out.code);
     assert!(
@@ -595,4 +605,459 @@ fn glslang_found(what: &str) -> bool {
         eprintln!("SKIP: glslangValidator is not on PATH; {what} was NOT validated (apt-get install glslang-tools)");
     }
     found
+}
+
+/// A float literal's value as decimal digits (no leading or trailing zeros) and the power of
+/// ten of the first digit's place plus one: `0.d1 d2 ... * 10^exp`. `None` for zero.
+fn decimal(lit: &str) -> Option<(String, i64)> {
+    let (mant, exp) = match lit.find(['e', 'E']) {
+        Some(i) => (&lit[..i], lit[i + 1..].parse::<i64>().ok()?),
+        None => (lit, 0),
+    };
+    let (int, frac) = mant.split_once('.').unwrap_or((mant, ""));
+    let digits = format!("{int}{frac}");
+    let lead = digits.len() - digits.trim_start_matches('0').len();
+    let digits = digits.trim_matches('0');
+    if digits.is_empty() {
+        return None;
+    }
+    Some((digits.to_string(), int.len() as i64 - lead as i64 + exp))
+}
+
+/// Whether the exact decimal value of a literal exceeds `f32::MAX` (whose exact value is
+/// 340282346638528859811704183484516925440).
+fn above_f32_max(lit: &str) -> bool {
+    let Some((digits, exp)) = decimal(lit) else {
+        return false;
+    };
+    let max = ("34028234663852885981170418348451692544", 39);
+    exp > max.1 || (exp == max.1 && digits.as_str() > max.0)
+}
+
+/// The numeric literals of shader text (outside identifiers, without their suffix).
+fn float_literals(code: &str) -> Vec<String> {
+    let b = code.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    let ident = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
+    while i < b.len() {
+        let starts = (b[i].is_ascii_digit()
+            || (b[i] == b'.' && b.get(i + 1).is_some_and(u8::is_ascii_digit)))
+            && (i == 0 || !ident(b[i - 1]));
+        if !starts {
+            i += 1;
+            continue;
+        }
+        let s = i;
+        while i < b.len() && (b[i].is_ascii_digit() || b[i] == b'.') {
+            i += 1;
+        }
+        if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
+            let mut j = i + 1;
+            if j < b.len() && (b[j] == b'+' || b[j] == b'-') {
+                j += 1;
+            }
+            if j < b.len() && b[j].is_ascii_digit() {
+                i = j;
+                while i < b.len() && b[i].is_ascii_digit() {
+                    i += 1;
+                }
+            }
+        }
+        out.push(code[s..i].to_string());
+        while i < b.len() && ident(b[i]) {
+            i += 1;
+        }
+    }
+    out
+}
+
+#[test]
+fn the_literal_scanner_finds_what_other_compilers_reject() {
+    let code = "let a = 340282350000000000000000000000000000000f; b = 3.4028235e38; c = \
+                3.4028234e38; d = 170141170000000000000000000000000000000f * 2f; e = 1e-30; \
+                vec3_2 x0 = 0.5 0x7f;";
+    let lits = float_literals(code);
+    assert_eq!(
+        lits,
+        [
+            "340282350000000000000000000000000000000",
+            "3.4028235e38",
+            "3.4028234e38",
+            "170141170000000000000000000000000000000",
+            "2",
+            "1e-30",
+            "0.5",
+            "0"
+        ]
+    );
+    let bad: Vec<&String> = lits.iter().filter(|l| above_f32_max(l)).collect();
+    assert_eq!(
+        bad,
+        ["340282350000000000000000000000000000000", "3.4028235e38"]
+    );
+    assert!(!above_f32_max("340282346638528859811704183484516925440"));
+    assert!(above_f32_max("340282346638528859811704183484516925440.5"));
+}
+
+/// Every literal of every output, with and without `skip_bounded`, is within f32's range
+/// (some WGSL compilers reject `3.4028235e38`, the shortest decimal of `f32::MAX`, because
+/// its exact value exceeds it), and no output spells an infinity or a NaN.
+#[test]
+fn emitted_literals_are_within_f32_range_everywhere() {
+    use sdfc::codegen::{compile_with, Extras};
+    let mut failures = Vec::new();
+    let mut guarded = 0;
+    for f in corpus() {
+        let scene = load_file(&f).expect("loads");
+        for target in TARGETS {
+            for stage in STAGES {
+                for skip_bounded in [false, true] {
+                    let opts = Options { target, stage };
+                    let Ok(out) = compile_with(&scene, &opts, &Extras { skip_bounded }) else {
+                        continue;
+                    };
+                    guarded += usize::from(out.code.contains("scene_part_0"));
+                    // The header comment is no code.
+                    let body: String = out
+                        .code
+                        .lines()
+                        .filter(|l| !l.trim_start().starts_with("//"))
+                        .collect::<Vec<_>>()
+                        .join("\n");
+                    let words = identifiers(&body);
+                    for bad in ["inf", "nan", "NaN", "INF", "infinity"] {
+                        if words.contains(bad) {
+                            failures.push(format!(
+                                "{} ({target:?}, {stage:?}, skip {skip_bounded}): `{bad}`",
+                                display_name(&f)
+                            ));
+                        }
+                    }
+                    for lit in float_literals(&body) {
+                        if above_f32_max(&lit) {
+                            failures.push(format!(
+                                "{} ({target:?}, {stage:?}, skip {skip_bounded}): {lit}",
+                                display_name(&f)
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        guarded > 0,
+        "no output was guarded: the scan saw no K1 code"
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The numbers after `default` in a header line.
+fn header_default(code: &str, field: &str) -> Vec<f32> {
+    let line = code
+        .lines()
+        .find(|l| l.starts_with("//") && l.contains(&format!(": {field}: ")))
+        .unwrap_or_else(|| panic!("no header line for `{field}`:\n{code}"));
+    let at = line
+        .find("default ")
+        .unwrap_or_else(|| panic!("`{field}` has no default: {line}"));
+    line[at + 8..]
+        .trim_end_matches(')')
+        .trim_matches(['(', ')'])
+        .split(", ")
+        .map(|x| {
+            x.parse::<f32>()
+                .unwrap_or_else(|_| panic!("`{x}` in {line}"))
+        })
+        .collect()
+}
+
+/// Fed the header's defaults, a host draws what `sdfc render` draws: in 3D the defaults are
+/// the CPU renderer's camera, in 2D its region (centre and half extents).
+#[test]
+fn the_header_defaults_are_the_cpu_renderers_camera() {
+    use sdfc::interp::render::{camera_for, view_2d};
+    let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+    for f in sdf_files(&examples_dir()) {
+        let scene = load_file(&f).expect("loads");
+        for target in TARGETS {
+            let out = compile_file(&f, target, Stage::Fragment);
+            let name = display_name(&f);
+            if scene.dim == 3 {
+                let cam = camera_for(&scene);
+                assert_eq!(header_default(&out.code, "eye"), f32s(&cam.eye), "{name}");
+                assert_eq!(
+                    header_default(&out.code, "look_at"),
+                    f32s(&cam.target),
+                    "{name}"
+                );
+                assert_eq!(header_default(&out.code, "fov"), f32s(&[cam.fov]), "{name}");
+            } else {
+                // The CPU's view of a square image: centre, and a pixel of 2 * half / side.
+                let (c, px) = view_2d(&scene, 100, 100);
+                assert_eq!(header_default(&out.code, "eye"), f32s(&c), "{name}");
+                let half = header_default(&out.code, "look_at");
+                let side = 2.0 * half[0].max(half[1]) as f64 / 100.0;
+                assert!((side - px).abs() <= 1e-6 * px, "{name}: {half:?} vs {px}");
+                // ... and of a wide and a tall one.
+                for (w, h) in [(300, 100), (100, 300)] {
+                    let (_, px) = view_2d(&scene, w, h);
+                    let shader =
+                        (2.0 * half[0] as f64 / w as f64).max(2.0 * half[1] as f64 / h as f64);
+                    assert!((shader - px).abs() <= 1e-6 * px, "{name} {w}x{h}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_layout_matches_its_snapshots() {
+    for (name, target, stage) in [
+        ("knobs.sdf", Target::Glsl, Stage::Fragment),
+        ("snowman.sdf", Target::Wgsl, Stage::Fragment),
+        ("star.sdf", Target::Glsl, Stage::Fragment),
+        ("crowd.sdf", Target::Wgsl, Stage::Compute),
+        ("sphere.sdf", Target::Glsl, Stage::Vertex),
+    ] {
+        let out = compile_file(&example(name), target, stage);
+        let json = serde_json::to_string_pretty(&out.layout).expect("serialises");
+        insta::assert_snapshot!(
+            format!(
+                "layout_{}_{target:?}_{stage:?}",
+                name.trim_end_matches(".sdf")
+            ),
+            json
+        );
+    }
+}
+
+/// The layout, the `UniformLayout`, the code and its header agree, for every program,
+/// target and stage: every buffer the code declares is listed with its GLSL block name,
+/// every live param's offset is the header's, and the defaults are the header's.
+#[test]
+fn the_layout_agrees_with_the_code_and_the_header() {
+    for f in corpus() {
+        let scene = load_file(&f).expect("loads");
+        let name = display_name(&f);
+        for target in TARGETS {
+            for stage in STAGES {
+                let Ok(out) = compile(&scene, &Options { target, stage }) else {
+                    continue;
+                };
+                let l = &out.layout;
+                let header: Vec<&str> = out.code.lines().filter(|x| x.starts_with("//")).collect();
+                let header = header.join("\n");
+                for b in &l.buffers {
+                    let mention =
+                        format!("{} at @group({}) @binding({})", b.name, b.group, b.binding);
+                    let mention = if b.kind == "uniform" {
+                        format!("{} at @group({}) @binding({})", b.ty, b.group, b.binding)
+                    } else {
+                        mention
+                    };
+                    assert!(
+                        header.contains(&mention),
+                        "{name}: `{mention}` not in\n{header}"
+                    );
+                    match (&b.glsl_block, target) {
+                        (Some(block), Target::Glsl) => {
+                            assert!(
+                                out.code.contains(&format!("uniform {block}"))
+                                    || out.code.contains(&format!("buffer {block}")),
+                                "{name}: block {block} not declared"
+                            );
+                            assert!(
+                                header.contains(&format!("GLSL block `{block}`")),
+                                "{name}: {block} not in the header"
+                            );
+                        }
+                        (None, Target::Wgsl) => {}
+                        other => panic!("{name} ({target:?}): GLSL block {other:?}"),
+                    }
+                }
+                let live: Vec<(usize, u32)> = l
+                    .params
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, p)| Some((i, p.offset?)))
+                    .collect();
+                if stage != Stage::Vertex {
+                    assert_eq!(live, out.uniforms.params, "{name} ({target:?}, {stage:?})");
+                }
+                for p in l.params.iter().filter(|p| p.used) {
+                    let line = format!("offset {:>3}: {}: {}", p.offset.unwrap_or(0), p.name, p.ty);
+                    assert!(header.contains(&line), "{name}: `{line}` not in\n{header}");
+                }
+                assert_eq!(l.params.len(), scene.params.len());
+                match stage {
+                    Stage::Fragment => {
+                        let d = l.defaults.as_ref().expect("fragment defaults");
+                        if scene.dim == 3 {
+                            assert_eq!(header_default(&out.code, "eye"), d.eye.to_vec(), "{name}");
+                            assert_eq!(
+                                header_default(&out.code, "look_at"),
+                                d.look_at.to_vec(),
+                                "{name}"
+                            );
+                        }
+                        assert_eq!(l.invocation.vertices, Some(3));
+                        assert!(header.contains("draw: 3 vertices"), "{name}");
+                        assert!(header.contains("not an sRGB one"), "{name}");
+                        assert_eq!(l.frame.len(), 4);
+                    }
+                    Stage::Vertex => assert!(l.buffers.is_empty(), "{name}: {:?}", l.buffers),
+                    Stage::Compute => {
+                        assert_eq!(l.invocation.workgroup_size, Some([64, 1, 1]));
+                        assert!(l.defaults.is_none());
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// ShaderToy's uniforms, as the site declares them before an Image-tab program.
+const SHADERTOY_PRELUDE: &str = "#version 300 es
+precision highp float;
+precision highp int;
+precision mediump sampler3D;
+uniform vec3 iResolution;
+uniform float iTime;
+uniform float iTimeDelta;
+uniform float iFrameRate;
+uniform int iFrame;
+uniform float iChannelTime[4];
+uniform vec3 iChannelResolution[4];
+uniform vec4 iMouse;
+uniform sampler2D iChannel0;
+uniform sampler2D iChannel1;
+uniform sampler2D iChannel2;
+uniform sampler2D iChannel3;
+uniform vec4 iDate;
+uniform float iSampleRate;
+";
+
+const SHADERTOY_MAIN: &str = "
+out vec4 shadertoy_out_color;
+void main() {
+    vec4 color = vec4(0.0);
+    mainImage(color, gl_FragCoord.xy);
+    shadertoy_out_color = color;
+}
+";
+
+/// Every example's ShaderToy program compiles inside a wrapper that declares ShaderToy's
+/// uniforms and calls `mainImage`, as the site does.
+#[test]
+fn shadertoy_programs_compile_in_a_shadertoy_wrapper() {
+    let mut programs = Vec::new();
+    for f in sdf_files(&examples_dir()) {
+        let scene = load_file(&f).expect("loads");
+        let program = sdfc::codegen::shadertoy(&scene)
+            .unwrap_or_else(|e| panic!("{}: {e}", display_name(&f)));
+        assert!(program.contains("void mainImage(out vec4 fragColor, in vec2 fragCoord)"));
+        for forbidden in ["#version", "uniform ", "layout(", "void main()"] {
+            assert!(
+                !program.contains(forbidden),
+                "{}: `{forbidden}` in the program",
+                display_name(&f)
+            );
+        }
+        for p in scene.params.iter() {
+            assert!(
+                program.contains(&format!("PARAM_{} = ", p.name)),
+                "{}: param `{}` is no named constant",
+                display_name(&f),
+                p.name
+            );
+        }
+        for lit in float_literals(&program) {
+            assert!(!above_f32_max(&lit), "{}: {lit}", display_name(&f));
+        }
+        programs.push((display_name(&f), program));
+    }
+    let snowman = &programs
+        .iter()
+        .find(|(n, _)| n.contains("snowman"))
+        .expect("snowman")
+        .1;
+    assert!(
+        snowman.contains("mod(iTime, "),
+        "`time` does not follow iTime"
+    );
+    if !glslang_found("ShaderToy programs") {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("sdfc-shadertoy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let mut failures = Vec::new();
+    for (name, program) in &programs {
+        let path = dir.join(format!("{}.frag", name.replace(['/', '.'], "_")));
+        std::fs::write(
+            &path,
+            format!("{SHADERTOY_PRELUDE}{program}{SHADERTOY_MAIN}"),
+        )
+        .expect("write shader");
+        let result = Command::new("glslangValidator")
+            .arg(&path)
+            .output()
+            .expect("run glslangValidator");
+        if !result.status.success() {
+            failures.push(format!(
+                "{name}:\n{}",
+                String::from_utf8_lossy(&result.stdout)
+            ));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// `compile --layout` writes the library's layout as JSON beside the shader; `export
+/// --shadertoy` writes the library's program; bad uses are usage errors.
+#[test]
+fn the_layout_and_export_commands() {
+    let dir = std::env::temp_dir().join(format!("sdfc-layout-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let knobs = example("knobs.sdf");
+    let knobs_s = knobs.display().to_string();
+    let json = dir.join("layout.json");
+    let json_s = json.display().to_string();
+    let shader = dir.join("knobs.frag");
+    let shader_s = shader.display().to_string();
+    let (code, _, stderr) = sdfc(&[
+        "compile", &knobs_s, "--target", "glsl", "-o", &shader_s, "--layout", &json_s,
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).expect("layout written"))
+            .expect("valid JSON");
+    let lib = compile_file(&knobs, Target::Glsl, Stage::Fragment);
+    assert_eq!(
+        std::fs::read_to_string(&json).expect("layout written"),
+        serde_json::to_string_pretty(&lib.layout).expect("serialises") + "\n"
+    );
+    assert!(written["buffers"][0]["glsl_block"].is_string(), "{written}");
+    assert_eq!(std::fs::read_to_string(&shader).expect("shader"), lib.code);
+    let (code, _, stderr) = sdfc(&[
+        "compile", &knobs_s, "--target", "glsl", "-o", &json_s, "--layout", &json_s,
+    ]);
+    assert_eq!(code, 2, "{stderr}");
+
+    let toy = dir.join("knobs.glsl");
+    let toy_s = toy.display().to_string();
+    let (code, _, stderr) = sdfc(&["export", &knobs_s, "--shadertoy", &toy_s]);
+    assert_eq!(code, 0, "{stderr}");
+    let scene = load_file(&knobs).expect("loads");
+    assert_eq!(
+        std::fs::read_to_string(&toy).expect("program written"),
+        sdfc::codegen::shadertoy(&scene).expect("exports")
+    );
+    let (code, _, stderr) = sdfc(&["export", &knobs_s]);
+    assert_eq!(code, 2, "{stderr}");
+    let (code, _, stderr) = sdfc(&["export", &knobs_s, "--shadertoy", &knobs_s]);
+    assert_eq!(code, 2, "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

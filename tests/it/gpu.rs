@@ -177,67 +177,102 @@ fn differing(a: &[u8], b: &[u8], tol: u8) -> usize {
         .count()
 }
 
+/// Renders `scene` on the CPU and on the GPU (with the shader's default framing, as the
+/// header gives it) and checks that the pictures agree within the f32/f64 tolerance.
+fn assert_gpu_matches_cpu(gpu: &Gpu, name: &str, scene: &sdfc::Scene, (w, h): (usize, usize)) {
+    use sdfc::interp::render::{render, RenderOptions};
+    let cpu = render(
+        scene,
+        &RenderOptions {
+            width: w,
+            height: h,
+            ..RenderOptions::default()
+        },
+        None,
+    )
+    .expect("cpu render");
+    let rgba = gpu
+        .render(
+            scene,
+            w as u32,
+            h as u32,
+            &sdfc::look::frame_camera(scene),
+            &scene.default_params(),
+        )
+        .expect("gpu render");
+    let rgb: Vec<u8> = rgba.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let want = cpu.image.rgb();
+    assert_eq!(rgb.len(), want.len());
+    // The GPU marches in f32 and takes normals with a fixed step; the CPU reference is
+    // f64. Silhouette pixels may flip between hit and miss.
+    let coarse = differing(&rgb, want, 24);
+    let fine = differing(&rgb, want, 6);
+    let n = (w * h) as f64;
+    eprintln!(
+        "{name}: {fine} pixels differ by more than 6/255, {coarse} by more than 24/255, of {}",
+        w * h
+    );
+    assert!(
+        coarse as f64 <= 0.03 * n,
+        "{name}: {coarse} pixels differ by more than 24/255"
+    );
+    assert!(
+        fine as f64 <= 0.10 * n,
+        "{name}: {fine} pixels differ by more than 6/255"
+    );
+    let distinct: std::collections::HashSet<&[u8]> = rgb.chunks(3).collect();
+    assert!(distinct.len() > 10, "{name}: the render looks blank");
+}
+
 #[test]
 fn offscreen_render_matches_the_cpu_renderer() {
     let Some(gpu) = gpu() else { return };
-    use sdfc::interp::render::{camera_for, render, view_2d, RenderOptions};
-    // 3D scenes with and without bounds, a `color` function and a camera; one 2D scene is
-    // checked for size only (its colour scheme is the shader's own).
+    // 3D scenes with and without bounds, a `color` function and a camera, and 2D scenes
+    // (the same palette on both sides).
     for name in [
         "sphere.sdf",
         "snowman.sdf",
         "twisted.sdf",
         "material.sdf",
         "gallery.sdf",
+        "circle.sdf",
+        "star.sdf",
     ] {
         let scene = load_file(&examples_dir().join(name)).expect("loads");
-        let (w, h) = (64usize, 48usize);
-        let cpu = render(
-            &scene,
-            &RenderOptions {
-                width: w,
-                height: h,
-                ..RenderOptions::default()
-            },
-            None,
-        )
-        .expect("cpu render");
-        let rgba = gpu
-            .render(
-                &scene,
-                w as u32,
-                h as u32,
-                &camera_for(&scene),
-                &scene.default_params(),
-            )
-            .expect("gpu render");
-        let rgb: Vec<u8> = rgba.chunks(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
-        let want = cpu.image.rgb();
-        assert_eq!(rgb.len(), want.len());
-        // The GPU marches in f32 and takes normals with a fixed step; the CPU reference is
-        // f64. Silhouette pixels may flip between hit and miss.
-        let coarse = differing(&rgb, want, 24);
-        let fine = differing(&rgb, want, 6);
-        let n = (w * h) as f64;
-        eprintln!(
-            "{name}: {fine} pixels differ by more than 6/255, {coarse} by more than 24/255, of {}",
-            w * h
-        );
-        assert!(
-            coarse as f64 <= 0.03 * n,
-            "{name}: {coarse} pixels differ by more than 24/255"
-        );
-        assert!(
-            fine as f64 <= 0.10 * n,
-            "{name}: {fine} pixels differ by more than 6/255"
-        );
-        let distinct: std::collections::HashSet<&[u8]> = rgb.chunks(3).collect();
-        assert!(distinct.len() > 10, "{name}: the render looks blank");
+        assert_gpu_matches_cpu(gpu, name, &scene, (64, 48));
     }
-    let circle = load_file(&examples_dir().join("circle.sdf")).expect("loads");
-    let (c, px) = view_2d(&circle, 32, 32);
-    let rgba = gpu
-        .render(&circle, 32, 32, &sdfc::gpu::camera_2d(c, px, 32), &[])
-        .expect("2D render");
-    assert_eq!(rgba.len(), 32 * 32 * 4);
+    // A 2D view taller than wide widens the region the other way.
+    let star = load_file(&examples_dir().join("star.sdf")).expect("loads");
+    assert_gpu_matches_cpu(gpu, "star.sdf (tall)", &star, (40, 64));
+}
+
+/// Cameras the basis and the field-of-view clamp must treat alike on both sides: looking
+/// almost straight down (the "up" vector switches), and a field of view the language
+/// allows but the renderers clamp.
+#[test]
+fn extreme_cameras_render_alike_on_cpu_and_gpu() {
+    let Some(gpu) = gpu() else { return };
+    let body = "scene(p: vec3) -> f32 {\n\
+                    let bar = sd_box(p - vec3(0.8, 0.0, 0.0), vec3(1.2, 0.3, 0.3));\n\
+                    let ball = sd_sphere(p - vec3(0.0, 0.0, 1.2), 0.5);\n\
+                    return min(min(bar, ball), sd_plane(p, vec3(0.0, 1.0, 0.0), 0.3));\n\
+                }\n";
+    for (name, camera) in [
+        (
+            "near-vertical",
+            "camera { eye: vec3(0.2, 8.0, 0.15), target: vec3(0.0, 0.0, 0.0), fov: 40.0 }",
+        ),
+        (
+            "straight down",
+            "camera { eye: vec3(0.0, 8.0, 0.0), target: vec3(0.0, 0.0, 0.0), fov: 40.0 }",
+        ),
+        (
+            "fov past the clamp",
+            "camera { eye: vec3(2.0, 3.0, 4.0), target: vec3(0.0, 0.0, 0.0), fov: 178.0 }",
+        ),
+    ] {
+        let text = format!("{camera}\n{body}");
+        let scene = load_text(name, &text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_gpu_matches_cpu(gpu, name, &scene, (48, 48));
+    }
 }

@@ -46,13 +46,22 @@ pub struct Args {
     /// header says whether it applied and whether values are unchanged).
     #[arg(long = "skip-bounded")]
     pub skip_bounded: bool,
+    /// Also write the shader's layout as JSON to this file (atomically): buffers and their
+    /// GLSL block names, every param's offset, default and range, the default camera, the
+    /// bounds, the draw call and the colour encoding.
+    #[arg(long, value_name = "LAYOUT")]
+    pub layout: Option<PathBuf>,
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
-    if let Some(out) = &args.output {
+    for out in args.output.iter().chain(&args.layout) {
         if let Err(code) = common::refuse_input_as_output(out, &[&args.file]) {
             return code;
         }
+    }
+    if args.layout.is_some() && args.layout == args.output {
+        eprintln!("error: --layout and --output name the same file");
+        return common::USAGE;
     }
     let mut files = SourceMap::new();
     let mut scene = match common::load(&mut files, &args.file, color) {
@@ -110,6 +119,19 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         eprintln!("error: {msg}");
         return common::USAGE;
     }
+    if let Some(path) = &args.layout {
+        let json = match serde_json::to_string_pretty(&out.layout) {
+            Ok(j) => j + "\n",
+            Err(e) => {
+                eprintln!("error: cannot describe the layout: {e}");
+                return common::FAILED;
+            }
+        };
+        if let Err(msg) = write_atomically(path, json.as_bytes()) {
+            eprintln!("error: {msg}");
+            return common::USAGE;
+        }
+    }
     if args.verbose {
         eprintln!(
             "{}: {} bytes, {} lines, {} library function{}",
@@ -145,7 +167,7 @@ fn with_header_line(code: &str, line: &str) -> String {
 }
 
 /// Writes `OUT.tmp-<pid>` beside `path`, then renames it over `path`.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
     let mut name = path
         .file_name()
         .map(|n| n.to_os_string())

@@ -5,6 +5,7 @@ mod check;
 mod common;
 mod compile;
 mod eval;
+mod export;
 mod facts;
 mod lint;
 mod precision_map;
@@ -42,6 +43,11 @@ enum Command {
     /// Exit status: 0 on success, 1 when the file has errors or cannot be compiled, 2 on
     /// usage errors or unreadable or unwritable files.
     Compile(compile::Args),
+    /// Export a scene for another host: a ShaderToy Image-tab program.
+    ///
+    /// Exit status: 0 on success, 1 when the file has errors or cannot be compiled, 2 on
+    /// usage errors or unreadable or unwritable files.
+    Export(export::Args),
     /// Sphere-trace a scene into a PNG (2D scenes: the distance field).
     Render(render::Args),
     /// Measure tracing settings (ε, step limits, variants, f32 and f64) against a reference.
@@ -100,6 +106,7 @@ fn main() -> ExitCode {
         Command::Check(args) => check::run(args, color),
         Command::Eval(args) => eval::run(args, color),
         Command::Compile(args) => compile::run(args, color),
+        Command::Export(args) => export::run(args, color),
         Command::Render(args) => render::run(args, color),
         Command::Report(args) => report::run(args, color),
         Command::Lint(args) => lint::run(args, color),

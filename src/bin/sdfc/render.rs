@@ -279,12 +279,8 @@ fn render_gpu(args: &Args, scene: &sdfc::Scene, opts: &RenderOptions) -> u8 {
         eprintln!("error: image size {w}x{h} is too large");
         return common::USAGE;
     };
-    let camera = if scene.dim == 2 {
-        let (centre, pixel) = sdfc::interp::render::view_2d(scene, w, h);
-        sdfc::gpu::camera_2d(centre, pixel, h32)
-    } else {
-        sdfc::interp::render::camera_for(scene)
-    };
+    // The shader's defaults are `render`'s own framing (3D camera, 2D region).
+    let camera = sdfc::look::frame_camera(scene);
     let mut values = scene.default_params();
     for (i, v) in &opts.params {
         if let Some(slot) = values.get_mut(*i) {
