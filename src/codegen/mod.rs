@@ -9,11 +9,13 @@
 
 mod builder;
 mod entry;
+mod html;
 pub mod layout;
 mod lower;
 mod shadertoy;
 mod skip;
 
+pub use html::html;
 pub use shadertoy::shadertoy;
 
 use std::fmt::Write as _;

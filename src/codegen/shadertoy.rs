@@ -12,11 +12,10 @@ use super::{compile, CodegenError, Options, Stage, Target};
 use crate::ir::Scene;
 
 /// A GLSL float literal for `x` (finite and within f32's range).
-fn lit(x: f32) -> Result<String, CodegenError> {
-    let f = x;
+fn lit(f: f32) -> Result<String, CodegenError> {
     if !f.is_finite() || f.abs() == f32::MAX {
         return Err(CodegenError::Unsupported(format!(
-            "the value {x} has no portable f32 literal"
+            "the value {f} has no portable f32 literal"
         )));
     }
     Ok(format!("{f:?}"))

@@ -1055,6 +1055,21 @@ fn the_layout_and_export_commands() {
         std::fs::read_to_string(&toy).expect("program written"),
         sdfc::codegen::shadertoy(&scene).expect("exports")
     );
+    let page = dir.join("knobs.html");
+    let page_s = page.display().to_string();
+    let (code, _, stderr) = sdfc(&["export", &knobs_s, "--html", &page_s]);
+    assert_eq!(code, 0, "{stderr}");
+    let page = std::fs::read_to_string(&page).expect("page written");
+    assert!(page.contains("getContext('webgl2'"), "no WebGL2 canvas");
+    assert!(page.contains("<li>scene: "), "no facts in the panel");
+    assert!(page.contains(r#""glsl_block":"Params_block_0Fragment""#));
+    for p in ["radius", "blend", "spin", "gap", "offset"] {
+        assert!(
+            page.contains(&format!(r#""name":"{p}""#)),
+            "no slider for {p}"
+        );
+    }
+    assert!(!page.contains("http://") && !page.contains("https://"));
     let (code, _, stderr) = sdfc(&["export", &knobs_s]);
     assert_eq!(code, 2, "{stderr}");
     let (code, _, stderr) = sdfc(&["export", &knobs_s, "--shadertoy", &knobs_s]);

@@ -43,7 +43,7 @@ enum Command {
     /// Exit status: 0 on success, 1 when the file has errors or cannot be compiled, 2 on
     /// usage errors or unreadable or unwritable files.
     Compile(compile::Args),
-    /// Export a scene for another host: a ShaderToy Image-tab program.
+    /// Export a scene for another host: a ShaderToy Image-tab program, a self-contained web page.
     ///
     /// Exit status: 0 on success, 1 when the file has errors or cannot be compiled, 2 on
     /// usage errors or unreadable or unwritable files.
