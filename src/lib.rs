@@ -33,6 +33,7 @@ pub mod gpu;
 pub mod interp;
 pub mod ir;
 pub mod lint;
+pub mod look;
 pub mod render;
 pub mod repl;
 pub mod report;
