@@ -12,7 +12,7 @@ pub mod format;
 pub use config::{Config, ConfigError, MAX_CONFIG_BYTES};
 
 use crate::analysis::{self, Analysis, Facts, Region, Status};
-use crate::ir::{NodeId, Op, Scene};
+use crate::ir::{MathFn, NodeId, Op, Scene, Ty};
 use crate::span::Span;
 
 /// How serious a finding is.
@@ -141,6 +141,57 @@ pub struct Finding {
     pub help: String,
     pub span: Span,
     pub node: NodeId,
+    /// How many more places (inlined calls of the same function) raise the same finding
+    /// with the same message at the same span; they are reported once.
+    pub more_sites: usize,
+}
+
+/// Counts over a lint run, for the summary line and the machine formats.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Summary {
+    pub files: usize,
+    pub errors: usize,
+    pub warnings: usize,
+    /// Findings per code, in code order (only codes that fired).
+    pub by_code: Vec<(&'static str, usize)>,
+}
+
+impl Summary {
+    /// The counts of `findings` over `files` files.
+    pub fn of(files: usize, findings: &[Finding]) -> Summary {
+        let count = |l: Level| findings.iter().filter(|f| f.level == l).count();
+        let by_code = CODES
+            .iter()
+            .map(|c| (c.code, findings.iter().filter(|f| f.code == *c).count()))
+            .filter(|(_, n)| *n > 0)
+            .collect();
+        Summary {
+            files,
+            errors: count(Level::Error),
+            warnings: count(Level::Warning),
+            by_code,
+        }
+    }
+
+    /// `3 files: 1 error, 2 warnings (SDF001: 1, SDF005: 2)`.
+    pub fn line(&self) -> String {
+        let plural = |n: usize, w: &str| format!("{n} {w}{}", if n == 1 { "" } else { "s" });
+        let mut s = format!(
+            "{}: {}, {}",
+            plural(self.files, "file"),
+            plural(self.errors, "error"),
+            plural(self.warnings, "warning")
+        );
+        if !self.by_code.is_empty() {
+            let parts: Vec<String> = self
+                .by_code
+                .iter()
+                .map(|(c, n)| format!("{c}: {n}"))
+                .collect();
+            s.push_str(&format!(" ({})", parts.join(", ")));
+        }
+        s
+    }
 }
 
 /// Runs every lint over a scene and its facts. `source` is the scene's file text (for
@@ -156,9 +207,18 @@ pub fn lint(scene: &Scene, analysis: &Analysis, source: &str, config: &Config) -
         let fixed_analysis = analysis::analyze(&fixed, &analysis_options(config));
         let at_default = raw_findings(&fixed, &fixed_analysis, config);
         for f in &mut out {
+            // The findings about the whole field point at the node that decided, which
+            // may differ at the defaults: for them the code is the cause.
+            let whole = [
+                NOT_A_BOUND,
+                LIPSCHITZ_UNKNOWN,
+                PRECISION_UNKNOWN,
+                PRECISION_LOW,
+            ]
+            .contains(&f.code);
             let fires_anyway = at_default
                 .iter()
-                .any(|g| g.code == f.code && g.node == f.node);
+                .any(|g| g.code == f.code && (whole || g.node == f.node));
             if !fires_anyway {
                 f.message = format!(
                     "{} (only over the parameters' ranges, not at their defaults)",
@@ -187,7 +247,63 @@ pub fn lint(scene: &Scene, analysis: &Analysis, source: &str, config: &Config) -
         f.level = config.level(f.code);
     }
     out.sort_by_key(|f| (f.span.start, f.code.code));
+    dedup(out)
+}
+
+/// One finding per cause: the same code with the same message at the same span (a library
+/// or user function inlined at many calls) is kept once, counting the other sites.
+fn dedup(found: Vec<Finding>) -> Vec<Finding> {
+    let mut out: Vec<Finding> = Vec::with_capacity(found.len());
+    let mut index: std::collections::HashMap<(Span, &'static str, String), usize> =
+        std::collections::HashMap::new();
+    for f in found {
+        let key = (f.span, f.code.code, f.message.clone());
+        match index.get(&key) {
+            Some(&i) => out[i].more_sites += 1,
+            None => {
+                index.insert(key, out.len());
+                out.push(f);
+            }
+        }
+    }
     out
+}
+
+/// The node that decided a verdict about the whole field: from the result, follow an
+/// argument that has the same defect (`bad`, through `through` nodes only) down to the
+/// first node whose arguments do not. That node is where the property was lost.
+fn deciding(
+    scene: &Scene,
+    analysis: &Analysis,
+    through: impl Fn(&Op) -> bool,
+    bad: impl Fn(&Facts) -> bool,
+) -> NodeId {
+    let g = &scene.field.graph;
+    let mut id = analysis.result;
+    while through(&g.node(id).op) {
+        let next = g.node(id).op.args().into_iter().find(|a| {
+            let f = &analysis.facts[a.index()];
+            f.deps.iter().any(|d| *d != 0) && bad(f)
+        });
+        match next {
+            Some(a) if a != id => id = a,
+            _ => break,
+        }
+    }
+    id
+}
+
+/// `; it is lost here (rule R)` when the deciding node is not the field's result.
+fn where_lost(analysis: &Analysis, node: NodeId, what: &str) -> String {
+    if node == analysis.result {
+        return String::new();
+    }
+    let rule = analysis.facts[node.index()].lipschitz_rule;
+    if rule.is_empty() || rule == "-" || what != "Lipschitz" {
+        "; it is lost at this expression".to_string()
+    } else {
+        format!("; it is lost at this expression (rule {rule})")
+    }
 }
 
 /// The analysis options a lint configuration implies.
@@ -217,6 +333,7 @@ fn finding(code: Code, scene: &Scene, node: NodeId, message: String, help: Strin
         help,
         span: scene.field.graph.span(node),
         node,
+        more_sites: 0,
     }
 }
 
@@ -227,18 +344,36 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
     let g = &scene.field.graph;
     // The scene as a whole.
     match f.lipschitz() {
-        Some(l) if l > config.max_lipschitz * (1.0 + 1e-9) => out.push(finding(
-            NOT_A_BOUND,
-            scene,
-            root,
-            format!(
-                "the field's Lipschitz bound is {} (rule {}), above {}",
-                short(l),
-                f.lipschitz_rule,
-                config.max_lipschitz
-            ),
-            format!("divide the field by {} or pass --normalize", short(l)),
-        )),
+        Some(l) if l > config.max_lipschitz * (1.0 + 1e-9) => {
+            let over = |x: &Facts| {
+                x.lipschitz
+                    .is_some_and(|k| k > config.max_lipschitz * (1.0 + 1e-9))
+            };
+            let at = deciding(scene, analysis, |_| true, over);
+            let here = if at == root {
+                String::new()
+            } else {
+                let k = &analysis.facts[at.index()];
+                format!(
+                    "; it first exceeds {} at this expression ({}, rule {})",
+                    config.max_lipschitz,
+                    k.lipschitz.map_or("unknown".into(), short),
+                    k.lipschitz_rule
+                )
+            };
+            out.push(finding(
+                NOT_A_BOUND,
+                scene,
+                at,
+                format!(
+                    "the field's Lipschitz bound is {} (rule {}), above {}{here}",
+                    short(l),
+                    f.lipschitz_rule,
+                    config.max_lipschitz
+                ),
+                format!("divide the field by {} or pass --normalize", short(l)),
+            ))
+        }
         Some(_) => {}
         // A closer factor at most the limit is all tracing needs: |f| <= Q d, so a step of
         // f never passes the surface.
@@ -254,23 +389,59 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                 ),
                 format!("divide the field by {} or pass --normalize", short(q)),
             )),
-            None => out.push(finding(
-                LIPSCHITZ_UNKNOWN,
-                scene,
-                root,
-                "no Lipschitz bound is known for the field".into(),
-                lipschitz_help(analysis),
-            )),
+            None => {
+                let at = deciding(scene, analysis, |_| true, |x| x.lipschitz.is_none());
+                out.push(finding(
+                    LIPSCHITZ_UNKNOWN,
+                    scene,
+                    at,
+                    format!(
+                        "no Lipschitz bound is known for the field{}",
+                        where_lost(analysis, at, "Lipschitz")
+                    ),
+                    lipschitz_help(analysis),
+                ))
+            }
         },
     }
     match f.precision().filter(|p| p.region != Region::Inside) {
-        None => out.push(finding(
-            PRECISION_UNKNOWN,
-            scene,
-            root,
-            "no precision is known for the field outside the solid, where the tracer runs".into(),
-            "build it from exact primitives with isometries and disjoint unions, give the scene `bounds` so Theorem 1 can apply, or add `// sdfc: allow(SDF003)`".into(),
-        )),
+        None => {
+            // Through the unions and intersections at the top only: below them, an operand
+            // without precision is where it was lost.
+            let csg = |op: &Op| matches!(op, Op::Math(MathFn::Min | MathFn::Max, _));
+            let lacks = |x: &Facts| {
+                x.ty == Ty::F32
+                    && x.precision()
+                        .filter(|p| p.region != Region::Inside)
+                        .is_none()
+            };
+            let at = deciding(scene, analysis, csg, lacks);
+            let warped = scene.field.graph.node(at).op.args().iter().any(|a| {
+                let x = &analysis.facts[a.index()];
+                !matches!(x.ty, Ty::F32 | Ty::Bool)
+                    && x.deps.iter().any(|d| *d != 0)
+                    && !x.warp.is_some_and(|w| {
+                        w.lower >= 1.0 - 1e-9 && x.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9)
+                    })
+            });
+            let help = if warped {
+                "the point this shape reads is warped by a map that is not an isometry (a twist, bend, repetition or non-uniform scale changes distances), and no precision survives it: move shapes with rotations, translations and mirrors only, or add `// sdfc: allow(SDF003)`"
+            } else if analysis.domain.is_some() {
+                "build it from exact primitives with isometries and disjoint unions (a sum, product or smooth blend of fields has no proven precision), or add `// sdfc: allow(SDF003)`"
+            } else {
+                "build it from exact primitives with isometries and disjoint unions, give the scene `bounds` so Theorem 1 can apply, or add `// sdfc: allow(SDF003)`"
+            };
+            out.push(finding(
+                PRECISION_UNKNOWN,
+                scene,
+                at,
+                format!(
+                    "no precision is known for the field outside the solid, where the tracer runs{}",
+                    where_lost(analysis, at, "precision")
+                ),
+                help.into(),
+            ))
+        }
         Some(p) if matches!(p.status, Status::Estimated { .. }) => {
             let how = f
                 .contact
@@ -350,7 +521,7 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                 scene,
                 id,
                 format!("Theorem 1 does not apply here: {reason}"),
-                "make one operand bounded (a bounded primitive, or intersect with a box) so the combination gets a precision".into(),
+                t1_help(analysis, node, nf),
             ));
         }
         if let Some(c) = nf.contact {
@@ -431,6 +602,36 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
         }
     }
     out
+}
+
+/// What to change when Theorem 1's boundedness condition fails at `node`, from its
+/// operands' facts.
+fn t1_help(analysis: &Analysis, node: &crate::ir::Node, nf: &Facts) -> String {
+    let ops: Vec<&Facts> = node
+        .op
+        .args()
+        .iter()
+        .map(|a| &analysis.facts[a.index()])
+        .collect();
+    let union = matches!(node.op, Op::Math(MathFn::Min, _));
+    let both_solids_bounded = ops.len() == 2 && ops.iter().all(|x| x.inside.aabb.is_some());
+    let mut help = if nf.t1_unmet.is_some_and(|r| r.contains("single point")) {
+        "give the bounded operand a zero set larger than a point (a positive radius or size)"
+            .to_string()
+    } else if union && both_solids_bounded {
+        "both operands are bounded shapes, and Theorem 1 for a union needs one whose outside {f >= 0} is bounded (the complement of a shape, such as `-sd_circle(p, r)`), so it cannot apply to this union; keep the two solids apart (disjoint boxes give the union its inside precision by rule M2)".to_string()
+    } else if union {
+        "Theorem 1 for a union needs an operand whose outside {f >= 0} is bounded (the complement of a bounded shape, such as `-sd_circle(p, r)`); replace an unbounded operand by a bounded one, or intersect the union with a box around the scene".to_string()
+    } else {
+        "make one operand's solid bounded (a bounded primitive, or intersect it with a box) so the combination gets a precision".to_string()
+    };
+    if let Some((q, rule)) = nf.q_out.filter(|_| union) {
+        help.push_str(&format!(
+            "; its precision outside the solid, where the tracer runs, is already proven ({} by rule {rule}), so `// sdfc: allow(SDF005)` loses nothing for tracing",
+            short(q)
+        ));
+    }
+    help
 }
 
 fn lipschitz_help(analysis: &Analysis) -> String {

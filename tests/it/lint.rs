@@ -311,3 +311,142 @@ fn normalised_union_keeps_its_operands_for_skipping() {
         "{skip}"
     );
 }
+
+/// The codes written in bold on a `` `sdfc lint` reports ... `` line of docs/lints.md.
+fn bold_codes(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = line;
+    while let Some(i) = rest.find("**") {
+        let tail = &rest[i + 2..];
+        let Some(j) = tail.find("**") else { break };
+        out.push(tail[..j].to_string());
+        rest = &tail[j + 2..];
+    }
+    out.sort();
+    out
+}
+
+/// Every example of docs/lints.md, firing and clean, is the file it names, and `sdfc lint`
+/// reports on it exactly the codes the docs write in bold after it.
+#[test]
+fn docs_lint_examples_report_what_they_say() {
+    let docs = std::fs::read_to_string(data_dir().join("../../docs/lints.md")).expect("docs");
+    let mut seen = 0;
+    for c in lint::CODES {
+        let start = docs
+            .find(&format!("### {} ", c.code))
+            .unwrap_or_else(|| panic!("docs/lints.md has no section for {}", c.code));
+        let section = &docs[start + 4..];
+        let end = section
+            .find("\n## ")
+            .into_iter()
+            .chain(section.find("\n### "))
+            .min();
+        let section = &section[..end.unwrap_or(section.len())];
+        for (label, kind) in [("Fires on", "fire"), ("Clean counterpart", "clean")] {
+            let rel = format!("tests/data/lint/{}_{kind}.sdf", c.code.to_ascii_lowercase());
+            let head = format!("{label} (`{rel}`):\n\n```\n");
+            let at = section
+                .find(&head)
+                .unwrap_or_else(|| panic!("{}: no `{head}`", c.code));
+            let body = &section[at + head.len()..];
+            let close = body.find("```\n").expect("closed code block");
+            let file = data_dir().join(rel.trim_start_matches("tests/data/"));
+            let text = std::fs::read_to_string(&file).expect("example file");
+            assert_eq!(
+                &body[..close],
+                text,
+                "{rel}: the docs' block is not the file"
+            );
+            let after = body[close + 4..].trim_start();
+            let line = after.lines().next().unwrap_or_default();
+            assert!(
+                line.starts_with("`sdfc lint` reports "),
+                "{rel}: no `sdfc lint` reports line after the block: {line}"
+            );
+            let (found, _) = lint_file(&file);
+            let mut codes: Vec<String> = found.iter().map(|f| f.code.code.to_string()).collect();
+            codes.sort();
+            codes.dedup();
+            assert_eq!(bold_codes(line), codes, "{rel}: the docs say `{line}`");
+            if kind == "fire" {
+                assert!(
+                    codes.iter().any(|x| x == c.code),
+                    "{rel} must raise {}",
+                    c.code
+                );
+            } else {
+                assert!(
+                    codes.iter().all(|x| x != c.code),
+                    "{rel} must not raise {}",
+                    c.code
+                );
+            }
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 2 * lint::CODES.len());
+}
+
+/// `sdfc lint examples/*.sdf`: a finding inlined at many calls is shown once with its count,
+/// the error is on screen, and the summary line counts files, errors, warnings and codes.
+#[test]
+fn lint_of_the_examples_fits_a_screen_and_shows_its_error() {
+    let dir = data_dir().join("../../examples");
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .expect("examples")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "sdf"))
+        .map(|p| p.display().to_string())
+        .collect();
+    files.sort();
+    let mut args = vec!["lint", "--color", "never"];
+    args.extend(files.iter().map(String::as_str));
+    let (code, _, err) = sdfc(&args);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("error[SDF001]"), "{err}");
+    assert!(err.contains("twisted.sdf"), "{err}");
+    assert_eq!(err.matches("warning[SDF005]").count(), 2, "{err}");
+    assert!(err.contains("and 99 more call sites"), "{err}");
+    let last = err.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with(&format!("sdfc lint: {} files: 1 error, ", files.len()))
+            && last.contains("SDF001: 1"),
+        "{last}"
+    );
+    // The JSON carries the same counts.
+    let mut args = vec!["lint", "--format", "json"];
+    args.extend(files.iter().map(String::as_str));
+    let (_, out, _) = sdfc(&args);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["summary"]["files"], files.len());
+    assert_eq!(v["summary"]["errors"], 1);
+    assert_eq!(v["summary"]["by_code"]["SDF001"], 1);
+    let n = v["findings"].as_array().map_or(0, Vec::len);
+    assert_eq!(
+        v["summary"]["errors"].as_u64().unwrap() + v["summary"]["warnings"].as_u64().unwrap(),
+        n as u64
+    );
+}
+
+/// Over the cap, errors are chosen before warnings and the rest are counted.
+#[test]
+fn human_output_keeps_errors_over_the_cap() {
+    let (found, files) = lint_file(&data_dir().join("lint/sdf001_fire.sdf"));
+    let error = found[0].clone();
+    let mut warning = error.clone();
+    warning.level = lint::Level::Warning;
+    warning.code = lint::LIPSCHITZ_UNKNOWN;
+    let mut many = vec![warning; format::MAX_SHOWN + 5];
+    many.push(error);
+    let out = format::human(&files, &many, sdfc::diagnostic::ColorChoice::Never);
+    assert_eq!(out.matches("error[SDF001]").count(), 1, "{out}");
+    assert_eq!(
+        out.matches("warning[SDF002]").count(),
+        format::MAX_SHOWN - 1
+    );
+    assert!(
+        out.contains("... and 6 more findings not shown (0 of them errors)"),
+        "{out}"
+    );
+}

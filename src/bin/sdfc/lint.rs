@@ -118,16 +118,21 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
         all.extend(found);
     }
+    let summary = lint::Summary::of(args.files.len(), &all);
     match args.format {
         Format::Human => {
             eprint!("{}", format::human(&files, &all, color));
             for n in &notes {
                 eprintln!("note: {n}");
             }
+            eprintln!("sdfc lint: {}", summary.line());
         }
-        Format::Json => println!("{:#}", format::json(&files, &all)),
-        Format::Sarif => println!("{:#}", format::sarif(&files, &all)),
-        Format::Github => print!("{}", format::github(&files, &all)),
+        Format::Json => println!("{:#}", format::json_with_summary(&files, &all, &summary)),
+        Format::Sarif => println!("{:#}", format::sarif_with_summary(&files, &all, &summary)),
+        Format::Github => {
+            print!("{}", format::github(&files, &all));
+            print!("{}", format::github_summary(&summary));
+        }
     }
     worst
 }
