@@ -1270,6 +1270,8 @@ impl<'a> Lower<'a> {
         };
         if let Some(s) = suggest::closest(name, locals.into_iter().chain(globals)) {
             d = d.note(format!("did you mean `{s}`?"));
+        } else if let Some(habit) = suggest::shader_name(name) {
+            d = d.note(habit);
         } else if name == "p" {
             d = d.note(
                 "the point is the entry point's parameter; pass it to functions that need it",
@@ -1463,8 +1465,8 @@ impl<'a> Lower<'a> {
                     (
                         "E0103",
                         format!(
-                            "`{name}` takes {} arguments, found {}",
-                            self.prelude.decls[entries[0]].params.len(),
+                            "`{name}` takes {}, found {}",
+                            suggest::count(self.prelude.decls[entries[0]].params.len(), "argument"),
                             tys.len()
                         ),
                     )
@@ -1476,6 +1478,9 @@ impl<'a> Lower<'a> {
                 }
                 if let Some(e) = stdlib::entries().nth(entries[0]) {
                     d = d.note(e.doc.to_string());
+                }
+                if let Some(habit) = suggest::shader_function(name, tys.len()) {
+                    d = d.note(habit);
                 }
                 self.report(d);
                 return Err(Poisoned);
@@ -1491,6 +1496,7 @@ impl<'a> Lower<'a> {
             return self.add(Op::Call(func, lowered.into()), ret, span);
         }
         // Unknown.
+        let arg_count = args.len();
         let mut candidates: Vec<&str> = vec!["vec2", "vec3", "vec4", "select"];
         candidates.extend(MathFn::ALL.iter().map(|m| m.name()));
         candidates.extend(self.prelude.by_name.keys().copied());
@@ -1510,7 +1516,12 @@ impl<'a> Lower<'a> {
             Diagnostic::error("E0101", format!("unknown function `{name}`"))
                 .at(callee.span, "not a builtin, library or user function")
         };
-        if let Some(s) = suggest::closest(name, candidates) {
+        let snake = suggest::snake_case(name).filter(|s| candidates.contains(&s.as_str()));
+        if let Some(habit) = suggest::shader_function(name, arg_count) {
+            d = d.note(habit);
+        } else if let Some(s) = snake {
+            d = d.note(format!("sdfc names are snake case: `{s}`"));
+        } else if let Some(s) = suggest::closest(name, candidates) {
             d = d.note(format!("did you mean `{s}`?"));
         }
         self.report(d);
@@ -1533,12 +1544,18 @@ impl<'a> Lower<'a> {
         found: usize,
         span: Span,
     ) -> Lowered {
-        let d = Diagnostic::error(
+        let mut d = Diagnostic::error(
             "E0103",
-            format!("`{name}` takes {want} arguments, found {found}"),
+            format!(
+                "`{name}` takes {}, found {found}",
+                suggest::count(want, "argument")
+            ),
         )
-        .at(span, format!("{found} arguments"))
+        .at(span, suggest::count(found, "argument"))
         .note(format!("expected `{sig}`"));
+        if let Some(habit) = suggest::shader_function(name, found) {
+            d = d.note(habit);
+        }
         self.report(d);
         Err(Poisoned)
     }

@@ -118,7 +118,48 @@ fn run<'s, T>(
         }
     }
     diagnostics.sort_by_key(|d| d.span().map(|s| (s.start, s.end)));
-    (tree, diagnostics)
+    (tree, quiet_after_habits(diagnostics, text))
+}
+
+/// After a construct of another shader language (a C-style function, a loop), the parser's
+/// recovery trips over the rest of the item: the later syntax errors of that item say
+/// nothing the first did not, so they are dropped up to the next top-level item.
+fn quiet_after_habits(diagnostics: Vec<Diagnostic>, text: &str) -> Vec<Diagnostic> {
+    let mut quiet_until = 0usize;
+    let mut out = Vec::with_capacity(diagnostics.len());
+    for d in diagnostics {
+        let at = d.span().map_or(0, |s| s.start as usize);
+        if at < quiet_until && matches!(d.code, "E0005" | "E0006") {
+            continue;
+        }
+        if d.code == HABIT {
+            quiet_until = quiet_until.max(next_item(text, at));
+        }
+        out.push(d);
+    }
+    out
+}
+
+/// Where the next line that starts a top-level item begins after `at` (the text's end if
+/// none does).
+fn next_item(text: &str, at: usize) -> usize {
+    let mut pos = text
+        .get(at..)
+        .and_then(|t| t.find('\n'))
+        .map_or(text.len(), |i| at + i + 1);
+    while pos < text.len() {
+        let line = &text[pos..];
+        let starts = [
+            "fn ", "scene", "color", "param ", "const ", "bounds ", "camera ",
+        ]
+        .iter()
+        .any(|k| line.starts_with(k));
+        if starts {
+            return pos;
+        }
+        pos = line.find('\n').map_or(text.len(), |i| pos + i + 1);
+    }
+    text.len()
 }
 
 /// Builds an expression node, replacing it by an error node past [`ast::MAX_EXPR_DEPTH`].
@@ -186,8 +227,14 @@ fn lex_diagnostic(file: FileId, e: &LexError, text: &str) -> Diagnostic {
             } else {
                 "unexpected character".to_string()
             };
-            Diagnostic::error("E0002", message)
-                .at(Span::new(file, *start, *end), "not part of any token")
+            let d = Diagnostic::error("E0002", message)
+                .at(Span::new(file, *start, *end), "not part of any token");
+            match what.chars().next() {
+                Some('%') => d.note("sdfc has no `%` operator: write `mod(x, y)` (it takes the sign of y, like GLSL's `mod`)"),
+                Some('&' | '|' | '^' | '~') => d.note("sdfc has no bit operators; the logical ones are `&&`, `||` and `!`"),
+                Some('#') => d.note("sdfc has no preprocessor: use `const NAME: f32 = ...;` for constants"),
+                _ => d,
+            }
         }
         LexError::Invalid {
             kind: LexErrorKind::UnterminatedComment,
@@ -267,6 +314,9 @@ fn parse_diagnostic(
             if token == Token::Invalid {
                 return None;
             }
+            if let Some(d) = shader_habit(file, text, start, end, &token) {
+                return Some(d);
+            }
             let mut d = Diagnostic::error("E0005", format!("unexpected {token}"))
                 .at(Span::new(file, start, end), describe_expected(&expected));
             let line_start = text[..start.min(text.len())]
@@ -291,4 +341,132 @@ fn parse_diagnostic(
             .at(Span::new(file, start, end), "extra token"),
         ParseError::User { error } => lex_diagnostic(file, &error, text),
     })
+}
+
+/// The code of the diagnostics that recognise another shader language's way of writing.
+pub const HABIT: &str = "E0007";
+
+/// The sdfc type for a type name of GLSL and its relatives.
+fn sdfc_type(glsl: &str) -> Option<&'static str> {
+    Some(match glsl {
+        "float" | "double" | "half" | "int" | "uint" => "f32",
+        "vec2" | "float2" | "ivec2" => "vec2",
+        "vec3" | "float3" | "ivec3" => "vec3",
+        "vec4" | "float4" | "ivec4" => "vec4",
+        "bool" => "bool",
+        "void" | "mat2" | "mat3" | "mat4" => "",
+        _ => return None,
+    })
+}
+
+/// The identifier that ends just before `pos` (spaces skipped) and where it starts.
+fn word_before(text: &str, pos: usize) -> Option<(&str, usize)> {
+    let head = text.get(..pos)?.trim_end();
+    let start = head
+        .char_indices()
+        .rev()
+        .take_while(|(_, c)| c.is_alphanumeric() || *c == '_')
+        .last()
+        .map(|(i, _)| i)?;
+    Some((&head[start..], start))
+}
+
+/// A syntax error that comes from writing GLSL (or shader-sketch) code: a typed
+/// declaration, a C-style function or parameter, an assignment, a loop. Says how sdfc
+/// writes it.
+fn shader_habit(
+    file: FileId,
+    text: &str,
+    start: usize,
+    end: usize,
+    token: &Token<'_>,
+) -> Option<Diagnostic> {
+    let line_start = text.get(..start)?.rfind('\n').map_or(0, |i| i + 1);
+    let line = text.get(line_start..start)?;
+    let lead = line.trim_start();
+    let lead_at = line_start + (line.len() - lead.len());
+    // Loops.
+    for kw in ["for", "while", "do"] {
+        if lead.starts_with(kw)
+            && lead[kw.len()..].starts_with(|c: char| c == '(' || c == ' ' || c == '{')
+        {
+            return Some(
+                Diagnostic::error(HABIT, format!("sdfc has no `{kw}` loops"))
+                    .at(Span::new(file, lead_at, lead_at + kw.len()), "a loop")
+                    .note("a scene is one expression of the point: write the repetitions out with `let`s (`let d1 = min(d0, ...);`), or repeat a shape in space with `rep(p, c)` or `rep_limited(p, c, l)`"),
+            );
+        }
+    }
+    if let Token::Ident(name) = token {
+        if let Some((ty, ty_at)) = word_before(text, start) {
+            if let Some(ours) = sdfc_type(ty) {
+                let shown = if ours.is_empty() { "f32" } else { ours };
+                let before = text[..ty_at].trim_end();
+                let after = text[end..].trim_start();
+                if before.ends_with('(') || before.ends_with(',') {
+                    return Some(
+                        Diagnostic::error(HABIT, "a parameter is written `name: type` in sdfc")
+                            .at(
+                                Span::new(file, ty_at, end),
+                                format!("write `{name}: {shown}`"),
+                            )
+                            .note("types come after the name, as in `fn f(p: vec3, r: f32) -> f32 { ... }`"),
+                    );
+                }
+                let depth = text[..ty_at].matches('{').count() as i64
+                    - text[..ty_at].matches('}').count() as i64;
+                if depth <= 0 && after.starts_with('(') {
+                    let ret = if ours.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" -> {ours}")
+                    };
+                    return Some(
+                        Diagnostic::error(HABIT, "a function is written `fn name(p: type) -> type { ... }` in sdfc")
+                            .at(
+                                Span::new(file, ty_at, end),
+                                format!("write `fn {name}(...){ret}`"),
+                            )
+                            .note("parameters are `name: type` (`p: vec2`); the scene itself is `scene(p: vec2) -> f32 { ... }` (or `vec3` in 3D), with no `mainImage`"),
+                    );
+                }
+                return Some(
+                    Diagnostic::error(HABIT, format!("a local value is written `let {name} = ...;` in sdfc"))
+                        .at(Span::new(file, ty_at, end), format!("write `let {name}`"))
+                        .note(format!("types are inferred (`{ty}` is `{shown}`); values never change, and a new `let {name} = ...;` shadows the old one")),
+                );
+            }
+        }
+    }
+    // Assignment to an existing name: `d = ...;`, `d += ...;`, `p.x = ...;`.
+    if *token == Token::Eq {
+        let target = lead.trim_end();
+        let (target, op) = match target.chars().last() {
+            Some(c @ ('+' | '-' | '*' | '/')) => (target[..target.len() - 1].trim_end(), Some(c)),
+            _ => (target, None),
+        };
+        let plain = !target.is_empty()
+            && target
+                .chars()
+                .all(|c| c.is_alphanumeric() || c == '_' || c == '.')
+            && !target.starts_with("let");
+        if plain {
+            let name = target.split('.').next().unwrap_or(target);
+            let rhs = match op {
+                Some(o) => format!("{target} {o} ..."),
+                None => "...".to_string(),
+            };
+            let field = if target.contains('.') {
+                format!(" (build the whole vector: `let {name} = vec3(...);`)")
+            } else {
+                String::new()
+            };
+            return Some(
+                Diagnostic::error(HABIT, "sdfc has no assignment: values never change")
+                    .at(Span::new(file, lead_at, end), "assignment")
+                    .note(format!("bind a new value instead: `let {name} = {rhs};` shadows the old `{name}`{field}")),
+            );
+        }
+    }
+    None
 }
