@@ -592,7 +592,7 @@ fn glslang_found(what: &str) -> bool {
             !std::env::var("CI").is_ok_and(|v| v == "true"),
             "glslangValidator is not on PATH (install glslang-tools); CI must run this test"
         );
-        eprintln!("SKIP: glslangValidator is not on PATH; {what} was NOT validated (apt-get install glslang-tools)");
+        skip_loudly(&format!("glslangValidator is not on PATH; {what} was NOT validated (apt-get install glslang-tools)"));
     }
     found
 }

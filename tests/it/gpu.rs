@@ -1,7 +1,8 @@
 //! The emitted shaders on a real GPU driver (in CI: Mesa's lavapipe) against the f32
 //! interpreter: the compute entry at thousands of points, the fragment entry as an image.
 //!
-//! Without any adapter these tests print a loud SKIP; with `CI=true` they fail instead.
+//! Without any adapter these tests print a loud SKIP on the terminal (outside cargo's
+//! capture); with `CI=true` they fail instead.
 
 use std::sync::OnceLock;
 
@@ -30,7 +31,9 @@ fn gpu() -> Option<&'static Gpu> {
                         "CI=true but no GPU adapter: {e} (install mesa-vulkan-drivers libvulkan1)"
                     );
                 }
-                eprintln!("\n*** SKIP: GPU tests need a Vulkan or GL adapter: {e} ***\n");
+                skip_loudly(&format!(
+                    "GPU tests need a Vulkan or GL adapter: {e}; they did NOT run"
+                ));
                 None
             }
         }

@@ -60,3 +60,15 @@ pub fn sdfc(args: &[&str]) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// Says that a test skipped, where the person running `cargo test` sees it: cargo captures
+/// a passing test's stderr, so the line goes to the terminal (`/dev/tty`) when there is
+/// one, and to stderr as well (shown with `--nocapture`, and in CI, where a skip fails).
+pub fn skip_loudly(message: &str) {
+    use std::io::Write as _;
+    let line = format!("\n*** SKIP: {message} ***\n");
+    if let Ok(mut tty) = std::fs::OpenOptions::new().write(true).open("/dev/tty") {
+        let _ = tty.write_all(line.as_bytes());
+    }
+    eprintln!("{line}");
+}
