@@ -403,7 +403,7 @@ fn apply_shape(
     let claim = shape.claim();
     // rule L7: the primitive is 1-Lipschitz; at w(p) its bound is the stretch of w.
     if let (Some(lw), true) = (w.lipschitz, claim != ShapeClaim::SignOnly) {
-        if f.lipschitz.map_or(true, |l| lw < l) {
+        if f.lipschitz.is_none_or(|l| lw < l) {
             f.lipschitz = Some(lw);
             f.lipschitz_rule = if lw == 1.0 { "P0" } else { "L7" };
         }

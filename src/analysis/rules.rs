@@ -141,7 +141,7 @@ fn form_facts(f: &mut Facts, dim: usize) {
     }
     refine_lip(f, Some(q), "F0");
     for side in [&mut f.q_out, &mut f.q_in] {
-        if side.map_or(true, |(old, _)| old < q) {
+        if side.is_none_or(|(old, _)| old < q) {
             *side = Some((q, "F0"));
         }
     }
@@ -348,7 +348,7 @@ fn set_lip(f: &mut Facts, l: Option<f64>, rule: &'static str) {
 /// Keeps the smaller of two sound Lipschitz bounds.
 fn refine_lip(f: &mut Facts, l: Option<f64>, rule: &'static str) {
     if let Some(l) = l.and_then(finite) {
-        if f.lipschitz.map_or(true, |old| l < old) {
+        if f.lipschitz.is_none_or(|old| l < old) {
             f.lipschitz = Some(l);
             f.lipschitz_rule = rule;
         }

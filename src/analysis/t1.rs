@@ -60,7 +60,7 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
             point_set |= x.form.and_then(sigma::diameter) == Some(0.0);
             continue;
         }
-        if best.map_or(true, |(d, _)| hi < d) {
+        if best.is_none_or(|(d, _)| hi < d) {
             best = Some((hi, lo));
         }
     }
@@ -100,7 +100,7 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
         _ => None,
     };
     let s1 = (gap > 0.0).then(|| delta.min(gap));
-    let (sigma, status, rule, delta) = match certified.filter(|s| s1.map_or(true, |g| *s >= g)) {
+    let (sigma, status, rule, delta) = match certified.filter(|s| s1.is_none_or(|g| *s >= g)) {
         Some(s) => {
             h.contact = Some(Contact {
                 delta,

@@ -187,9 +187,8 @@ impl SkipField {
     }
 
     fn in_domain(&self, p: &[f64; 3], dim: usize) -> bool {
-        self.domain.map_or(true, |d| {
-            (0..dim.min(3)).all(|k| p[k] >= d.min[k] && p[k] <= d.max[k])
-        })
+        self.domain
+            .is_none_or(|d| (0..dim.min(3)).all(|k| p[k] >= d.min[k] && p[k] <= d.max[k]))
     }
 
     /// `node` at the points `idx` (indices into `pts`), into `out` (one per index). A group

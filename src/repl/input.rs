@@ -81,7 +81,7 @@ pub(crate) fn blank(text: &str, upto: usize, also: Option<std::ops::Range<usize>
     for (i, c) in text.char_indices() {
         let hidden = i < upto || also.as_ref().is_some_and(|r| r.contains(&i));
         if hidden && c != '\n' {
-            out.extend(std::iter::repeat(' ').take(c.len_utf8()));
+            out.extend(std::iter::repeat_n(' ', c.len_utf8()));
         } else {
             out.push(c);
         }

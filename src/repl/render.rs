@@ -92,9 +92,15 @@ fn classify(d: f64, surface: f64, ring: f64) -> (char, u8) {
     let band = (d.abs() / ring).floor().min(1e6) as usize;
     let shade = band.min(3);
     if d < 0.0 {
-        (if band % 2 == 0 { '+' } else { '=' }, INSIDE[shade])
+        (
+            if band.is_multiple_of(2) { '+' } else { '=' },
+            INSIDE[shade],
+        )
     } else {
-        (if band % 2 == 0 { '.' } else { ' ' }, OUTSIDE[shade])
+        (
+            if band.is_multiple_of(2) { '.' } else { ' ' },
+            OUTSIDE[shade],
+        )
     }
 }
 

@@ -387,9 +387,7 @@ fn shader_habit(
     let lead_at = line_start + (line.len() - lead.len());
     // Loops.
     for kw in ["for", "while", "do"] {
-        if lead.starts_with(kw)
-            && lead[kw.len()..].starts_with(|c: char| c == '(' || c == ' ' || c == '{')
-        {
+        if lead.starts_with(kw) && lead[kw.len()..].starts_with(['(', ' ', '{']) {
             return Some(
                 Diagnostic::error(HABIT, format!("sdfc has no `{kw}` loops"))
                     .at(Span::new(file, lead_at, lead_at + kw.len()), "a loop")

@@ -602,7 +602,7 @@ fn figure2_precision_map_measures_the_minimum_ratio() {
     assert!(a
         .scene()
         .precision()
-        .map_or(true, |p| p.region == Region::Inside));
+        .is_none_or(|p| p.region == Region::Inside));
     // Where a precision is proven, the map never measures less (within the resolution).
     let half = load_text("half", &scene2("return 0.5 * sd_circle(p, 0.8);")).unwrap();
     let m = analysis::precision_map(&half, 64).unwrap();
@@ -722,7 +722,7 @@ fn declared_primitives_claim_what_their_shape_says() {
                 "{name}: no lower bound on the surface's size"
             );
             if shape.claim() == ShapeClaim::SignOnly {
-                assert!(f.precision().is_none() && f.lipschitz().map_or(true, |l| l > 1.0));
+                assert!(f.precision().is_none() && f.lipschitz().is_none_or(|l| l > 1.0));
             }
             seen += 1;
         }
@@ -773,8 +773,7 @@ fn arguments_outside_a_shapes_conditions_claim_nothing_more() {
         let f = call_facts(&src, index(name)).expect("call");
         assert_ne!(f.exactness(), Exactness::Exact, "{name}: {src}");
         assert!(
-            f.precision()
-                .map_or(true, |p| p.region != Region::Everywhere),
+            f.precision().is_none_or(|p| p.region != Region::Everywhere),
             "{name}: a global precision {:?}",
             f.precision()
         );
