@@ -107,6 +107,25 @@ pub fn precision_map_slice(
     size: usize,
     slice: Option<Slice>,
 ) -> Result<PrecisionMap, MapError> {
+    precision_map_with(scene, size, slice, &|_| {})
+}
+
+/// How far [`precision_map_with`] has got.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapProgress {
+    /// The reference zero set is being sampled (the long part for a 3D scene).
+    Reference,
+    /// `done` of `total` picture rows are measured.
+    Rows { done: usize, total: usize },
+}
+
+/// [`precision_map_slice`], telling `progress` how far it has got.
+pub fn precision_map_with(
+    scene: &Scene,
+    size: usize,
+    slice: Option<Slice>,
+    progress: &dyn Fn(MapProgress),
+) -> Result<PrecisionMap, MapError> {
     let dom = scene.bounds.ok_or(MapError::NoBounds)?;
     let dim = scene.dim;
     let slice = match (dim, slice) {
@@ -130,6 +149,7 @@ pub fn precision_map_slice(
         big.max[k] += m;
     }
     let cells = if dim == 2 { 3 * size } else { cells_3d(size) };
+    progress(MapProgress::Reference);
     let zs = ZeroSet::sample(&f, &big, dim, cells);
     if zs.is_empty() {
         return Err(MapError::NoSurface);
@@ -149,7 +169,12 @@ pub fn precision_map_slice(
     let mut reference = Vec::with_capacity(n * n);
     let mut ratio = Vec::with_capacity(n * n);
     let (mut min_ratio, mut min_at, mut samples) = (f64::INFINITY, (0, 0), 0);
+    progress(MapProgress::Rows { done: 0, total: n });
     for row in 0..n {
+        progress(MapProgress::Rows {
+            done: row,
+            total: n,
+        });
         for col in 0..n {
             let x = dom.min[u] + (dom.max[u] - dom.min[u]) * (col as f64 + 0.5) / n as f64;
             let y = dom.max[v] - (dom.max[v] - dom.min[v]) * (row as f64 + 0.5) / n as f64;
@@ -174,6 +199,7 @@ pub fn precision_map_slice(
             ratio.push(r);
         }
     }
+    progress(MapProgress::Rows { done: n, total: n });
     Ok(PrecisionMap {
         width: n,
         height: n,

@@ -39,7 +39,10 @@ pub use describe::{describe, exactness_name};
 pub use empty::{empty_solids, EmptyIntersection, EmptySolids};
 pub use facts::{Affine, BoxFact, Contact, Facts, Form, Hazard, Precision, Region, Status, Warp};
 pub use interval::Interval;
-pub use map::{precision_map, precision_map_slice, MapError, PrecisionMap, Slice};
+pub use map::{
+    precision_map, precision_map_slice, precision_map_with, MapError, MapProgress, PrecisionMap,
+    Slice,
+};
 
 use crate::ir::{Aabb, BinaryOp, Node, NodeId, Op, Scene, Ty, F64};
 use eval::NodeEval;

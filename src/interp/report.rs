@@ -124,6 +124,23 @@ pub struct Report {
 
 /// Measures the grid on a 3D scene.
 pub fn report(scene: &Scene, opts: &ReportOptions) -> Result<Report, RenderError> {
+    report_with(scene, opts, None)
+}
+
+/// How many frame rows [`report_with`] traces (the reference and every setting), the
+/// number of times it calls its `progress`.
+pub fn report_rows(opts: &ReportOptions) -> usize {
+    let settings =
+        opts.f32.len() * opts.variants.len() * opts.epsilons.len() * opts.step_limits.len();
+    (1 + settings) * opts.height
+}
+
+/// [`report`], calling `progress` once per traced frame row.
+pub fn report_with(
+    scene: &Scene,
+    opts: &ReportOptions,
+    progress: Option<&(dyn Fn() + Sync)>,
+) -> Result<Report, RenderError> {
     let base = RenderOptions {
         width: opts.width,
         height: opts.height,
@@ -139,7 +156,7 @@ pub fn report(scene: &Scene, opts: &ReportOptions) -> Result<Report, RenderError
         params: opts.params.clone(),
     };
     let start = Instant::now();
-    let (reference, _) = trace_frame(scene, &base, None)?;
+    let (reference, _) = trace_frame(scene, &base, progress)?;
     let ref_ms = start.elapsed().as_secs_f64() * 1e3;
     let n = reference.rays.len().max(1) as f64;
     let ref_info = ReferenceInfo {
@@ -168,7 +185,7 @@ pub fn report(scene: &Scene, opts: &ReportOptions) -> Result<Report, RenderError
                     ro.trace.epsilon = eps;
                     ro.trace.max_steps = limit;
                     let start = Instant::now();
-                    let (frame, row_notes) = trace_frame(scene, &ro, None)?;
+                    let (frame, row_notes) = trace_frame(scene, &ro, progress)?;
                     let ms = start.elapsed().as_secs_f64() * 1e3;
                     for note in row_notes {
                         let note = generic_note(&note);
@@ -528,7 +545,14 @@ fn footer(report: &Report, bullet: &str) -> String {
                 report.q_outside.unwrap_or(0.0)
             );
         }
-        None => s += &format!("{bullet}precision q: unknown (certified rows ran as plain)\n"),
+        None if report.rows.iter().any(|r| r.variant == "certified") => {
+            s += &format!("{bullet}precision q: unknown (certified rows ran as plain)\n")
+        }
+        None => {
+            s += &format!(
+                "{bullet}precision q: unknown, so no certified rows (certified tracing needs a q: --assume-precision)\n"
+            )
+        }
     }
     for h in &report.head_on {
         s += &format!(

@@ -141,3 +141,67 @@ fn theorem1_delta_is_the_tracers_tolerance_unless_set() {
         );
     }
 }
+
+/// A picture that cannot be trusted says so: L > 1 without `--normalize`, rays out of
+/// steps (any at all, counted), certified tracing without a q (it ran plain).
+#[test]
+fn render_warns_when_the_picture_cannot_be_trusted() {
+    let dir = std::env::temp_dir().join(format!("sdfc-trust-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = path(&dir.join("t.png"));
+    let twisted = path(&examples_dir().join("twisted.sdf"));
+    let (code, _, err) = sdfc(&["render", &twisted, "-o", &out, "--width", "32"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("warning: the field's Lipschitz bound is 9.9494")
+            && err.contains("--normalize"),
+        "{err}"
+    );
+    let (code, _, err) = sdfc(&[
+        "render",
+        &twisted,
+        "-o",
+        &out,
+        "--width",
+        "32",
+        "--normalize",
+        "--max-steps",
+        "8",
+        "--variant",
+        "certified",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("Lipschitz bound is 9.9494 (rule"), "{err}");
+    assert!(
+        err.contains("rays (") && err.contains("ran out of steps (--max-steps 8)"),
+        "{err}"
+    );
+    assert!(err.contains("f64, plain (certified was asked for"), "{err}");
+    let sphere = path(&examples_dir().join("sphere.sdf"));
+    let (code, _, err) = sdfc(&["render", &sphere, "-o", &out, "--width", "32"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("warning: the field"), "{err}");
+    // Only PNG is written, so another name is refused before any work.
+    let jpg = path(&dir.join("t.jpg"));
+    let (code, _, err) = sdfc(&["render", &sphere, "-o", &jpg]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("PNG images only"), "{err}");
+    assert!(!dir.join("t.jpg").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `eval` prints the shortest digits that read back as the value, in scientific notation
+/// where the plain form would be long.
+#[test]
+fn eval_prints_short_round_trip_numbers() {
+    let dir = std::env::temp_dir().join(format!("sdfc-eval-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("tiny.sdf");
+    std::fs::write(&scene, "scene(p: vec2) -> f32 { return p.x * 1e-20; }\n").unwrap();
+    let (code, out, err) = sdfc(&["eval", &path(&scene), "--at", "0.3,0"]);
+    assert_eq!(code, 0, "{err}");
+    let v: f64 = out.trim().parse().expect("a number");
+    assert!(out.trim().contains('e'), "{out}");
+    assert!((v - 0.3 * 1e-20).abs() < 1e-26, "{out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,7 +1,7 @@
 //! What every subcommand shares: reading sources and printing diagnostics.
 
 use std::io::IsTerminal;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use sdfc::analysis;
 use sdfc::diagnostic::{self, ColorChoice, Diagnostic, Severity};
@@ -342,4 +342,73 @@ pub fn normalize(scene: &Scene, file: &Path) -> (Scene, Option<String>) {
         file.display()
     );
     (scene.clone(), None)
+}
+
+/// GPU drivers (Mesa's) print errors about `XDG_RUNTIME_DIR` to stderr when it is unset or
+/// not a private directory, which reads as if sdfc had failed. Before opening a GPU, point
+/// it at a private directory in the temporary directory when it is unusable.
+pub fn private_runtime_dir() {
+    let usable = std::env::var_os("XDG_RUNTIME_DIR")
+        .map(PathBuf::from)
+        .is_some_and(|d| private_dir(&d));
+    if usable {
+        return;
+    }
+    let tag = own_uid().map_or_else(|| "user".to_string(), |u| u.to_string());
+    let dir = std::env::temp_dir().join(format!("sdfc-runtime-{tag}"));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        if private_dir(&dir) {
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
+    }
+}
+
+/// A directory only its owner, this process's user, can enter.
+fn private_dir(d: &Path) -> bool {
+    let Ok(meta) = std::fs::metadata(d) else {
+        return false;
+    };
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        meta.is_dir() && meta.mode() & 0o077 == 0 && own_uid().is_none_or(|u| u == meta.uid())
+    }
+    #[cfg(not(unix))]
+    {
+        meta.is_dir()
+    }
+}
+
+/// This process's user id, where the system tells it (`/proc/self` is owned by it).
+fn own_uid() -> Option<u32> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt as _;
+        std::fs::metadata("/proc/self").ok().map(|m| m.uid())
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+/// Refuses an output named for an image format sdfc does not write (`x.jpg`): every picture
+/// is a PNG, and PNG bytes under another name would mislead.
+pub fn require_png(path: &Path) -> Result<(), u8> {
+    match path.extension().and_then(|e| e.to_str()) {
+        None => Ok(()),
+        Some(e) if e.eq_ignore_ascii_case("png") => Ok(()),
+        Some(e) => {
+            eprintln!(
+                "error: `{}`: sdfc writes PNG images only, not `.{e}`; name the output `.png`",
+                path.display()
+            );
+            Err(USAGE)
+        }
+    }
 }

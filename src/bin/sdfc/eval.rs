@@ -64,7 +64,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
         for p in &points {
             let p: Vec<f32> = p.iter().map(|&x| x as f32).collect();
-            println!("{}", ev.field(&p));
+            println!("{}", short32(ev.field(&p)));
         }
     } else {
         let mut ev = Evaluator64::new(&scene);
@@ -72,8 +72,44 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             ev.set_param(*i, *v);
         }
         for p in &points {
-            println!("{}", ev.field(p));
+            println!("{}", short64(ev.field(p)));
         }
     }
     common::OK
+}
+
+/// The shortest digits that read back as the same f64, in scientific notation when the
+/// plain form would be long (`1.1102230246251565e-16`, not `0.000000000000000111...`).
+pub fn short64(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e16).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// [`short64`] for an f32: the shortest digits that read back as the same f32.
+pub fn short32(x: f32) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e9).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_print_short_and_round_trip() {
+        assert_eq!(short64(1.1102230246251565e-16), "1.1102230246251565e-16");
+        assert_eq!(short64(0.25), "0.25");
+        assert_eq!(short64(-1.5), "-1.5");
+        assert_eq!(short32(0.1), "0.1");
+        assert_eq!(short32(1.0e-10), "1e-10");
+        for x in [1e-300, 3.0e20, 0.1 + 0.2, -7.25e-9] {
+            assert_eq!(short64(x).parse::<f64>().unwrap(), x);
+        }
+    }
 }

@@ -11,6 +11,7 @@ mod precision_map;
 mod render;
 mod repl;
 mod report;
+mod trust;
 
 use std::process::ExitCode;
 

@@ -2,6 +2,7 @@
 //! 2D scene, or for a plane slice of a 3D scene (default z = 0) with the 3D reference
 //! distance.
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use sdfc::analysis::{self, PrecisionMap, Slice};
@@ -104,7 +105,9 @@ fn image(m: &PrecisionMap) -> Image {
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
-    if let Err(code) = common::refuse_input_as_output(&args.output, &[&args.file]) {
+    if let Err(code) = common::refuse_input_as_output(&args.output, &[&args.file])
+        .and_then(|()| common::require_png(&args.output))
+    {
         return code;
     }
     let mut files = SourceMap::new();
@@ -112,7 +115,36 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         Ok(s) => s,
         Err(code) => return code,
     };
-    let map = match analysis::precision_map_slice(&scene, args.size.clamp(16, 2048), args.slice) {
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.set_message("sampling the reference surface");
+        bar.enable_steady_tick(std::time::Duration::from_millis(200));
+        bar
+    });
+    let progress = |p: analysis::MapProgress| {
+        let Some(b) = &bar else { return };
+        match p {
+            analysis::MapProgress::Reference => {}
+            analysis::MapProgress::Rows { done, total } => {
+                if b.length() != Some(total as u64) {
+                    b.disable_steady_tick();
+                    if let Ok(style) = indicatif::ProgressStyle::with_template(
+                        "{bar:40} {pos}/{len} rows measured against the reference",
+                    ) {
+                        b.set_style(style);
+                    }
+                    b.set_length(total as u64);
+                }
+                b.set_position(done as u64);
+            }
+        }
+    };
+    let result =
+        analysis::precision_map_with(&scene, args.size.clamp(16, 2048), args.slice, &progress);
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let map = match result {
         Ok(m) => m,
         Err(e) => {
             eprintln!("error: {e}");

@@ -108,7 +108,9 @@ pub enum Backend {
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
-    if let Err(code) = common::refuse_input_as_output(&args.output, &[&args.file]) {
+    if let Err(code) = common::refuse_input_as_output(&args.output, &[&args.file])
+        .and_then(|()| common::require_png(&args.output))
+    {
         return code;
     }
     let mut files = SourceMap::new();
@@ -167,6 +169,12 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         },
         params,
     };
+    // Said before the picture, so it is read even when the render is long.
+    if scene.dim == 3 {
+        for w in crate::trust::field_warnings(&scene, args.normalize) {
+            eprintln!("warning: {w}");
+        }
+    }
     if args.backend == Backend::Gpu {
         return render_gpu(&args, &scene, &opts);
     }
@@ -237,7 +245,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
                 opts.height,
                 per_s(n),
                 per_s(steps as f64),
-                opts.trace.variant.name(),
+                crate::trust::ran_as(opts.trace.variant, opts.trace.precision.is_some()),
                 opts.trace.epsilon,
                 100.0 * frame.hits() as f64 / n,
                 frame.mean_steps(),
@@ -249,12 +257,10 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
                 .iter()
                 .filter(|r| r.stop == Stop::StepLimit)
                 .count();
-            if limited as f64 > 0.01 * n {
-                eprintln!(
-                    "warning: {:.1}% of rays ran out of steps; raise `--max-steps` or look at \
-                     `--view steps`",
-                    100.0 * limited as f64 / n
-                );
+            if let Some(w) =
+                crate::trust::step_limit_warning(limited, frame.rays.len(), opts.trace.max_steps)
+            {
+                eprintln!("warning: {w}");
             }
         }
         None => eprintln!(
@@ -291,6 +297,7 @@ fn render_gpu(args: &Args, scene: &sdfc::Scene, opts: &RenderOptions) -> u8 {
             *slot = *v;
         }
     }
+    common::private_runtime_dir();
     let start = Instant::now();
     let gpu = match sdfc::gpu::Gpu::new() {
         Ok(g) => g,

@@ -1,10 +1,12 @@
 //! `sdfc report FILE`
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use sdfc::diagnostic::ColorChoice;
 use sdfc::interp::image::encode_png;
-use sdfc::interp::report::{format_report, plot, report, Format, ReportOptions};
+use sdfc::interp::report::{format_report, plot, report_rows, report_with, Format, ReportOptions};
+use sdfc::interp::trace::Variant;
 use sdfc::span::SourceMap;
 
 use crate::common;
@@ -43,7 +45,9 @@ pub struct Args {
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
     if let Some(plot) = &args.plot {
-        if let Err(code) = common::refuse_input_as_output(plot, &[&args.file]) {
+        if let Err(code) = common::refuse_input_as_output(plot, &[&args.file])
+            .and_then(|()| common::require_png(plot))
+        {
             return code;
         }
     }
@@ -68,14 +72,36 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         Ok(p) => p.or_else(|| common::proven_precision(&scene)),
         Err(code) => return code,
     };
-    let opts = ReportOptions {
+    let mut opts = ReportOptions {
         width: args.width,
         height: args.height.unwrap_or(args.width),
         precision,
         params,
         ..ReportOptions::default()
     };
-    let rep = match report(&scene, &opts) {
+    if opts.precision.is_none() {
+        // Certified tracing without a q is plain tracing: its rows would copy the plain ones.
+        opts.variants.retain(|v| *v != Variant::Certified);
+    }
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let bar = indicatif::ProgressBar::new(report_rows(&opts) as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {percent}% of the settings' frames, {elapsed} elapsed, about {eta} left",
+        ) {
+            bar.set_style(style);
+        }
+        bar
+    });
+    let tick = || {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    };
+    let result = report_with(&scene, &opts, Some(&tick));
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let rep = match result {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");
@@ -88,6 +114,30 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         FormatArg::Csv => Format::Csv,
         FormatArg::Json => Format::Json,
     };
+    let mut rep = rep;
+    let mut warnings = crate::trust::field_warnings(&scene, false);
+    warnings.append(&mut rep.warnings);
+    rep.warnings = warnings;
+    if let Some(w) = rep
+        .rows
+        .iter()
+        .filter(|r| r.step_limit_share > 0.0)
+        .max_by(|a, b| a.step_limit_share.total_cmp(&b.step_limit_share))
+        .map(|r| {
+            format!(
+                "rays ran out of steps in {} of {} settings (worst: {:.2}% of pixels at ε = {:e}, {} steps, {} {}): their errors are not the tracer's at convergence; see the step-limit column",
+                rep.rows.iter().filter(|r| r.step_limit_share > 0.0).count(),
+                rep.rows.len(),
+                100.0 * r.step_limit_share,
+                r.epsilon,
+                r.max_steps_limit,
+                r.variant,
+                r.precision
+            )
+        })
+    {
+        rep.warnings.push(w);
+    }
     print!("{}", format_report(&rep, format));
     if format == Format::Csv || format == Format::Json {
         for w in &rep.warnings {
