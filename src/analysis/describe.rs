@@ -46,7 +46,13 @@ pub fn describe(name: &str, f: &Facts) -> String {
         None => "precision unknown".into(),
     };
     let b = |x: &BoxFact| match x.aabb {
-        Some(a) => format!("[{:?} .. {:?}]", a.min, a.max),
+        Some(a) => {
+            let v = |c: &[f64; 3], up: bool| {
+                let parts: Vec<String> = c.iter().map(|&x| outward(x, up)).collect();
+                format!("({})", parts.join(", "))
+            };
+            format!("[{} .. {}]", v(&a.min, false), v(&a.max, true))
+        }
         None => "unbounded".into(),
     };
     format!(
@@ -61,4 +67,63 @@ pub fn describe(name: &str, f: &Facts) -> String {
 fn short(x: f64) -> String {
     let s = format!("{x:.6}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// `x` with four significant digits, rounded down (`up`: up), so a printed box still
+/// contains the box: the shortest text that claims no more than the fact.
+pub(crate) fn outward(x: f64, up: bool) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    let decimals = (3 - e).max(0) as usize;
+    let scale = 10f64.powi(3 - e);
+    let mut k = if up {
+        (x * scale).ceil()
+    } else {
+        (x * scale).floor()
+    };
+    for _ in 0..4 {
+        let text = format!("{:.*}", decimals, k / scale);
+        match text.parse::<f64>() {
+            Ok(v) if (up && v >= x) || (!up && v <= x) => {
+                return trim(&text);
+            }
+            _ => k += if up { 1.0 } else { -1.0 },
+        }
+    }
+    format!("{x:?}")
+}
+
+fn trim(text: &str) -> String {
+    if text.contains('.') {
+        let t = text.trim_end_matches('0').trim_end_matches('.');
+        if t == "-0" {
+            "0".into()
+        } else {
+            t.to_string()
+        }
+    } else {
+        text.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::outward;
+
+    #[test]
+    fn boxes_print_short_and_outward() {
+        assert_eq!(outward(-9.946546858568288, false), "-9.947");
+        assert_eq!(outward(-9.946546858568288, true), "-9.946");
+        assert_eq!(outward(0.3000000122215293, true), "0.3001");
+        assert_eq!(outward(0.3000000122215293, false), "0.3");
+        assert_eq!(outward(-2.0, false), "-2");
+        assert_eq!(outward(12345.6, true), "12350");
+        assert_eq!(outward(1.5e-7, false), "0.00000015");
+        for x in [0.1f64, -0.7, 3.3333333, 1e-3, -123.456789] {
+            assert!(outward(x, false).parse::<f64>().unwrap() <= x);
+            assert!(outward(x, true).parse::<f64>().unwrap() >= x);
+        }
+    }
 }

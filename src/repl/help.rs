@@ -88,7 +88,7 @@ are uniforms in the shader; values from `:set` do not change it.",
         summary: "show or change options, or give a param a value",
         details: "`:set` shows the options. `:set precision f32` (or `:set f32`) evaluates as a GPU \
 would, `:set precision f64` (or `:set f64`) in the f64 reference. `:set tolerance 0.001` \
-is how near zero counts as the surface. `:set color on|off`. `:set NAME V...` gives the \
+is how near zero counts as the surface. `:set color always|never` (as `--color`; `on|off` too). `:set NAME V...` gives the \
 param NAME a value (one number per component) for the rest of the session.",
     },
     Command {

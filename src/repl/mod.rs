@@ -558,7 +558,7 @@ impl Session {
                     "precision {}\ntolerance {}\ncolor {}",
                     o.precision.name(),
                     o.tolerance,
-                    if o.color { "on" } else { "off" }
+                    if o.color { "always" } else { "never" }
                 );
                 let mut params: Vec<_> = self.param_values.iter().collect();
                 params.sort_by(|a, b| a.0.cmp(b.0));
@@ -587,13 +587,14 @@ impl Session {
                 )
                 .at(span(*at, word), "not a positive number")]),
             },
-            [(_, "color"), (_, "on")] => {
+            // The CLI's words (`--color always|never`), and on/off.
+            [(_, "color"), (_, "always" | "on")] => {
                 self.options.color = true;
-                Ok("color on".into())
+                Ok("color always".into())
             }
-            [(_, "color"), (_, "off")] => {
+            [(_, "color"), (_, "never" | "off")] => {
                 self.options.color = false;
-                Ok("color off".into())
+                Ok("color never".into())
             }
             [(at, name), values @ ..]
                 if !values.is_empty() && !matches!(*name, "precision" | "tolerance" | "color") =>
