@@ -466,9 +466,15 @@ impl Session {
                     "give a direction that is not zero",
                 )]);
         }
+        // Certified and over-relaxed tracing use the precision the analysis proves, as
+        // `sdfc render` does; without one, certified tracing runs plain and says so.
+        let precision = matches!(variant, Variant::Certified | Variant::OverRelaxed)
+            .then(|| proven_precision(&scene))
+            .flatten();
         let opts = TraceOptions {
             variant,
             epsilon: self.options.tolerance,
+            precision,
             ..TraceOptions::default()
         };
         let ray = Ray { origin, dir };
@@ -1073,4 +1079,20 @@ fn size(file: FileId, at: usize, word: &str) -> Result<usize, Vec<Diagnostic>> {
         )
         .at(Span::new(file, at, at + word.len()), "not a size")]),
     }
+}
+
+/// The precision q the analysis proves on both sides of the surface of a distance bound
+/// (L at most 1), for certified tracing; `None` when it proves none.
+fn proven_precision(scene: &Scene) -> Option<crate::interp::trace::Precision> {
+    let analysis = crate::analysis::analyze(scene, &crate::analysis::Options::default());
+    let f = analysis.scene();
+    let l = f.lipschitz?;
+    let ((q_in, rule_in), (q_out, rule_out)) = (f.q_in?, f.q_out?);
+    (l <= 1.0 && q_in > 0.0 && q_out > 0.0).then(|| crate::interp::trace::Precision {
+        inside: q_in.min(1.0),
+        outside: q_out.min(1.0),
+        source: format!(
+            "proven by the analysis (inside: rule {rule_in}, outside: rule {rule_out})"
+        ),
+    })
 }
