@@ -17,6 +17,12 @@ pub fn exactness_name(f: &Facts) -> &'static str {
 
 /// `NAME: exactness; L <= ... (rule); precision >= ... (rule, status)` and the boxes.
 pub fn describe(name: &str, f: &Facts) -> String {
+    if f.deps.iter().all(|d| *d == 0) {
+        // A param, a constant or a value of them: a number, not a field with a surface.
+        return format!(
+            "{name}: constant in the point (a param, a constant or a value of them), so not a field: no surface, bound or precision"
+        );
+    }
     let l = match (f.lipschitz(), f.closer) {
         (Some(l), _) => format!("L <= {} ({})", short(l), f.lipschitz_rule),
         (None, Some((q, rule))) => format!(
@@ -111,6 +117,21 @@ fn trim(text: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::outward;
+
+    #[test]
+    fn a_param_is_not_a_field() {
+        let scene = crate::load(
+            "x",
+            "param r: f32 = 0.5;\nscene(p: vec2) -> f32 { let k = 2.0 * r; return sd_circle(p, k); }",
+        )
+        .unwrap();
+        let a = crate::analysis::analyze(&scene, &crate::analysis::Options::default());
+        let g = &scene.field.graph;
+        let (k, _) = g.nodes().find(|(id, _)| g.name(*id) == Some("k")).unwrap();
+        let text = super::describe("k", a.node(k));
+        assert!(text.starts_with("k: constant in the point"), "{text}");
+        assert!(super::describe("scene", a.scene()).starts_with("scene: exact"));
+    }
 
     #[test]
     fn boxes_print_short_and_outward() {
