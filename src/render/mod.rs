@@ -23,11 +23,11 @@ use rayon::prelude::*;
 
 use crate::eval::{Evaluator32, Evaluator64, Tape};
 use crate::ir::{Camera, Scene};
+use crate::look;
 use crate::render::image::{heat, to_u8, Image};
 use crate::render::skip::SkipField;
 use crate::render::trace::{normalize3, FieldEval, Ray, RayHit, Real, Stop, TraceOptions, Tracer};
 use crate::render::wavefront::Wavefront;
-use crate::look;
 
 /// What a render shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -466,9 +466,15 @@ impl Session {
                     "give a direction that is not zero",
                 )]);
         }
+        // Certified and over-relaxed tracing use the precision the analysis proves, as
+        // `sdfc render` does; without one, certified tracing runs plain and says so.
+        let precision = matches!(variant, Variant::Certified | Variant::OverRelaxed)
+            .then(|| proven_precision(&scene))
+            .flatten();
         let opts = TraceOptions {
             variant,
             epsilon: self.options.tolerance,
+            precision,
             ..TraceOptions::default()
         };
         let ray = Ray { origin, dir };
@@ -558,7 +564,7 @@ impl Session {
                     "precision {}\ntolerance {}\ncolor {}",
                     o.precision.name(),
                     o.tolerance,
-                    if o.color { "on" } else { "off" }
+                    if o.color { "always" } else { "never" }
                 );
                 let mut params: Vec<_> = self.param_values.iter().collect();
                 params.sort_by(|a, b| a.0.cmp(b.0));
@@ -587,13 +593,14 @@ impl Session {
                 )
                 .at(span(*at, word), "not a positive number")]),
             },
-            [(_, "color"), (_, "on")] => {
+            // The CLI's words (`--color always|never`), and on/off.
+            [(_, "color"), (_, "always" | "on")] => {
                 self.options.color = true;
-                Ok("color on".into())
+                Ok("color always".into())
             }
-            [(_, "color"), (_, "off")] => {
+            [(_, "color"), (_, "never" | "off")] => {
                 self.options.color = false;
-                Ok("color off".into())
+                Ok("color never".into())
             }
             [(at, name), values @ ..]
                 if !values.is_empty() && !matches!(*name, "precision" | "tolerance" | "color") =>
@@ -1072,4 +1079,20 @@ fn size(file: FileId, at: usize, word: &str) -> Result<usize, Vec<Diagnostic>> {
         )
         .at(Span::new(file, at, at + word.len()), "not a size")]),
     }
+}
+
+/// The precision q the analysis proves on both sides of the surface of a distance bound
+/// (L at most 1), for certified tracing; `None` when it proves none.
+fn proven_precision(scene: &Scene) -> Option<crate::render::trace::Precision> {
+    let analysis = crate::analysis::analyze(scene, &crate::analysis::Options::default());
+    let f = analysis.scene();
+    let l = f.lipschitz?;
+    let ((q_in, rule_in), (q_out, rule_out)) = (f.q_in?, f.q_out?);
+    (l <= 1.0 && q_in > 0.0 && q_out > 0.0).then(|| crate::render::trace::Precision {
+        inside: q_in.min(1.0),
+        outside: q_out.min(1.0),
+        source: format!(
+            "proven by the analysis (inside: rule {rule_in}, outside: rule {rule_out})"
+        ),
+    })
 }

@@ -12,6 +12,7 @@ mod precision_map;
 mod render;
 mod repl;
 mod report;
+mod trust;
 
 use std::process::ExitCode;
 
