@@ -78,10 +78,14 @@ fn module_of(rel: &Path) -> Option<String> {
     }
 }
 
-/// The modules named by `crate::` paths in the code of `text` (comments stripped).
+/// The modules named by `crate::` paths in the code of `text` (comments stripped; unit
+/// tests, from `#[cfg(test)]` on, may use the whole crate).
 fn uses(text: &str) -> BTreeSet<String> {
     let mut out = BTreeSet::new();
     for line in text.lines() {
+        if line.trim_start().starts_with("#[cfg(test)]") {
+            break;
+        }
         let code = line.split("//").next().unwrap_or("");
         let mut rest = code;
         while let Some(i) = rest.find("crate::") {
@@ -172,7 +176,9 @@ fn every_module_uses_only_lower_layers() {
 
 #[test]
 fn the_layer_check_sees_grouped_and_plain_paths() {
-    let u = uses("use crate::{eval::Real, ir};\nlet x = crate::render::f(); // crate::lint\n");
+    let u = uses(
+        "use crate::{eval::Real, ir};\nlet x = crate::render::f(); // crate::lint\n#[cfg(test)]\nuse crate::load;\n",
+    );
     let names: Vec<&str> = u.iter().map(String::as_str).collect();
     assert_eq!(names, ["eval", "ir", "render"]);
 }
