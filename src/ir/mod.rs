@@ -13,6 +13,7 @@ pub(crate) mod fold;
 mod graph;
 pub(crate) mod hash;
 pub mod value;
+pub mod verify;
 
 pub use fold::const_value;
 pub use graph::{Graph, MAX_NODES};

@@ -45,7 +45,16 @@ pub fn lower_file(file: FileId, tree: &ast::File) -> Result<Scene, Vec<Diagnosti
     let mut diags = cx.diags;
     diags.sort_by_key(|d| d.span().map(|s| (s.file != file, s.start, s.end)));
     match scene {
-        Some(scene) if !diags.iter().any(Diagnostic::is_error) => Ok(scene),
+        Some(scene) if !diags.iter().any(Diagnostic::is_error) => {
+            // What every back end assumes, checked once where the IR is made (debug builds
+            // and tests; the check is linear, but a release build trusts the lowering).
+            if cfg!(debug_assertions) {
+                if let Err(e) = ir::verify::verify(&scene) {
+                    return Err(vec![Diagnostic::bug(e.to_string())]);
+                }
+            }
+            Ok(scene)
+        }
         _ => Err(diags),
     }
 }

@@ -22,3 +22,4 @@ mod stiff;
 mod support;
 mod tape;
 mod trace;
+mod verify;
