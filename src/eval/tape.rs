@@ -80,34 +80,24 @@ impl<R: Real> Program<R> {
         ssa: Vec<Instr>,
         n_vals: usize,
         output: Output,
-        mut imms: Vec<R>,
+        imms: Vec<R>,
         params: Vec<[Option<u32>; 4]>,
         param_imms: Vec<u32>,
     ) -> Program<R> {
         let (ssa, n_vals, output) = renumber(ssa, n_vals, output);
         let mut plain = fuse::allocate(ssa.iter().map(|&i| Step::Op(i)).collect(), n_vals, output);
-        let steps = fuse::fuse(&ssa, output, n_vals, &mut imms, &param_imms);
-        let fused = fuse::allocate(steps, n_vals, output);
+        let mut prog = Self::assemble_fused(ssa, n_vals, output, imms, params, param_imms);
         // The unfused steps are all single instructions: kept once, as `instrs`.
-        let instrs = std::mem::take(&mut plain.steps)
+        prog.instrs = std::mem::take(&mut plain.steps)
             .into_iter()
             .filter_map(|s| match s {
                 Step::Op(i) => Some(i),
                 _ => None,
             })
             .collect();
-        Program {
-            instrs,
-            n_regs: plain.n_regs,
-            plain,
-            imms,
-            params,
-            fused,
-            ssa,
-            n_vals,
-            ssa_output: output,
-            param_imms,
-        }
+        prog.n_regs = plain.n_regs;
+        prog.plain = plain;
+        prog
     }
 
     /// As [`Self::assemble`], the fused form only: what a simplified program runs. Its

@@ -6,7 +6,7 @@
 //! order); the result is a node of its graph with the body's return type; `Arg` and
 //! `Param` indices exist, with their declared types; a call names an earlier library
 //! function with the right number and types of arguments; swizzles read lanes that exist;
-//! a composed vector's widths add up; a select's condition is a `bool` and its branches
+//! a composed vector's widths add up (or it splats one scalar); a select's condition is a `bool` and its branches
 //! have its type; a scene's field is a scalar of a 2D or 3D point.
 //!
 //! `sema::lower_file` runs it in debug builds and tests after lowering; the
@@ -140,7 +140,9 @@ fn check_node(scene: &Scene, body: &Body, node: &Node, callable: usize) -> Resul
         }
         Op::Compose(parts) => {
             let w: usize = parts.iter().map(|p| ty(p).width()).sum();
-            if w != node.ty.width() || !node.ty.is_vector() {
+            // One scalar is splatted to every lane (`vec3(1.0)`).
+            let splat = parts.len() == 1 && w == 1;
+            if !node.ty.is_vector() || (w != node.ty.width() && !splat) {
                 Err(format!("a {:?} composed of {w} lanes", node.ty))
             } else if parts.iter().any(|p| ty(p) == Ty::Bool) {
                 Err("a vector composed of truth values".into())
