@@ -240,3 +240,47 @@ pub fn render_short(files: &SourceMap, d: &Diagnostic) -> String {
         None => format!("{}[{}]: {}", severity_word(d.severity), d.code, d.message),
     }
 }
+
+/// Every diagnostic code the front end reports, with what it means: the registry that
+/// `docs/errors.md` documents and `tests/it/codes.rs` checks against the code (every code
+/// used is here, every code here is used and documented). The lints have their own table,
+/// [`crate::lint::CODES`].
+pub const CODES: &[(&str, &str)] = &[
+    ("B0001", "a bug in sdfc: an internal check failed (never the program's fault)"),
+    ("E0001", "the source file is larger than the limit (4 MiB)"),
+    ("E0002", "characters that are part of no token"),
+    ("E0003", "a block comment without its `*/`"),
+    ("E0004", "an expression or brackets nested too deeply (256 levels)"),
+    ("E0005", "a token the grammar does not expect here"),
+    ("E0006", "something other than an item (`fn`, `scene`, `param`, ...) at the top level"),
+    ("E0007", "a habit of GLSL or ShaderToy (typed declarations, assignment, loops, `%`, `atan(y, x)`, `iTime`), with the sdfc way to write it"),
+    ("E0100", "an unknown name"),
+    ("E0101", "an unknown function"),
+    ("E0102", "a `param` that is not `f32` or a vector, or whose default does not fit it"),
+    ("E0103", "a call with the wrong number of arguments"),
+    ("E0104", "a call with arguments of the wrong types"),
+    ("E0105", "an operator applied to types it does not take"),
+    ("E0106", "an invalid swizzle"),
+    ("E0107", "a function used as a value"),
+    ("E0108", "a vector constructor whose arguments do not give its components"),
+    ("E0109", "an unknown type"),
+    ("E0200", "a name defined twice in one scope"),
+    ("E0201", "a name that cannot be redefined (a builtin, a library function or a constant)"),
+    ("E0202", "a program without `scene`"),
+    ("E0203", "a program with two `scene`, `color`, `camera` or `bounds`"),
+    ("E0204", "a `color` function or camera that does not fit the scene (a 2D scene, a wrong signature)"),
+    ("E0205", "a function that calls itself, directly or not"),
+    ("E0206", "user calls nested too deeply (64 levels)"),
+    ("E0207", "a scene too large after inlining (1,000,000 nodes)"),
+    ("E0300", "a block without a value at its end"),
+    ("E0301", "code after the block has returned its value"),
+    ("E0302", "an `if` used as a value without `else`"),
+    ("E0303", "`return` inside an `if` expression"),
+    ("E0400", "a value that must be a constant is not"),
+    ("E0401", "a number too large for `f32`"),
+    ("E0402", "an empty or invalid range"),
+    ("E0403", "an unknown bounds shape, or bounds that are empty"),
+    ("E0404", "a camera that does not fit the scene"),
+    ("E0405", "a constant defined in terms of itself"),
+    ("E0406", "a constant expression that is infinite or not a number in `f32`"),
+];

@@ -6,6 +6,7 @@ mod bad_input;
 mod browser;
 mod cli;
 mod codegen;
+mod codes;
 mod eval_data;
 mod frontend;
 mod fuzz;
