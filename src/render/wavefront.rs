@@ -16,7 +16,7 @@ use std::collections::HashMap;
 
 use crate::eval::tape::region::Region;
 use crate::eval::tape::{Program, Tape, Workspace};
-use crate::eval::Real;
+use crate::eval::{BatchEval, Real};
 use crate::render::skip::SkipField;
 use crate::render::trace::{self, tetra_normal, FieldEval, Ray, RayHit, RayState, Tracer};
 
@@ -391,10 +391,15 @@ impl<'a, R: Real> Wavefront<'a, R> {
                 );
                 true
             }
-            _ => self
-                .tape
-                .eval(&mut self.ws, &self.xs, &self.ys, &self.zs, &mut self.fs)
-                .is_ok(),
+            _ => BatchEval::eval_batch(
+                self.tape,
+                &mut self.ws,
+                &self.xs,
+                &self.ys,
+                &self.zs,
+                &mut self.fs,
+            )
+            .is_ok(),
         };
         if !ok {
             // The slices have equal lengths by construction; should that ever fail, the

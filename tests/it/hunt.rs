@@ -662,3 +662,44 @@ fn claims_the_issue_found_false_are_refuted() {
         refuted.join("\n")
     );
 }
+
+/// The region evaluator attacked with the same random expressions over every builtin:
+/// each generated scene's interval over random boxes (f64 and f32, params over their
+/// ranges) must hold every value the tape returns there, and the tape simplified for the
+/// box must give the same bits.
+#[test]
+fn random_expressions_stay_inside_their_region_intervals() {
+    use sdfc::eval::Tape;
+    let mut rng = Rng::new(0x1e7_5eed);
+    let (mut loaded, mut tries, mut decided) = (0, 0, 0);
+    let mut failures = Vec::new();
+    while loaded < 120 {
+        tries += 1;
+        assert!(tries < 1000, "too many generated scenes fail to load");
+        let dim = 2 + (tries % 2);
+        let body = Gen { rng: &mut rng, dim }.expr(T::S, 4);
+        let src = scene_text(dim, &body);
+        let name = format!("region{dim}d_{tries}.sdf");
+        let Ok(scene) = load_text(&name, &src) else {
+            continue;
+        };
+        loaded += 1;
+        let tape = Tape::new(&scene);
+        for ranges in [false, true] {
+            let (f, d, ..) =
+                crate::region::check_scene(&name, &scene, tape.program64(), ranges, tries as u64);
+            failures.extend(f.into_iter().map(|e| format!("{e}\nscene:\n{src}")));
+            decided += d;
+            let (f, d, ..) =
+                crate::region::check_scene(&name, &scene, tape.program32(), ranges, tries as u64);
+            failures.extend(f.into_iter().map(|e| format!("{e}\nscene:\n{src}")));
+            decided += d;
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{}",
+        failures[..failures.len().min(5)].join("\n")
+    );
+    assert!(decided > 100, "only {decided} choices decided");
+}

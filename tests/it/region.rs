@@ -158,7 +158,7 @@ impl<'a, R: Real> Check<'a, R> {
     }
 }
 
-fn check_scene<R: Real>(
+pub(crate) fn check_scene<R: Real>(
     name: &str,
     scene: &sdfc::Scene,
     prog: &Program<R>,
