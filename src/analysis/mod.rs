@@ -25,6 +25,7 @@ mod facts;
 pub mod interval;
 mod map;
 mod prims;
+pub mod prove;
 pub mod reference;
 mod rules;
 pub mod sigma;
@@ -63,6 +64,9 @@ pub struct Options {
     pub grid_3d: usize,
     /// Divide a field whose Lipschitz bound exceeds 1 by that bound ([`normalize`]).
     pub normalize: bool,
+    /// Prove over the bounds by subdivision ([`prove`]) what the rules leave open, within
+    /// this budget. Off by default: a proof takes up to a few seconds.
+    pub prove: Option<prove::Budget>,
 }
 
 impl Default for Options {
@@ -72,6 +76,7 @@ impl Default for Options {
             grid_2d: 256,
             grid_3d: 20,
             normalize: false,
+            prove: None,
         }
     }
 }
@@ -86,6 +91,8 @@ pub struct Analysis {
     pub domain: Option<Aabb>,
     /// The normalisation plan, when one was asked for and applies.
     pub normalize: Option<Normalize>,
+    /// The proof over the bounds, when one was asked for and the scene has bounds.
+    pub proof: Option<prove::Proof>,
 }
 
 impl Analysis {
@@ -304,6 +311,11 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
     let p = rules::point_facts(scene.dim, domain.as_ref());
     let mut facts = rules::body_facts(&cx, &scene.field, &[p], true);
     let result = scene.field.result;
+    let mut proof = None;
+    if let (Some(budget), Some(dom), Some(f)) = (opts.prove, domain, facts.get_mut(result.index()))
+    {
+        proof = prove_scene(scene, &dom, budget, f);
+    }
     let mut plan = None;
     if opts.normalize {
         if let Some(f) = facts.get_mut(result.index()) {
@@ -318,7 +330,44 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
         result,
         domain,
         normalize: plan,
+        proof,
     }
+}
+
+/// Runs the prover for what the rules left open on the scene's field and takes what it
+/// proves where it is better (rules D1-D4).
+fn prove_scene(
+    scene: &Scene,
+    domain: &Aabb,
+    budget: prove::Budget,
+    f: &mut Facts,
+) -> Option<prove::Proof> {
+    if f.is_constant() || f.ty != Ty::F32 {
+        return None;
+    }
+    let bound = f.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9);
+    let exact = |q: Option<(f64, &str)>| q.is_some_and(|(q, _)| q >= 1.0);
+    let wanted = prove::Wanted {
+        lipschitz: !bound,
+        precision: !(exact(f.q_out) && exact(f.q_in)),
+    };
+    if !wanted.lipschitz && !wanted.precision {
+        return None;
+    }
+    let proof = prove::prove(scene, domain, wanted, budget, f.lipschitz.is_some());
+    if let Some(l) = proof.lipschitz.value() {
+        if f.lipschitz.is_none_or(|old| l < old) {
+            f.lipschitz = Some(l);
+            f.lipschitz_rule = "D1";
+        }
+    }
+    let better = |old: Option<(f64, &'static str)>, new: Option<f64>| match new {
+        Some(q) if old.is_none_or(|(o, _)| q > o) => Some((q, "D2-D4")),
+        _ => old,
+    };
+    f.q_out = better(f.q_out, proof.outside.value());
+    f.q_in = better(f.q_in, proof.inside.value());
+    Some(proof)
 }
 
 /// The facts of `f / divisor` (rule P4 with k = 1 / divisor).

@@ -39,6 +39,7 @@ use crate::ir::Scene;
 
 mod compile;
 mod fuse;
+pub mod grad;
 mod isa;
 mod kernels;
 pub mod region;

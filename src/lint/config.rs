@@ -25,6 +25,8 @@ pub struct Config {
     pub allow: Vec<Code>,
     /// Analyse the normalised field (`--normalize`).
     pub normalize: bool,
+    /// Prove what the rules leave open over the scene's bounds (`--prove`, rules D0-D4).
+    pub prove: bool,
     /// Theorem 1's δ: the tracer's tolerance ε (default `analysis::DEFAULT_DELTA`).
     pub delta: f64,
 }
@@ -40,6 +42,7 @@ impl Default for Config {
             deny_warnings: false,
             allow: Vec::new(),
             normalize: false,
+            prove: false,
             delta: crate::analysis::DEFAULT_DELTA,
         }
     }
@@ -183,6 +186,12 @@ impl Config {
                 "delta" => self.delta = num()?,
                 "normalize" => {
                     self.normalize = value.as_bool().ok_or_else(|| ConfigError::Type {
+                        key: key.clone(),
+                        expected: "true or false",
+                    })?
+                }
+                "prove" => {
+                    self.prove = value.as_bool().ok_or_else(|| ConfigError::Type {
                         key: key.clone(),
                         expected: "true or false",
                     })?

@@ -311,7 +311,42 @@ pub fn analysis_options(config: &Config) -> analysis::Options {
     analysis::Options {
         normalize: config.normalize,
         delta: Some(config.delta),
+        prove: None,
         ..analysis::Options::default()
+    }
+}
+
+/// [`analysis_options`] for one scene: with the prover's default budget when the
+/// configuration asks for proofs.
+pub fn analysis_options_for(config: &Config, scene: &Scene) -> analysis::Options {
+    analysis::Options {
+        prove: config
+            .prove
+            .then(|| analysis::prove::Budget::for_dim(scene.dim)),
+        ..analysis_options(config)
+    }
+}
+
+fn point_text(p: &[f64; 3], dim: usize) -> String {
+    let parts: Vec<String> = p[..dim].iter().map(|v| short(*v)).collect();
+    format!("({})", parts.join(", "))
+}
+
+/// Why the proof over the bounds did not decide a claim, for a lint message.
+fn proof_text(
+    analysis: &Analysis,
+    claim: impl Fn(&analysis::prove::Proof) -> &analysis::prove::Claim,
+) -> String {
+    use analysis::prove::Claim;
+    match analysis.proof.as_ref().map(|p| (p, claim(p))) {
+        Some((p, Claim::Unknown { why, at })) => format!(
+            "; the proof over the bounds ({} box evaluations) stopped at the box {} .. {}: {}",
+            p.evals,
+            point_text(&at.min, 3),
+            point_text(&at.max, 3),
+            why.describe()
+        ),
+        _ => String::new(),
     }
 }
 
@@ -391,16 +426,32 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
             )),
             None => {
                 let at = deciding(scene, analysis, |_| true, |x| x.lipschitz.is_none());
-                out.push(finding(
-                    LIPSCHITZ_UNKNOWN,
-                    scene,
-                    at,
-                    format!(
-                        "no Lipschitz bound is known for the field{}",
-                        where_lost(analysis, at, "Lipschitz")
-                    ),
-                    lipschitz_help(analysis),
-                ))
+                if let Some(w) = analysis.proof.as_ref().and_then(|p| p.witness) {
+                    out.push(finding(
+                        NOT_A_BOUND,
+                        scene,
+                        root,
+                        format!(
+                            "the field is not a distance bound: |f(a) - f(b)| >= {} |a - b| at a = {}, b = {} (found by the proof over the bounds)",
+                            short(w.slope),
+                            point_text(&w.a, scene.dim),
+                            point_text(&w.b, scene.dim)
+                        ),
+                        "the field changes faster than the distance there (a jump, or a slope above 1): remove the discontinuity, or divide the field by its slope".into(),
+                    ))
+                } else {
+                    out.push(finding(
+                        LIPSCHITZ_UNKNOWN,
+                        scene,
+                        at,
+                        format!(
+                            "no Lipschitz bound is known for the field{}{}",
+                            where_lost(analysis, at, "Lipschitz"),
+                            proof_text(analysis, |p| &p.lipschitz)
+                        ),
+                        lipschitz_help(analysis),
+                    ))
+                }
             }
         },
     }
@@ -436,8 +487,9 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                 scene,
                 at,
                 format!(
-                    "no precision is known for the field outside the solid, where the tracer runs{}",
-                    where_lost(analysis, at, "precision")
+                    "no precision is known for the field outside the solid, where the tracer runs{}{}",
+                    where_lost(analysis, at, "precision"),
+                    proof_text(analysis, |p| &p.outside)
                 ),
                 help.into(),
             ))

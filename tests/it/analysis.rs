@@ -72,11 +72,21 @@ pub struct Tally {
 
 /// Checks every claim of the analysis of `src`; panics with the first violation.
 pub fn check(name: &str, src: &str) -> Tally {
+    check_with(name, src, &analysis::Options::default(), &[])
+}
+
+/// [`check`] with the given analysis options, the params at `values` (their defaults where
+/// it is empty or short).
+pub fn check_with(name: &str, src: &str, opts: &analysis::Options, values: &[[f64; 4]]) -> Tally {
     let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let a = analysis::analyze(&scene, &analysis::Options::default());
+    let a = analysis::analyze(&scene, opts);
     let dom = scene.bounds.expect("test scenes have bounds");
     let dim = scene.dim;
-    let ev = NodeEval::new(&scene);
+    let mut ev = NodeEval::new(&scene);
+    for (i, v) in values.iter().enumerate() {
+        ev.set_param(i, *v);
+    }
+    let ev = ev;
     let g = &scene.field.graph;
     let mut rng = Rng::new(0x5d_f0c0 ^ name.len() as u64);
     let mut tally = Tally::default();

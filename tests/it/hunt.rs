@@ -286,7 +286,7 @@ impl Gen<'_> {
     }
 }
 
-fn scene_text(dim: usize, body: &str) -> String {
+pub fn scene_text(dim: usize, body: &str) -> String {
     format!(
         "bounds box(vec{dim}(-2.0), vec{dim}(2.0));\nparam k: f32 = 0.5 in [0.0, 1.0];\n\
          scene(p: vec{dim}) -> f32 {{ return {body}; }}\n"
@@ -335,8 +335,19 @@ pub struct Hunted {
 
 /// Hunts every claim of the analysis of `src`; the first refuted claim, if any.
 pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted, Refuted> {
+    hunt_with(name, src, seed, precision, &analysis::Options::default())
+}
+
+/// [`hunt`] with the given analysis options (the prover's claims, with `prove` set).
+pub fn hunt_with(
+    name: &str,
+    src: &str,
+    seed: u64,
+    precision: bool,
+    opts: &analysis::Options,
+) -> Result<Hunted, Refuted> {
     let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let a = analysis::analyze(&scene, &analysis::Options::default());
+    let a = analysis::analyze(&scene, opts);
     let dom: Aabb = scene.bounds.expect("hunted scenes have bounds");
     let dim = scene.dim;
     let g = &scene.field.graph;
@@ -542,7 +553,12 @@ pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted,
                 .is_some_and(|p| p.status == Status::Proven)
     });
     if proven && precision {
-        let checked = std::panic::catch_unwind(|| crate::analysis::check(name, src));
+        let checked = std::panic::catch_unwind(|| {
+            // The params at their defaults and at both ends of their ranges.
+            for values in &settings {
+                crate::analysis::check_with(name, src, opts, values);
+            }
+        });
         if let Err(e) = checked {
             let what = e
                 .downcast_ref::<String>()
@@ -702,4 +718,52 @@ fn random_expressions_stay_inside_their_region_intervals() {
         failures[..failures.len().min(5)].join("\n")
     );
     assert!(decided > 100, "only {decided} choices decided");
+}
+
+/// The prover (rules D0-D4) attacked with the same random expressions: every claim it
+/// adds to a scene's facts is hunted by pairs and steepest-pair climbs (Lipschitz) and
+/// checked against the reference distance with the params at their defaults and at both
+/// ends of their ranges (precision).
+#[test]
+fn random_expressions_proven_by_subdivision_claim_nothing_false() {
+    use sdfc::analysis::prove::Budget;
+    let opts = analysis::Options {
+        prove: Some(Budget {
+            evals: 4_000,
+            max_depth: 22,
+            work: 1_000_000,
+        }),
+        ..analysis::Options::default()
+    };
+    let mut rng = Rng::new(0xd1_5eed);
+    let (mut loaded, mut tries, mut proofs, mut proven) = (0, 0, 0, 0);
+    while loaded < 60 {
+        tries += 1;
+        assert!(tries < 600, "too many generated scenes fail to load");
+        let dim = if tries % 3 == 0 { 3 } else { 2 };
+        let body = Gen { rng: &mut rng, dim }.expr(T::S, 3);
+        let src = scene_text(dim, &body);
+        let name = format!("prove{dim}d_{tries}.sdf");
+        let Ok(scene) = load_text(&name, &src) else {
+            continue;
+        };
+        loaded += 1;
+        let a = analysis::analyze(&scene, &opts);
+        if let Some(p) = &a.proof {
+            proofs += 1;
+            proven += [p.lipschitz, p.outside, p.inside]
+                .iter()
+                .filter(|c| c.value().is_some())
+                .count();
+        }
+        if let Err(r) = hunt_with(&name, &src, 0xd1 ^ tries as u64, true, &opts) {
+            panic!("{name}: {}\nscene:\n{src}", r.what);
+        }
+    }
+    eprintln!("prover hunt: {loaded} scenes, {proofs} proofs, {proven} proven claims");
+    assert!(proofs > 20, "only {proofs} proofs ran");
+    assert!(
+        proven > 10,
+        "only {proven} claims proven: the hunt must have claims to hunt"
+    );
 }

@@ -16,6 +16,7 @@ mod hunt;
 mod layers;
 mod limits;
 mod lint;
+mod prove;
 mod region;
 mod render;
 mod repl;

@@ -249,7 +249,11 @@ pub fn parse_precision(text: Option<&str>) -> Result<Option<sdfc::render::trace:
 /// The precision the analysis proves for the scene's field, when it proves one on both sides
 /// of the surface and the field is a distance bound (the certified stop needs both).
 pub fn proven_precision(scene: &sdfc::Scene) -> Option<sdfc::render::trace::Precision> {
-    let analysis = sdfc::analysis::analyze(scene, &sdfc::analysis::Options::default());
+    let opts = sdfc::analysis::Options {
+        prove: prove_budget(scene, false, None),
+        ..sdfc::analysis::Options::default()
+    };
+    let analysis = sdfc::analysis::analyze(scene, &opts);
     let facts = analysis.scene();
     let lipschitz = facts.lipschitz?;
     let ((q_in, rule_in), (q_out, rule_out)) = (facts.q_in?, facts.q_out?);
@@ -317,6 +321,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), u8> {
 pub fn normalize(scene: &Scene, file: &Path) -> (Scene, Option<String>) {
     let opts = analysis::Options {
         normalize: true,
+        prove: prove_budget(scene, false, None),
         ..analysis::Options::default()
     };
     let a = analysis::analyze(scene, &opts);
@@ -411,4 +416,20 @@ pub fn require_png(path: &Path) -> Result<(), u8> {
             Err(USAGE)
         }
     }
+}
+
+/// The prover's budget a command uses: the default for the scene unless turned off.
+pub fn prove_budget(
+    scene: &sdfc::Scene,
+    off: bool,
+    evals: Option<usize>,
+) -> Option<sdfc::analysis::prove::Budget> {
+    if off {
+        return None;
+    }
+    let mut b = sdfc::analysis::prove::Budget::for_dim(scene.dim);
+    if let Some(n) = evals {
+        b.evals = n;
+    }
+    Some(b)
 }

@@ -30,6 +30,12 @@ pub struct Args {
     /// tracer's tolerance ε (hence the alias); default 1e-3.
     #[arg(long, visible_alias = "epsilon", value_name = "D", value_parser = common::positive)]
     pub delta: Option<f64>,
+    /// Do not prove over the bounds by subdivision (rules D1-D4): the rules' facts only.
+    #[arg(long)]
+    pub no_prove: bool,
+    /// The prover's budget in box evaluations (default 60000).
+    #[arg(long, value_name = "N")]
+    pub prove_budget: Option<usize>,
 }
 
 fn box_json(b: &BoxFact) -> Value {
@@ -45,6 +51,36 @@ fn num(x: f64) -> Value {
     } else {
         Value::Null
     }
+}
+
+fn claim_json(c: &analysis::prove::Claim) -> Value {
+    use analysis::prove::Claim;
+    match c {
+        Claim::Proven {
+            value,
+            boxes,
+            depth,
+        } => json!({ "status": "proven", "value": value, "boxes": boxes, "depth": depth }),
+        Claim::Unknown { why, at } => json!({
+            "status": "unknown",
+            "why": why.describe(),
+            "at": { "min": at.min, "max": at.max },
+        }),
+        Claim::NotAsked => json!({ "status": "not asked" }),
+    }
+}
+
+/// The JSON object of a proof over the bounds.
+pub fn proof_json(p: &analysis::prove::Proof) -> Value {
+    json!({
+        "lipschitz": claim_json(&p.lipschitz),
+        "outside": claim_json(&p.outside),
+        "inside": claim_json(&p.inside),
+        "witness": p.witness.map(|w| json!({ "a": w.a, "b": w.b, "slope": w.slope })),
+        "evals": p.evals,
+        "depth": p.depth,
+        "seconds": p.seconds,
+    })
 }
 
 /// The JSON object of one node's facts.
@@ -159,6 +195,7 @@ pub fn document(files: &SourceMap, scene: &sdfc::Scene, a: &Analysis) -> Value {
         "scene": facts_json(a.scene()),
         "domain": a.domain.map(|d| json!({ "min": d.min, "max": d.max })),
         "normalize": a.normalize.map(|n| json!({ "divisor": n.divisor, "rule": n.rule })),
+        "proof": a.proof.as_ref().map(proof_json),
         "named": subs,
         "lets": lets,
     })
@@ -173,6 +210,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     let opts = analysis::Options {
         normalize: args.normalize,
         delta: args.delta,
+        prove: common::prove_budget(&scene, args.no_prove, args.prove_budget),
         ..analysis::Options::default()
     };
     let a = analysis::analyze(&scene, &opts);
@@ -185,6 +223,12 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
                     "\n    normalised: divided by {} (rule {})",
                     n.divisor, n.rule
                 ));
+            }
+            if let Some(p) = &a.proof {
+                out.push('\n');
+                out.push_str(&analysis::prove::describe(p));
+            } else if a.domain.is_none() && !args.no_prove {
+                out.push_str("\n    proof: no domain to prove on (add `bounds box(MIN, MAX);` to prove facts over it)");
             }
             let all = named(&files, &scene);
             let mut bindings: std::collections::HashMap<&str, usize> = Default::default();

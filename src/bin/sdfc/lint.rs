@@ -34,6 +34,11 @@ pub struct Args {
     /// Analyse the field divided by its Lipschitz bound when that exceeds 1.
     #[arg(long)]
     pub normalize: bool,
+    /// Prove what the rules leave open over each scene's bounds by subdivision (rules
+    /// D0-D4; up to a few seconds a scene): SDF002 and SDF003 then fire only where the proof
+    /// fails too, naming the box where it stopped.
+    #[arg(long)]
+    pub prove: bool,
     /// Theorem 1's δ, the distance from the surface beyond which its precision holds: the
     /// tracer's tolerance ε (hence the alias); default 1e-3.
     #[arg(long, visible_alias = "epsilon", value_name = "D", value_parser = common::positive)]
@@ -71,6 +76,7 @@ pub fn config_for(file: &Path, flags: &Args) -> Result<Config, String> {
         config.deny(d).map_err(|e| e.to_string())?;
     }
     config.normalize |= flags.normalize;
+    config.prove |= flags.prove;
     if let Some(d) = flags.delta {
         config.delta = d;
     }
@@ -102,7 +108,8 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
                 continue;
             }
         };
-        let analysis = sdfc::analysis::analyze(&scene, &lint::analysis_options(&config));
+        let analysis =
+            sdfc::analysis::analyze(&scene, &lint::analysis_options_for(&config, &scene));
         if let Some(n) = analysis.normalize {
             notes.push(format!(
                 "{}: normalised: the field is divided by {} (rule {})",

@@ -237,7 +237,7 @@ fn trig<R: Real>(x: Interval<R>, sin: bool) -> Interval<R> {
 }
 
 #[inline]
-fn unary<R: Real>(op: Unary, x: Interval<R>) -> Interval<R> {
+pub(super) fn unary<R: Real>(op: Unary, x: Interval<R>) -> Interval<R> {
     let zero = R::ZERO;
     match op {
         Unary::Neg => Interval {
@@ -363,7 +363,7 @@ pub enum Choice {
 }
 
 #[inline]
-fn binary<R: Real>(op: Binary, x: Interval<R>, y: Interval<R>) -> (Interval<R>, Choice) {
+pub(super) fn binary<R: Real>(op: Binary, x: Interval<R>, y: Interval<R>) -> (Interval<R>, Choice) {
     let nan = x.nan || y.nan;
     let ninf = -inf::<R>();
     let pinf = inf::<R>();
@@ -634,138 +634,153 @@ impl<R: Real> Program<R> {
     /// instructions dropped, fused and allocated afresh. At every point of that box it
     /// returns the same bits as `self`.
     pub fn simplify(&self, region: &Region<R>) -> Program<R> {
-        let n_in = 3usize;
-        let mut src: Vec<Src> = (0..self.n_vals as u32).map(Src::Val).collect();
-        let resolve = |src: &[Src], s: Src| match s {
-            Src::Val(v) => src.get(v as usize).copied().unwrap_or(s),
-            Src::Imm(_) => s,
-        };
-        let operand = |ins: &Instr, first: bool| -> Src {
-            match ins.op {
-                Opcode::Binary(_, Mode::RegImm) if !first => Src::Imm(ins.b),
-                Opcode::Binary(_, Mode::ImmReg) if first => Src::Imm(ins.a),
-                Opcode::Binary(..) => Src::Val(if first { ins.a } else { ins.b }),
-                Opcode::Select => Src::Val(if first { ins.b } else { ins.c }),
-                _ => Src::Val(ins.a),
-            }
-        };
-        let mut kept = vec![false; self.ssa.len()];
-        for (k, ins) in self.ssa.iter().enumerate() {
-            let choice = region.choices.get(k).copied().unwrap_or(Choice::Both);
-            let decides = matches!(
-                ins.op,
-                Opcode::Binary(Binary::Min | Binary::Max, _) | Opcode::Select
-            );
-            if decides && choice != Choice::Both {
-                let s = resolve(&src, operand(ins, choice == Choice::First));
-                if let Some(slot) = src.get_mut(ins.out as usize) {
-                    *slot = s;
-                }
-            } else {
-                kept[k] = true;
-            }
-        }
-        // What the result needs, walking back from it.
-        let root = resolve(
-            &src,
-            match self.ssa_output {
-                Output::Reg(v) => Src::Val(v),
-                Output::Imm(k) => Src::Imm(k),
-            },
-        );
-        let mut live = vec![false; self.n_vals];
-        if let Src::Val(v) = root {
-            if let Some(l) = live.get_mut(v as usize) {
-                *l = true;
-            }
-        }
-        for (k, ins) in self.ssa.iter().enumerate().rev() {
-            if !kept[k] || !live.get(ins.out as usize).copied().unwrap_or(false) {
-                kept[k] = false;
-                continue;
-            }
-            for s in reg_operands(ins) {
-                if let Src::Val(v) = resolve(&src, Src::Val(s)) {
-                    if let Some(l) = live.get_mut(v as usize) {
-                        *l = true;
-                    }
-                }
-            }
-        }
-        // Renumber the kept values densely; an operand that became an immediate where the
-        // instruction reads a register is splatted into one first.
-        let mut new_id = vec![u32::MAX; self.n_vals];
-        for (i, id) in new_id.iter_mut().enumerate().take(n_in) {
-            *id = i as u32;
-        }
-        let mut next = n_in as u32;
-        let mut out: Vec<Instr> = Vec::with_capacity(kept.iter().filter(|k| **k).count());
-        let mut splats: Vec<(u32, u32)> = Vec::new();
-        let mut reg = |s: Src, new_id: &[u32], out: &mut Vec<Instr>, next: &mut u32| -> u32 {
-            match resolve(&src, s) {
-                Src::Val(v) => new_id.get(v as usize).copied().unwrap_or(0),
-                Src::Imm(k) => {
-                    if let Some(&(_, r)) = splats.iter().find(|(i, _)| *i == k) {
-                        return r;
-                    }
-                    let r = *next;
-                    *next += 1;
-                    out.push(Instr {
-                        op: Opcode::Splat,
-                        out: r,
-                        a: k,
-                        b: 0,
-                        c: 0,
-                    });
-                    splats.push((k, r));
-                    r
-                }
-            }
-        };
-        for (k, ins) in self.ssa.iter().enumerate() {
-            if !kept[k] {
-                continue;
-            }
-            let mut n = *ins;
-            match ins.op {
-                Opcode::Unary(_) => n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next),
-                Opcode::Binary(_, Mode::RegReg) => {
-                    n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
-                    n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
-                }
-                Opcode::Binary(_, Mode::RegImm) => {
-                    n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
-                }
-                Opcode::Binary(_, Mode::ImmReg) => {
-                    n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
-                }
-                Opcode::Splat => {}
-                Opcode::Select => {
-                    n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
-                    n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
-                    n.c = reg(Src::Val(ins.c), &new_id, &mut out, &mut next);
-                }
-            }
-            n.out = next;
-            if let Some(id) = new_id.get_mut(ins.out as usize) {
-                *id = next;
-            }
-            next += 1;
-            out.push(n);
-        }
-        let output = match root {
-            Src::Val(v) => Output::Reg(new_id.get(v as usize).copied().unwrap_or(0)),
-            Src::Imm(k) => Output::Imm(k),
-        };
+        let (out, n_vals, output) =
+            simplify_ssa(&self.ssa, self.n_vals, self.ssa_output, &region.choices);
         Program::assemble_fused(
             out,
-            next as usize,
+            n_vals,
             output,
             self.imms.clone(),
             self.params.clone(),
             self.param_imms.clone(),
         )
     }
+}
+
+/// The SSA schedule `ssa` simplified by `choices` (one per instruction, from an evaluation
+/// over a box): every decided `min`, `max` and select replaced by its operand, dead
+/// instructions dropped, values renumbered densely. Returns the instructions, the number of
+/// values they may name and where the result is.
+pub(super) fn simplify_ssa(
+    ssa: &[Instr],
+    n_vals: usize,
+    ssa_output: Output,
+    choices: &[Choice],
+) -> (Vec<Instr>, usize, Output) {
+    let n_in = 3usize;
+    let mut src: Vec<Src> = (0..n_vals as u32).map(Src::Val).collect();
+    let resolve = |src: &[Src], s: Src| match s {
+        Src::Val(v) => src.get(v as usize).copied().unwrap_or(s),
+        Src::Imm(_) => s,
+    };
+    let operand = |ins: &Instr, first: bool| -> Src {
+        match ins.op {
+            Opcode::Binary(_, Mode::RegImm) if !first => Src::Imm(ins.b),
+            Opcode::Binary(_, Mode::ImmReg) if first => Src::Imm(ins.a),
+            Opcode::Binary(..) => Src::Val(if first { ins.a } else { ins.b }),
+            Opcode::Select => Src::Val(if first { ins.b } else { ins.c }),
+            _ => Src::Val(ins.a),
+        }
+    };
+    let mut kept = vec![false; ssa.len()];
+    for (k, ins) in ssa.iter().enumerate() {
+        let choice = choices.get(k).copied().unwrap_or(Choice::Both);
+        let decides = matches!(
+            ins.op,
+            Opcode::Binary(Binary::Min | Binary::Max, _) | Opcode::Select
+        );
+        if decides && choice != Choice::Both {
+            let s = resolve(&src, operand(ins, choice == Choice::First));
+            if let Some(slot) = src.get_mut(ins.out as usize) {
+                *slot = s;
+            }
+        } else {
+            kept[k] = true;
+        }
+    }
+    // What the result needs, walking back from it.
+    let root = resolve(
+        &src,
+        match ssa_output {
+            Output::Reg(v) => Src::Val(v),
+            Output::Imm(k) => Src::Imm(k),
+        },
+    );
+    let mut live = vec![false; n_vals];
+    if let Src::Val(v) = root {
+        if let Some(l) = live.get_mut(v as usize) {
+            *l = true;
+        }
+    }
+    for (k, ins) in ssa.iter().enumerate().rev() {
+        if !kept[k] || !live.get(ins.out as usize).copied().unwrap_or(false) {
+            kept[k] = false;
+            continue;
+        }
+        for s in reg_operands(ins) {
+            if let Src::Val(v) = resolve(&src, Src::Val(s)) {
+                if let Some(l) = live.get_mut(v as usize) {
+                    *l = true;
+                }
+            }
+        }
+    }
+    // Renumber the kept values densely; an operand that became an immediate where the
+    // instruction reads a register is splatted into one first.
+    let mut new_id = vec![u32::MAX; n_vals];
+    for (i, id) in new_id.iter_mut().enumerate().take(n_in) {
+        *id = i as u32;
+    }
+    let mut next = n_in as u32;
+    let mut out: Vec<Instr> = Vec::with_capacity(kept.iter().filter(|k| **k).count());
+    let mut splats: Vec<(u32, u32)> = Vec::new();
+    let mut reg = |s: Src, new_id: &[u32], out: &mut Vec<Instr>, next: &mut u32| -> u32 {
+        match resolve(&src, s) {
+            Src::Val(v) => new_id.get(v as usize).copied().unwrap_or(0),
+            Src::Imm(k) => {
+                if let Some(&(_, r)) = splats.iter().find(|(i, _)| *i == k) {
+                    return r;
+                }
+                let r = *next;
+                *next += 1;
+                out.push(Instr {
+                    op: Opcode::Splat,
+                    out: r,
+                    a: k,
+                    b: 0,
+                    c: 0,
+                });
+                splats.push((k, r));
+                r
+            }
+        }
+    };
+    for (k, ins) in ssa.iter().enumerate() {
+        if !kept[k] {
+            continue;
+        }
+        let mut n = *ins;
+        match ins.op {
+            Opcode::Unary(_) => n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next),
+            Opcode::Binary(_, Mode::RegReg) => {
+                n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
+                n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
+            }
+            Opcode::Binary(_, Mode::RegImm) => {
+                n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
+            }
+            Opcode::Binary(_, Mode::ImmReg) => {
+                n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
+            }
+            Opcode::Splat => {}
+            Opcode::Select => {
+                n.a = reg(Src::Val(ins.a), &new_id, &mut out, &mut next);
+                n.b = reg(Src::Val(ins.b), &new_id, &mut out, &mut next);
+                n.c = reg(Src::Val(ins.c), &new_id, &mut out, &mut next);
+            }
+        }
+        n.out = next;
+        if let Some(id) = new_id.get_mut(ins.out as usize) {
+            *id = next;
+        }
+        next += 1;
+        out.push(n);
+    }
+    let output = match root {
+        Src::Val(v) => Output::Reg(new_id.get(v as usize).copied().unwrap_or(0)),
+        Src::Imm(k) => Output::Imm(k),
+    };
+    (out, next as usize, output)
 }
 
 /// The SSA values an instruction reads from registers.

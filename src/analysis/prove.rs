@@ -1,0 +1,1062 @@
+//! Proofs over the scene's bounds by subdivision (rules D1-D4 of `docs/analysis.md`).
+//!
+//! The symbolic rules decide what the scene's expression shows at a glance; the prover
+//! decides what the field does on its bounded domain. It splits the domain into boxes and
+//! evaluates the field over each with interval gradients ([`Program::eval_grad`]: exact
+//! enclosures of the value and of every generalized gradient, and a flag for a possible
+//! discontinuity), refining the box that limits the claim first, until the claim is decided
+//! or the budget is spent.
+//!
+//! * **D1, Lipschitz.** Where no box may jump, `L <= max over the boxes of the bound on
+//!   |grad f|`: f restricted to a segment of the (convex) domain is Lipschitz, and by the
+//!   mean value theorem for generalized gradients `f(b) - f(a) = <xi, b - a>` for some
+//!   generalized gradient xi at a point between them.
+//! * **D2, precision near the surface.** On a box X with `M = max |f|` over X, let X' be X
+//!   grown by `M / g`. If over X' some fixed unit direction u has `grad f . u >= g > 0` and
+//!   nothing in X' may jump, then from any p in X, moving along `-sign(f(p)) u` lowers |f| at
+//!   rate at least g and stays in X' for a length `|f(p)| / g`, so f vanishes within that
+//!   length (continuity): `d(p) <= |f(p)| / g`, i.e. `|f(p)| >= g d(p)`. The zero found lies
+//!   within `M / g` of X's centre: a certified surface point.
+//! * **D3, precision away from it.** Where f's range on X excludes 0 with `|f| >= lo`, and z
+//!   is within r of a certified surface point, `d(p) <= |p - z| + r`, so
+//!   `|f(p)| >= lo / max_X (|p - z| + r) d(p)`.
+//! * **D4.** The precision on a side is the minimum over the boxes holding points of that
+//!   side. A budget ends the proof; a box it leaves undecided makes the claim unknown with
+//!   that box as the reason, never a guess.
+//!
+//! Params with a declared range enter as that whole range, so a proof holds for every
+//! allowed value; the others at their value, as in the symbolic rules.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::time::Instant;
+
+use crate::eval::tape::grad::{box_mignorm, Dual, GradRegion, GradTape};
+use crate::eval::tape::Tape;
+use crate::ir::{Aabb, Scene};
+
+/// How much work a proof may do.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Budget {
+    /// Box evaluations in all (each phase may use what the earlier ones left).
+    pub evals: usize,
+    /// The most times a box may be halved.
+    pub max_depth: u32,
+    /// Instructions evaluated in all (box evaluations times the program's length): what
+    /// keeps a large scene's proof as short as a small one's.
+    pub work: u64,
+}
+
+impl Budget {
+    /// The default for a scene of dimension `dim`.
+    pub fn for_dim(dim: usize) -> Budget {
+        Budget {
+            evals: if dim == 2 { 60_000 } else { 100_000 },
+            max_depth: if dim == 2 { 28 } else { 36 },
+            work: 15_000_000,
+        }
+    }
+}
+
+/// Why a claim could not be proven.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Why {
+    /// The field may be discontinuous in the box (a step, a floor, an undecided select).
+    MayJump,
+    /// The field may be undefined (NaN) in the box.
+    MayBeNan,
+    /// The gradient may be unbounded in the box (`sqrt` or a division near 0).
+    Unbounded,
+    /// No direction of steady descent near the surface in the box (the gradient may vanish
+    /// or point both ways, as at a tangent contact).
+    Flat,
+    /// No certified surface point to measure distances from.
+    NoSurface,
+    /// The budget was spent before the box was decided.
+    Budget,
+}
+
+impl Why {
+    pub fn describe(self) -> &'static str {
+        match self {
+            Why::MayJump => "the field may jump there (a step, floor, fract, mod, sign or an undecided select)",
+            Why::MayBeNan => "the field may be undefined there",
+            Why::Unbounded => "its gradient may be unbounded there",
+            Why::Flat => "no direction of steady descent was found there (the gradient may vanish, or the surfaces may touch)",
+            Why::NoSurface => "no surface point was certified to measure the distance from",
+            Why::Budget => "the proof's budget was spent before that box was decided",
+        }
+    }
+}
+
+/// One claim of a proof.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Claim {
+    /// Proven: the bound, over how many boxes (leaves) and how deep they went.
+    Proven {
+        value: f64,
+        boxes: usize,
+        depth: u32,
+    },
+    /// Not proven, with the reason and the box where the proof stopped.
+    Unknown { why: Why, at: Aabb },
+    /// Not attempted (already known from the rules).
+    NotAsked,
+}
+
+impl Claim {
+    pub fn value(&self) -> Option<f64> {
+        match self {
+            Claim::Proven { value, .. } => Some(*value),
+            _ => None,
+        }
+    }
+}
+
+/// Two points where `|f(a) - f(b)| > |a - b|` in exact arithmetic: the field is not a
+/// distance bound.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Witness {
+    pub a: [f64; 3],
+    pub b: [f64; 3],
+    /// A certified lower bound on `|f(a) - f(b)| / |a - b|`.
+    pub slope: f64,
+}
+
+/// What the prover showed over the domain.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Proof {
+    pub domain: Aabb,
+    /// Rule D1.
+    pub lipschitz: Claim,
+    /// Rules D2-D4, where `f > 0` and where `f < 0`.
+    pub outside: Claim,
+    pub inside: Claim,
+    pub witness: Option<Witness>,
+    /// Box evaluations done, and the deepest box.
+    pub evals: usize,
+    pub depth: u32,
+    pub seconds: f64,
+    /// Rule D0 was used: steps inside boxes counted as flat, the field being continuous.
+    pub continuous: bool,
+}
+
+/// What to prove.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Wanted {
+    pub lipschitz: bool,
+    pub precision: bool,
+}
+
+/// Scalar params with a range that the prover splits like coordinates (others stay whole).
+const NP: usize = 4;
+const NDIM: usize = 3 + NP;
+
+/// A box of points (coordinates 0..3) and of split params' values (3..3 + NP).
+#[derive(Clone, Copy, Debug)]
+struct Cell {
+    lo: [f64; NDIM],
+    hi: [f64; NDIM],
+    depth: u32,
+    /// The tape valid on this cell, and the one its children use (simplified for it).
+    node: u32,
+    kids: u32,
+}
+
+/// A tape simplified for a box (every sub-box may use it), and the one it came from.
+struct Node {
+    tape: GradTape,
+    lo: [f64; NDIM],
+    hi: [f64; NDIM],
+    parent: Option<u32>,
+}
+
+impl Cell {
+    fn bx(&self) -> [[f64; 2]; 3] {
+        [0, 1, 2].map(|k| [self.lo[k], self.hi[k]])
+    }
+
+    fn aabb(&self) -> Aabb {
+        Aabb {
+            min: [self.lo[0], self.lo[1], self.lo[2]],
+            max: [self.hi[0], self.hi[1], self.hi[2]],
+        }
+    }
+
+    fn centre(&self) -> [f64; 3] {
+        [0, 1, 2].map(|k| 0.5 * self.lo[k] + 0.5 * self.hi[k])
+    }
+
+    /// Whether this cell's param ranges hold `o`'s (so a zero certified for every param
+    /// value of this cell is one for every value of `o`'s).
+    fn params_hold(&self, o: &Cell, np: usize) -> bool {
+        (3..3 + np).all(|k| self.lo[k] <= o.lo[k] && o.hi[k] <= self.hi[k])
+    }
+
+    fn grown(&self, by: f64, dim: usize) -> Cell {
+        let mut c = *self;
+        for k in 0..dim {
+            c.lo[k] = (c.lo[k] - by).next_down();
+            c.hi[k] = (c.hi[k] + by).next_up();
+        }
+        c
+    }
+
+    /// The largest distance from a point of the cell to `z`, rounded up.
+    fn max_dist(&self, z: &[f64; 3], dim: usize) -> f64 {
+        let mut s = 0.0f64;
+        for k in 0..dim {
+            let d = (self.lo[k] - z[k]).abs().max((self.hi[k] - z[k]).abs());
+            s = (s + (d * d).next_up()).next_up();
+        }
+        s.sqrt().next_up()
+    }
+}
+
+/// A heap entry ordered by `key` (largest first).
+struct Entry {
+    key: f64,
+    cell: Cell,
+    dual: Dual,
+}
+
+impl PartialEq for Entry {
+    fn eq(&self, o: &Self) -> bool {
+        self.key.total_cmp(&o.key) == Ordering::Equal
+    }
+}
+impl Eq for Entry {}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Entry {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.key.total_cmp(&o.key)
+    }
+}
+
+fn why_not(d: &Dual) -> Why {
+    if d.nan {
+        Why::MayBeNan
+    } else if d.jump {
+        Why::MayJump
+    } else {
+        Why::Unbounded
+    }
+}
+
+/// A certified surface point: a zero of f lies within `r` of `c`.
+#[derive(Clone, Copy, Debug)]
+struct Zero {
+    c: [f64; 3],
+    r: f64,
+    /// The cell it was certified on: it holds for every param value of that cell.
+    cell: Cell,
+}
+
+/// The precision bound of one box and what it rests on.
+#[derive(Clone, Copy, Debug)]
+enum BoxQ {
+    Near { q: f64, zero: Zero },
+    Far,
+    Fail(Why),
+}
+
+struct Prover {
+    nodes: Vec<Node>,
+    dim: usize,
+    /// The params split as coordinates 3.., and the root cell's widths.
+    params: Vec<usize>,
+    root_w: [f64; NDIM],
+    ssa_len: u64,
+    /// Instructions evaluated so far.
+    work: u64,
+    /// Rule D0 may be used (inside the domain), and the domain's cell.
+    continuous: bool,
+    root: Cell,
+    region: GradRegion,
+    evals: usize,
+    deepest: u32,
+    budget: Budget,
+}
+
+impl Prover {
+    fn set_params(&mut self, c: &Cell) {
+        // D0 holds where the rules' Lipschitz bound does: on the domain.
+        self.region.continuous = self.continuous
+            && (0..self.dim).all(|k| self.root.lo[k] <= c.lo[k] && c.hi[k] <= self.root.hi[k]);
+        for (k, &i) in self.params.iter().enumerate() {
+            self.region.set_param_range(i, c.lo[3 + k], c.hi[3 + k]);
+        }
+    }
+
+    /// The cell split in two across its widest dimension relative to the domain's (a
+    /// param's only, with `params_first`, when there is one).
+    fn split(&self, c: &Cell, params_first: bool) -> [Cell; 2] {
+        let np = self.params.len();
+        let dims: Vec<usize> = if params_first && np > 0 {
+            (3..3 + np).collect()
+        } else {
+            (0..self.dim).chain(3..3 + np).collect()
+        };
+        let rel = |k: usize| (c.hi[k] - c.lo[k]) / self.root_w[k].max(f64::MIN_POSITIVE);
+        let mut axis = dims[0];
+        for &k in &dims[1..] {
+            if rel(k) > rel(axis) {
+                axis = k;
+            }
+        }
+        let mid = 0.5 * c.lo[axis] + 0.5 * c.hi[axis];
+        let (mut a, mut b) = (*c, *c);
+        a.hi[axis] = mid;
+        b.lo[axis] = mid;
+        a.depth += 1;
+        b.depth += 1;
+        a.node = c.kids;
+        b.node = c.kids;
+        [a, b]
+    }
+
+    /// The node whose tape is valid on `c`: its own, or the nearest one up whose box holds
+    /// it (the root's holds everything).
+    fn tape_for(&self, c: &Cell) -> usize {
+        let mut i = c.node as usize;
+        loop {
+            let Some(n) = self.nodes.get(i) else { return 0 };
+            let holds = (0..NDIM).all(|k| n.lo[k] <= c.lo[k] && c.hi[k] <= n.hi[k]);
+            match n.parent {
+                Some(p) if !holds => i = p as usize,
+                _ => return i,
+            }
+        }
+    }
+
+    fn spent(&self) -> bool {
+        self.evals + 2 > self.budget.evals || self.work > self.budget.work
+    }
+
+    /// The evaluations left before the budget (of either kind) is spent.
+    fn left(&self) -> usize {
+        let by_work = (self.budget.work.saturating_sub(self.work) / self.ssa_len.max(1)) as usize;
+        self.budget.evals.saturating_sub(self.evals).min(by_work)
+    }
+
+    fn eval(&mut self, c: &mut Cell) -> Dual {
+        self.eval_cell(c, true)
+    }
+
+    /// Evaluates the cell; with `keep`, simplifies the tape for it when that pays, for its
+    /// children.
+    fn eval_cell(&mut self, c: &mut Cell, keep: bool) -> Dual {
+        self.set_params(c);
+        self.evals += 1;
+        self.deepest = self.deepest.max(c.depth);
+        let i = self.tape_for(c);
+        let tape = &self.nodes[i].tape;
+        let d = tape.eval_grad(&mut self.region, c.bx());
+        self.work += tape.len() as u64;
+        c.node = i as u32;
+        c.kids = i as u32;
+        if keep && tape.len() >= 48 && GradTape::decided(&self.region) > 0 {
+            let simpler = tape.simplify(&self.region);
+            if simpler.len() * 5 < tape.len() * 4 {
+                self.work += tape.len() as u64;
+                self.nodes.push(Node {
+                    tape: simpler,
+                    lo: c.lo,
+                    hi: c.hi,
+                    parent: Some(i as u32),
+                });
+                c.kids = (self.nodes.len() - 1) as u32;
+            }
+        }
+        d
+    }
+
+    /// The smallest derivative along `u` over the cell, and whether it is defined there.
+    fn slope(&mut self, c: &Cell, u: [f64; 3]) -> Result<f64, Why> {
+        self.set_params(c);
+        self.evals += 1;
+        let i = self.tape_for(c);
+        let tape = &self.nodes[i].tape;
+        self.work += tape.len() as u64;
+        let d = tape.eval_directional(&mut self.region, c.bx(), u);
+        if d.is_smooth() {
+            Ok(d.grad[0].lo)
+        } else {
+            Err(why_not(&d))
+        }
+    }
+
+    /// The unit vector along the middle of `d`'s gradient box.
+    fn direction(&self, d: &Dual) -> Option<[f64; 3]> {
+        let mid: [f64; 3] = [0, 1, 2].map(|k| if k < self.dim { d.grad[k].mid() } else { 0.0 });
+        let len = mid.iter().map(|v| v * v).sum::<f64>().sqrt();
+        (len > 0.0 && len.is_finite()).then(|| mid.map(|v| v / len))
+    }
+
+    /// Rule D2 on a box whose range holds 0: find a direction and a slope g that hold on
+    /// the box grown by `max |f| / g`, shrinking g (and growing the box) a few times.
+    fn near(&mut self, c: &Cell, d: &Dual) -> BoxQ {
+        if !d.is_smooth() {
+            return BoxQ::Fail(why_not(d));
+        }
+        let m = d.value.mag();
+        let Some(u0) = self.direction(d).filter(|_| m.is_finite()) else {
+            return BoxQ::Fail(Why::Flat);
+        };
+        let mut target = match self.slope(c, u0) {
+            Ok(g) => 0.9 * g,
+            Err(w) => return BoxQ::Fail(w),
+        };
+        for _ in 0..3 {
+            if !(target > 0.0) {
+                return BoxQ::Fail(Why::Flat);
+            }
+            let wide = c.grown((m / target).next_up(), self.dim);
+            let mut wide = wide;
+            let dw = self.eval_cell(&mut wide, false);
+            if !dw.is_smooth() {
+                return BoxQ::Fail(why_not(&dw));
+            }
+            let Some(u) = self.direction(&dw) else {
+                return BoxQ::Fail(Why::Flat);
+            };
+            let g = match self.slope(&wide, u) {
+                Ok(g) => g,
+                Err(w) => return BoxQ::Fail(w),
+            };
+            if g >= target {
+                return BoxQ::Near {
+                    q: g,
+                    zero: Zero {
+                        c: c.centre(),
+                        r: (m / g).next_up(),
+                        cell: *c,
+                    },
+                };
+            }
+            target = 0.9 * g;
+        }
+        BoxQ::Fail(Why::Flat)
+    }
+
+    fn classify(&mut self, c: &Cell, d: &Dual) -> BoxQ {
+        if !d.is_smooth() {
+            BoxQ::Fail(why_not(d))
+        } else if d.value.has_zero() {
+            self.near(c, d)
+        } else {
+            BoxQ::Far
+        }
+    }
+}
+
+/// Nearest certified surface points, by a uniform grid of buckets.
+struct Zeros {
+    zs: Vec<Zero>,
+    lo: [f64; 3],
+    cell: [f64; 3],
+    n: [usize; 3],
+    buckets: Vec<Vec<u32>>,
+}
+
+impl Zeros {
+    fn new(zs: Vec<Zero>, domain: &Aabb, dim: usize) -> Zeros {
+        let per = if dim == 2 { 128 } else { 32 };
+        let mut n = [1; 3];
+        let mut cell = [1.0; 3];
+        for k in 0..dim {
+            n[k] = per;
+            cell[k] = ((domain.max[k] - domain.min[k]) / per as f64).max(1e-300);
+        }
+        let mut z = Zeros {
+            zs,
+            lo: domain.min,
+            cell,
+            n,
+            buckets: vec![Vec::new(); n[0] * n[1] * n[2]],
+        };
+        for (i, p) in z.zs.iter().enumerate() {
+            let b = z.bucket_of(&p.c);
+            z.buckets[b[0] + z.n[0] * (b[1] + z.n[1] * b[2])].push(i as u32);
+        }
+        z
+    }
+
+    fn bucket_of(&self, p: &[f64; 3]) -> [usize; 3] {
+        [0, 1, 2].map(|k| {
+            let v = ((p[k] - self.lo[k]) / self.cell[k]).floor();
+            (v.max(0.0) as usize).min(self.n[k] - 1)
+        })
+    }
+
+    /// The best bound `max_X |p - z| + r` over the surface points near the cell's centre.
+    fn best(&self, c: &Cell, dim: usize, np: usize) -> Option<f64> {
+        if self.zs.is_empty() {
+            return None;
+        }
+        let b = self.bucket_of(&c.centre());
+        let mut best = f64::INFINITY;
+        let mut found_at: Option<usize> = None;
+        let rmax = self.n.iter().copied().max().unwrap_or(1).min(6);
+        for ring in 0..=rmax {
+            // One ring beyond the first hit can still hold a nearer point.
+            if let Some(f) = found_at {
+                if ring > f + 1 {
+                    break;
+                }
+            }
+            let mut any = false;
+            let lo = |k: usize| b[k].saturating_sub(ring);
+            let hi = |k: usize| (b[k] + ring).min(self.n[k] - 1);
+            for z in lo(2)..=hi(2) {
+                for y in lo(1)..=hi(1) {
+                    for x in lo(0)..=hi(0) {
+                        let on_ring = [x, y, z]
+                            .iter()
+                            .zip(b)
+                            .any(|(&v, bv)| v.abs_diff(bv) == ring);
+                        if !on_ring {
+                            continue;
+                        }
+                        for &i in &self.buckets[x + self.n[0] * (y + self.n[1] * z)] {
+                            let zr = self.zs[i as usize];
+                            if !zr.cell.params_hold(c, np) {
+                                continue;
+                            }
+                            let d = (c.max_dist(&zr.c, dim) + zr.r).next_up();
+                            best = best.min(d);
+                            any = true;
+                        }
+                    }
+                }
+            }
+            if any && found_at.is_none() {
+                found_at = Some(ring);
+            }
+        }
+        if !best.is_finite() {
+            // Nothing near: any surface point gives a bound; try a spread of them.
+            let step = (self.zs.len() / 4096).max(1);
+            for zr in self.zs.iter().step_by(step) {
+                if zr.cell.params_hold(c, np) {
+                    best = best.min((c.max_dist(&zr.c, dim) + zr.r).next_up());
+                }
+            }
+        }
+        best.is_finite().then_some(best)
+    }
+}
+
+/// Tries the steepest pair it can certify in `c` along the direction of `d`'s gradient.
+fn witness(p: &mut Prover, c: &Cell, d: &Dual) -> Option<Witness> {
+    let dim = p.dim;
+    let mid: [f64; 3] = [0, 1, 2].map(|k| if k < dim { d.grad[k].mid() } else { 0.0 });
+    let len = mid.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let centre = c.centre();
+    let mut dirs: Vec<[f64; 3]> = Vec::new();
+    if len > 0.0 && len.is_finite() {
+        dirs.push(mid.map(|v| v / len));
+    }
+    for k in 0..dim {
+        let mut e = [0.0; 3];
+        e[k] = 1.0;
+        dirs.push(e);
+    }
+    let size = (0..dim).map(|k| c.hi[k] - c.lo[k]).fold(0.0, f64::max);
+    let mut best: Option<Witness> = None;
+    p.set_params(c);
+    for u in dirs {
+        for h in [size * 0.5, size * 0.05, size * 0.005] {
+            let a = [0, 1, 2].map(|k| centre[k] - h * u[k]);
+            let b = [0, 1, 2].map(|k| centre[k] + h * u[k]);
+            let i = p.tape_for(c);
+            let fa = p.nodes[i]
+                .tape
+                .eval_grad(&mut p.region, [0, 1, 2].map(|k| [a[k], a[k]]));
+            let fb = p.nodes[i]
+                .tape
+                .eval_grad(&mut p.region, [0, 1, 2].map(|k| [b[k], b[k]]));
+            if fa.nan || fb.nan {
+                continue;
+            }
+            let diff = fb.value.sub(fa.value).mig();
+            let dist = {
+                let s: f64 = (0..dim).map(|k| (b[k] - a[k]) * (b[k] - a[k])).sum();
+                s.next_up().sqrt().next_up()
+            };
+            if dist > 0.0 && diff > dist {
+                let slope = (diff / dist).next_down();
+                if best.is_none_or(|w| slope > w.slope) {
+                    best = Some(Witness { a, b, slope });
+                }
+            }
+        }
+    }
+    best
+}
+
+fn lipschitz_phase(p: &mut Prover, root: Cell, share: usize) -> (Claim, Option<Witness>) {
+    let stop_at = p.evals + share;
+    let mut heap = BinaryHeap::new();
+    let mut root = root;
+    let d = p.eval(&mut root);
+    heap.push(Entry {
+        key: d.lipschitz(),
+        cell: root,
+        dual: d,
+    });
+    let mut lower = 0.0f64;
+    loop {
+        let Some(e) = heap.pop() else {
+            return (
+                Claim::Unknown {
+                    why: Why::Budget,
+                    at: root.aabb(),
+                },
+                None,
+            );
+        };
+        let done = e.key <= 1.0 + 1e-9 || (lower > 0.0 && e.key <= lower * (1.0 + 1e-3));
+        let out = p.spent() || p.evals + 2 > stop_at || e.cell.depth >= p.budget.max_depth;
+        if done || (out && e.key.is_finite()) {
+            let boxes = heap.len() + 1;
+            let depth = heap
+                .iter()
+                .map(|x| x.cell.depth)
+                .chain([e.cell.depth])
+                .max()
+                .unwrap_or(0);
+            let w = if e.key > 1.0 + 1e-9 {
+                witness(p, &e.cell, &e.dual)
+            } else {
+                None
+            };
+            return (
+                Claim::Proven {
+                    value: e.key,
+                    boxes,
+                    depth,
+                },
+                w,
+            );
+        }
+        if out {
+            let w = witness(p, &e.cell, &e.dual);
+            let why = if e.cell.depth >= p.budget.max_depth {
+                why_not(&e.dual)
+            } else {
+                Why::Budget
+            };
+            return (
+                Claim::Unknown {
+                    why,
+                    at: e.cell.aabb(),
+                },
+                w,
+            );
+        }
+        for c in p.split(&e.cell, false) {
+            let mut c = c;
+            let d = p.eval(&mut c);
+            if d.is_smooth() {
+                lower = lower.max(box_mignorm(&d.grad));
+            }
+            heap.push(Entry {
+                key: d.lipschitz(),
+                cell: c,
+                dual: d,
+            });
+        }
+    }
+}
+
+/// A leaf of the precision phase: its bound (0 when undecided) and the side(s) it covers.
+struct Leaf {
+    q: f64,
+    why: Option<Why>,
+    cell: Cell,
+    outside: bool,
+    inside: bool,
+}
+
+fn sides(d: &Dual) -> (bool, bool) {
+    (d.value.hi > 0.0 || d.nan, d.value.lo < 0.0 || d.nan)
+}
+
+/// The lowest-first queue entry of the precision phase.
+fn qentry(q: f64, cell: Cell, dual: Dual) -> Entry {
+    Entry {
+        key: -q,
+        cell,
+        dual,
+    }
+}
+
+const Q_ENOUGH: f64 = 0.98;
+
+fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) {
+    // Stage 1: the boxes the surface may cross, refined until D2 holds on them.
+    let mut near = BinaryHeap::new();
+    let mut far: Vec<(Cell, Dual)> = Vec::new();
+    let mut leaves: Vec<Leaf> = Vec::new();
+    let mut fails: Vec<(Cell, Dual, Why)> = Vec::new();
+    let mut zeros: Vec<Zero> = Vec::new();
+    let half = p.evals + p.left() * 2 / 3;
+    let mut root = root;
+    let d = p.eval(&mut root);
+    match p.classify(&root, &d) {
+        BoxQ::Far => far.push((root, d)),
+        BoxQ::Near { q, zero } => {
+            zeros.push(zero);
+            near.push((qentry(q, root, d), Some(zero)));
+        }
+        BoxQ::Fail(_) => near.push((qentry(0.0, root, d), None)),
+    }
+    let mut near = heap_refine_near(p, near, &mut far, &mut fails, &mut zeros, half);
+    for (e, _) in near.drain() {
+        let (o, i) = sides(&e.dual);
+        leaves.push(Leaf {
+            q: -e.key,
+            why: None,
+            cell: e.cell,
+            outside: o,
+            inside: i,
+        });
+    }
+    for (c, d, why) in fails {
+        let (o, i) = sides(&d);
+        leaves.push(Leaf {
+            q: 0.0,
+            why: Some(why),
+            cell: c,
+            outside: o,
+            inside: i,
+        });
+    }
+    // Stage 2: the boxes the surface does not cross, by D3 from the surface points.
+    let index = Zeros::new(zeros, domain, p.dim);
+    let mut heap = BinaryHeap::new();
+    let empty = index.zs.is_empty();
+    // D3, and D2 where D3 is weak (a box close to the surface that does not cross it).
+    let far_q = |p: &mut Prover, c: &Cell, d: &Dual| -> (f64, Option<Why>) {
+        let (q3, why) = match index.best(c, p.dim, p.params.len()) {
+            Some(dist) if dist > 0.0 => ((d.value.mig() / dist).next_down().max(0.0), None),
+            _ => (0.0, Some(Why::NoSurface)),
+        };
+        if q3 < 0.5 * Q_ENOUGH {
+            if let BoxQ::Near { q, .. } = p.near(c, d) {
+                if q > q3 {
+                    return (q, None);
+                }
+            }
+        }
+        (q3, why)
+    };
+    for (c, d) in far {
+        let (q, why) = far_q(p, &c, &d);
+        heap.push((qentry(q, c, d), why));
+    }
+    let leaf = |q: f64, why: Option<Why>, e: &Entry| -> Leaf {
+        let (o, i) = sides(&e.dual);
+        Leaf {
+            q,
+            why: if q > 0.0 {
+                None
+            } else {
+                why.or(Some(Why::Budget))
+            },
+            cell: e.cell,
+            outside: o,
+            inside: i,
+        }
+    };
+    loop {
+        let Some((e, why)) = heap.pop() else { break };
+        let q = -e.key;
+        if q >= Q_ENOUGH {
+            leaves.push(leaf(q, why, &e));
+            continue;
+        }
+        let terminal = why == Some(Why::NoSurface) && (empty || p.params.is_empty());
+        if p.spent() || e.cell.depth >= p.budget.max_depth || terminal {
+            leaves.push(leaf(q, why, &e));
+            for (e, why) in heap.drain() {
+                leaves.push(leaf(-e.key, why, &e));
+            }
+            break;
+        }
+        for c in p.split(&e.cell, why == Some(Why::NoSurface)) {
+            let mut c = c;
+            let d = p.eval(&mut c);
+            let (o, i) = sides(&d);
+            if !(o || i) {
+                continue;
+            }
+            match p.classify(&c, &d) {
+                BoxQ::Far => {
+                    let (q, why) = far_q(p, &c, &d);
+                    heap.push((qentry(q, c, d), why));
+                }
+                BoxQ::Near { q, .. } => heap.push((qentry(q, c, d), None)),
+                BoxQ::Fail(why) => heap.push((qentry(0.0, c, d), Some(why))),
+            }
+        }
+    }
+    let claim = |outside: bool| -> Claim {
+        let mut worst: Option<&Leaf> = None;
+        let mut boxes = 0;
+        let mut depth = 0;
+        for l in leaves
+            .iter()
+            .filter(|l| if outside { l.outside } else { l.inside })
+        {
+            boxes += 1;
+            depth = depth.max(l.cell.depth);
+            if worst.is_none_or(|w| l.q < w.q) {
+                worst = Some(l);
+            }
+        }
+        match worst {
+            None => Claim::NotAsked,
+            Some(w) if w.q > 0.0 => Claim::Proven {
+                value: w.q,
+                boxes,
+                depth,
+            },
+            Some(w) => Claim::Unknown {
+                why: w.why.unwrap_or(Why::Budget),
+                at: w.cell.aabb(),
+            },
+        }
+    };
+    (claim(true), claim(false))
+}
+
+/// Stage 1's refinement: split the near box with the lowest bound until all reach
+/// [`Q_ENOUGH`], the depth limit or the stage's share of the budget.
+fn heap_refine_near(
+    p: &mut Prover,
+    mut near: BinaryHeap<(Entry, Option<Zero>)>,
+    far: &mut Vec<(Cell, Dual)>,
+    fails: &mut Vec<(Cell, Dual, Why)>,
+    zeros: &mut Vec<Zero>,
+    stop_at: usize,
+) -> BinaryHeap<(Entry, Option<Zero>)> {
+    loop {
+        let Some((e, z)) = near.pop() else { break };
+        let q = -e.key;
+        if q >= Q_ENOUGH || p.evals + 6 > stop_at || e.cell.depth >= p.budget.max_depth {
+            near.push((e, z));
+            break;
+        }
+        for c in p.split(&e.cell, false) {
+            let mut c = c;
+            let d = p.eval(&mut c);
+            let (o, i) = sides(&d);
+            if !(o || i) {
+                continue;
+            }
+            match p.classify(&c, &d) {
+                BoxQ::Far => far.push((c, d)),
+                BoxQ::Near { q, zero } => {
+                    zeros.push(zero);
+                    near.push((qentry(q, c, d), Some(zero)));
+                }
+                BoxQ::Fail(why) => {
+                    if c.depth >= p.budget.max_depth {
+                        fails.push((c, d, why));
+                    } else {
+                        near.push((qentry(0.0, c, d), None));
+                    }
+                }
+            }
+        }
+    }
+    // A box that failed D2 and was never refined further is a failure.
+    let mut kept = BinaryHeap::new();
+    for (e, z) in near.drain() {
+        if z.is_none() {
+            let why = match p.classify(&e.cell, &e.dual) {
+                BoxQ::Fail(w) => w,
+                _ => Why::Budget,
+            };
+            fails.push((e.cell, e.dual, why));
+        } else {
+            kept.push((e, z));
+        }
+    }
+    kept
+}
+
+impl PartialEq for Zero {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+impl Eq for Zero {}
+impl PartialOrd for Zero {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Zero {
+    fn cmp(&self, _: &Self) -> Ordering {
+        Ordering::Equal
+    }
+}
+
+/// Proves what `wanted` asks over `domain` (a finite box) within `budget`.
+///
+/// `continuous`: the field is known to be continuous (a Lipschitz bound from the rules), so
+/// rule D0 applies: a step that may change value inside a box contributes derivative 0.
+pub fn prove(
+    scene: &Scene,
+    domain: &Aabb,
+    wanted: Wanted,
+    budget: Budget,
+    continuous: bool,
+) -> Proof {
+    let started = Instant::now();
+    let tape = Tape::new(scene);
+    let prog = tape.program64();
+    let mut region = GradRegion::new();
+    for (i, param) in scene.params.iter().enumerate() {
+        if let Some((lo, hi)) = param.range {
+            region.set_param_range(i, lo, hi);
+        }
+    }
+    let dim = scene.dim;
+    let mut lo = [0.0; NDIM];
+    let mut hi = [0.0; NDIM];
+    lo[..dim].copy_from_slice(&domain.min[..dim]);
+    hi[..dim].copy_from_slice(&domain.max[..dim]);
+    // Scalar params with a range are split like coordinates; the rest stay whole.
+    let mut params = Vec::new();
+    for (i, param) in scene.params.iter().enumerate() {
+        if let Some((a, b)) = param.range {
+            if param.ty.width() == 1 && params.len() < NP && a < b {
+                lo[3 + params.len()] = a;
+                hi[3 + params.len()] = b;
+                params.push(i);
+            }
+        }
+    }
+    let root = Cell {
+        lo,
+        hi,
+        depth: 0,
+        node: 0,
+        kids: 0,
+    };
+    let root_w: [f64; NDIM] = [0, 1, 2, 3, 4, 5, 6].map(|k| hi[k] - lo[k]);
+    let mut p = Prover {
+        nodes: vec![Node {
+            tape: prog.grad_tape(),
+            lo: [f64::NEG_INFINITY; NDIM],
+            hi: [f64::INFINITY; NDIM],
+            parent: None,
+        }],
+        dim,
+        params,
+        root_w,
+        ssa_len: prog.ssa_len().max(1) as u64,
+        work: 0,
+        continuous,
+        root,
+        region,
+        evals: 0,
+        deepest: 0,
+        budget,
+    };
+    let (lipschitz, witness) = if wanted.lipschitz {
+        let share = if wanted.precision {
+            p.left() / 3
+        } else {
+            p.left()
+        };
+        lipschitz_phase(&mut p, root, share)
+    } else {
+        (Claim::NotAsked, None)
+    };
+    let (outside, inside) = if wanted.precision {
+        precision_phase(&mut p, root, domain)
+    } else {
+        (Claim::NotAsked, Claim::NotAsked)
+    };
+    Proof {
+        domain: *domain,
+        lipschitz,
+        outside,
+        inside,
+        witness,
+        evals: p.evals,
+        depth: p.deepest,
+        seconds: started.elapsed().as_secs_f64(),
+        continuous,
+    }
+}
+
+fn num(x: f64) -> String {
+    let s = format!("{x:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+fn claim_text(c: &Claim, what: &str) -> String {
+    match c {
+        Claim::Proven {
+            value,
+            boxes,
+            depth,
+        } => format!("{what} {} ({boxes} boxes, depth {depth})", num(*value)),
+        Claim::Unknown { why, at } => {
+            let corner = |v: [f64; 3]| format!("({}, {}, {})", num(v[0]), num(v[1]), num(v[2]));
+            format!(
+                "{what} unknown: {} (box {} .. {})",
+                why.describe(),
+                corner(at.min),
+                corner(at.max)
+            )
+        }
+        Claim::NotAsked => String::new(),
+    }
+}
+
+/// The proof in words, for `sdfc facts`.
+pub fn describe(p: &Proof) -> String {
+    let mut parts = Vec::new();
+    for (c, what) in [
+        (&p.lipschitz, "L <="),
+        (&p.outside, "precision outside >="),
+        (&p.inside, "precision inside >="),
+    ] {
+        let t = claim_text(c, what);
+        if !t.is_empty() {
+            parts.push(t);
+        }
+    }
+    let mut out = format!(
+        "    proof over the bounds (rules D1-D4): {} evaluations, {:.2} s",
+        p.evals, p.seconds
+    );
+    for t in parts {
+        out.push_str("\n      ");
+        out.push_str(&t);
+    }
+    if let Some(w) = &p.witness {
+        out.push_str(&format!(
+            "\n      not a distance bound: |f(a) - f(b)| >= {} |a - b| at a = ({}, {}, {}), b = ({}, {}, {})",
+            num(w.slope),
+            num(w.a[0]),
+            num(w.a[1]),
+            num(w.a[2]),
+            num(w.b[0]),
+            num(w.b[1]),
+            num(w.b[2])
+        ));
+    }
+    out
+}

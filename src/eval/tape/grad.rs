@@ -1,0 +1,887 @@
+//! Evaluation over boxes with interval gradients, in exact real arithmetic: what the prover
+//! ([`crate::analysis::prove`]) runs.
+//!
+//! [`Program::eval_grad`] walks the SSA instructions once in forward mode. Each value carries
+//! * an interval holding the exact real value at every point of the box (the region
+//!   evaluator's interval, widened by one unit in the last place per operation, so that it
+//!   holds the real result and not only the rounded one);
+//! * an interval gradient: per coordinate, an interval holding that component of every
+//!   element of the value's generalized gradient at every point of the box (at a kink of
+//!   `min`, `max` or `abs` the hull of both sides; unbounded where `sqrt` or a division
+//!   nears 0);
+//! * a scalar bound on the length of every such gradient, which the box cannot give for a
+//!   rotated or curved field (`|p|` near its centre has gradients filling the unit disc,
+//!   whose box reaches length √2): for `sqrt` of a sum of squares `|w|` it is the largest
+//!   singular value of `w`'s Jacobian, bounded by Gershgorin's theorem on its Gram matrix;
+//! * a *may-jump* flag, set where the box straddles a discontinuity (`floor`, `fract`,
+//!   `mod`, `step`, `sign`, a comparison, a select whose condition is not decided, the branch
+//!   cut of `atan2`), carried to every value computed from it.
+//!
+//! What the enclosure means: where no value may jump or be NaN, the program is a composition
+//! of locally Lipschitz functions on the box, and its generalized (Clarke) gradient at each
+//! point lies in the value's gradient box and within the length bound (the chain rule for
+//! generalized gradients gives an inclusion, and the rules below are enclosures of each
+//! operation's derivative over the box).
+
+use super::isa::{Binary, Mode, Opcode, Output, Unary};
+use super::region::{self, Choice, Interval};
+use super::Program;
+
+/// An interval of reals `[lo, hi]`; NaN is never stored (it widens to the whole line).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Iv {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl Iv {
+    pub const ZERO: Iv = Iv { lo: 0.0, hi: 0.0 };
+    pub const WHOLE: Iv = Iv {
+        lo: f64::NEG_INFINITY,
+        hi: f64::INFINITY,
+    };
+    /// `[-1, 1]`.
+    pub const UNIT: Iv = Iv { lo: -1.0, hi: 1.0 };
+
+    pub fn point(x: f64) -> Iv {
+        Iv::new(x, x)
+    }
+
+    /// `[lo, hi]`, a NaN end widened to the whole line on its side.
+    pub fn new(lo: f64, hi: f64) -> Iv {
+        Iv {
+            lo: if lo.is_nan() { f64::NEG_INFINITY } else { lo },
+            hi: if hi.is_nan() { f64::INFINITY } else { hi },
+        }
+    }
+
+    /// `[lo, hi]` rounded outward by one unit in the last place: holds the exact value of an
+    /// operation whose ends were computed with round-to-nearest.
+    fn out(lo: f64, hi: f64) -> Iv {
+        Iv::new(lo.next_down(), hi.next_up())
+    }
+
+    fn from_interval(x: Interval<f64>) -> Iv {
+        Iv::new(x.lo, x.hi)
+    }
+
+    pub fn contains(&self, x: f64) -> bool {
+        self.lo <= x && x <= self.hi
+    }
+
+    pub fn has_zero(&self) -> bool {
+        self.contains(0.0)
+    }
+
+    /// The largest magnitude, `max |x|`.
+    pub fn mag(&self) -> f64 {
+        self.lo.abs().max(self.hi.abs())
+    }
+
+    /// The smallest magnitude, `min |x|` (0 when the interval holds 0).
+    pub fn mig(&self) -> f64 {
+        if self.has_zero() {
+            0.0
+        } else {
+            self.lo.abs().min(self.hi.abs())
+        }
+    }
+
+    pub fn mid(&self) -> f64 {
+        if self.lo.is_finite() && self.hi.is_finite() {
+            0.5 * self.lo + 0.5 * self.hi
+        } else {
+            0.0
+        }
+    }
+
+    pub fn neg(self) -> Iv {
+        Iv {
+            lo: -self.hi,
+            hi: -self.lo,
+        }
+    }
+
+    pub fn add(self, o: Iv) -> Iv {
+        Iv::out(self.lo + o.lo, self.hi + o.hi)
+    }
+
+    pub fn sub(self, o: Iv) -> Iv {
+        self.add(o.neg())
+    }
+
+    pub fn mul(self, o: Iv) -> Iv {
+        let c = [
+            self.lo * o.lo,
+            self.lo * o.hi,
+            self.hi * o.lo,
+            self.hi * o.hi,
+        ];
+        if c.iter().any(|v| v.is_nan()) {
+            // 0 times an infinite end.
+            return Iv::WHOLE;
+        }
+        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Iv::out(lo, hi)
+    }
+
+    /// `self / o`; the whole line when `o` holds 0.
+    pub fn div(self, o: Iv) -> Iv {
+        if o.has_zero() {
+            return Iv::WHOLE;
+        }
+        let c = [
+            self.lo / o.lo,
+            self.lo / o.hi,
+            self.hi / o.lo,
+            self.hi / o.hi,
+        ];
+        if c.iter().any(|v| v.is_nan()) {
+            return Iv::WHOLE;
+        }
+        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Iv::out(lo, hi)
+    }
+
+    pub fn scale(self, k: f64) -> Iv {
+        self.mul(Iv::point(k))
+    }
+
+    pub fn hull(self, o: Iv) -> Iv {
+        Iv {
+            lo: self.lo.min(o.lo),
+            hi: self.hi.max(o.hi),
+        }
+    }
+
+    /// The part of `self` inside `o` (`o` itself when they do not meet).
+    pub fn meet(self, o: Iv) -> Iv {
+        let lo = self.lo.max(o.lo);
+        let hi = self.hi.min(o.hi);
+        if lo <= hi {
+            Iv { lo, hi }
+        } else {
+            o
+        }
+    }
+
+    /// `x * x` for every x in the interval.
+    pub fn square(self) -> Iv {
+        let m = self.mig();
+        let n = self.mag();
+        Iv::out(m * m, n * n).meet(Iv::new(0.0, f64::INFINITY))
+    }
+
+    /// `sqrt` of the non-negative part.
+    pub fn sqrt(self) -> Iv {
+        let lo = self.lo.max(0.0).sqrt().next_down().max(0.0);
+        Iv::new(lo, self.hi.max(0.0).sqrt().next_up())
+    }
+}
+
+/// Rounds `x` up by one unit in the last place (for bounds computed from rounded values).
+fn up(x: f64) -> f64 {
+    if x.is_nan() {
+        f64::INFINITY
+    } else {
+        x.next_up()
+    }
+}
+
+/// A gradient enclosure: per coordinate, an interval.
+pub type Grad = [Iv; 3];
+
+const ZERO_GRAD: Grad = [Iv::ZERO; 3];
+const WHOLE_GRAD: Grad = [Iv::WHOLE; 3];
+
+fn g_map(g: Grad, f: impl Fn(Iv) -> Iv) -> Grad {
+    g.map(f)
+}
+
+fn g_add(a: Grad, b: Grad) -> Grad {
+    [a[0].add(b[0]), a[1].add(b[1]), a[2].add(b[2])]
+}
+
+fn g_hull(a: Grad, b: Grad) -> Grad {
+    [a[0].hull(b[0]), a[1].hull(b[1]), a[2].hull(b[2])]
+}
+
+/// The largest length of a vector in the box `g`, rounded up.
+pub fn box_norm(g: &Grad) -> f64 {
+    let s = g.iter().map(|c| c.mag() * c.mag()).sum::<f64>();
+    up(up(s).sqrt())
+}
+
+/// The smallest length of a vector in the box `g`, rounded down.
+pub fn box_mignorm(g: &Grad) -> f64 {
+    let s = g.iter().map(|c| c.mig() * c.mig()).sum::<f64>();
+    s.next_down().max(0.0).sqrt().next_down().max(0.0)
+}
+
+/// One value over a box: its exact range, gradient enclosure, gradient length bound, and
+/// whether it may jump or be NaN somewhere in the box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dual {
+    pub value: Iv,
+    pub grad: Grad,
+    /// Every gradient in the box has at most this length (`inf`: unknown).
+    pub norm: f64,
+    pub jump: bool,
+    pub nan: bool,
+}
+
+impl Dual {
+    fn constant(v: Interval<f64>) -> Dual {
+        Dual {
+            value: Iv::from_interval(v),
+            grad: ZERO_GRAD,
+            norm: 0.0,
+            jump: false,
+            nan: v.nan,
+        }
+    }
+
+    /// The best bound on the gradient's length: the box's or the tracked one.
+    pub fn lipschitz(&self) -> f64 {
+        if self.jump || self.nan {
+            f64::INFINITY
+        } else {
+            box_norm(&self.grad).min(self.norm)
+        }
+    }
+
+    /// Whether the value is continuous and defined on the box, so its gradient facts hold.
+    pub fn is_smooth(&self) -> bool {
+        !self.jump && !self.nan
+    }
+}
+
+/// Scratch space for [`Program::eval_grad`].
+#[derive(Clone, Debug, Default)]
+pub struct GradRegion {
+    vals: Vec<Dual>,
+    imms: Vec<Interval<f64>>,
+    /// For an SSA value that is a sum of squares `Σ w_i²`, the values `w_i` (at most 4).
+    sumsq: Vec<([u32; 4], u8)>,
+    choices: Vec<Choice>,
+    ranges: Vec<(usize, f64, f64)>,
+    /// The field is known to be continuous (Lipschitz, from the symbolic rules): a step
+    /// function that may change value in the box then contributes derivative 0 and an
+    /// undecided select the hull of its branches, without the may-jump flag (rule D0).
+    pub continuous: bool,
+}
+
+impl GradRegion {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Takes param `index` as every value in `[lo, hi]` (each component).
+    pub fn set_param_range(&mut self, index: usize, lo: f64, hi: f64) {
+        self.ranges.retain(|r| r.0 != index);
+        self.ranges.push((index, lo, hi));
+    }
+}
+
+fn widen(x: Interval<f64>) -> Interval<f64> {
+    Interval {
+        lo: x.lo.next_down(),
+        hi: x.hi.next_up(),
+        nan: x.nan,
+    }
+}
+
+const LN2: f64 = std::f64::consts::LN_2;
+
+impl Program<f64> {
+    /// The field over the box `bx` (a 2D program ignores z) with its gradient enclosure.
+    pub fn eval_grad(&self, region: &mut GradRegion, bx: [[f64; 2]; 3]) -> Dual {
+        self.eval_seeded(
+            region,
+            bx,
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        )
+    }
+
+    /// The field over the box with its derivative along the unit vector `u` (in
+    /// `grad[0]`; the other components are 0): the hull of `grad f . u` over the box, exact
+    /// where [`Self::eval_grad`]'s box of gradients is not (the hull of two gradients at a
+    /// kink is their segment, not the box around it).
+    pub fn eval_directional(
+        &self,
+        region: &mut GradRegion,
+        bx: [[f64; 2]; 3],
+        u: [f64; 3],
+    ) -> Dual {
+        self.eval_seeded(
+            region,
+            bx,
+            [[u[0], 0.0, 0.0], [u[1], 0.0, 0.0], [u[2], 0.0, 0.0]],
+        )
+    }
+
+    fn eval_seeded(
+        &self,
+        region: &mut GradRegion,
+        bx: [[f64; 2]; 3],
+        seeds: [[f64; 3]; 3],
+    ) -> Dual {
+        let tape = SsaRef {
+            ssa: &self.ssa,
+            n_vals: self.n_vals,
+            output: self.ssa_output,
+            imms: &self.imms,
+            params: &self.params,
+        };
+        tape.eval(region, bx, seeds)
+    }
+
+    /// The program as a [`GradTape`]: what the prover simplifies per box.
+    pub fn grad_tape(&self) -> GradTape {
+        GradTape {
+            ssa: self.ssa.clone(),
+            n_vals: self.n_vals,
+            output: self.ssa_output,
+            imms: self.imms.clone(),
+            params: self.params.clone(),
+        }
+    }
+}
+
+/// A program's SSA schedule on its own, for evaluation over boxes with gradients and for
+/// simplification per box ([`GradTape::simplify`]); it is never fused or allocated.
+#[derive(Clone, Debug)]
+pub struct GradTape {
+    ssa: Vec<super::isa::Instr>,
+    n_vals: usize,
+    output: Output,
+    imms: Vec<f64>,
+    params: Vec<[Option<u32>; 4]>,
+}
+
+impl GradTape {
+    fn view(&self) -> SsaRef<'_> {
+        SsaRef {
+            ssa: &self.ssa,
+            n_vals: self.n_vals,
+            output: self.output,
+            imms: &self.imms,
+            params: &self.params,
+        }
+    }
+
+    /// The number of SSA instructions.
+    pub fn len(&self) -> usize {
+        self.ssa.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ssa.is_empty()
+    }
+
+    /// As [`Program::eval_grad`].
+    pub fn eval_grad(&self, region: &mut GradRegion, bx: [[f64; 2]; 3]) -> Dual {
+        self.view().eval(
+            region,
+            bx,
+            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        )
+    }
+
+    /// As [`Program::eval_directional`].
+    pub fn eval_directional(
+        &self,
+        region: &mut GradRegion,
+        bx: [[f64; 2]; 3],
+        u: [f64; 3],
+    ) -> Dual {
+        self.view().eval(
+            region,
+            bx,
+            [[u[0], 0.0, 0.0], [u[1], 0.0, 0.0], [u[2], 0.0, 0.0]],
+        )
+    }
+
+    /// How many `min`, `max` and selects the last evaluation with `region` decided.
+    pub fn decided(region: &GradRegion) -> usize {
+        region
+            .choices
+            .iter()
+            .filter(|c| **c != Choice::Both)
+            .count()
+    }
+
+    /// This tape simplified for the box `region` was last evaluated over with it: every
+    /// `min`, `max` and select decided there replaced by its operand, dead instructions
+    /// dropped. On every sub-box it encloses what `self` does, in exact arithmetic (the
+    /// decisions were made on exact enclosures).
+    pub fn simplify(&self, region: &GradRegion) -> GradTape {
+        let (ssa, n_vals, output) =
+            super::region::simplify_ssa(&self.ssa, self.n_vals, self.output, &region.choices);
+        GradTape {
+            ssa,
+            n_vals,
+            output,
+            imms: self.imms.clone(),
+            params: self.params.clone(),
+        }
+    }
+}
+
+struct SsaRef<'a> {
+    ssa: &'a [super::isa::Instr],
+    n_vals: usize,
+    output: Output,
+    imms: &'a [f64],
+    params: &'a [[Option<u32>; 4]],
+}
+
+impl SsaRef<'_> {
+    fn eval(&self, region: &mut GradRegion, bx: [[f64; 2]; 3], seeds: [[f64; 3]; 3]) -> Dual {
+        let continuous = region.continuous;
+        let GradRegion {
+            vals,
+            imms,
+            sumsq,
+            choices,
+            ranges,
+            ..
+        } = region;
+        imms.clear();
+        imms.extend(self.imms.iter().map(|&v| Interval::point(v)));
+        for &(index, lo, hi) in ranges.iter() {
+            for slot in self.params.get(index).into_iter().flatten().flatten() {
+                if let Some(iv) = imms.get_mut(*slot as usize) {
+                    *iv = Interval::new(lo, hi);
+                }
+            }
+        }
+        let unknown = Dual {
+            value: Iv::WHOLE,
+            grad: WHOLE_GRAD,
+            norm: f64::INFINITY,
+            jump: true,
+            nan: true,
+        };
+        vals.clear();
+        vals.resize(self.n_vals, unknown);
+        sumsq.clear();
+        sumsq.resize(self.n_vals, ([0; 4], 0));
+        for (k, (v, [lo, hi])) in vals.iter_mut().zip(bx).enumerate() {
+            let grad = seeds[k].map(Iv::point);
+            *v = Dual {
+                value: Iv::new(lo, hi),
+                grad,
+                norm: 1.0,
+                jump: false,
+                nan: false,
+            };
+        }
+        choices.clear();
+        for ins in self.ssa {
+            let val = |k: u32| vals.get(k as usize).copied().unwrap_or(unknown);
+            let imm = |k: u32| {
+                Dual::constant(
+                    imms.get(k as usize)
+                        .copied()
+                        .unwrap_or(Interval::whole(true)),
+                )
+            };
+            let interval = |d: &Dual| Interval {
+                lo: d.value.lo,
+                hi: d.value.hi,
+                nan: d.nan,
+            };
+            let mut sq: ([u32; 4], u8) = ([0; 4], 0);
+            let (out, choice) = match ins.op {
+                Opcode::Unary(u) => {
+                    let x = val(ins.a);
+                    if u == Unary::Square {
+                        sq = ([ins.a, 0, 0, 0], 1);
+                    }
+                    let sx = sumsq.get(ins.a as usize).copied().unwrap_or(([0; 4], 0));
+                    (unary(u, x, interval(&x), sx, vals), Choice::Both)
+                }
+                Opcode::Binary(b, mode) => {
+                    let (x, y) = match mode {
+                        Mode::RegReg => (val(ins.a), val(ins.b)),
+                        Mode::RegImm => (val(ins.a), imm(ins.b)),
+                        Mode::ImmReg => (imm(ins.a), val(ins.b)),
+                    };
+                    if b == Binary::Add && mode == Mode::RegReg {
+                        let (sa, sb) = (
+                            sumsq.get(ins.a as usize).copied().unwrap_or(([0; 4], 0)),
+                            sumsq.get(ins.b as usize).copied().unwrap_or(([0; 4], 0)),
+                        );
+                        let n = (sa.1 + sb.1) as usize;
+                        if sa.1 > 0 && sb.1 > 0 && n <= 4 {
+                            let mut terms = [0; 4];
+                            terms[..sa.1 as usize].copy_from_slice(&sa.0[..sa.1 as usize]);
+                            terms[sa.1 as usize..n].copy_from_slice(&sb.0[..sb.1 as usize]);
+                            sq = (terms, n as u8);
+                        }
+                    }
+                    binary(b, x, y, interval(&x), interval(&y))
+                }
+                Opcode::Splat => (imm(ins.a), Choice::Both),
+                Opcode::Select => {
+                    let (c, t, e) = (val(ins.a), val(ins.b), val(ins.c));
+                    let ci = interval(&c);
+                    let truthy = c.value.lo > 0.0 || c.value.hi < 0.0;
+                    let falsy = !c.nan && c.value.lo == 0.0 && c.value.hi == 0.0;
+                    if truthy {
+                        (
+                            Dual {
+                                nan: t.nan || ci.nan,
+                                ..t
+                            },
+                            Choice::First,
+                        )
+                    } else if falsy {
+                        (e, Choice::Second)
+                    } else {
+                        (
+                            Dual {
+                                value: t.value.hull(e.value),
+                                grad: g_hull(t.grad, e.grad),
+                                norm: t.norm.max(e.norm),
+                                jump: t.jump || e.jump || c.jump || !continuous,
+                                nan: t.nan || e.nan || c.nan,
+                            },
+                            Choice::Both,
+                        )
+                    }
+                }
+            };
+            let mut out = out;
+            if continuous && out.jump {
+                out.jump = false;
+            }
+            let nonneg = sq.1 > 0
+                || matches!(
+                    ins.op,
+                    Opcode::Unary(Unary::Abs | Unary::Sqrt | Unary::Exp | Unary::Exp2)
+                );
+            if nonneg {
+                // Values that are never negative in exact arithmetic.
+                out.value = out.value.meet(Iv::new(0.0, f64::INFINITY));
+            }
+            if let Some(v) = vals.get_mut(ins.out as usize) {
+                *v = out;
+            }
+            if let Some(s) = sumsq.get_mut(ins.out as usize) {
+                *s = sq;
+            }
+            choices.push(choice);
+        }
+        match self.output {
+            Output::Reg(v) => vals.get(v as usize).copied().unwrap_or(unknown),
+            Output::Imm(k) => imms.get(k as usize).map_or(unknown, |&i| Dual::constant(i)),
+        }
+    }
+}
+
+/// A value that is constant wherever it is defined on the box unless its range is wider
+/// than one value: a step function's result.
+fn stepped(v: Interval<f64>, x: &Dual) -> Dual {
+    let constant = v.lo == v.hi;
+    Dual {
+        value: Iv::from_interval(v),
+        grad: ZERO_GRAD,
+        norm: 0.0,
+        jump: !constant,
+        nan: v.nan || x.nan,
+    }
+}
+
+fn unary(op: Unary, x: Dual, xi: Interval<f64>, sx: ([u32; 4], u8), vals: &[Dual]) -> Dual {
+    let v = region::unary(op, xi);
+    let value = Iv::from_interval(widen(v));
+    let nan = v.nan || x.nan;
+    let jump = x.jump;
+    let xv = x.value;
+    let chain = |d: Iv| -> Dual {
+        Dual {
+            value,
+            grad: g_map(x.grad, |g| g.mul(d)),
+            norm: up(x.norm * d.mag()),
+            jump,
+            nan,
+        }
+    };
+    match op {
+        Unary::Neg => Dual {
+            value,
+            grad: g_map(x.grad, Iv::neg),
+            norm: x.norm,
+            jump,
+            nan,
+        },
+        Unary::Abs => {
+            let grad = if xv.lo >= 0.0 {
+                x.grad
+            } else if xv.hi <= 0.0 {
+                g_map(x.grad, Iv::neg)
+            } else {
+                g_map(x.grad, |g| g.hull(g.neg()))
+            };
+            Dual {
+                value,
+                grad,
+                norm: x.norm,
+                jump,
+                nan,
+            }
+        }
+        Unary::Square => {
+            let d = xv.scale(2.0);
+            Dual {
+                value: xv.square(),
+                ..chain(d)
+            }
+        }
+        Unary::Sqrt => {
+            if sx.1 > 0 {
+                return sqrt_sumsq(value, &sx.0[..sx.1 as usize], xv, vals, jump, nan);
+            }
+            if xv.lo <= 0.0 {
+                return Dual {
+                    value,
+                    grad: WHOLE_GRAD,
+                    norm: f64::INFINITY,
+                    jump,
+                    nan,
+                };
+            }
+            let s = xv.sqrt().scale(2.0);
+            chain(Iv::point(1.0).div(s))
+        }
+        Unary::Exp => chain(value),
+        Unary::Exp2 => chain(value.scale(LN2)),
+        Unary::Ln | Unary::Log2 => {
+            let k = if op == Unary::Ln { 1.0 } else { LN2 };
+            chain(Iv::point(1.0).div(xv.scale(k)))
+        }
+        Unary::Sin => chain(Iv::from_interval(widen(region::unary(Unary::Cos, xi)))),
+        Unary::Cos => chain(Iv::from_interval(widen(region::unary(Unary::Sin, xi))).neg()),
+        Unary::Tan => chain(Iv::point(1.0).add(value.square())),
+        Unary::Asin | Unary::Acos => {
+            if xv.mag() >= 1.0 {
+                return Dual {
+                    value,
+                    grad: WHOLE_GRAD,
+                    norm: f64::INFINITY,
+                    jump,
+                    nan,
+                };
+            }
+            let d = Iv::point(1.0).div(Iv::point(1.0).sub(xv.square()).sqrt());
+            chain(if op == Unary::Asin { d } else { d.neg() })
+        }
+        Unary::Atan => chain(Iv::point(1.0).div(Iv::point(1.0).add(xv.square()))),
+        Unary::Sign | Unary::Floor | Unary::Ceil | Unary::Round | Unary::Trunc | Unary::Not => {
+            stepped(v, &x)
+        }
+    }
+}
+
+/// `sqrt(Σ w_i²) = |w|`: its gradient is `Σ u_i ∇w_i` with `u = w / |w|` a unit vector
+/// (any vector of length at most 1 where w may be 0), so its length is at most the largest
+/// singular value of the Jacobian with rows `∇w_i`, whose square is at most the largest
+/// absolute row sum of the Gram matrix `G_ij = ∇w_i · ∇w_j` (Gershgorin).
+fn sqrt_sumsq(value: Iv, terms: &[u32], s: Iv, vals: &[Dual], jump: bool, nan: bool) -> Dual {
+    let unknown = Dual {
+        value,
+        grad: WHOLE_GRAD,
+        norm: f64::INFINITY,
+        jump: true,
+        nan: true,
+    };
+    let mut rows: [Dual; 4] = [unknown; 4];
+    for (r, &t) in rows.iter_mut().zip(terms) {
+        *r = vals.get(t as usize).copied().unwrap_or(unknown);
+    }
+    let rows = &rows[..terms.len()];
+    let root = s.sqrt();
+    let mut grad = ZERO_GRAD;
+    let mut jump = jump;
+    let mut nan = nan;
+    for w in rows {
+        let u = if root.lo > 0.0 {
+            w.value.div(root).meet(Iv::UNIT)
+        } else {
+            Iv::UNIT
+        };
+        grad = g_add(grad, g_map(w.grad, |g| g.mul(u)));
+        jump |= w.jump;
+        nan |= w.nan;
+    }
+    let mut lam = 0.0f64;
+    for wi in rows {
+        let mut row = 0.0;
+        for wj in rows {
+            let mut gij = Iv::ZERO;
+            for k in 0..3 {
+                gij = gij.add(wi.grad[k].mul(wj.grad[k]));
+            }
+            row = up(row + gij.mag());
+        }
+        lam = lam.max(row);
+    }
+    Dual {
+        value,
+        grad,
+        norm: up(up(lam).sqrt()),
+        jump,
+        nan,
+    }
+}
+
+fn binary(op: Binary, x: Dual, y: Dual, xi: Interval<f64>, yi: Interval<f64>) -> (Dual, Choice) {
+    let (v, choice) = region::binary(op, xi, yi);
+    let value = Iv::from_interval(widen(v));
+    let nan = v.nan || x.nan || y.nan;
+    let jump = x.jump || y.jump;
+    let (xv, yv) = (x.value, y.value);
+    let whole = Dual {
+        value,
+        grad: WHOLE_GRAD,
+        norm: f64::INFINITY,
+        jump,
+        nan,
+    };
+    let d = match op {
+        Binary::Add | Binary::Sub => {
+            let gy = if op == Binary::Sub {
+                g_map(y.grad, Iv::neg)
+            } else {
+                y.grad
+            };
+            let value = if op == Binary::Add {
+                xv.add(yv)
+            } else {
+                xv.sub(yv)
+            };
+            Dual {
+                value,
+                grad: g_add(x.grad, gy),
+                norm: up(x.norm + y.norm),
+                jump,
+                nan,
+            }
+        }
+        Binary::Mul => Dual {
+            value: xv.mul(yv),
+            grad: g_add(g_map(x.grad, |g| g.mul(yv)), g_map(y.grad, |g| g.mul(xv))),
+            norm: up(up(x.norm * yv.mag()) + up(y.norm * xv.mag())),
+            jump,
+            nan,
+        },
+        Binary::Div => {
+            if yv.has_zero() {
+                whole
+            } else {
+                let q = xv.div(yv);
+                let grad = [0, 1, 2].map(|k| x.grad[k].sub(q.mul(y.grad[k])).div(yv));
+                Dual {
+                    value: q,
+                    grad,
+                    norm: up(up(x.norm + up(q.mag() * y.norm)) / yv.mig().next_down()),
+                    jump,
+                    nan,
+                }
+            }
+        }
+        Binary::Min | Binary::Max => {
+            // The same decision the region evaluator makes, on the exact ranges.
+            let pick_x = match op {
+                Binary::Min => xv.hi <= yv.lo,
+                _ => xv.lo >= yv.hi,
+            };
+            let pick_y = match op {
+                Binary::Min => yv.hi < xv.lo,
+                _ => yv.lo > xv.hi,
+            };
+            let (d, c) = if pick_x {
+                (x, Choice::First)
+            } else if pick_y {
+                (y, Choice::Second)
+            } else {
+                (
+                    Dual {
+                        value,
+                        grad: g_hull(x.grad, y.grad),
+                        norm: x.norm.max(y.norm),
+                        jump,
+                        nan,
+                    },
+                    Choice::Both,
+                )
+            };
+            let _ = choice;
+            return (
+                Dual {
+                    value: if c == Choice::Both { value } else { d.value },
+                    nan,
+                    ..d
+                },
+                c,
+            );
+        }
+        Binary::Pow => {
+            if xv.lo > 0.0 && xv.hi.is_finite() && yv.lo.is_finite() && yv.hi.is_finite() {
+                let ln = Iv::from_interval(widen(region::unary(Unary::Ln, xi)));
+                // d(x^y) = x^y (y dx / x + ln x dy)
+                let a = yv.div(xv);
+                let grad = [0, 1, 2].map(|k| value.mul(x.grad[k].mul(a).add(y.grad[k].mul(ln))));
+                Dual {
+                    value,
+                    grad,
+                    norm: up(value.mag() * up(up(x.norm * a.mag()) + up(y.norm * ln.mag()))),
+                    jump,
+                    nan,
+                }
+            } else {
+                whole
+            }
+        }
+        Binary::Atan2 => {
+            // atan2(y = first, x = second); its branch cut is y = 0, x < 0.
+            let (yy, xx) = (xv, yv);
+            let r2 = xx.square().add(yy.square());
+            if r2.lo <= 0.0 {
+                whole
+            } else {
+                let grad = [0, 1, 2].map(|k| xx.mul(x.grad[k]).sub(yy.mul(y.grad[k])).div(r2));
+                Dual {
+                    value,
+                    grad,
+                    norm: up(up(up(xx.mag() * x.norm) + up(yy.mag() * y.norm)) / r2.lo.next_down()),
+                    jump: jump || (yy.has_zero() && xx.lo < 0.0),
+                    nan,
+                }
+            }
+        }
+        Binary::Step
+        | Binary::Lt
+        | Binary::Le
+        | Binary::Gt
+        | Binary::Ge
+        | Binary::Eq
+        | Binary::Ne
+        | Binary::And
+        | Binary::Or => {
+            let constant = v.lo == v.hi;
+            Dual {
+                value,
+                grad: ZERO_GRAD,
+                norm: 0.0,
+                jump: !constant,
+                nan,
+            }
+        }
+    };
+    (d, Choice::Both)
+}

@@ -1,0 +1,156 @@
+//! The prover (rules D0-D4, `sdfc::analysis::prove`) on scenes built to defeat it: every
+//! proven claim is hunted by pairs and steepest-pair climbs and checked against the
+//! brute-force reference distance with the params at their defaults and range ends; the
+//! claims themselves are a reviewed snapshot.
+
+use sdfc::analysis::prove::{Budget, Claim, Proof};
+use sdfc::analysis::reference::ZeroSet;
+use sdfc::analysis::{self, Analysis};
+use sdfc::eval::nodes::NodeEval;
+
+use crate::support::{data_dir, display_name, load_file, sdf_files};
+
+fn opts() -> analysis::Options {
+    analysis::Options {
+        prove: Some(Budget {
+            evals: 30_000,
+            max_depth: 24,
+            work: 6_000_000,
+        }),
+        ..analysis::Options::default()
+    }
+}
+
+fn claim(c: &Claim) -> String {
+    match c {
+        Claim::Proven { value, .. } => format!("{value:.4}"),
+        Claim::Unknown { why, .. } => format!("unknown ({why:?})"),
+        Claim::NotAsked => "-".into(),
+    }
+}
+
+fn proof_line(p: &Proof) -> String {
+    format!(
+        "L {}; outside {}; inside {}{}{}",
+        claim(&p.lipschitz),
+        claim(&p.outside),
+        claim(&p.inside),
+        if p.continuous { "; D0" } else { "" },
+        if p.witness.is_some() { "; witness" } else { "" }
+    )
+}
+
+fn analyse(name: &str) -> (sdfc::Scene, Analysis) {
+    let path = data_dir().join("prove").join(name);
+    let scene = load_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let a = analysis::analyze(&scene, &opts());
+    (scene, a)
+}
+
+#[test]
+fn proofs_over_the_bounds_hold_against_the_reference() {
+    let mut lines = Vec::new();
+    for path in sdf_files(&data_dir().join("prove")) {
+        let name = display_name(&path);
+        let src = std::fs::read_to_string(&path).expect("read");
+        let scene = load_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let a = analysis::analyze(&scene, &opts());
+        let proof = a
+            .proof
+            .as_ref()
+            .unwrap_or_else(|| panic!("{name}: no proof ran"));
+        lines.push(format!("{name}: {}", proof_line(proof)));
+        if let Err(r) = crate::hunt::hunt_with(&name, &src, 0x9f00f, true, &opts()) {
+            panic!("{name}: {}", r.what);
+        }
+    }
+    insta::assert_snapshot!(lines.join("\n"));
+}
+
+#[test]
+fn figure2_gets_a_proven_precision_on_both_sides() {
+    let (_, a) = analyse("figure2.sdf");
+    let f = a.scene();
+    let (q_out, q_in) = (f.q_out.expect("q outside"), f.q_in.expect("q inside"));
+    assert!(q_out.0 >= 0.2 && q_in.0 >= 0.2, "{q_out:?} {q_in:?}");
+    assert_eq!(q_out.1, "D2-D4");
+}
+
+/// The reference's smallest `|f| / (d - h)` on one side: what a claimed q may not exceed.
+fn measured_min_ratio(scene: &sdfc::Scene, outside: bool) -> f64 {
+    let dom = scene.bounds.expect("bounds");
+    let dim = scene.dim;
+    let ev = NodeEval::new(scene);
+    let field = |p: &[f64]| ev.field_nodes(p)[scene.field.result.index()].x;
+    let mut big = dom;
+    for k in 0..dim {
+        big.min[k] -= 1.0;
+        big.max[k] += 1.0;
+    }
+    let zs = ZeroSet::sample(&field, &big, dim, 256);
+    let h = zs.resolution();
+    let mut min = f64::INFINITY;
+    let n = 200;
+    for i in 0..n {
+        for j in 0..n {
+            let x = dom.min[0] + (dom.max[0] - dom.min[0]) * (i as f64 + 0.5) / n as f64;
+            let y = dom.min[1] + (dom.max[1] - dom.min[1]) * (j as f64 + 0.5) / n as f64;
+            let v = field(&[x, y]);
+            if (v > 0.0) != outside || v == 0.0 {
+                continue;
+            }
+            let d = zs.distance(&[x, y]);
+            if d > 4.0 * h {
+                min = min.min(v.abs() / (d - h));
+            }
+        }
+    }
+    min
+}
+
+/// The checks can fail: three times the proven figure is refuted by the reference.
+#[test]
+fn a_tripled_precision_claim_is_refuted_by_the_reference() {
+    let (scene, a) = analyse("figure2.sdf");
+    let q = a.scene().q_out.expect("q outside").0;
+    let measured = measured_min_ratio(&scene, true);
+    assert!(q <= measured, "proven {q} above the measured {measured}");
+    assert!(3.0 * q > measured, "3 x {q} is not refuted by {measured}");
+}
+
+#[test]
+fn discontinuous_fields_are_never_proven_and_get_a_witness() {
+    for name in ["jump_on_face.sdf", "select_jump.sdf"] {
+        let (scene, a) = analyse(name);
+        let p = a.proof.as_ref().expect("proof");
+        assert!(!p.continuous, "{name}");
+        for c in [&p.lipschitz, &p.outside, &p.inside] {
+            assert!(c.value().is_none(), "{name}: {}", proof_line(p));
+        }
+        assert!(a.scene().lipschitz.is_none(), "{name}");
+        if name == "jump_on_face.sdf" {
+            let w = p.witness.expect("a witness across the jump");
+            let ev = NodeEval::new(&scene);
+            let f = |x: [f64; 3]| ev.field_nodes(&x[..2])[scene.field.result.index()].x;
+            let d = ((w.a[0] - w.b[0]).powi(2) + (w.a[1] - w.b[1]).powi(2)).sqrt();
+            assert!((f(w.a) - f(w.b)).abs() > d, "{w:?}");
+            assert!(w.slope > 1.0);
+        }
+    }
+}
+
+#[test]
+fn surfaces_that_only_touch_get_no_precision() {
+    let (_, a) = analyse("touching_point.sdf");
+    let p = a.proof.as_ref().expect("proof");
+    assert!(p.outside.value().is_none(), "{}", proof_line(p));
+}
+
+#[test]
+fn the_ellipsoid_gets_a_proven_lipschitz_bound() {
+    let (_, a) = analyse("ellipse3.sdf");
+    let f = a.scene();
+    let l = f.lipschitz.expect("L");
+    assert_eq!(f.lipschitz_rule, "D1");
+    assert!(l.is_finite() && l < 4.0, "{l}");
+}
