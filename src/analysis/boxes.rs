@@ -2,6 +2,7 @@
 
 use super::facts::{Affine, BoxFact};
 use super::interval::Interval;
+use super::rule::Rule;
 use crate::ir::Aabb;
 
 /// `b` grown by `r` on every side (outward-rounded).
@@ -39,28 +40,34 @@ pub fn meet(a: &Aabb, b: &Aabb) -> Option<Aabb> {
 
 /// A box containing the intersection of two sets with these box facts: bounded when either
 /// is. An empty intersection of boxes means the set is empty; either box then contains it.
-pub fn meet_facts(a: BoxFact, b: BoxFact, rule: &'static str) -> BoxFact {
+pub fn meet_facts(a: BoxFact, b: BoxFact, rule: Rule) -> BoxFact {
     let aabb = match (a.aabb, b.aabb) {
         (Some(x), Some(y)) => Some(meet(&x, &y).unwrap_or(x)),
         (Some(x), None) | (None, Some(x)) => Some(x),
         (None, None) => None,
     };
-    BoxFact { aabb, rule }
+    BoxFact {
+        aabb,
+        rule: Some(rule),
+    }
 }
 
 /// A box containing the union: bounded only when both are.
-pub fn hull_facts(a: BoxFact, b: BoxFact, rule: &'static str) -> BoxFact {
+pub fn hull_facts(a: BoxFact, b: BoxFact, rule: Rule) -> BoxFact {
     let aabb = match (a.aabb, b.aabb) {
         (Some(x), Some(y)) => Some(hull(&x, &y)),
         _ => None,
     };
-    BoxFact { aabb, rule }
+    BoxFact {
+        aabb,
+        rule: Some(rule),
+    }
 }
 
 /// The zero set lies in `{f <= 0}` and in `{f >= 0}`, and in any other box known for it.
 pub fn surface_from(inside: BoxFact, outside: BoxFact, other: BoxFact) -> BoxFact {
-    let both = meet_facts(inside, outside, "boxes");
-    let r = meet_facts(both, other, "boxes");
+    let both = meet_facts(inside, outside, Rule::Boxes);
+    let r = meet_facts(both, other, Rule::Boxes);
     if r.aabb.is_some() {
         r
     } else {

@@ -2,6 +2,7 @@
 
 use super::boxes;
 use super::facts::{BoxFact, Facts};
+use super::rule::Rule;
 
 /// Sets the precision and box facts of `min(a, b)` (`is_min`) or `max(a, b)` into `f`.
 pub(crate) fn min_max(f: &mut Facts, a: &Facts, b: &Facts, is_min: bool) {
@@ -12,30 +13,30 @@ pub(crate) fn min_max(f: &mut Facts, a: &Facts, b: &Facts, is_min: bool) {
         // distance to the union is the smaller distance, so min(q_a, q_b) holds outside.
         if let (Some((qa, _)), Some((qb, _))) = (a.q_out, b.q_out) {
             let q = qa.min(qb);
-            f.q_out = Some((q, if q >= 1.0 - 1e-9 { "U1" } else { "M1" }));
+            f.q_out = Some((q, if q >= 1.0 - 1e-9 { Rule::U1 } else { Rule::M1 }));
         }
-        f.inside = boxes::hull_facts(a.inside, b.inside, "min");
-        f.outside = boxes::meet_facts(a.outside, b.outside, "min");
+        f.inside = boxes::hull_facts(a.inside, b.inside, Rule::BoxMin);
+        f.outside = boxes::meet_facts(a.outside, b.outside, Rule::BoxMin);
         // rule M2: with disjoint solids, inside either one the other is positive and the
         // nearest zero is the own surface's, so each keeps its inside precision.
         if let (Some(ia), Some(ib), Some((qa, _)), Some((qb, _))) =
             (a.inside.aabb, b.inside.aabb, a.q_in, b.q_in)
         {
             if both_bounds && boxes::gap(&ia, &ib) > 0.0 {
-                f.q_in = Some((qa.min(qb), "M2"));
+                f.q_in = Some((qa.min(qb), Rule::M2));
             }
         }
     } else {
         // rule M1 dually (U2 for exact operands): max(a, b) < 0 inside both.
         if let (Some((qa, _)), Some((qb, _))) = (a.q_in, b.q_in) {
             let q = qa.min(qb);
-            f.q_in = Some((q, if q >= 1.0 - 1e-9 { "U2" } else { "M1" }));
+            f.q_in = Some((q, if q >= 1.0 - 1e-9 { Rule::U2 } else { Rule::M1 }));
         }
-        f.inside = boxes::meet_facts(a.inside, b.inside, "max");
-        f.outside = boxes::hull_facts(a.outside, b.outside, "max");
+        f.inside = boxes::meet_facts(a.inside, b.inside, Rule::BoxMax);
+        f.outside = boxes::hull_facts(a.outside, b.outside, Rule::BoxMax);
     }
     // Z_h lies in Z_a ∪ Z_b and in both of h's boxes.
-    let zs = boxes::hull_facts(a.surface, b.surface, "boxes");
+    let zs = boxes::hull_facts(a.surface, b.surface, Rule::Boxes);
     f.surface = boxes::surface_from(f.inside, f.outside, zs);
     if f.surface.aabb.is_none() {
         f.surface = BoxFact::UNBOUNDED;

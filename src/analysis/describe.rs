@@ -24,7 +24,11 @@ pub fn describe(name: &str, f: &Facts) -> String {
         );
     }
     let l = match (f.lipschitz(), f.closer) {
-        (Some(l), _) => format!("L <= {} ({})", short(l), f.lipschitz_rule),
+        (Some(l), _) => format!(
+            "L <= {} ({})",
+            short(l),
+            super::rule::text(f.lipschitz_rule)
+        ),
         (None, Some((q, rule))) => format!(
             "L unknown, but |f| <= {} × distance (closer factor, {rule})",
             short(q)
@@ -43,7 +47,7 @@ pub fn describe(name: &str, f: &Facts) -> String {
                     format!("estimated from {samples} samples, erring low; not a proof")
                 }
             },
-            if p.rule.starts_with("T1") {
+            if p.rule.is_theorem1() {
                 "; Theorem 1 is a worst case that shrinks with δ, often far below the true precision (`sdfc precision-map` measures it)"
             } else {
                 ""

@@ -1,6 +1,7 @@
 //! The facts the analysis attaches to each node: the types of the side table.
 
 use super::interval::Interval;
+use super::rule::Rule;
 use crate::ir::{Aabb, Ty};
 use crate::stdlib::Exactness;
 
@@ -58,7 +59,7 @@ impl Region {
 pub struct Precision {
     pub value: f64,
     pub region: Region,
-    pub rule: &'static str,
+    pub rule: Rule,
     pub status: Status,
 }
 
@@ -66,13 +67,14 @@ pub struct Precision {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BoxFact {
     pub aabb: Option<Aabb>,
-    pub rule: &'static str,
+    /// The rule that bounded it (`None`: no rule).
+    pub rule: Option<Rule>,
 }
 
 impl BoxFact {
     pub const UNBOUNDED: BoxFact = BoxFact {
         aabb: None,
-        rule: "-",
+        rule: None,
     };
 }
 
@@ -112,7 +114,7 @@ pub struct Warp {
     /// coordinates (`p.xy` in a 3D scene): `g(w(p))` is then `g`'s field on a cylinder,
     /// with `g`'s precision times `lower`.
     pub projection: bool,
-    pub rule: &'static str,
+    pub rule: Rule,
 }
 
 /// Everything known about one node.
@@ -124,14 +126,16 @@ pub struct Facts {
     /// An upper Lipschitz bound in the scene point over the domain (for point-valued nodes,
     /// the stretch bound); `None` is unknown.
     pub lipschitz: Option<f64>,
-    pub lipschitz_rule: &'static str,
+    /// The rule that decided the Lipschitz fact (also one that lost it, such as L10);
+    /// `None`: no rule.
+    pub lipschitz_rule: Option<Rule>,
     /// Per lane, the mask of scene-point coordinates the lane depends on.
     pub deps: [u8; 4],
     pub affine: Option<Affine>,
     pub warp: Option<Warp>,
     /// Proven precision where `f > 0` and where `f < 0`, with the rule.
-    pub q_out: Option<(f64, &'static str)>,
-    pub q_in: Option<(f64, &'static str)>,
+    pub q_out: Option<(f64, Rule)>,
+    pub q_in: Option<(f64, Rule)>,
     /// A regional precision (Theorem 1), proven or estimated.
     pub regional: Option<Precision>,
     pub inside: BoxFact,
@@ -157,7 +161,7 @@ pub struct Facts {
     pub form: Option<Form>,
     /// A closer factor Q (Definition 3: |f| <= Q d(p, Z_f)) found without a Lipschitz
     /// bound, with its rule; [`Facts::closer_factor`] is the best of it and the bound.
-    pub closer: Option<(f64, &'static str)>,
+    pub closer: Option<(f64, Rule)>,
     /// The value may be NaN somewhere in the domain (an operation on it, or on one of its
     /// arguments, has a hazard): it then has no metric facts, only its range and hazard.
     pub may_nan: bool,
@@ -305,7 +309,7 @@ impl Facts {
             ty,
             range: [Interval::ENTIRE; 4],
             lipschitz: None,
-            lipschitz_rule: "-",
+            lipschitz_rule: None,
             deps: [0b111; 4],
             affine: None,
             warp: None,
@@ -338,8 +342,8 @@ impl Facts {
     /// its rule: a Lipschitz bound is one (rule C0: restrict the Lipschitz inequality to
     /// pairs with one point on Z_f), and some fields have one without a Lipschitz bound
     /// (rule C2). Dividing by Q gives a field that never over-estimates the distance.
-    pub fn closer_factor(&self) -> Option<(f64, &'static str)> {
-        let from_l = self.lipschitz.map(|l| (l, "C0"));
+    pub fn closer_factor(&self) -> Option<(f64, Rule)> {
+        let from_l = self.lipschitz.map(|l| (l, Rule::C0));
         match (from_l, self.closer) {
             (Some(a), Some(b)) => Some(if b.0 < a.0 { b } else { a }),
             (a, b) => a.or(b),
@@ -354,7 +358,7 @@ impl Facts {
         if !bound {
             return Exactness::NotABound;
         }
-        let exact = |q: Option<(f64, &str)>| q.is_some_and(|(q, _)| q >= 1.0 / ONE);
+        let exact = |q: Option<(f64, Rule)>| q.is_some_and(|(q, _)| q >= 1.0 / ONE);
         match (exact(self.q_out), exact(self.q_in)) {
             (true, true) => Exactness::Exact,
             (true, false) => Exactness::ExactOutside,

@@ -26,6 +26,7 @@ pub mod interval;
 mod map;
 mod prims;
 pub mod reference;
+mod rule;
 mod rules;
 pub mod sigma;
 pub mod skip;
@@ -45,6 +46,7 @@ pub use map::{
     precision_map, precision_map_slice, precision_map_with, MapError, MapProgress, PrecisionMap,
     Slice,
 };
+pub use rule::{text as rule_text, Rule};
 
 use crate::eval::nodes::NodeEval;
 use crate::ir::{Aabb, BinaryOp, Node, NodeId, Op, Scene, Ty, F64};
@@ -104,7 +106,7 @@ impl Analysis {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Normalize {
     pub divisor: f64,
-    pub rule: &'static str,
+    pub rule: Rule,
 }
 
 /// The normalisation plan for facts: `Some` when the Lipschitz bound is known and above 1.
@@ -112,11 +114,8 @@ pub fn normalize(facts: &Facts) -> Option<Normalize> {
     // The Lipschitz bound when known; else a closer factor, which is all that dividing
     // needs for the field never to over-estimate the distance (Definition 3).
     let (l, rule) = match facts.lipschitz() {
-        Some(l) => (l, "P4"),
-        None => (
-            facts.closer.map(|(q, _)| q)?,
-            "P4 with a closer factor (C2)",
-        ),
+        Some(l) => (l, Rule::P4),
+        None => (facts.closer.map(|(q, _)| q)?, Rule::P4Closer),
     };
     (l > 1.0).then_some(Normalize { divisor: l, rule })
 }
@@ -325,10 +324,10 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 fn apply_normalize(f: &mut Facts, divisor: f64) {
     let k = 1.0 / divisor;
     f.lipschitz = f.lipschitz.map(|l| l * k);
-    f.lipschitz_rule = if f.lipschitz.is_some() { "P4" } else { "-" };
-    f.closer = f.closer.map(|(q, _)| (q * k, "P4"));
-    f.q_out = f.q_out.map(|(q, _)| (q * k, "P4"));
-    f.q_in = f.q_in.map(|(q, _)| (q * k, "P4"));
+    f.lipschitz_rule = f.lipschitz.is_some().then_some(Rule::P4);
+    f.closer = f.closer.map(|(q, _)| (q * k, Rule::P4));
+    f.q_out = f.q_out.map(|(q, _)| (q * k, Rule::P4));
+    f.q_in = f.q_in.map(|(q, _)| (q * k, Rule::P4));
     f.regional = f.regional.map(|p| Precision {
         value: p.value * k,
         ..p

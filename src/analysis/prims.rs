@@ -5,6 +5,7 @@
 use super::boxes;
 use super::facts::{BoxFact, Facts};
 use super::interval::Interval;
+use super::rule::Rule;
 use super::Ctx;
 use crate::ir::{Aabb, Ty};
 use crate::stdlib::{Shape, ShapeClaim};
@@ -409,7 +410,7 @@ fn apply_shape(
     if let (Some(lw), true) = (w.lipschitz, claim != ShapeClaim::SignOnly) {
         if f.lipschitz.is_none_or(|l| lw < l) {
             f.lipschitz = Some(lw);
-            f.lipschitz_rule = if lw == 1.0 { "P0" } else { "L7" };
+            f.lipschitz_rule = Some(if lw == 1.0 { Rule::P0 } else { Rule::L7 });
         }
     }
     // Precision passes only through a bijection (rules P1, M3); a fold loses it.
@@ -417,12 +418,12 @@ fn apply_shape(
         return;
     };
     let rule = if warp.lower >= 1.0 - 1e-9 && w.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9) {
-        "P1"
+        Rule::P1
     } else {
-        "M3"
+        Rule::M3
     };
-    let rule = if rule == "P1" && warp.rule == "P1" && w.lipschitz == Some(1.0) {
-        "P0"
+    let rule = if rule == Rule::P1 && warp.rule == Rule::P1 && w.lipschitz == Some(1.0) {
+        Rule::P0
     } else {
         rule
     };
@@ -456,9 +457,12 @@ fn apply_shape(
         }
         _ => None,
     };
-    let rule = if rule == "P0" { "P0" } else { "P1" };
-    f.inside = BoxFact { aabb: bx, rule };
-    f.surface = BoxFact { aabb: bx, rule };
+    let rule = if rule == Rule::P0 { Rule::P0 } else { Rule::P1 };
+    f.inside = BoxFact {
+        aabb: bx,
+        rule: Some(rule),
+    };
+    f.surface = f.inside;
     f.outside = BoxFact::UNBOUNDED;
 }
 
@@ -480,16 +484,16 @@ pub(crate) fn extrude(cx: &Ctx, f: &mut Facts, ops: &[Facts]) {
         return;
     }
     f.lipschitz = Some(1.0);
-    f.lipschitz_rule = "M6";
-    f.q_out = Some((1.0, "M6"));
-    f.q_in = Some((1.0, "M6"));
+    f.lipschitz_rule = Some(Rule::M6);
+    f.q_out = Some((1.0, Rule::M6));
+    f.q_in = Some((1.0, Rule::M6));
     let hz = h.range[0].hi();
     f.inside = BoxFact {
         aabb: d.inside.aabb.map(|b| Aabb {
             min: [b.min[0], b.min[1], -hz],
             max: [b.max[0], b.max[1], hz],
         }),
-        rule: "M6",
+        rule: Some(Rule::M6),
     };
     f.surface = f.inside;
     f.outside = BoxFact::UNBOUNDED;

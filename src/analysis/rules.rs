@@ -8,6 +8,7 @@
 
 use super::facts::{Affine, BoxFact, Facts, Form, Hazard, Precision, SumSq, Warp};
 use super::interval::Interval;
+use super::rule::Rule;
 use super::{boxes, t1, Ctx};
 use crate::ir::{Aabb, BinaryOp, Body, MathFn, NodeId, Op, Ty};
 use crate::stdlib::{EntryFacts, OpRule, WarpRule};
@@ -146,10 +147,10 @@ fn form_facts(f: &mut Facts, dim: usize) {
     if !(q > 0.0 && q.is_finite()) {
         return;
     }
-    refine_lip(f, Some(q), "F0");
+    refine_lip(f, Some(q), Rule::F0);
     for side in [&mut f.q_out, &mut f.q_in] {
         if side.is_none_or(|(old, _)| old < q) {
-            *side = Some((q, "F0"));
+            *side = Some((q, Rule::F0));
         }
     }
     if let Some((c, r)) = ball {
@@ -164,7 +165,7 @@ fn form_facts(f: &mut Facts, dim: usize) {
         }
         let fact = BoxFact {
             aabb: Some(bx),
-            rule: "F0",
+            rule: Some(Rule::F0),
         };
         if s > 0.0 && f.inside.aabb.is_none() {
             f.inside = fact;
@@ -208,7 +209,7 @@ fn constant(ty: Ty, range: [Interval; 4]) -> Facts {
     f.range = range;
     f.deps = [0; 4];
     f.lipschitz = Some(0.0); // rule L0
-    f.lipschitz_rule = "L0";
+    f.lipschitz_rule = Some(Rule::L0);
     f.affine = Some(Affine {
         m: [[0.0; 3]; 4],
         b: range,
@@ -234,12 +235,12 @@ pub(crate) fn point_facts(dim: usize, domain: Option<&Aabb>) -> Facts {
         b: [Interval::point(0.0); 4],
     });
     f.lipschitz = Some(1.0); // rule L1
-    f.lipschitz_rule = "L1";
+    f.lipschitz_rule = Some(Rule::L1);
     f.warp = Some(Warp {
         lower: 1.0,
         bijective: true,
         projection: false,
-        rule: "P1",
+        rule: Rule::P1,
     });
     f
 }
@@ -347,17 +348,17 @@ fn lanewise_max_lip(a: &Facts, b: &Facts, ty: Ty) -> Option<f64> {
     }
 }
 
-fn set_lip(f: &mut Facts, l: Option<f64>, rule: &'static str) {
+fn set_lip(f: &mut Facts, l: Option<f64>, rule: Rule) {
     f.lipschitz = l.and_then(finite);
-    f.lipschitz_rule = if f.lipschitz.is_some() { rule } else { "-" };
+    f.lipschitz_rule = f.lipschitz.is_some().then_some(rule);
 }
 
 /// Keeps the smaller of two sound Lipschitz bounds.
-fn refine_lip(f: &mut Facts, l: Option<f64>, rule: &'static str) {
+fn refine_lip(f: &mut Facts, l: Option<f64>, rule: Rule) {
     if let Some(l) = l.and_then(finite) {
         if f.lipschitz.is_none_or(|old| l < old) {
             f.lipschitz = Some(l);
-            f.lipschitz_rule = rule;
+            f.lipschitz_rule = Some(rule);
         }
     }
 }
@@ -510,7 +511,7 @@ fn node_facts(
                 .max()
                 .unwrap_or(1)
                 .max(1);
-            set_lip(&mut f, lip(a).map(|l| l * (most as f64).sqrt()), "L8");
+            set_lip(&mut f, lip(a).map(|l| l * (most as f64).sqrt()), Rule::L8);
             f
         }
         Op::Select(c, a, b) => {
@@ -522,7 +523,7 @@ fn node_facts(
             // holds (rule L4). A choice that depends on the point may jump: unknown.
             if all_deps(c) == 0 {
                 if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
-                    set_lip(&mut f, Some(la.max(lb)), "L4");
+                    set_lip(&mut f, Some(la.max(lb)), Rule::L4);
                 }
             }
             f
@@ -594,11 +595,11 @@ fn neg(a: &Facts) -> Facts {
             aa.b[k] = aa.b[k].neg();
         }
     }
-    f.lipschitz_rule = if f.lipschitz.is_some() { "L4" } else { "-" };
+    f.lipschitz_rule = f.lipschitz.is_some().then_some(Rule::L4);
     f.warp = a.warp; // -p is an isometry composed with a
                      // rule P5: the complement swaps the sides and the boxes.
-    f.q_out = a.q_in.map(|(q, _)| (q, "P5"));
-    f.q_in = a.q_out.map(|(q, _)| (q, "P5"));
+    f.q_out = a.q_in.map(|(q, _)| (q, Rule::P5));
+    f.q_in = a.q_out.map(|(q, _)| (q, Rule::P5));
     f.inside = a.outside;
     f.outside = a.inside;
     f.regional = a.regional;
@@ -620,7 +621,7 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
                 set_lip(
                     &mut f,
                     Some(la + lb),
-                    if a.ty == b.ty { "L2" } else { "L8b" },
+                    if a.ty == b.ty { Rule::L2 } else { Rule::L8b },
                 );
             }
             if let (Some(aa), Some(bb)) = (&a.affine, &b.affine) {
@@ -651,7 +652,11 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
             if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
                 // rule L5 (L3 when one factor is constant in the point).
                 let l = mul0(norm_sup(a), lb) + mul0(norm_sup(b), la);
-                let rule = if la == 0.0 || lb == 0.0 { "L3" } else { "L5" };
+                let rule = if la == 0.0 || lb == 0.0 {
+                    Rule::L3
+                } else {
+                    Rule::L5
+                };
                 set_lip(&mut f, Some(zero_if_nan(l)), rule);
             }
             f.affine = scale_affine(a, b).or_else(|| scale_affine(b, a));
@@ -684,7 +689,7 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
                     set_lip(
                         &mut f,
                         Some(zero_if_nan(l)),
-                        if lb == 0.0 { "L3" } else { "L6" },
+                        if lb == 0.0 { Rule::L3 } else { Rule::L6 },
                     );
                 }
             }
@@ -704,7 +709,7 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
             if ty == Ty::F32 && b.is_constant() && b.range[0].lo() > 0.0 {
                 // rule P4 with k = 1/b: precision scales by 1/sup b, boxes and signs stay.
                 let k = 1.0 / b.range[0].hi();
-                scale_field(&mut f, a, k, "P4");
+                scale_field(&mut f, a, k, Rule::P4);
             }
         }
         _ => {
@@ -723,7 +728,7 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
 /// rule C2: a field times (or over) a scalar that never vanishes keeps its zero set, so a
 /// closer factor scales by the factor's largest magnitude (over, its smallest): no bound
 /// on the field's own range is needed, as L5 needs one.
-fn closer_of(op: BinaryOp, a: &Facts, b: &Facts) -> Option<(f64, &'static str)> {
+fn closer_of(op: BinaryOp, a: &Facts, b: &Facts) -> Option<(f64, Rule)> {
     let away =
         |g: &Facts| lanes(g.ty) == 1 && g.range[0].mig() > 0.0 && g.range[0].mag().is_finite();
     let q = match op {
@@ -735,7 +740,7 @@ fn closer_of(op: BinaryOp, a: &Facts, b: &Facts) -> Option<(f64, &'static str)> 
         BinaryOp::Div if away(b) => a.closer_factor().map(|(q, _)| q / b.range[0].mig()),
         _ => None,
     }?;
-    finite(q).map(|q| (q, "C2"))
+    finite(q).map(|q| (q, Rule::C2))
 }
 
 /// The closed form of `a op b` when one side has one and the other is a known constant.
@@ -832,7 +837,7 @@ fn scale_rules(f: &mut Facts, a: &Facts, k: &Facts) -> Option<()> {
     if !k.is_constant() || lanes(k.ty) != 1 || k.range[0].lo() <= 0.0 {
         return None;
     }
-    scale_field(f, a, k.range[0].lo(), "P4");
+    scale_field(f, a, k.range[0].lo(), Rule::P4);
     Some(())
 }
 
@@ -842,13 +847,13 @@ fn positive_factor(f: &mut Facts, a: &Facts, g: &Facts) -> Option<()> {
     if lanes(g.ty) != 1 || lanes(a.ty) != 1 || g.range[0].lo() <= 0.0 {
         return None;
     }
-    scale_field(f, a, g.range[0].lo(), "P4b");
+    scale_field(f, a, g.range[0].lo(), Rule::P4b);
     Some(())
 }
 
 /// `k f` (k > 0, or k the least value of a positive factor): the precision scales by k,
 /// the zero set, sides and boxes stay.
-fn scale_field(f: &mut Facts, a: &Facts, k: f64, rule: &'static str) {
+fn scale_field(f: &mut Facts, a: &Facts, k: f64, rule: Rule) {
     f.q_out = a.q_out.map(|(q, _)| (q * k, rule));
     f.q_in = a.q_in.map(|(q, _)| (q * k, rule));
     f.regional = a.regional.map(|p| Precision {
@@ -871,30 +876,30 @@ fn offset_rules(f: &mut Facts, a: &Facts, b: &Facts, sub: bool) {
         return;
     };
     let bound = fld.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9);
-    let exact = |q: Option<(f64, &str)>| q.is_some_and(|(q, _)| q >= 1.0 - 1e-9);
+    let exact = |q: Option<(f64, Rule)>| q.is_some_and(|(q, _)| q >= 1.0 - 1e-9);
     if r.lo() >= 0.0 {
         // Growing: {f - r >= 0} lies in {f >= 0}; the inside grows by r / q_out.
         f.outside = fld.outside;
         if let (Some(bx), Some((q, _))) = (fld.inside.aabb, fld.q_out) {
             f.inside = BoxFact {
                 aabb: Some(boxes::inflate(&bx, r.hi() / q)),
-                rule: "B2",
+                rule: Some(Rule::B2),
             };
         }
         // An exact-outside field offset outward is the exact distance to the offset set.
         if bound && exact(fld.q_out) {
-            f.q_out = Some((1.0, "B2"));
+            f.q_out = Some((1.0, Rule::B2));
         }
     } else if r.hi() <= 0.0 {
         f.inside = fld.inside;
         if let (Some(bx), Some((q, _))) = (fld.outside.aabb, fld.q_in) {
             f.outside = BoxFact {
                 aabb: Some(boxes::inflate(&bx, r.mag() / q)),
-                rule: "B2",
+                rule: Some(Rule::B2),
             };
         }
         if bound && exact(fld.q_in) {
-            f.q_in = Some((1.0, "B2"));
+            f.q_in = Some((1.0, Rule::B2));
         }
     }
     f.surface = boxes::surface_from(f.inside, f.outside, BoxFact::UNBOUNDED);
@@ -919,15 +924,15 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
     match m {
         Abs => {
             f.range = map_range(a, Interval::abs);
-            set_lip(&mut f, la, "L4");
+            set_lip(&mut f, la, Rule::L4);
             // |f| has f's zero set and magnitude: the same closer factor.
             f.closer = if ty == Ty::F32 { a.closer } else { None };
             if ty == Ty::F32 {
                 // |f| has the zero set of f and |f| = |f|: its precision is f's global
                 // precision; its solid is the zero set (rule B2's first step).
                 if let Some(q) = a.global_precision() {
-                    f.q_out = Some((q, "B2"));
-                    f.q_in = Some((1.0, "B2"));
+                    f.q_out = Some((q, Rule::B2));
+                    f.q_in = Some((1.0, Rule::B2));
                 }
                 f.inside = a.surface;
                 f.surface = a.surface;
@@ -944,7 +949,7 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
                     Interval::max
                 },
             );
-            set_lip(&mut f, lanewise_max_lip(a, b, ty), "L4");
+            set_lip(&mut f, lanewise_max_lip(a, b, ty), Rule::L4);
             if ty == Ty::F32 {
                 super::csg::min_max(&mut f, a, b, m == Min);
             }
@@ -953,22 +958,22 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
             let (lo, hi) = (ops[1], ops[2]);
             f.range = [0, 1, 2, 3].map(|k| a.range[k].clamp(lo.range[k], hi.range[k]));
             if lo.is_constant() && hi.is_constant() {
-                set_lip(&mut f, la, "L4");
+                set_lip(&mut f, la, Rule::L4);
             } else if let (Some(x), Some(y), Some(z)) = (la, lip_in(lo, ty), lip_in(hi, ty)) {
-                set_lip(&mut f, Some((x * x + y * y + z * z).sqrt()), "L4");
+                set_lip(&mut f, Some((x * x + y * y + z * z).sqrt()), Rule::L4);
             }
         }
         Length => {
             f.range = [length_range(a); 4];
             f.deps = [all_deps(a); 4];
-            set_lip(&mut f, la, "L8");
+            set_lip(&mut f, la, Rule::L8);
         }
         Distance => {
             let b = ops[1];
             let d = binary(BinaryOp::Sub, a, b, a.ty);
             f.range = [length_range(&d); 4];
             f.deps = [all_deps(&d); 4];
-            set_lip(&mut f, lip(&d), "L8");
+            set_lip(&mut f, lip(&d), Rule::L8);
         }
         Dot => {
             let b = ops[1];
@@ -990,7 +995,11 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
                 set_lip(
                     &mut f,
                     Some(zero_if_nan(l)),
-                    if x == 0.0 || y == 0.0 { "L8" } else { "L5" },
+                    if x == 0.0 || y == 0.0 {
+                        Rule::L8
+                    } else {
+                        Rule::L5
+                    },
                 );
             }
             for (v, c) in [(a, b), (b, a)] {
@@ -1019,18 +1028,18 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
             f.range = map_range(a, Interval::sqrt);
             let lo = lane_min(a);
             if la == Some(0.0) {
-                set_lip(&mut f, Some(0.0), "L0");
+                set_lip(&mut f, Some(0.0), Rule::L0);
             } else if lo > 0.0 {
-                set_lip(&mut f, la.map(|l| l / (2.0 * lo.sqrt())), "L6"); // rule L6
+                set_lip(&mut f, la.map(|l| l / (2.0 * lo.sqrt())), Rule::L6); // rule L6
             }
         }
         InverseSqrt => {
             f.range = map_range(a, |x| Interval::point(1.0).div(x.sqrt()));
             let lo = lane_min(a);
             if la == Some(0.0) {
-                set_lip(&mut f, Some(0.0), "L0");
+                set_lip(&mut f, Some(0.0), Rule::L0);
             } else if lo > 0.0 {
-                set_lip(&mut f, la.map(|l| l / (2.0 * lo.powf(1.5))), "L6");
+                set_lip(&mut f, la.map(|l| l / (2.0 * lo.powf(1.5))), Rule::L6);
             }
         }
         Exp => {
@@ -1039,15 +1048,15 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
                 .iter()
                 .map(|r| r.hi())
                 .fold(f64::NEG_INFINITY, f64::max);
-            set_lip(&mut f, la.map(|l| mul0(l, hi.exp())), "L6");
+            set_lip(&mut f, la.map(|l| mul0(l, hi.exp())), Rule::L6);
         }
         Log => {
             f.range = map_range(a, Interval::ln);
             let lo = lane_min(a);
             if la == Some(0.0) {
-                set_lip(&mut f, Some(0.0), "L0");
+                set_lip(&mut f, Some(0.0), Rule::L0);
             } else if lo > 0.0 {
-                set_lip(&mut f, la.map(|l| l / lo), "L6");
+                set_lip(&mut f, la.map(|l| l / lo), Rule::L6);
             }
         }
         Sin | Cos => {
@@ -1059,12 +1068,12 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
                     Interval::cos
                 },
             );
-            set_lip(&mut f, la, "L6"); // |sin'| <= 1
+            set_lip(&mut f, la, Rule::L6); // |sin'| <= 1
         }
         Atan => {
             f.range = [Interval::new(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2)
                 .unwrap_or(Interval::ENTIRE); 4];
-            set_lip(&mut f, la, "L6");
+            set_lip(&mut f, la, Rule::L6);
         }
         Radians | Degrees => {
             let k = if m == Radians {
@@ -1073,7 +1082,7 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
                 180.0 / std::f64::consts::PI
             };
             f.range = map_range(a, |x| x.mul(Interval::point(k)));
-            set_lip(&mut f, la.map(|l| l * k * (1.0 + 1e-12)), "L3");
+            set_lip(&mut f, la.map(|l| l * k * (1.0 + 1e-12)), Rule::L3);
             if let Some(aa) = &a.affine {
                 let mut m2 = aa.m;
                 let mut b2 = aa.b;
@@ -1117,7 +1126,7 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
                         .iter()
                         .map(|r| one.sub(*r).mag())
                         .fold(0.0, f64::max);
-                    set_lip(&mut f, Some(mul0(om, x) + mul0(tm, y)), "L3");
+                    set_lip(&mut f, Some(mul0(om, x) + mul0(tm, y)), Rule::L3);
                 }
             }
         }
@@ -1125,7 +1134,7 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
     }
     if all_const {
         f.lipschitz = Some(0.0);
-        f.lipschitz_rule = "L0";
+        f.lipschitz_rule = Some(Rule::L0);
     }
     f
 }
@@ -1212,7 +1221,7 @@ fn compose(parts: Vec<&Facts>, ty: Ty) -> Facts {
         } else {
             ls.iter().map(|x| x * x).sum::<f64>().sqrt()
         };
-        set_lip(&mut f, Some(l), "M4");
+        set_lip(&mut f, Some(l), Rule::M4);
     }
     f
 }
@@ -1272,7 +1281,7 @@ pub(crate) fn finish(cx: &Ctx, f: &mut Facts) {
             Some(s) => s * (1.0 + 1e-12),
             None => affine_lip(&a, w) * (1.0 + 1e-12),
         };
-        refine_lip(f, Some(l), "L3");
+        refine_lip(f, Some(l), Rule::L3);
         if f.warp.is_none() {
             if let Some(s) = sim {
                 f.warp = Some(Warp {
@@ -1280,9 +1289,9 @@ pub(crate) fn finish(cx: &Ctx, f: &mut Facts) {
                     bijective: w == cx.dim,
                     projection: w < cx.dim,
                     rule: if (s - 1.0).abs() < SIM_TOL {
-                        "P1"
+                        Rule::P1
                     } else {
-                        "M3"
+                        Rule::M3
                     },
                 });
             }
@@ -1315,7 +1324,7 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
                 // rule L9: the partials in a and b are >= 0 and sum to 1 (k = 0 is min/max).
                 if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
                     f.lipschitz = Some(la.max(lb));
-                    f.lipschitz_rule = "L9";
+                    f.lipschitz_rule = Some(Rule::L9);
                 }
                 // rule B1: precision unknown statically.
                 f.q_out = None;
@@ -1327,7 +1336,7 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
                 } else {
                     b.clone()
                 };
-                let inflate = |x: &Facts, q: Option<(f64, &str)>, bx: BoxFact| -> Option<Aabb> {
+                let inflate = |x: &Facts, q: Option<(f64, Rule)>, bx: BoxFact| -> Option<Aabb> {
                     let _ = x;
                     Some(boxes::inflate(&bx.aabb?, r / q?.0))
                 };
@@ -1341,11 +1350,11 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
                             (Some(x), Some(y)) => Some(boxes::hull(&x, &y)),
                             _ => None,
                         },
-                        rule: "B1",
+                        rule: Some(Rule::B1),
                     };
-                    f.outside = boxes::meet_facts(a.outside, b.outside, "B1");
+                    f.outside = boxes::meet_facts(a.outside, b.outside, Rule::B1);
                 } else {
-                    f.inside = boxes::meet_facts(a.inside, b.inside, "B1");
+                    f.inside = boxes::meet_facts(a.inside, b.inside, Rule::B1);
                     let oa = inflate(a, a.q_in, a.outside);
                     let ob = inflate(&b, b.q_in, b.outside);
                     f.outside = BoxFact {
@@ -1353,7 +1362,7 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
                             (Some(x), Some(y)) => Some(boxes::hull(&x, &y)),
                             _ => None,
                         },
-                        rule: "B1",
+                        rule: Some(Rule::B1),
                     };
                 }
                 f.surface = boxes::surface_from(f.inside, f.outside, BoxFact::UNBOUNDED);
@@ -1371,21 +1380,24 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
             let angle = &ops[ops.len() - 1];
             if angle.is_constant() {
                 // rule P1: a rotation is an isometry; composed with p it keeps p's stretch.
-                refine_lip(f, lp, "P1");
-                f.warp = p.warp.map(|w| Warp { rule: "P1", ..w });
+                refine_lip(f, lp, Rule::P1);
+                f.warp = p.warp.map(|w| Warp {
+                    rule: Rule::P1,
+                    ..w
+                });
             }
         }
         WarpRule::UniformScale => {
             let s = &ops[1];
             if s.is_constant() && s.range[0].lo() > 0.0 {
                 // rule P2 / M3: p / s stretches by 1/s.
-                refine_lip(f, lp.map(|l| l / s.range[0].lo()), "P2");
+                refine_lip(f, lp.map(|l| l / s.range[0].lo()), Rule::P2);
                 if f.warp.is_none() {
                     f.warp = p.warp.map(|w| Warp {
                         lower: w.lower / s.range[0].hi(),
                         bijective: w.bijective,
                         projection: w.projection,
-                        rule: "M3",
+                        rule: Rule::M3,
                     });
                 }
             }
@@ -1395,7 +1407,7 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
             // the residual of a projection onto a convex set, also 1-Lipschitz); not
             // injective, so no warp facts.
             if ops[1].is_constant() {
-                refine_lip(f, lp, "M7");
+                refine_lip(f, lp, Rule::M7);
             }
             f.warp = None;
             f.affine = None;
@@ -1420,7 +1432,11 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
                     refine_lip(
                         f,
                         lp.map(|l| l * c),
-                        if rule == WarpRule::Twist { "M8" } else { "M8b" },
+                        if rule == WarpRule::Twist {
+                            Rule::M8
+                        } else {
+                            Rule::M8b
+                        },
                     );
                 }
             }
@@ -1429,7 +1445,7 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
         WarpRule::Repeat => {
             // rule L10: not proven for the discontinuous cell map.
             f.lipschitz = None;
-            f.lipschitz_rule = "L10";
+            f.lipschitz_rule = Some(Rule::L10);
             f.warp = None;
             f.affine = None;
             f.repeat = Some(ops[1].range);

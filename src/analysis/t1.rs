@@ -9,6 +9,7 @@ use std::cell::RefCell;
 use super::boxes;
 use super::facts::{Contact, Facts, Precision, Region, Status};
 use super::reference::ZeroSet;
+use super::rule::Rule;
 use super::{sigma, Ctx};
 use crate::eval::nodes::Cone;
 use crate::ir::NodeId;
@@ -111,16 +112,16 @@ pub(crate) fn apply(cx: &Ctx, h: &mut Facts, kind: Kind, a: (NodeId, &Facts), b:
                 resolution: 0.0,
                 certified: true,
             });
-            (s, Status::Proven, "T1+S3", delta)
+            (s, Status::Proven, Rule::T1S3, delta)
         }
-        None if s1.is_some() => (delta.min(gap), Status::Proven, "T1+S1", delta),
+        None if s1.is_some() => (delta.min(gap), Status::Proven, Rule::T1S1, delta),
         None => match estimate_sigma(cx, &domain, a.0, b.0, delta, diam_lo) {
             Some(c) => {
                 h.contact = Some(c);
                 (
                     c.sigma,
                     Status::Estimated { samples: c.samples },
-                    "T1+S2",
+                    Rule::T1S2,
                     c.delta,
                 )
             }

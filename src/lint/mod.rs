@@ -298,11 +298,11 @@ fn where_lost(analysis: &Analysis, node: NodeId, what: &str) -> String {
     if node == analysis.result {
         return String::new();
     }
-    let rule = analysis.facts[node.index()].lipschitz_rule;
-    if rule.is_empty() || rule == "-" || what != "Lipschitz" {
-        "; it is lost at this expression".to_string()
-    } else {
-        format!("; it is lost at this expression (rule {rule})")
+    match analysis.facts[node.index()].lipschitz_rule {
+        Some(rule) if what == "Lipschitz" => {
+            format!("; it is lost at this expression (rule {rule})")
+        }
+        _ => "; it is lost at this expression".to_string(),
     }
 }
 
@@ -358,7 +358,7 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                     "; it first exceeds {} at this expression ({}, rule {})",
                     config.max_lipschitz,
                     k.lipschitz.map_or("unknown".into(), short),
-                    k.lipschitz_rule
+                    analysis::rule_text(k.lipschitz_rule)
                 )
             };
             out.push(finding(
@@ -368,7 +368,7 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                 format!(
                     "the field's Lipschitz bound is {} (rule {}), above {}{here}",
                     short(l),
-                    f.lipschitz_rule,
+                    analysis::rule_text(f.lipschitz_rule),
                     config.max_lipschitz
                 ),
                 format!("divide the field by {} or pass --normalize", short(l)),

@@ -19,7 +19,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use sdfc::analysis::reference::ZeroSet;
-use sdfc::analysis::{self, Facts, Region, Status};
+use sdfc::analysis::{self, Facts, Region, Rule, Status};
 use sdfc::eval::nodes::NodeEval;
 use sdfc::ir::{Aabb, Ty};
 
@@ -129,7 +129,7 @@ pub fn check(name: &str, src: &str) -> Tally {
                     diff <= l * dxy + slack(mag),
                     "{name}: node {id:?} ({:?}) claims L = {l} (rule {}) but |Δv| = {diff} over |Δx| = {dxy} at {x:?} / {y:?}",
                     node.op,
-                    f.lipschitz_rule
+                    sdfc::analysis::rule_text(f.lipschitz_rule)
                 );
             }
         }
@@ -165,7 +165,7 @@ pub fn check(name: &str, src: &str) -> Tally {
                         assert!(
                             in_box(&b, x, dim, 1e-9),
                             "{name}: node {id:?} is {val} <= 0 at {x:?} outside its inside box {b:?} (rule {})",
-                            f.inside.rule
+                            sdfc::analysis::rule_text(f.inside.rule)
                         );
                     }
                 }
@@ -223,7 +223,7 @@ pub fn check(name: &str, src: &str) -> Tally {
                 assert!(
                     in_box(&b, &z, dim, h),
                     "{name}: node {id:?}: zero point {z:?} outside its surface box {b:?} (rule {})",
-                    f.surface.rule
+                    sdfc::analysis::rule_text(f.surface.rule)
                 );
             }
         }
@@ -541,7 +541,7 @@ fn theorem1_with_disjoint_surfaces_is_proven() {
     let s = load_text("t1", &src).unwrap();
     let a = analysis::analyze(&s, &analysis::Options::default());
     let p = a.scene().precision().expect("a precision");
-    assert_eq!(p.rule, "T1+S1");
+    assert_eq!(p.rule, Rule::T1S1);
     assert_eq!(p.status, Status::Proven);
     let paper = 0.25 * analysis::DEFAULT_DELTA / 2f64.sqrt();
     assert!(
@@ -558,7 +558,7 @@ fn theorem1_with_disjoint_surfaces_is_proven() {
     let s = load_text("t1c", &src).unwrap();
     let a = analysis::analyze(&s, &analysis::Options::default());
     let p = a.scene().precision().expect("a precision");
-    assert_eq!(p.rule, "T1+S3");
+    assert_eq!(p.rule, Rule::T1S3);
     let paper = 0.25 * analysis::DEFAULT_DELTA / 1.0;
     assert!(
         p.value <= paper && p.value >= paper * (1.0 - 1e-6),
@@ -1255,7 +1255,7 @@ fn theorem1_is_the_papers_bound_with_the_exact_sigma() {
                 .scene()
                 .precision()
                 .unwrap_or_else(|| panic!("{name}: no precision"));
-            assert_eq!(p.rule, "T1+S3", "{name}");
+            assert_eq!(p.rule, Rule::T1S3, "{name}");
             assert_eq!(p.status, Status::Proven, "{name}");
             assert_eq!(p.region, Region::AwayFrom { delta }, "{name}");
             let sigma = brute_sigma(*f, *g, meet, delta);
@@ -1339,7 +1339,7 @@ fn theorem1_with_a_box_is_the_papers_bound_with_the_exact_sigma() {
                 .scene()
                 .precision()
                 .unwrap_or_else(|| panic!("{name}: no precision"));
-            assert_eq!(p.rule, "T1+S3", "{name}");
+            assert_eq!(p.rule, Rule::T1S3, "{name}");
             assert_eq!(p.status, Status::Proven, "{name}");
             assert_eq!(p.region, Region::AwayFrom { delta }, "{name}");
             let sigma = brute_sigma_sets(&edges, &line, &meet, delta);
@@ -1370,7 +1370,7 @@ fn closer_factors_and_positive_factors_hold() {
         "{q}"
     );
     let p = f.precision().expect("a precision");
-    assert_eq!(p.rule, "P4b");
+    assert_eq!(p.rule, Rule::P4b);
     assert!((p.value - 1.1).abs() < 1e-6, "{}", p.value);
     check("closer", &src);
     // Without bounds there is no Lipschitz bound at all, but the closer factor stays, and

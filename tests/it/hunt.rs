@@ -365,7 +365,11 @@ pub fn hunt(name: &str, src: &str, seed: u64, precision: bool) -> Result<Hunted,
     out.claims = claimed.len();
     let describe = |id: NodeId| {
         let f = a.node(id);
-        format!("{:?} (rule {})", g.node(id).op, f.lipschitz_rule)
+        format!(
+            "{:?} (rule {})",
+            g.node(id).op,
+            sdfc::analysis::rule_text(f.lipschitz_rule)
+        )
     };
 
     // Params at their defaults and at both ends of their declared ranges.

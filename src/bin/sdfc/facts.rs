@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use serde_json::{json, Value};
 
-use sdfc::analysis::{self, Analysis, BoxFact, Facts, Status};
+use sdfc::analysis::{self, Analysis, BoxFact, Facts, Rule, Status};
 use sdfc::diagnostic::ColorChoice;
 use sdfc::ir::NodeId;
 use sdfc::span::SourceMap;
@@ -34,7 +34,7 @@ pub struct Args {
 
 fn box_json(b: &BoxFact) -> Value {
     match b.aabb {
-        Some(a) => json!({ "min": a.min, "max": a.max, "rule": b.rule }),
+        Some(a) => json!({ "min": a.min, "max": a.max, "rule": analysis::rule_text(b.rule) }),
         None => Value::Null,
     }
 }
@@ -72,7 +72,7 @@ pub fn facts_json(f: &Facts) -> Value {
     json!({
         "type": f.ty.name(),
         "lipschitz": f.lipschitz().map(num).unwrap_or(Value::Null),
-        "lipschitz_rule": f.lipschitz_rule,
+        "lipschitz_rule": analysis::rule_text(f.lipschitz_rule),
         "precision": precision,
         "exactness": analysis::exactness_name(f),
         "inside": box_json(&f.inside),
@@ -83,7 +83,7 @@ pub fn facts_json(f: &Facts) -> Value {
             "delta": c.delta, "sigma": c.sigma, "angle_degrees": c.angle.to_degrees(), "samples": c.samples,
             "resolution": c.resolution,
             "status": if c.certified { "proven" } else { "estimated" },
-            "rule": if c.certified { "S3" } else { "S2" },
+            "rule": if c.certified { Rule::S3 } else { Rule::S2 },
         })),
         "stretch": f.warp.map(|w| json!({
             "upper": f.lipschitz().map(num).unwrap_or(Value::Null),

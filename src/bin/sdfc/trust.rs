@@ -23,7 +23,7 @@ fn field_warnings_of(a: &Analysis, normalized: bool) -> Vec<String> {
         Some(l) if l > 1.0 + 1e-9 => vec![format!(
             "the field's Lipschitz bound is {} (rule {}), above 1: it is not a distance bound, so a step of its value may pass through the surface and parts of the picture may be missing or misplaced; {cure}",
             short(l),
-            f.lipschitz_rule
+            sdfc::analysis::rule_text(f.lipschitz_rule)
         )],
         Some(_) => Vec::new(),
         None => match f.closer {
