@@ -35,6 +35,13 @@ pub(crate) fn min_max(f: &mut Facts, a: &Facts, b: &Facts, is_min: bool) {
         f.inside = boxes::meet_facts(a.inside, b.inside, Rule::BoxMax);
         f.outside = boxes::hull_facts(a.outside, b.outside, Rule::BoxMax);
     }
+    // rule C3: where no Lipschitz bound is known, the larger closer factor (the operands
+    // change sign only through zeros, so Z_h separates the sides as Z_a and Z_b do).
+    if f.lipschitz.is_none() {
+        if let (Some((qa, _)), Some((qb, _))) = (a.closer_factor(), b.closer_factor()) {
+            f.closer = Some((qa.max(qb), Rule::C3));
+        }
+    }
     // Z_h lies in Z_a ∪ Z_b and in both of h's boxes.
     let zs = boxes::hull_facts(a.surface, b.surface, Rule::Boxes);
     f.surface = boxes::surface_from(f.inside, f.outside, zs);

@@ -168,6 +168,29 @@ pub struct Facts {
     /// The value as a sum of squares of exact affine scalars (`x * x + y * y`,
     /// `dot(v, v)`), so that its `sqrt` can be recognised as a distance to a point.
     pub sumsq: Option<SumSq>,
+    /// A point-valued node that is, piece by piece, an isometry of space moving each lane
+    /// along one coordinate: a repetition, a mirror, their translations (rules M10, M11).
+    pub cells: Option<Cells>,
+}
+
+/// One lane of a [`Cells`] map: along scene coordinate `coord`, the line is cut into
+/// intervals, on each of which the lane is `±x + s` for a constant s; the open interval
+/// `cell` of lane values has its preimage under each piece inside that piece's interval.
+/// `value` contains every value the lane takes, and `jumps` is whether the lane is
+/// discontinuous (a repetition: its pieces do not meet).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CellLane {
+    pub coord: u8,
+    pub cell: (f64, f64),
+    pub value: (f64, f64),
+    pub jumps: bool,
+}
+
+/// The lanes of a cell map (rules M10, M11), `n` of them, on distinct coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cells {
+    pub lanes: [CellLane; 3],
+    pub n: usize,
 }
 
 /// `Σ (m_i · p + b_i)²` over `n` rows `[m_i, b_i]`.
@@ -330,6 +353,7 @@ impl Facts {
             closer: None,
             may_nan: false,
             sumsq: None,
+            cells: None,
         }
     }
 

@@ -18,6 +18,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod boxes;
+mod cells;
 mod csg;
 mod describe;
 mod empty;
@@ -40,7 +41,9 @@ use glam::DVec4;
 
 pub use describe::{describe, exactness_name};
 pub use empty::{empty_solids, EmptyIntersection, EmptySolids};
-pub use facts::{Affine, BoxFact, Contact, Facts, Form, Hazard, Precision, Region, Status, Warp};
+pub use facts::{
+    Affine, BoxFact, CellLane, Cells, Contact, Facts, Form, Hazard, Precision, Region, Status, Warp,
+};
 pub use interval::Interval;
 pub use map::{
     precision_map, precision_map_slice, precision_map_with, MapError, MapProgress, PrecisionMap,

@@ -413,6 +413,11 @@ fn apply_shape(
             f.lipschitz_rule = Some(if lw == 1.0 { Rule::P0 } else { Rule::L7 });
         }
     }
+    // rules M10, M11: a repetition or a mirror, the shape kept inside its cell.
+    if let (Some(c), None) = (w.cells, w.warp) {
+        super::cells::apply(f, &c, local_box, shape, diam_lo, cx.dim);
+        return;
+    }
     // Precision passes only through a bijection (rules P1, M3); a fold loses it.
     let Some(warp) = w.warp.filter(|x| x.bijective || x.projection) else {
         return;

@@ -32,10 +32,6 @@ pub enum Rule {
     L9,
     /// Repetition, not proven in general.
     L10,
-    /// Repetition of a shape that keeps a margin inside its cell.
-    L10a,
-    /// Mirror: the absolute value of coordinates.
-    L11,
     /// A bijective warp with stretch between c and C.
     M3,
     /// A vector constructor.
@@ -44,6 +40,10 @@ pub enum Rule {
     M6,
     /// Elongation.
     M7,
+    /// Repetition of a shape that keeps a margin inside its cell.
+    M10,
+    /// Mirror (the absolute value of coordinates) of a shape on one side of the plane.
+    M11,
     /// Twist.
     M8,
     /// Bend.
@@ -72,6 +72,8 @@ pub enum Rule {
     C0,
     /// A factor that never vanishes scales a closer factor.
     C2,
+    /// The closer factor of a min or max: the larger of the operands'.
+    C3,
     /// The min of exact fields is exact outside.
     U1,
     /// The max of exact fields is exact inside.
@@ -115,12 +117,12 @@ impl Rule {
             L8b => "L8b",
             L9 => "L9",
             L10 => "L10",
-            L10a => "L10a",
-            L11 => "L11",
             M3 => "M3",
             M4 => "M4",
             M6 => "M6",
             M7 => "M7",
+            M10 => "M10",
+            M11 => "M11",
             M8 => "M8",
             M8b => "M8b",
             P0 => "P0",
@@ -135,6 +137,7 @@ impl Rule {
             F0 => "F0",
             C0 => "C0",
             C2 => "C2",
+            C3 => "C3",
             U1 => "U1",
             U2 => "U2",
             M1 => "M1",
@@ -181,8 +184,8 @@ mod tests {
     fn names_are_distinct() {
         use Rule::*;
         let all = [
-            L0, L1, L2, L3, L4, L5, L6, L7, L8, L8b, L9, L10, L10a, L11, M3, M4, M6, M7, M8, M8b,
-            P0, P1, P2, P4, P4Closer, P4b, P5, B1, B2, F0, C0, C2, U1, U2, M1, M2, T1S1, T1S2,
+            L0, L1, L2, L3, L4, L5, L6, L7, L8, L8b, L9, L10, M10, M11, M3, M4, M6, M7, M8, M8b,
+            P0, P1, P2, P4, P4Closer, P4b, P5, B1, B2, F0, C0, C2, C3, U1, U2, M1, M2, T1S1, T1S2,
             T1S3, S2, S3, BoxMin, BoxMax, Boxes,
         ];
         let names: std::collections::HashSet<&str> = all.iter().map(|r| r.name()).collect();

@@ -27,6 +27,10 @@ pub(crate) fn body_facts(cx: &Ctx, body: &Body, args: &[Facts], top: bool) -> Ve
             node.ty,
         );
         finish(cx, &mut f);
+        if !matches!(node.op, Op::Call(..) | Op::Arg(_)) {
+            // rules M10, M11: folds and their translations, lane by lane.
+            f.cells = super::cells::of_node(&node.op, &out, cx.dim);
+        }
         if !matches!(node.op, Op::Call(..)) {
             // Facts copied from an argument (an `Arg`, `-a`) must not repeat its findings.
             if f.hazard != Some((Hazard::NonFinite, None)) {
@@ -659,7 +663,10 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
                 };
                 set_lip(&mut f, Some(zero_if_nan(l)), rule);
             }
-            f.affine = scale_affine(a, b).or_else(|| scale_affine(b, a));
+            f.affine = scale_affine(a, b)
+                .or_else(|| scale_affine(b, a))
+                .or_else(|| splat_affine(a, b, ty))
+                .or_else(|| splat_affine(b, a, ty));
             if ty == Ty::F32 {
                 scale_rules(&mut f, a, b)
                     .or_else(|| scale_rules(&mut f, b, a))
@@ -831,6 +838,50 @@ fn scale_affine(a: &Facts, b: &Facts) -> Option<Affine> {
     Some(Affine { m, b: bb })
 }
 
+/// `c * s` for an exactly known constant vector c and an affine scalar s: lane k is
+/// `c_k (m · p + b)` (the last term of `rotate_axis`).
+fn splat_affine(c: &Facts, s: &Facts, ty: Ty) -> Option<Affine> {
+    let w = lanes(ty);
+    if lanes(s.ty) != 1 || lanes(c.ty) != w || w == 1 || !c.is_constant() {
+        return None;
+    }
+    let sa = s.affine?;
+    let mut m = [[0.0; 3]; 4];
+    let mut b = [Interval::point(0.0); 4];
+    for k in 0..w {
+        let ck = point_lane(c, k)?;
+        for j in 0..3 {
+            m[k][j] = ck * sa.m[0][j];
+        }
+        b[k] = sa.b[0].mul(Interval::point(ck));
+    }
+    Some(Affine { m, b })
+}
+
+/// Lane `k` of an exactly known constant.
+fn point_lane(c: &Facts, k: usize) -> Option<f64> {
+    (c.is_constant() && c.range[k].is_point()).then(|| c.range[k].lo())
+}
+
+/// `cross(c, v)` for an exactly known constant c and an affine v: affine, lane by lane.
+fn cross_affine(c: &Facts, v: &Facts, sign: f64) -> Option<Affine> {
+    let va = v.affine?;
+    let cv = [point_lane(c, 0)?, point_lane(c, 1)?, point_lane(c, 2)?];
+    let mut m = [[0.0; 3]; 4];
+    let mut b = [Interval::point(0.0); 4];
+    for k in 0..3 {
+        let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+        // (c × v)_k = c_i v_j - c_j v_i
+        for t in 0..3 {
+            m[k][t] = sign * (cv[i] * va.m[j][t] - cv[j] * va.m[i][t]);
+        }
+        b[k] = va.b[j]
+            .mul(Interval::point(sign * cv[i]))
+            .sub(va.b[i].mul(Interval::point(sign * cv[j])));
+    }
+    Some(Affine { m, b })
+}
+
 /// rule P4: `k f` with k > 0 constant in the point keeps the zero set and the sides, and
 /// scales the precision by k (by its infimum when k is only known in a range).
 fn scale_rules(f: &mut Facts, a: &Facts, k: &Facts) -> Option<()> {
@@ -974,6 +1025,32 @@ fn math(m: MathFn, ops: &[&Facts], ty: Ty, same: bool) -> Facts {
             f.range = [length_range(&d); 4];
             f.deps = [all_deps(&d); 4];
             set_lip(&mut f, lip(&d), Rule::L8);
+        }
+        Cross => {
+            let b = ops[1];
+            let (x, y) = (a.range, b.range);
+            f.range = [0, 1, 2, 3].map(|k| {
+                if k == 3 {
+                    return Interval::point(0.0);
+                }
+                let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+                x[i].mul(y[j]).sub(x[j].mul(y[i]))
+            });
+            if let (Some(la), Some(lb)) = (la, lip(b)) {
+                // rule L5 for the bilinear cross product: |a × b| <= |a| |b|, so
+                // |Δ(a × b)| <= sup|a| Lb + sup|b| La (L8 when one side is constant).
+                let l = mul0(norm_sup(a), lb) + mul0(norm_sup(b), la);
+                set_lip(
+                    &mut f,
+                    Some(zero_if_nan(l)),
+                    if la == 0.0 || lb == 0.0 {
+                        Rule::L8
+                    } else {
+                        Rule::L5
+                    },
+                );
+            }
+            f.affine = cross_affine(a, b, 1.0).or_else(|| cross_affine(b, a, -1.0));
         }
         Dot => {
             let b = ops[1];
@@ -1252,7 +1329,7 @@ fn call_rules(
             }
         }
         EntryFacts::Operator(rule) => operator(cx, f, rule, ops, ids, top),
-        EntryFacts::Transform(rule) => transform(f, rule, ops),
+        EntryFacts::Transform(rule) => transform(f, rule, ops, cx.dim),
     }
 }
 
@@ -1372,7 +1449,7 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
     }
 }
 
-fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
+fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts], dim: usize) {
     let p = &ops[0];
     let lp = lip(p);
     match rule {
@@ -1449,6 +1526,8 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts]) {
             f.warp = None;
             f.affine = None;
             f.repeat = Some(ops[1].range);
+            // rule M10's cell map, when the point and the cells are exactly known.
+            f.cells = super::cells::repeat(ops, dim);
         }
     }
 }

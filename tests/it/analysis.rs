@@ -1364,7 +1364,7 @@ fn closer_factors_and_positive_factors_hold() {
     let a = analysis::analyze(&s, &analysis::Options::default());
     let f = a.scene();
     let (q, rule) = f.closer_factor().expect("a closer factor");
-    assert_eq!(rule, "C2");
+    assert_eq!(rule, Rule::C2);
     assert!(
         (q - 1.5).abs() < 1e-6 && f.lipschitz().is_some_and(|l| l > q),
         "{q}"
@@ -1389,4 +1389,275 @@ fn closer_factors_and_positive_factors_hold() {
         .scene()
         .closer_factor()
         .is_some_and(|(q, _)| q <= 1.0 + 1e-9));
+}
+
+/// The facts of a scene's field.
+fn scene_facts(name: &str, src: &str) -> Facts {
+    let s = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
+    analysis::analyze(&s, &analysis::Options::default())
+        .scene()
+        .clone()
+}
+
+/// The extreme ratio |f| / d over the domain against the brute-force reference distance d
+/// (resolution h): the largest |f| / (d + h) (`largest`), or the smallest |f| / (d - h) over
+/// points with d > 2h where `region` holds. Random points, then a pattern search from the
+/// five most extreme: a hunt for the steepest (or flattest) point, not a sample. The
+/// reference keeps only points where the field is 0 to 1e-6: a jump across 0 without a
+/// zero (a shape cut by its cell's face) is a sign change the grid would take for one.
+fn hunt_ratio(name: &str, src: &str, largest: bool, region: Region) -> (f64, Vec<f64>) {
+    let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let dom = scene.bounds.expect("bounds");
+    let dim = scene.dim;
+    let ev = NodeEval::new(&scene);
+    let field = |p: &[f64]| ev.field(p);
+    let margin = 0.25 * (dom.max[0] - dom.min[0]);
+    let mut big = dom;
+    for k in 0..dim {
+        big.min[k] -= margin;
+        big.max[k] += margin;
+    }
+    let zs = ZeroSet::sample(&field, &big, dim, if dim == 2 { 384 } else { 48 });
+    let h = zs.resolution();
+    let zeros: Vec<[f64; 3]> = zs
+        .points()
+        .into_iter()
+        .filter(|z| field(&z[..dim]).abs() <= 1e-6)
+        .collect();
+    assert!(zeros.len() > 10, "{name}: no zero set");
+    let tree = sdfc::analysis::reference::KdTree::new(zeros);
+    let ratio = |p: &[f64]| -> Option<f64> {
+        let v = field(p);
+        let mut q = [0.0; 3];
+        q[..dim].copy_from_slice(p);
+        let d = tree.nearest(&q);
+        let inside = match region {
+            Region::Everywhere => true,
+            Region::Outside => v > 0.0,
+            Region::Inside => v < 0.0,
+            Region::AwayFrom { delta } => d - h >= delta,
+        };
+        if largest {
+            Some(v.abs() / (d + h))
+        } else {
+            (inside && d > 2.0 * h).then(|| v.abs() / (d - h))
+        }
+    };
+    let score = |r: f64| if largest { r } else { -r };
+    let mut rng = Rng::new(0x4a11 ^ name.len() as u64);
+    let mut starts: Vec<(f64, Vec<f64>)> = Vec::new();
+    for _ in 0..3000 {
+        let p: Vec<f64> = (0..dim)
+            .map(|k| rng.range(dom.min[k], dom.max[k]))
+            .collect();
+        if let Some(r) = ratio(&p) {
+            starts.push((score(r), p));
+        }
+    }
+    starts.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut best = starts[0].clone();
+    for (s0, p0) in starts.into_iter().take(5) {
+        let (mut s, mut p) = (s0, p0);
+        let mut step = 0.05 * (dom.max[0] - dom.min[0]);
+        while step > 1e-4 {
+            let mut moved = false;
+            for k in 0..dim {
+                for sign in [-1.0, 1.0] {
+                    let mut q = p.clone();
+                    q[k] = (q[k] + sign * step).clamp(dom.min[k], dom.max[k]);
+                    if let Some(r) = ratio(&q) {
+                        if score(r) > s {
+                            (s, p, moved) = (score(r), q, true);
+                        }
+                    }
+                }
+            }
+            if !moved {
+                step *= 0.5;
+            }
+        }
+        if s > best.0 {
+            best = (s, p);
+        }
+    }
+    (score(best.0), best.1)
+}
+
+/// Repetitions and mirrors of shapes that stay in their cells (rules M10, M11, C3):
+/// each claim is checked against the reference and then hunted: the steepest point for the
+/// closer factor, the flattest for the precision.
+#[test]
+fn repetition_and_mirror_inside_their_cells_are_sound() {
+    let cases: Vec<(&str, String, Rule)> = vec![
+        // An off-centre disc: no symmetry, so the nearest copy is often a neighbour's.
+        ("rep_off_centre", scene2("return sd_circle(rep(p, vec2(1.0)) - vec2(0.2, 0.1), 0.2);"), Rule::M10),
+        ("rep_box_translated", scene2("return sd_box(rep(p + vec2(0.3, 0.0), vec2(1.0, 0.8)), vec2(0.3, 0.15));"), Rule::M10),
+        ("rep_limited_2d", scene2("return sd_box(rep_limited(p, 0.8, vec2(2.0, 1.0)) - vec2(0.1, 0.0), vec2(0.2, 0.25));"), Rule::M10),
+        ("rep_limited_one_axis", scene2("return sd_circle(rep_limited(p, 1.0, vec2(1.0, 0.0)) - vec2(0.0, 0.4), 0.3);"), Rule::M10),
+        ("rep_of_mirror", scene2("let q = rep(p, vec2(1.2)); return sd_circle(vec2(abs(q.x) - 0.3, q.y), 0.2);"), Rule::M10),
+        ("rep_swizzled", scene2("let q = rep(p.yx, vec2(1.0, 1.5)); return sd_box(q.yx - vec2(0.1, -0.1), vec2(0.2, 0.3));"), Rule::M10),
+        ("mirror_off_axis", scene2("return sd_box(mirror_x(p) - vec2(0.9, 0.3), vec2(0.4, 0.5));"), Rule::M11),
+        ("mirror_both", scene2("return sd_circle(abs(p) - vec2(0.8, 0.6), 0.5);"), Rule::M11),
+        ("mirror_negated", scene2("return sd_circle(vec2(-abs(p.x) + 0.7, p.y), 0.4);"), Rule::M11),
+        ("rep3_off_centre", scene3("return sd_sphere(rep(p, vec3(2.0)) - vec3(0.3, 0.0, 0.2), 0.5);"), Rule::M10),
+        ("rep3_columns", scene3("let c = rep(p.xz, vec2(2.0)); return sd_box(vec3(c.x, p.y, c.y) - vec3(0.2, 0.0, 0.0), vec3(0.3, 1.0, 0.4));"), Rule::M10),
+        ("mirror3", scene3("return sd_sphere(mirror_z(p) - vec3(0.0, 0.2, 0.9), 0.6);"), Rule::M11),
+    ];
+    for (name, src, rule) in &cases {
+        let f = scene_facts(name, src);
+        let p = f
+            .precision()
+            .unwrap_or_else(|| panic!("{name}: no precision: {f:?}"));
+        assert_eq!(p.rule, *rule, "{name}");
+        assert_eq!(p.value, 1.0, "{name}");
+        if *rule == Rule::M10 {
+            // A repetition jumps across the cell faces: no Lipschitz bound, a closer factor.
+            assert!(f.lipschitz().is_none(), "{name}");
+            assert_eq!(f.closer.map(|c| c.1), Some(Rule::M10), "{name}");
+        } else {
+            assert!(f.lipschitz().is_some_and(|l| l <= 1.0 + 1e-9), "{name}");
+            assert_eq!(analysis::exactness_name(&f), "exact", "{name}");
+        }
+        let tally = check(name, src);
+        assert!(tally.distance_points > 100, "{name}: {tally:?}");
+        let (lo, at) = hunt_ratio(name, src, false, p.region);
+        assert!(
+            lo >= p.value * (1.0 - 1e-6),
+            "{name}: |f| / d = {lo} at {at:?}"
+        );
+        let (q, _) = f.closer_factor().expect("a closer factor");
+        let (hi, at) = hunt_ratio(name, src, true, Region::Everywhere);
+        assert!(
+            hi <= q * (1.0 + 1e-6),
+            "{name}: |f| / d = {hi} > Q = {q} at {at:?}"
+        );
+        if name.contains("off_centre") {
+            // The closer factor is needed: somewhere the own copy is farther than another.
+            assert!(
+                hi > 1.05,
+                "{name}: a repetition without a steep point: {hi}"
+            );
+        }
+    }
+}
+
+/// rule C3 with the unions of repetitions: a closer factor through min and max, precision
+/// outside through M1.
+#[test]
+fn unions_of_repetitions_keep_a_closer_factor() {
+    let cases = [
+        (
+            "two_lattices",
+            scene2("return min(sd_circle(rep(p, vec2(1.0)), 0.25), sd_box(rep(p + vec2(0.5), vec2(1.0)), vec2(0.1, 0.2)));"),
+            Region::Outside,
+        ),
+        (
+            "lattice_and_plane",
+            scene3("return min(sd_sphere(rep(p, vec3(1.5)) - vec3(0.2, 0.0, 0.0), 0.4), p.y + 1.2);"),
+            Region::Outside,
+        ),
+        (
+            "notched",
+            scene2("let q = rep(p, vec2(1.0)); return max(sd_rhombus(q, vec2(0.4, 0.25)), -sd_circle(mirror_y(q) - vec2(0.0, 0.3), 0.1));"),
+            Region::Inside,
+        ),
+    ];
+    for (name, src, region) in &cases {
+        let f = scene_facts(name, src);
+        let (q, rule) = f.closer_factor().expect("a closer factor");
+        assert_eq!(rule, Rule::C3, "{name}");
+        let p = f.precision().expect("a precision");
+        assert_eq!(p.region, *region, "{name}");
+        check(name, src);
+        let (hi, at) = hunt_ratio(name, src, true, Region::Everywhere);
+        assert!(
+            hi <= q * (1.0 + 1e-6),
+            "{name}: |f| / d = {hi} > Q = {q} at {at:?}"
+        );
+        let (lo, at) = hunt_ratio(name, src, false, p.region);
+        assert!(
+            lo >= p.value * (1.0 - 1e-6),
+            "{name}: |f| / d = {lo} at {at:?}"
+        );
+    }
+}
+
+/// The hypotheses are the point: a shape that reaches its cell's face or the mirror plane
+/// gets no M10 / M11 claim, and the reference shows that the claim would be false there.
+#[test]
+fn shapes_crossing_their_cell_or_mirror_claim_nothing() {
+    let cases = [
+        // The disc reaches x = 0.6 past the face at 0.5: its part there is the neighbour's.
+        (
+            "rep_crossing",
+            scene2("return sd_circle(rep(p, vec2(1.0)) - vec2(0.3, 0.0), 0.3);"),
+        ),
+        // Touching the face exactly: no margin, no claim.
+        (
+            "rep_touching",
+            scene2("return sd_box(rep(p, vec2(1.0)), vec2(0.5, 0.2));"),
+        ),
+        (
+            "rep3_crossing",
+            scene3("return sd_sphere(rep(p, vec3(2.0)) - vec3(0.0, 0.0, 0.6), 0.8);"),
+        ),
+        // Two overlapping halves of a disc folded onto each other.
+        (
+            "mirror_crossing",
+            scene2("return sd_circle(mirror_x(p) - vec2(0.3, 0.0), 0.5);"),
+        ),
+        (
+            "mirror3_crossing",
+            scene3("return sd_sphere(mirror_y(p) - vec3(0.0, 0.5, 0.0), 1.2);"),
+        ),
+    ];
+    for (name, src) in &cases {
+        let f = scene_facts(name, src);
+        let rule = f.precision().map(|p| p.rule);
+        assert!(
+            !matches!(rule, Some(Rule::M10 | Rule::M11)),
+            "{name}: claims {rule:?}"
+        );
+        check(name, src);
+        if *name != "rep_touching" {
+            // The mutation: precision 1 is false for these fields.
+            let (lo, at) = hunt_ratio(name, src, false, Region::Everywhere);
+            assert!(
+                lo < 0.95,
+                "{name}: |f| / d = {lo} at {at:?}: the hypothesis would not matter"
+            );
+        }
+    }
+}
+
+/// `rotate_axis` with a constant unit axis and angle is affine (the cross product with a
+/// constant and a constant vector times an affine scalar stay affine), so a shape rotated
+/// by it keeps its facts (rules L3, P1); with an axis of f32 constants that is unit only to
+/// rounding the claims hold within it, and every claim is sampled.
+#[test]
+fn rotate_axis_is_an_isometry() {
+    let exact =
+        scene3("return sd_box(rotate_axis(p, vec3(0.0, 1.0, 0.0), 0.5), vec3(0.5, 0.3, 0.4));");
+    let f = scene_facts("rotate_axis_y", &exact);
+    assert_eq!(analysis::exactness_name(&f), "exact");
+    // (scene, the bound expected: 1 for an isometry, else only a finite one)
+    for (name, src, isometry) in [
+        ("rotate_axis_y", exact.clone(), true),
+        ("rotate_axis_oblique", scene3("return sd_box(rotate_axis(p, vec3(0.6, 0.8, 0.0), 1.1), vec3(0.5, 0.3, 0.4));"), false),
+        ("rotate_axis_normalized", scene3("return sd_torus(rotate_axis(p - vec3(0.2, 0.0, 0.0), normalize(vec3(1.0, 1.0, 1.0)), 0.7), vec2(0.8, 0.25));"), false),
+        ("cross_of_points", scene3("return length(cross(p, vec3(0.0, 0.0, 1.0))) - 0.5;"), true),
+    ] {
+        let f = scene_facts(name, &src);
+        let l = f.lipschitz().unwrap_or_else(|| panic!("{name}: no Lipschitz bound"));
+        assert!(!isometry || l <= 1.0 + 1e-9, "{name}: {l}");
+        check(name, &src);
+    }
+    // The mutation: a varying axis is no rotation, and no precision is claimed.
+    let src = scene3(
+        "return sd_box(rotate_axis(p, normalize(vec3(1.0, p.x, 0.5)), 0.8), vec3(0.5, 0.3, 0.4));",
+    );
+    assert!(scene_facts("rotate_axis_varying", &src)
+        .precision()
+        .is_none());
+    check("rotate_axis_varying", &src);
 }
