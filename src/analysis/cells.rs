@@ -39,6 +39,7 @@ pub(crate) fn lanes_of(f: &Facts, dim: usize) -> Option<Cells> {
             cell: ALL,
             value: ALL,
             jumps: false,
+            face: (0.0, 0.0),
         }; 3],
         n,
     };
@@ -55,6 +56,7 @@ pub(crate) fn lanes_of(f: &Facts, dim: usize) -> Option<Cells> {
             cell: ALL,
             value: (f.range[i].lo(), f.range[i].hi()),
             jumps: false,
+            face: (0.0, 0.0),
         };
     }
     distinct(out)
@@ -84,6 +86,7 @@ fn shift(mut c: Cells, t: &[f64]) -> Cells {
     for (l, &t) in c.lanes[..c.n].iter_mut().zip(t) {
         l.cell = (l.cell.0 + t, l.cell.1 + t);
         l.value = (l.value.0 + t, l.value.1 + t);
+        l.face = (l.face.0 + t, l.face.1 + t);
     }
     c
 }
@@ -92,6 +95,7 @@ fn negate(mut c: Cells) -> Cells {
     for l in &mut c.lanes[..c.n] {
         l.cell = (-l.cell.1, -l.cell.0);
         l.value = (-l.value.1, -l.value.0);
+        l.face = (-l.face.0, -l.face.1);
     }
     c
 }
@@ -111,6 +115,11 @@ fn abs(mut c: Cells) -> Option<Cells> {
         };
         l.cell = (0.0, h);
         l.value = (0.0, l.value.0.abs().max(l.value.1.abs()));
+        // Both sides of a jump may fold onto one value: the lane is continuous there.
+        l.face = (l.face.0.abs(), l.face.1.abs());
+        if l.face.0 == l.face.1 {
+            l.jumps = false;
+        }
     }
     Some(c)
 }
@@ -219,6 +228,7 @@ pub(crate) fn repeat(ops: &[Facts], dim: usize) -> Option<Cells> {
                 lane.cell = (-half, half);
                 lane.value = (-half, half);
                 lane.jumps = true;
+                lane.face = (half, -half);
             }
             Some(l) => {
                 let l = l[i];
@@ -233,6 +243,7 @@ pub(crate) fn repeat(ops: &[Facts], dim: usize) -> Option<Cells> {
                 lane.cell = (-half, half);
                 lane.value = ((xlo + ci * l).min(-half), (xhi - ci * l).max(half));
                 lane.jumps = true;
+                lane.face = (half, -half);
             }
         }
     }
@@ -286,7 +297,20 @@ pub(crate) fn apply(
     }
     f.regional = None;
     f.diam_lo = diam_lo;
-    if jumps {
+    // A jump the shape cannot see: the two sides' values are mirror images and the shape is
+    // symmetric in that axis, so f agrees across every face and h is continuous, and it
+    // is 1-Lipschitz in each region (rule L7 through an isometry).
+    let sym = symmetric_axes(shape);
+    let seamless = c.lanes[..c.n].iter().enumerate().all(|(i, l)| {
+        !l.jumps
+            || (sym & (1 << i) != 0
+                && (l.face.0 + l.face.1).abs() <= 1e-12 * (1.0 + l.face.0.abs()))
+    });
+    if jumps && seamless {
+        f.lipschitz = Some(1.0);
+        f.lipschitz_rule = Some(Rule::M10);
+        f.closer = None;
+    } else if jumps {
         // No Lipschitz bound: the field jumps across the cell faces. |f| <= d(w, Z) <= the
         // largest distance from a lane value to the box, and a point's other copies are
         // at least m away, so Q = max(1, S / m).
@@ -303,4 +327,27 @@ pub(crate) fn apply(
         f.closer = q.is_finite().then_some((q, rule));
     }
     true
+}
+
+/// The axes (bit i: lane i of the shape's point) in which a library primitive is
+/// symmetric, `f(.., -x_i, ..) = f(.., x_i, ..)` for every valid argument: read from their
+/// formulas (`abs` of the lane, or the lane only squared or in a length), and checked by
+/// `tests/it/analysis.rs` on sampled points.
+pub fn symmetric_axes(shape: Shape) -> u8 {
+    match shape {
+        Shape::Ball
+        | Shape::Box
+        | Shape::RoundBox
+        | Shape::BoxFrame
+        | Shape::Torus
+        | Shape::CappedCylinder
+        | Shape::Link
+        | Shape::HexPrism
+        | Shape::Octahedron
+        | Shape::Rhombus
+        | Shape::Hexagon => 0b111,
+        Shape::VerticalCapsule | Shape::Cone | Shape::RoundCone | Shape::CappedTorus => 0b101,
+        Shape::EquilateralTriangle | Shape::Star5 | Shape::Arc => 0b001,
+        _ => 0,
+    }
 }

@@ -177,13 +177,15 @@ pub struct Facts {
 /// intervals, on each of which the lane is `±x + s` for a constant s; the open interval
 /// `cell` of lane values has its preimage under each piece inside that piece's interval.
 /// `value` contains every value the lane takes, and `jumps` is whether the lane is
-/// discontinuous (a repetition: its pieces do not meet).
+/// discontinuous (a repetition: its pieces do not meet), and then `face` the two values
+/// it takes on either side of every jump.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CellLane {
     pub coord: u8,
     pub cell: (f64, f64),
     pub value: (f64, f64),
     pub jumps: bool,
+    pub face: (f64, f64),
 }
 
 /// The lanes of a cell map (rules M10, M11), `n` of them, on distinct coordinates.

@@ -19,6 +19,7 @@
 
 mod boxes;
 mod cells;
+pub use cells::symmetric_axes;
 mod csg;
 mod describe;
 mod empty;

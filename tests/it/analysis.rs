@@ -1488,29 +1488,35 @@ fn hunt_ratio(name: &str, src: &str, largest: bool, region: Region) -> (f64, Vec
 /// closer factor, the flattest for the precision.
 #[test]
 fn repetition_and_mirror_inside_their_cells_are_sound() {
-    let cases: Vec<(&str, String, Rule)> = vec![
+    // (name, scene, rule, seamless: a centred shape symmetric in every repeated axis, whose
+    // copies meet across the faces, so the field is 1-Lipschitz)
+    let cases: Vec<(&str, String, Rule, bool)> = vec![
         // An off-centre disc: no symmetry, so the nearest copy is often a neighbour's.
-        ("rep_off_centre", scene2("return sd_circle(rep(p, vec2(1.0)) - vec2(0.2, 0.1), 0.2);"), Rule::M10),
-        ("rep_box_translated", scene2("return sd_box(rep(p + vec2(0.3, 0.0), vec2(1.0, 0.8)), vec2(0.3, 0.15));"), Rule::M10),
-        ("rep_limited_2d", scene2("return sd_box(rep_limited(p, 0.8, vec2(2.0, 1.0)) - vec2(0.1, 0.0), vec2(0.2, 0.25));"), Rule::M10),
-        ("rep_limited_one_axis", scene2("return sd_circle(rep_limited(p, 1.0, vec2(1.0, 0.0)) - vec2(0.0, 0.4), 0.3);"), Rule::M10),
-        ("rep_of_mirror", scene2("let q = rep(p, vec2(1.2)); return sd_circle(vec2(abs(q.x) - 0.3, q.y), 0.2);"), Rule::M10),
-        ("rep_swizzled", scene2("let q = rep(p.yx, vec2(1.0, 1.5)); return sd_box(q.yx - vec2(0.1, -0.1), vec2(0.2, 0.3));"), Rule::M10),
-        ("mirror_off_axis", scene2("return sd_box(mirror_x(p) - vec2(0.9, 0.3), vec2(0.4, 0.5));"), Rule::M11),
-        ("mirror_both", scene2("return sd_circle(abs(p) - vec2(0.8, 0.6), 0.5);"), Rule::M11),
-        ("mirror_negated", scene2("return sd_circle(vec2(-abs(p.x) + 0.7, p.y), 0.4);"), Rule::M11),
-        ("rep3_off_centre", scene3("return sd_sphere(rep(p, vec3(2.0)) - vec3(0.3, 0.0, 0.2), 0.5);"), Rule::M10),
-        ("rep3_columns", scene3("let c = rep(p.xz, vec2(2.0)); return sd_box(vec3(c.x, p.y, c.y) - vec3(0.2, 0.0, 0.0), vec3(0.3, 1.0, 0.4));"), Rule::M10),
-        ("mirror3", scene3("return sd_sphere(mirror_z(p) - vec3(0.0, 0.2, 0.9), 0.6);"), Rule::M11),
+        ("rep_off_centre", scene2("return sd_circle(rep(p, vec2(1.0)) - vec2(0.2, 0.1), 0.2);"), Rule::M10, false),
+        ("rep_box_translated", scene2("return sd_box(rep(p + vec2(0.3, 0.0), vec2(1.0, 0.8)), vec2(0.3, 0.15));"), Rule::M10, true),
+        ("rep_limited_2d", scene2("return sd_box(rep_limited(p, 0.8, vec2(2.0, 1.0)) - vec2(0.1, 0.0), vec2(0.2, 0.25));"), Rule::M10, false),
+        ("rep_limited_one_axis", scene2("return sd_circle(rep_limited(p, 1.0, vec2(1.0, 0.0)) - vec2(0.0, 0.4), 0.3);"), Rule::M10, true),
+        ("rep_of_mirror", scene2("let q = rep(p, vec2(1.2)); return sd_circle(vec2(abs(q.x) - 0.3, q.y), 0.2);"), Rule::M10, true),
+        // Centred but not symmetric in y: the triangle's copies jump at the y faces.
+        ("rep_triangle_centred", scene2("return sd_equilateral_triangle(rep(p, vec2(1.0)), 0.2);"), Rule::M10, false),
+        ("rep3_torus", scene3("return sd_torus(rep(p, vec3(2.0)), vec2(0.5, 0.2));"), Rule::M10, true),
+        ("rep_swizzled", scene2("let q = rep(p.yx, vec2(1.0, 1.5)); return sd_box(q.yx - vec2(0.1, -0.1), vec2(0.2, 0.3));"), Rule::M10, false),
+        ("mirror_off_axis", scene2("return sd_box(mirror_x(p) - vec2(0.9, 0.3), vec2(0.4, 0.5));"), Rule::M11, true),
+        ("mirror_both", scene2("return sd_circle(abs(p) - vec2(0.8, 0.6), 0.5);"), Rule::M11, true),
+        ("mirror_negated", scene2("return sd_circle(vec2(-abs(p.x) + 0.7, p.y), 0.4);"), Rule::M11, true),
+        ("rep3_off_centre", scene3("return sd_sphere(rep(p, vec3(2.0)) - vec3(0.3, 0.0, 0.2), 0.5);"), Rule::M10, false),
+        ("rep3_columns", scene3("let c = rep(p.xz, vec2(2.0)); return sd_box(vec3(c.x, p.y, c.y) - vec3(0.2, 0.0, 0.0), vec3(0.3, 1.0, 0.4));"), Rule::M10, false),
+        ("rep3_columns_centred", scene3("let c = rep(p.xz, vec2(2.0)); return sd_capped_cylinder(vec3(c.x, p.y - 0.3, c.y), 1.0, 0.4);"), Rule::M10, true),
+        ("mirror3", scene3("return sd_sphere(mirror_z(p) - vec3(0.0, 0.2, 0.9), 0.6);"), Rule::M11, true),
     ];
-    for (name, src, rule) in &cases {
+    for (name, src, rule, seamless) in &cases {
         let f = scene_facts(name, src);
         let p = f
             .precision()
             .unwrap_or_else(|| panic!("{name}: no precision: {f:?}"));
         assert_eq!(p.rule, *rule, "{name}");
         assert_eq!(p.value, 1.0, "{name}");
-        if *rule == Rule::M10 {
+        if !seamless {
             // A repetition jumps across the cell faces: no Lipschitz bound, a closer factor.
             assert!(f.lipschitz().is_none(), "{name}");
             assert_eq!(f.closer.map(|c| c.1), Some(Rule::M10), "{name}");
@@ -1548,7 +1554,7 @@ fn unions_of_repetitions_keep_a_closer_factor() {
     let cases = [
         (
             "two_lattices",
-            scene2("return min(sd_circle(rep(p, vec2(1.0)), 0.25), sd_box(rep(p + vec2(0.5), vec2(1.0)), vec2(0.1, 0.2)));"),
+            scene2("return min(sd_circle(rep(p, vec2(1.0)) - vec2(0.1, 0.0), 0.25), sd_box(rep(p + vec2(0.5), vec2(1.0)), vec2(0.1, 0.2)));"),
             Region::Outside,
         ),
         (
@@ -1558,7 +1564,7 @@ fn unions_of_repetitions_keep_a_closer_factor() {
         ),
         (
             "notched",
-            scene2("let q = rep(p, vec2(1.0)); return max(sd_rhombus(q, vec2(0.4, 0.25)), -sd_circle(mirror_y(q) - vec2(0.0, 0.3), 0.1));"),
+            scene2("let q = rep(p, vec2(1.0)); return max(sd_rhombus(q - vec2(0.05, 0.0), vec2(0.4, 0.25)), -sd_circle(mirror_y(q) - vec2(0.0, 0.3), 0.1));"),
             Region::Inside,
         ),
     ];
@@ -1660,4 +1666,92 @@ fn rotate_axis_is_an_isometry() {
         .precision()
         .is_none());
     check("rotate_axis_varying", &src);
+}
+
+/// Rule M10's seamless case rests on the primitives' symmetries (`symmetric_axes`): each
+/// claimed axis is checked on sampled points, f(.., -x_i, ..) = f(.., x_i, ..) exactly,
+/// and a shape that is not symmetric is shown to jump across a face.
+#[test]
+fn declared_shape_symmetries_hold() {
+    use sdfc::stdlib::Shape;
+    let cases: Vec<(Shape, String)> = vec![
+        (Shape::Ball, scene3("return sd_sphere(p, 0.7);")),
+        (Shape::Box, scene3("return sd_box(p, vec3(0.5, 0.3, 0.2));")),
+        (
+            Shape::RoundBox,
+            scene3("return sd_round_box(p, vec3(0.5, 0.3, 0.2), 0.1);"),
+        ),
+        (
+            Shape::BoxFrame,
+            scene3("return sd_box_frame(p, vec3(0.5, 0.3, 0.4), 0.05);"),
+        ),
+        (Shape::Torus, scene3("return sd_torus(p, vec2(0.6, 0.2));")),
+        (
+            Shape::CappedCylinder,
+            scene3("return sd_capped_cylinder(p, 0.5, 0.3);"),
+        ),
+        (Shape::Link, scene3("return sd_link(p, 0.3, 0.35, 0.1);")),
+        (
+            Shape::HexPrism,
+            scene3("return sd_hex_prism(p, vec2(0.5, 0.3));"),
+        ),
+        (Shape::Octahedron, scene3("return sd_octahedron(p, 0.7);")),
+        (
+            Shape::Rhombus,
+            scene2("return sd_rhombus(p, vec2(0.5, 0.3));"),
+        ),
+        (Shape::Hexagon, scene2("return sd_hexagon(p, 0.5);")),
+        (
+            Shape::VerticalCapsule,
+            scene3("return sd_vertical_capsule(p, 0.8, 0.3);"),
+        ),
+        (
+            Shape::Cone,
+            scene3("return sd_cone(p, vec2(0.5, 0.866), 1.0);"),
+        ),
+        (
+            Shape::RoundCone,
+            scene3("return sd_round_cone(p, 0.4, 0.2, 1.0);"),
+        ),
+        (
+            Shape::CappedTorus,
+            scene3("return sd_capped_torus(p, vec2(0.866, 0.5), 0.6, 0.15);"),
+        ),
+        (
+            Shape::EquilateralTriangle,
+            scene2("return sd_equilateral_triangle(p, 0.5);"),
+        ),
+        (Shape::Star5, scene2("return sd_star5(p, 0.6, 0.5);")),
+        (
+            Shape::Arc,
+            scene2("return sd_arc(p, vec2(0.866, 0.5), 0.6, 0.1);"),
+        ),
+    ];
+    let mut rng = Rng::new(0x5e77);
+    for (shape, src) in &cases {
+        let mask = analysis::symmetric_axes(*shape);
+        assert!(mask != 0, "{shape:?}");
+        let scene = load_text("sym", src).unwrap();
+        let ev = NodeEval::new(&scene);
+        let dim = scene.dim;
+        for _ in 0..2000 {
+            let p: Vec<f64> = (0..dim).map(|_| rng.range(-1.5, 1.5)).collect();
+            for i in 0..dim {
+                if mask & (1 << i) == 0 {
+                    continue;
+                }
+                let mut q = p.clone();
+                q[i] = -q[i];
+                let (a, b) = (ev.field(&p), ev.field(&q));
+                assert!(a == b, "{shape:?}: f({p:?}) = {a} but f({q:?}) = {b}");
+            }
+        }
+    }
+    // The mutation: the triangle is not symmetric in y, and its repetition jumps at the
+    // face y = 0.5 (a steep pair no Lipschitz bound survives).
+    let src = scene2("return sd_equilateral_triangle(rep(p, vec2(1.0)), 0.2);");
+    let scene = load_text("tri", &src).unwrap();
+    let ev = NodeEval::new(&scene);
+    let (a, b) = (ev.field(&[0.0, 0.5 - 1e-4]), ev.field(&[0.0, 0.5 + 1e-4]));
+    assert!((a - b).abs() > 100.0 * 2e-4, "{a} {b}");
 }

@@ -406,9 +406,10 @@ fn lint_of_the_examples_fits_a_screen_and_shows_its_error() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("error[SDF001]"), "{err}");
     assert!(err.contains("twisted.sdf"), "{err}");
-    // crowd and material; bracket's holes, whose mirrored mount is exact (rule M11), so
-    // Theorem 1 is tried at their union.
-    assert_eq!(err.matches("warning[SDF005]").count(), 3, "{err}");
+    // crowd and material; bracket's holes, whose mirrored mount is exact (rule M11), and
+    // the unions of pillars and tiles, whose repetitions are exact (rule M10): Theorem 1 is
+    // tried there, and none of their operands has a bounded side.
+    assert_eq!(err.matches("warning[SDF005]").count(), 5, "{err}");
     assert!(err.contains("and 99 more call sites"), "{err}");
     let last = err.lines().last().unwrap_or_default();
     assert!(
