@@ -1,15 +1,30 @@
-//! The exported pages in a real browser: headless Chromium (WebGL2 on its software
-//! renderer) loads each page, draws one frame at the defaults, and the canvas read back must
-//! match `sdfc render`'s picture.
+//! The shaders in a real browser: headless Chromium (WebGL2 through ANGLE and WebGPU
+//! through Dawn, both on its software renderer SwiftShader) loads each exported page, draws
+//! one frame at the defaults with each API, and the canvas read back must match
+//! `sdfc render`'s picture.
 //!
-//! Without Chromium these tests print a loud SKIP; with `CI=true` they fail instead.
+//! The browser is driven over the DevTools protocol on a pipe (`--remote-debugging-pipe`:
+//! JSON messages ending in NUL, commands on fd 3, answers on fd 4), so a test can wait for
+//! the page's promise instead of for the load event. One browser serves each test.
+//!
+//! Without Chromium these tests print a loud SKIP; with `CI=true` they fail instead. The
+//! same holds for a Chromium whose WebGPU finds no adapter.
 
+use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{self, Receiver};
+use std::time::Duration;
+
+use serde_json::{json, Value};
 
 use sdfc::render::{render, RenderOptions};
 
 use crate::support::*;
+
+fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| v == "true")
+}
 
 /// The Chromium binary, or `None` (after a loud SKIP) when there is none.
 fn chromium() -> Option<PathBuf> {
@@ -23,41 +38,224 @@ fn chromium() -> Option<PathBuf> {
         }
     }
     assert!(
-        !std::env::var("CI").is_ok_and(|v| v == "true"),
+        !in_ci(),
         "CI=true but Chromium is not on PATH (apt-get install chromium)"
     );
-    eprintln!("\n*** SKIP: the browser tests need Chromium (apt-get install chromium); the exported pages were NOT loaded ***\n");
+    skip_loudly("the browser tests need Chromium (apt-get install chromium); no shader was run in a browser");
     None
 }
 
-/// Loads `page` headless and returns its DOM after the page's script ran.
-fn dump_dom(browser: &Path, page: &Path, fragment: &str) -> String {
-    let profile = std::env::temp_dir().join(format!(
-        "sdfc-chromium-profile-{}-{}",
-        std::process::id(),
-        page.file_stem().and_then(|s| s.to_str()).unwrap_or("page")
-    ));
-    let out = Command::new(browser)
-        .args([
+/// How long one command may take: a first frame in SwiftShader can take seconds.
+const TIMEOUT: Duration = Duration::from_secs(60);
+
+/// One headless Chromium, driven over the DevTools pipe, with one page (tab) attached.
+struct Browser {
+    child: Child,
+    to: ChildStdin,
+    from: Receiver<Value>,
+    next: u64,
+    session: String,
+    profile: PathBuf,
+}
+
+impl Browser {
+    /// Starts the browser with WebGL2 and WebGPU on SwiftShader.
+    fn start(binary: &Path, tag: &str) -> Browser {
+        let profile =
+            std::env::temp_dir().join(format!("sdfc-chromium-{}-{tag}", std::process::id()));
+        let flags = [
             "--headless",
             "--no-sandbox",
-            "--disable-gpu",
-            "--disable-quic",
             "--no-first-run",
+            "--disable-quic",
             "--disable-background-networking",
             "--disable-component-update",
             "--disable-sync",
             "--use-angle=swiftshader",
             "--enable-unsafe-swiftshader",
-            "--virtual-time-budget=30000",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg("--dump-dom")
-        .arg(format!("file://{}#{fragment}", page.display()))
-        .output()
-        .expect("run chromium");
-    let _ = std::fs::remove_dir_all(&profile);
-    String::from_utf8_lossy(&out.stdout).into_owned()
+            "--enable-unsafe-webgpu",
+            "--use-webgpu-adapter=swiftshader",
+            // Without Vulkan the GPU process finds no shared-image backing for a WebGPU
+            // canvas, and the device is lost at the first draw into it.
+            "--enable-features=Vulkan",
+            "--use-vulkan=swiftshader",
+            "--remote-debugging-pipe",
+        ];
+        // The shell hands the pipes to the browser as fds 3 (commands) and 4 (answers).
+        let script = format!(
+            "exec \"$0\" {} --user-data-dir=\"$1\" 3<&0 4>&1 </dev/null >/dev/null 2>/dev/null",
+            flags.join(" ")
+        );
+        let mut child = Command::new("sh")
+            .arg("-c")
+            .arg(script)
+            .arg(binary)
+            .arg(&profile)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .expect("start chromium");
+        let to = child.stdin.take().expect("stdin");
+        let mut reader = BufReader::new(child.stdout.take().expect("stdout"));
+        let (tx, from) = mpsc::channel();
+        std::thread::spawn(move || loop {
+            let mut buf = Vec::new();
+            match reader.read_until(0, &mut buf) {
+                Ok(0) | Err(_) => return,
+                Ok(_) => {
+                    buf.pop();
+                    if let Ok(v) = serde_json::from_slice::<Value>(&buf) {
+                        if tx.send(v).is_err() {
+                            return;
+                        }
+                    }
+                }
+            }
+        });
+        let mut b = Browser {
+            child,
+            to,
+            from,
+            next: 0,
+            session: String::new(),
+            profile,
+        };
+        let target = b
+            .call("Target.createTarget", json!({ "url": "about:blank" }))
+            .expect("a tab");
+        let target = target["targetId"].clone();
+        let attached = b
+            .call(
+                "Target.attachToTarget",
+                json!({ "targetId": target, "flatten": true }),
+            )
+            .expect("attach to the tab");
+        b.session = attached["sessionId"]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        b.call("Page.enable", json!({})).expect("Page.enable");
+        b
+    }
+
+    /// Sends one command (to the tab once attached) and waits for its answer.
+    fn call(&mut self, method: &str, params: Value) -> Result<Value, String> {
+        self.next += 1;
+        let id = self.next;
+        let mut msg = json!({ "id": id, "method": method, "params": params });
+        if !self.session.is_empty() {
+            msg["sessionId"] = json!(self.session);
+        }
+        let mut bytes = serde_json::to_vec(&msg).map_err(|e| e.to_string())?;
+        bytes.push(0);
+        self.to
+            .write_all(&bytes)
+            .and_then(|()| self.to.flush())
+            .map_err(|e| format!("{method}: the browser went away: {e}"))?;
+        loop {
+            let m = self
+                .from
+                .recv_timeout(TIMEOUT)
+                .map_err(|e| format!("{method}: no answer: {e}"))?;
+            if m["id"] == json!(id) {
+                return match m.get("error") {
+                    Some(e) => Err(format!("{method}: {e}")),
+                    None => Ok(m["result"].clone()),
+                };
+            }
+        }
+    }
+
+    /// Loads `url` in the tab and waits for its load event.
+    fn load(&mut self, url: &str) -> Result<(), String> {
+        // From a blank page, so a URL that differs only in its fragment loads anew.
+        for u in ["about:blank", url] {
+            self.call("Page.navigate", json!({ "url": u }))?;
+            loop {
+                let m = self
+                    .from
+                    .recv_timeout(TIMEOUT)
+                    .map_err(|e| format!("loading {u}: {e}"))?;
+                if m["method"] == "Page.loadEventFired" {
+                    break;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Evaluates `expression` in the page, waiting for it if it is a promise.
+    fn eval(&mut self, expression: &str) -> Result<Value, String> {
+        let r = self.call(
+            "Runtime.evaluate",
+            json!({ "expression": expression, "awaitPromise": true, "returnByValue": true }),
+        )?;
+        if let Some(e) = r.get("exceptionDetails") {
+            return Err(format!("the page threw: {e}"));
+        }
+        Ok(r["result"]["value"].clone())
+    }
+}
+
+impl Drop for Browser {
+    fn drop(&mut self) {
+        let _ = self.call("Browser.close", json!({}));
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.profile);
+    }
+}
+
+/// Whether WebGPU has an adapter in this browser; a loud SKIP (a failure in CI) when not.
+fn webgpu_works(browser: &mut Browser, dir: &Path) -> bool {
+    let probe = dir.join("probe.html");
+    std::fs::write(&probe, "<!doctype html><title>probe</title>").expect("write probe");
+    let answer = browser
+        .load(&format!("file://{}", probe.display()))
+        .and_then(|()| {
+            browser.eval(
+                "(async () => { if (!navigator.gpu) return 'navigator.gpu is missing'; \
+                 const a = await navigator.gpu.requestAdapter(); \
+                 return a ? 'ok' : 'requestAdapter gave null'; })()",
+            )
+        });
+    match answer {
+        Ok(v) if v == "ok" => true,
+        other => {
+            let why = format!(
+                "WebGPU does not run in this headless Chromium ({other:?}; flags tried: \
+                 --enable-unsafe-webgpu --use-webgpu-adapter=swiftshader \
+                 --enable-unsafe-swiftshader); the WebGPU path was NOT tested"
+            );
+            assert!(!in_ci(), "CI=true: {why}");
+            skip_loudly(&why);
+            false
+        }
+    }
+}
+
+/// A page's read-back: the API that drew and the picture, or why there is none.
+struct Readback {
+    api: String,
+    rgb: Vec<u8>,
+    size: (usize, usize),
+    ms: f64,
+}
+
+/// Loads `page` with `fragment` and waits for `window.sdfcReadback`.
+fn readback(browser: &mut Browser, page: &Path, fragment: &str) -> Result<Readback, String> {
+    browser.load(&format!("file://{}#{fragment}", page.display()))?;
+    let v = browser.eval("window.sdfcReadback")?;
+    let Some(url) = v["png"].as_str() else {
+        return Err(format!("no picture read back: {v}"));
+    };
+    let (w, h, rgb) = decode_png(url);
+    Ok(Readback {
+        api: v["api"].as_str().unwrap_or_default().to_string(),
+        rgb,
+        size: (w, h),
+        ms: v["ms"].as_f64().unwrap_or(f64::NAN),
+    })
 }
 
 fn base64_decode(text: &str) -> Vec<u8> {
@@ -104,12 +302,46 @@ fn differing(a: &[u8], b: &[u8], tol: u8) -> usize {
         .count()
 }
 
-/// Each page, loaded headless, draws what `sdfc render` draws at the same size.
+/// The CPU render at `w` x `h`, the picture every browser draw is held to.
+fn cpu_picture(scene: &sdfc::Scene, w: usize, h: usize) -> Vec<u8> {
+    let opts = RenderOptions {
+        width: w,
+        height: h,
+        ..RenderOptions::default()
+    };
+    let cpu = render(scene, &opts, None).expect("cpu render");
+    cpu.image.rgb().to_vec()
+}
+
+/// Holds a browser picture to the CPU's: at most 3% of pixels off by more than 24/255 and
+/// 10% by more than 6/255 (the GPU's f32 against the CPU's, on edges and in the fog).
+fn compare(what: &str, got: &Readback, want: &[u8], failures: &mut Vec<String>) {
+    let (w, h) = got.size;
+    let coarse = differing(&got.rgb, want, 24);
+    let fine = differing(&got.rgb, want, 6);
+    eprintln!(
+        "{what}: drawn by {} in {:.0} ms: {fine} pixels differ by more than 6/255, {coarse} by more than 24/255, of {}",
+        got.api,
+        got.ms,
+        w * h
+    );
+    let n = (w * h) as f64;
+    if got.rgb.len() != want.len() || coarse as f64 > 0.03 * n || fine as f64 > 0.10 * n {
+        failures.push(format!(
+            "{what}: {coarse} pixels differ by more than 24/255, {fine} by more than 6/255"
+        ));
+    }
+}
+
+/// Each page, loaded headless, draws what `sdfc render` draws at the same size, with
+/// WebGL2 and with WebGPU; left to choose, it draws with WebGPU.
 #[test]
 fn exported_pages_render_what_sdfc_render_renders() {
-    let Some(browser) = chromium() else { return };
+    let Some(binary) = chromium() else { return };
     let dir = std::env::temp_dir().join(format!("sdfc-pages-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
+    let mut browser = Browser::start(&binary, "pages");
+    let webgpu = webgpu_works(&mut browser, &dir);
     let (w, h) = (64usize, 48usize);
     let mut failures = Vec::new();
     for name in [
@@ -127,42 +359,74 @@ fn exported_pages_render_what_sdfc_render_renders() {
         );
         let path = dir.join(format!("{}.html", name.trim_end_matches(".sdf")));
         std::fs::write(&path, &page).expect("write page");
-        let dom = dump_dom(&browser, &path, &format!("readback={w}x{h}"));
-        let Some(url) = dom
-            .split("<pre id=\"readback\">")
-            .nth(1)
-            .and_then(|s| s.split("</pre>").next())
-            .filter(|s| s.starts_with("data:image/png"))
-        else {
-            failures.push(format!("{name}: no picture read back:\n{dom}"));
-            continue;
+        let want = cpu_picture(&scene, w, h);
+        let mut pictures = Vec::new();
+        let apis: &[&str] = if webgpu {
+            &["webgl2", "webgpu"]
+        } else {
+            &["webgl2"]
         };
-        let (pw, ph, rgb) = decode_png(url);
-        assert_eq!((pw, ph), (w, h), "{name}");
-        let cpu = render(
-            &scene,
-            &RenderOptions {
-                width: w,
-                height: h,
-                ..RenderOptions::default()
-            },
-            None,
-        )
-        .expect("cpu render");
-        let want = cpu.image.rgb();
-        let coarse = differing(&rgb, want, 24);
-        let fine = differing(&rgb, want, 6);
-        eprintln!(
-            "{name}: {fine} pixels differ by more than 6/255, {coarse} by more than 24/255, of {}",
-            w * h
-        );
-        let n = (w * h) as f64;
-        if coarse as f64 > 0.03 * n || fine as f64 > 0.10 * n {
-            failures.push(format!(
-                "{name}: {coarse} pixels differ by more than 24/255, {fine} by more than 6/255"
-            ));
+        for api in apis {
+            match readback(&mut browser, &path, &format!("readback={w}x{h}&api={api}")) {
+                Ok(got) => {
+                    if got.api != *api {
+                        failures.push(format!("{name}: asked for {api}, drawn by {}", got.api));
+                    }
+                    assert_eq!(got.size, (w, h), "{name} {api}");
+                    compare(&format!("{name} {api}"), &got, &want, &mut failures);
+                    pictures.push(got.rgb);
+                }
+                Err(e) => failures.push(format!("{name} {api}: {e}")),
+            }
+        }
+        if let [a, b] = &pictures[..] {
+            eprintln!(
+                "{name}: WebGL2 and WebGPU differ in {} pixels (by more than 1/255 in {})",
+                differing(a, b, 0),
+                differing(a, b, 1)
+            );
         }
     }
+    // Left to choose, the page takes WebGPU where there is one.
+    let path = dir.join("sphere.html");
+    match readback(&mut browser, &path, &format!("readback={w}x{h}")) {
+        Ok(got) => {
+            let expected = if webgpu { "webgpu" } else { "webgl2" };
+            if got.api != expected {
+                failures.push(format!(
+                    "sphere.sdf: left to choose, drawn by {} not {expected}",
+                    got.api
+                ));
+            }
+        }
+        Err(e) => failures.push(format!("sphere.sdf (either API): {e}")),
+    }
+    // A browser without WebGPU gets WebGL2 (and the same picture).
+    browser
+        .call(
+            "Page.addScriptToEvaluateOnNewDocument",
+            json!({ "source": "Object.defineProperty(Navigator.prototype, 'gpu', { get: () => undefined });" }),
+        )
+        .expect("hide WebGPU");
+    match readback(&mut browser, &path, &format!("readback={w}x{h}")) {
+        Ok(got) => {
+            if got.api != "webgl2" {
+                failures.push(format!(
+                    "sphere.sdf without WebGPU: drawn by {} not webgl2",
+                    got.api
+                ));
+            }
+            let scene = load_file(&examples_dir().join("sphere.sdf")).expect("loads");
+            compare(
+                "sphere.sdf without WebGPU",
+                &got,
+                &cpu_picture(&scene, w, h),
+                &mut failures,
+            );
+        }
+        Err(e) => failures.push(format!("sphere.sdf without WebGPU: {e}")),
+    }
+    drop(browser);
     let _ = std::fs::remove_dir_all(&dir);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -1061,6 +1061,7 @@ fn the_layout_and_export_commands() {
     assert_eq!(code, 0, "{stderr}");
     let page = std::fs::read_to_string(&page).expect("page written");
     assert!(page.contains("getContext('webgl2'"), "no WebGL2 canvas");
+    assert!(page.contains("getContext('webgpu')"), "no WebGPU path");
     assert!(page.contains("<li>scene: "), "no facts in the panel");
     assert!(page.contains(r#""glsl_block":"Params_block_0Fragment""#));
     for p in ["radius", "blend", "spin", "gap", "offset"] {

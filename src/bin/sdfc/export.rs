@@ -15,8 +15,8 @@ pub struct Args {
     /// `iMouse`; params as constants at their defaults) to this file (atomically).
     #[arg(long, value_name = "OUT")]
     pub shadertoy: Option<PathBuf>,
-    /// Write one self-contained page (nothing fetched) to this file (atomically): a WebGL2
-    /// canvas with orbit and zoom, a slider per param, and the scene's facts and findings.
+    /// Write one self-contained page (nothing fetched) to this file (atomically): a canvas
+    /// drawn with WebGPU where the browser has it (WebGL2 otherwise), with orbit and zoom, a slider per param, and the scene's facts and findings.
     #[arg(long, value_name = "OUT")]
     pub html: Option<PathBuf>,
 }
