@@ -430,3 +430,149 @@ fn exported_pages_render_what_sdfc_render_renders() {
     let _ = std::fs::remove_dir_all(&dir);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The README's hosts, as files under `hosts/` that the README shows verbatim.
+fn readme_hosts() -> Vec<(&'static str, String)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README");
+    ["uniforms.js", "webgl2.js", "webgpu.js"]
+        .into_iter()
+        .map(|name| {
+            let code = std::fs::read_to_string(root.join("hosts").join(name)).expect("host");
+            assert!(
+                readme.contains(&format!("```js\n{code}```")),
+                "README.md does not show hosts/{name} as it is (in a ```js block)"
+            );
+            (name, code)
+        })
+        .collect()
+}
+
+/// A page that runs the README's hosts on the shaders and layouts in `stages`, and resolves
+/// `window.sdfcReadback` with the canvas's pixels as a PNG data URL.
+fn host_page(hosts: &[(&str, String)], stages: &Value, w: usize, h: usize) -> String {
+    let code: String = hosts.iter().map(|(_, c)| c.as_str()).collect();
+    let stages = serde_json::to_string(stages)
+        .expect("json")
+        .replace("</", "<\\/");
+    format!(
+        r#"<!doctype html>
+<html><body><canvas id="c" width="{w}" height="{h}"></canvas>
+<script>
+{code}</script>
+<script>
+const STAGES = {stages};
+window.sdfcReadback = (async function () {{
+  const canvas = document.getElementById('c');
+  const start = performance.now();
+  if (location.hash === '#webgl2') {{
+    drawWebGL2(canvas, STAGES.glsl.vertex, STAGES.glsl.fragment);
+    return {{ api: 'webgl2', png: canvas.toDataURL('image/png'), ms: performance.now() - start }};
+  }}
+  const {{ device, texture }} = await drawWebGPU(canvas, STAGES.wgsl.vertex, STAGES.wgsl.fragment);
+  const row = Math.ceil(texture.width * 4 / 256) * 256;
+  const buffer = device.createBuffer({{ size: row * texture.height, usage: GPUBufferUsage.COPY_DST | GPUBufferUsage.MAP_READ }});
+  const encoder = device.createCommandEncoder();
+  encoder.copyTextureToBuffer({{ texture }}, {{ buffer, bytesPerRow: row }}, [texture.width, texture.height]);
+  device.queue.submit([encoder.finish()]);
+  await buffer.mapAsync(GPUMapMode.READ);
+  const src = new Uint8Array(buffer.getMappedRange());
+  const image = new ImageData(texture.width, texture.height);
+  const bgra = texture.format === 'bgra8unorm';
+  for (let y = 0; y < texture.height; y++) for (let x = 0; x < texture.width; x++) {{
+    const i = y * row + x * 4, o = (y * texture.width + x) * 4;
+    image.data.set([src[i + (bgra ? 2 : 0)], src[i + 1], src[i + (bgra ? 0 : 2)], 255], o);
+  }}
+  const copy = document.createElement('canvas');
+  copy.width = texture.width; copy.height = texture.height;
+  copy.getContext('2d').putImageData(image, 0, 0);
+  return {{ api: 'webgpu', png: copy.toDataURL('image/png'), ms: performance.now() - start }};
+}})();
+</script></body></html>
+"#
+    )
+}
+
+/// The README's WebGL2 and WebGPU hosts, fed only what `sdfc compile --layout` writes, draw
+/// what `sdfc render` draws (params of every width, an unused param, 2D and 3D).
+#[test]
+fn the_readme_hosts_draw_from_the_layout_json() {
+    let hosts = readme_hosts();
+    let Some(binary) = chromium() else { return };
+    let dir = std::env::temp_dir().join(format!("sdfc-hosts-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    // knobs with a param the shader never reads, ahead of one it does.
+    let knobs = std::fs::read_to_string(examples_dir().join("knobs.sdf")).expect("knobs");
+    let unused = dir.join("unused.sdf");
+    std::fs::write(
+        &unused,
+        knobs.replace(
+            "param offset:",
+            "param unused: vec2 = vec2(7.0, 9.0);\nparam offset:",
+        ),
+    )
+    .expect("write scene");
+    let scenes = [
+        examples_dir().join("snowman.sdf"),
+        examples_dir().join("star.sdf"),
+        data_dir().join("ok/params.sdf"),
+        unused,
+    ];
+    let mut browser = Browser::start(&binary, "hosts");
+    let webgpu = webgpu_works(&mut browser, &dir);
+    let (w, h) = (64usize, 48usize);
+    let mut failures = Vec::new();
+    let mut saw_unused = false;
+    for scene_path in &scenes {
+        let name = display_name(scene_path);
+        let scene_s = scene_path.display().to_string();
+        let mut stages = json!({});
+        for target in ["glsl", "wgsl"] {
+            for stage in ["vertex", "fragment"] {
+                let code = dir.join(format!("{target}-{stage}.txt"));
+                let layout = dir.join(format!("{target}-{stage}.json"));
+                let (status, _, stderr) = sdfc(&[
+                    "compile",
+                    &scene_s,
+                    "--target",
+                    target,
+                    "--stage",
+                    stage,
+                    "-o",
+                    &code.display().to_string(),
+                    "--layout",
+                    &layout.display().to_string(),
+                ]);
+                assert_eq!(status, 0, "{name} {target} {stage}: {stderr}");
+                let layout: Value =
+                    serde_json::from_str(&std::fs::read_to_string(&layout).expect("layout"))
+                        .expect("layout JSON");
+                let params = layout["params"].as_array().cloned().unwrap_or_default();
+                saw_unused |= params.iter().any(|p| p["used"] == json!(false));
+                stages[target][stage] = json!({
+                    "code": std::fs::read_to_string(&code).expect("code"),
+                    "layout": layout,
+                });
+            }
+        }
+        let page = dir.join("host.html");
+        std::fs::write(&page, host_page(&hosts, &stages, w, h)).expect("write page");
+        let scene = load_file(scene_path).expect("loads");
+        let want = cpu_picture(&scene, w, h);
+        let apis: &[&str] = if webgpu {
+            &["webgl2", "webgpu"]
+        } else {
+            &["webgl2"]
+        };
+        for api in apis {
+            match readback(&mut browser, &page, api) {
+                Ok(got) => compare(&format!("{name} {api} host"), &got, &want, &mut failures),
+                Err(e) => failures.push(format!("{name} {api} host: {e}")),
+            }
+        }
+    }
+    assert!(saw_unused, "no scene had a param the shader does not read");
+    drop(browser);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
