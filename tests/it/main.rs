@@ -24,3 +24,5 @@ mod support;
 mod tape;
 mod trace;
 mod verify;
+#[cfg(feature = "gpu")]
+mod wgpu_host;
