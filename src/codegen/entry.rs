@@ -323,7 +323,7 @@ pub(crate) fn fragment(
 }
 
 /// The 2D view (`look::distance_colour`): the region centred at `eye.xy` with half extents
-/// `look_at.xy`, widened to the viewport's aspect.
+/// `look_at.xy`, widened to the viewport's aspect; magenta where the field is not finite.
 fn distance_view(
     fb: &mut FnBuilder,
     t: &Types,
@@ -398,8 +398,16 @@ fn distance_view(
     let white3 = fb.splat(VectorSize::Tri, white);
     let col = fb.bin(B::Add, c, white3);
     fb.name(col, "col");
-    col
+    // A field value that is not finite is magenta, as in the CPU renderer: `abs(d) <= MAX`
+    // is false for NaN and the infinities (WGSL has no `isnan`).
+    let max = fb.f(f32::MAX);
+    let finite = fb.bin(B::LessEqual, ad, max);
+    let magenta = fb.vec3(t, NON_FINITE);
+    fb.select(finite, col, magenta)
 }
+
+/// The colour of a 2D pixel whose field value is NaN or infinite (the CPU's `[255, 0, 255]`).
+const NON_FINITE: [f32; 3] = [1.0, 0.0, 1.0];
 
 /// `pow(max(c, 0), 1 / GAMMA)`: the display encoding of `look::gamma`.
 fn gamma(fb: &mut FnBuilder, c: H) -> H {

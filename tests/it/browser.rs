@@ -333,6 +333,11 @@ fn compare(what: &str, got: &Readback, want: &[u8], failures: &mut Vec<String>) 
     }
 }
 
+/// A 2D field that is NaN for x < 0 and infinite for x > 0, y > 0.
+pub const NON_FINITE_2D: &str = "bounds box(vec2(-2.0), vec2(2.0));
+scene(p: vec2) -> f32 { return sqrt(p.x) + 1.0 / max(-p.y, 0.0) - 1.0; }
+";
+
 /// Each page, loaded headless, draws what `sdfc render` draws at the same size, with
 /// WebGL2 and with WebGPU; left to choose, it draws with WebGPU.
 #[test]
@@ -344,22 +349,40 @@ fn exported_pages_render_what_sdfc_render_renders() {
     let webgpu = webgpu_works(&mut browser, &dir);
     let (w, h) = (64usize, 48usize);
     let mut failures = Vec::new();
-    for name in [
+    let mut scenes: Vec<(&str, sdfc::Scene)> = [
         "sphere.sdf",
         "snowman.sdf",
         "material.sdf",
         "circle.sdf",
         "star.sdf",
-    ] {
-        let scene = load_file(&examples_dir().join(name)).expect("loads");
+    ]
+    .into_iter()
+    .map(|name| (name, load_file(&examples_dir().join(name)).expect("loads")))
+    .collect();
+    // NaN left of x = 0, infinity above y = 0 on the right: magenta, as on the CPU.
+    scenes.push((
+        "non-finite 2D field",
+        load_text("nonfinite.sdf", NON_FINITE_2D).expect("loads"),
+    ));
+    for (name, scene) in scenes {
         let page = sdfc::codegen::html(&scene, name, &["a fact".to_string()]).expect("exports");
         assert!(
             !page.contains("http://") && !page.contains("https://"),
             "{name}: the page refers to the network"
         );
-        let path = dir.join(format!("{}.html", name.trim_end_matches(".sdf")));
+        let path = dir.join(format!(
+            "{}.html",
+            name.trim_end_matches(".sdf").replace(' ', "-")
+        ));
         std::fs::write(&path, &page).expect("write page");
         let want = cpu_picture(&scene, w, h);
+        if name.starts_with("non-finite") {
+            let magenta = want.chunks(3).filter(|p| p == &[255, 0, 255]).count();
+            assert!(
+                magenta > w * h / 2,
+                "{name}: only {magenta} magenta pixels on the CPU"
+            );
+        }
         let mut pictures = Vec::new();
         let apis: &[&str] = if webgpu {
             &["webgl2", "webgpu"]

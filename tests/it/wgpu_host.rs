@@ -33,6 +33,10 @@ fn the_readme_wgpu_host_draws_what_sdfc_render_draws() {
         ("star.sdf", read("examples/star.sdf")),
         ("params.sdf", read("tests/data/ok/params.sdf")),
         ("knobs with an unused param", unused),
+        (
+            "non-finite 2D field",
+            crate::browser::NON_FINITE_2D.to_string(),
+        ),
     ];
     let (w, h) = (64u32, 48u32);
     let mut failures = Vec::new();
