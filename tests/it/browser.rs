@@ -56,6 +56,8 @@ struct Browser {
     next: u64,
     session: String,
     profile: PathBuf,
+    /// How long one command may take.
+    timeout: Duration,
 }
 
 impl Browser {
@@ -119,6 +121,7 @@ impl Browser {
             next: 0,
             session: String::new(),
             profile,
+            timeout: TIMEOUT,
         };
         let target = b
             .call("Target.createTarget", json!({ "url": "about:blank" }))
@@ -155,7 +158,7 @@ impl Browser {
         loop {
             let m = self
                 .from
-                .recv_timeout(TIMEOUT)
+                .recv_timeout(self.timeout)
                 .map_err(|e| format!("{method}: no answer: {e}"))?;
             if m["id"] == json!(id) {
                 return match m.get("error") {
@@ -174,7 +177,7 @@ impl Browser {
             loop {
                 let m = self
                     .from
-                    .recv_timeout(TIMEOUT)
+                    .recv_timeout(self.timeout)
                     .map_err(|e| format!("loading {u}: {e}"))?;
                 if m["method"] == "Page.loadEventFired" {
                     break;
@@ -199,6 +202,7 @@ impl Browser {
 
 impl Drop for Browser {
     fn drop(&mut self) {
+        self.timeout = Duration::from_secs(5);
         let _ = self.call("Browser.close", json!({}));
         let _ = self.child.kill();
         let _ = self.child.wait();
@@ -598,4 +602,51 @@ fn the_readme_hosts_draw_from_the_layout_json() {
     drop(browser);
     let _ = std::fs::remove_dir_all(&dir);
     assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[path = "../../benches/common/mod.rs"]
+mod common;
+
+/// First-frame time in SwiftShader (compiling the shaders and drawing one 128x96 frame, in
+/// a fresh browser each time, so no shader cache helps) for `crowd.sdf` and generated CSG
+/// scenes, with each API. A measurement, not a check:
+/// `cargo test --test it first_frame -- --ignored --nocapture` (`SDFC_FIRST_FRAME_LIMIT`
+/// seconds per frame, 60 unless set).
+#[test]
+#[ignore = "a measurement; takes minutes"]
+fn first_frame_in_swiftshader() {
+    let Some(binary) = chromium() else { return };
+    let limit = std::env::var("SDFC_FIRST_FRAME_LIMIT")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60);
+    let dir = std::env::temp_dir().join(format!("sdfc-first-frame-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let crowd = std::fs::read_to_string(examples_dir().join("crowd.sdf")).expect("crowd");
+    let scenes = [
+        ("crowd.sdf", crowd),
+        ("CSG of 50", common::csg_source(50, 7)),
+        ("CSG of 200", common::csg_source(200, 7)),
+    ];
+    for (name, text) in &scenes {
+        let scene = load_text(name, text).expect("loads");
+        let page = sdfc::codegen::html(&scene, name, &[]).expect("exports");
+        let path = dir.join("page.html");
+        std::fs::write(&path, &page).expect("write page");
+        for api in ["webgl2", "webgpu"] {
+            let mut browser = Browser::start(&binary, "first-frame");
+            browser.timeout = Duration::from_secs(limit);
+            let t = std::time::Instant::now();
+            let got = readback(&mut browser, &path, &format!("readback=128x96&api={api}"));
+            let wall = t.elapsed().as_secs_f64();
+            match got {
+                Ok(r) => eprintln!(
+                    "first frame: {name} {api}: {:.2} s in the page, {wall:.2} s with the load",
+                    r.ms / 1000.0
+                ),
+                Err(e) => eprintln!("first frame: {name} {api}: none after {wall:.0} s ({e})"),
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
