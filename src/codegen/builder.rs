@@ -227,6 +227,13 @@ impl FnBuilder {
         })
     }
 
+    pub fn not(&mut self, e: H) -> H {
+        self.expr(Expression::Unary {
+            op: UnaryOperator::LogicalNot,
+            expr: e,
+        })
+    }
+
     pub fn m1(&mut self, fun: MathFunction, arg: H) -> H {
         self.math(fun, arg, None, None)
     }

@@ -523,26 +523,29 @@ fn sphere_trace(
             (start, end, first)
         }
     };
+    // One loop with one call of the field: the march, then (after a hit) the four
+    // evaluations of the normal. A software renderer inlines every call, so each call site
+    // would copy the whole field; with one, a large scene compiles in a fraction of the time.
     let t_ptr = fb.local("t", t.f32, t_start);
     let i_ptr = fb.local("i", t.u32, first_i);
-    // A ray that starts inside the solid looks for the surface ahead of it (as the CPU
-    // tracer does): it steps by -d while d < 0.
-    let start_step = fb.bin(B::Multiply, rd, t_start);
-    let start_pos = fb.bin(B::Add, eye, start_step);
-    let d0 = fb.call(sdf, vec![start_pos]);
-    let zero_s = fb.f(0.0);
-    let inside0 = fb.bin(B::Less, d0, zero_s);
-    let plus = fb.f(1.0);
-    let minus = fb.f(-1.0);
-    let side = fb.select(inside0, minus, plus);
-    fb.name(side, "side");
     let no = fb.expr(Expression::Literal(naga::Literal::Bool(false)));
     let hit_ptr = fb.local("hit", t.bool, no);
+    // A ray that starts inside the solid looks for the surface ahead of it (as the CPU
+    // tracer does): it steps by -d while d < 0, the sign of the field where it starts.
+    let plus = fb.f(1.0);
+    let side_ptr = fb.local("side", t.f32, plus);
+    let zero_u = fb.u(0);
+    let k_ptr = fb.local("k", t.u32, zero_u);
+    let zero3 = fb.vec3(t, [0.0; 3]);
+    let g_ptr = fb.local("gradient", t.vec3, zero3);
     fb.open();
     {
+        let hit = fb.load(hit_ptr);
         let i = fb.load(i_ptr);
         let max_steps = fb.u(MAX_STEPS);
-        let done = fb.bin(B::GreaterEqual, i, max_steps);
+        let out_of_steps = fb.bin(B::GreaterEqual, i, max_steps);
+        let marching = fb.not(hit);
+        let done = fb.bin(B::LogicalAnd, marching, out_of_steps);
         fb.open();
         fb.stmt(Statement::Break);
         let accept = fb.close();
@@ -551,23 +554,87 @@ fn sphere_trace(
             accept,
             reject: Default::default(),
         });
+        // The k-th vertex of the tetrahedron (1,-1,-1), (-1,-1,1), (-1,1,-1), (1,1,1).
+        let k = fb.load(k_ptr);
+        let (c0, c1, c2, c3) = (fb.u(0), fb.u(1), fb.u(2), fb.u(3));
+        let k0 = fb.bin(B::Equal, k, c0);
+        let k3 = fb.bin(B::Equal, k, c3);
+        let x_pos = fb.bin(B::LogicalOr, k0, k3);
+        let y_pos = fb.bin(B::GreaterEqual, k, c2);
+        let odd = fb.bin(B::And, k, c1);
+        let z_pos = fb.bin(B::Equal, odd, c1);
+        let minus = fb.f(-1.0);
+        let one = fb.f(1.0);
+        let kx = fb.select(x_pos, one, minus);
+        let ky = fb.select(y_pos, one, minus);
+        let kz = fb.select(z_pos, one, minus);
+        let kv = fb.compose(t.vec3, vec![kx, ky, kz]);
         let tt = fb.load(t_ptr);
         let step = fb.bin(B::Multiply, rd, tt);
         let pos = fb.bin(B::Add, eye, step);
-        let d = fb.call(sdf, vec![pos]);
+        let h = fb.f(NORMAL_EPSILON);
+        let h3 = fb.splat(VectorSize::Tri, h);
+        let kh = fb.bin(B::Multiply, kv, h3);
+        let probe = fb.bin(B::Add, pos, kh);
+        let q = fb.select(hit, probe, pos);
+        let d = fb.call(sdf, vec![q]);
+        // After a hit: the normal by the tetrahedron of differences, as the CPU renderer.
+        fb.open();
+        {
+            let g = fb.load(g_ptr);
+            let d3 = fb.splat(VectorSize::Tri, d);
+            let term = fb.bin(B::Multiply, kv, d3);
+            let g = fb.bin(B::Add, g, term);
+            fb.store(g_ptr, g);
+            let k1 = fb.bin(B::Add, k, c1);
+            fb.store(k_ptr, k1);
+            let four = fb.u(4);
+            let all = fb.bin(B::GreaterEqual, k1, four);
+            fb.open();
+            fb.stmt(Statement::Break);
+            let accept = fb.close();
+            fb.stmt(Statement::If {
+                condition: all,
+                accept,
+                reject: Default::default(),
+            });
+            fb.stmt(Statement::Continue);
+        }
+        let accept = fb.close();
+        fb.stmt(Statement::If {
+            condition: hit,
+            accept,
+            reject: Default::default(),
+        });
+        // The first step: the side the ray starts on.
+        let first = fb.bin(B::Equal, i, c0);
+        fb.open();
+        {
+            let zero = fb.f(0.0);
+            let inside = fb.bin(B::Less, d, zero);
+            let side = fb.select(inside, minus, one);
+            fb.store(side_ptr, side);
+        }
+        let accept = fb.close();
+        fb.stmt(Statement::If {
+            condition: first,
+            accept,
+            reject: Default::default(),
+        });
         let ad = fb.m1(M::Abs, d);
         let eps = fb.f(HIT_EPSILON);
         let close = fb.bin(B::Less, ad, eps);
         fb.open();
         let yes = fb.expr(Expression::Literal(naga::Literal::Bool(true)));
         fb.store(hit_ptr, yes);
-        fb.stmt(Statement::Break);
+        fb.stmt(Statement::Continue);
         let accept = fb.close();
         fb.stmt(Statement::If {
             condition: close,
             accept,
             reject: Default::default(),
         });
+        let side = fb.load(side_ptr);
         let sd = fb.bin(B::Multiply, side, d);
         let tn = fb.bin(B::Add, tt, sd);
         fb.store(t_ptr, tn);
@@ -616,26 +683,7 @@ fn sphere_trace(
         let step = fb.bin(B::Multiply, rd, tt);
         let pos = fb.bin(B::Add, eye, step);
         fb.name(pos, "hit_pos");
-        // Normal by the tetrahedron of differences (4 evaluations), as the CPU renderer.
-        let mut g = None;
-        for k in [
-            [1.0f32, -1.0, -1.0],
-            [-1.0, -1.0, 1.0],
-            [-1.0, 1.0, -1.0],
-            [1.0, 1.0, 1.0],
-        ] {
-            let kv = fb.vec3(t, k);
-            let kh = fb.vec3(t, k.map(|x| x * NORMAL_EPSILON));
-            let q = fb.bin(B::Add, pos, kh);
-            let f = fb.call(sdf, vec![q]);
-            let fs = fb.splat(VectorSize::Tri, f);
-            let term = fb.bin(B::Multiply, kv, fs);
-            g = Some(match g {
-                None => term,
-                Some(acc) => fb.bin(B::Add, acc, term),
-            });
-        }
-        let g = g.unwrap_or(pos);
+        let g = fb.load(g_ptr);
         let glen = fb.m1(M::Length, g);
         let tiny = fb.f(1e-12);
         let ok = fb.bin(B::Greater, glen, tiny);

@@ -1077,3 +1077,42 @@ fn the_layout_and_export_commands() {
     assert_eq!(code, 2, "{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The 3D fragment stage calls the field at one place (the march and the normal share one
+/// loop): a software renderer inlines each call site, so each would copy the whole field
+/// (first frames in SwiftShader took several times longer with six).
+#[test]
+fn the_3d_fragment_stage_calls_the_field_once() {
+    use sdfc::codegen::{compile_with, Extras};
+    let mut checked = 0;
+    for path in corpus() {
+        let scene = load_file(&path).expect("loads");
+        if scene.dim != 3 {
+            continue;
+        }
+        for target in [Target::Wgsl, Target::Glsl] {
+            for skip_bounded in [false, true] {
+                let opts = Options {
+                    target,
+                    stage: Stage::Fragment,
+                };
+                let out = compile_with(&scene, &opts, &Extras { skip_bounded }).expect("compiles");
+                let body = out
+                    .code
+                    .split_once("fs_main(")
+                    .or_else(|| out.code.split_once("void main("))
+                    .map(|(_, b)| b)
+                    .expect("an entry point");
+                let calls = body.matches("scene_sdf(").count();
+                assert_eq!(
+                    calls,
+                    1,
+                    "{}: {calls} calls of scene_sdf in the entry point",
+                    display_name(&path)
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 20, "only {checked} 3D shaders checked");
+}
