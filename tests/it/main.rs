@@ -7,6 +7,7 @@ mod browser;
 mod cli;
 mod codegen;
 mod codes;
+mod conformance;
 mod eval_data;
 mod frontend;
 mod fuzz;
