@@ -91,7 +91,7 @@ fn main() {
             width: size,
             height: size,
             view,
-            f32: true,
+            float: sdfc::ir::FloatWidth::F32,
             ..RenderOptions::default()
         };
         let engine = Engine::default();

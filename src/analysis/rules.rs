@@ -542,7 +542,7 @@ fn node_facts(
             f.t1_unmet = None;
             f.crosses_cell = inner.iter().find_map(|x| x.crosses_cell);
             // The inner facts' boxes and precision came from inner rules; keep them.
-            let entry = crate::stdlib::entries().nth(function.entry);
+            let entry = crate::stdlib::entry(function.entry);
             if let Some(entry) = entry {
                 call_rules(cx, &mut f, entry.facts, &ops, a, top, id);
             }

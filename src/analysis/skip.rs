@@ -108,10 +108,7 @@ pub fn group_of(scene: &Scene, id: NodeId) -> Option<(Kind, [NodeId; 2])> {
     let (kind, args) = match &node.op {
         Op::Math(MathFn::Min, a) => (Kind::Union, a),
         Op::Math(MathFn::Max, a) => (Kind::Intersect, a),
-        Op::Call(f, a) => match stdlib::entries()
-            .nth(scene.function(*f).entry)
-            .map(|e| e.facts)
-        {
+        Op::Call(f, a) => match stdlib::entry(scene.function(*f).entry).map(|e| e.facts) {
             Some(EntryFacts::Operator(OpRule::Union)) => (Kind::Union, a),
             Some(EntryFacts::Operator(OpRule::Intersect)) => (Kind::Intersect, a),
             _ => return None,

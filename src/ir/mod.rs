@@ -12,11 +12,15 @@
 pub(crate) mod fold;
 mod graph;
 pub(crate) mod hash;
+mod params;
 pub mod value;
 pub mod verify;
+mod width;
 
 pub use fold::const_value;
 pub use graph::{Graph, MAX_NODES};
+pub use params::ParamValues;
+pub use width::FloatWidth;
 
 use crate::span::{FileId, Span};
 
@@ -364,8 +368,8 @@ pub struct Body {
 /// A library function used by the scene.
 #[derive(Clone, Debug)]
 pub struct Function {
-    /// Index into [`crate::stdlib::entries`].
-    pub entry: usize,
+    /// The library entry it is.
+    pub entry: crate::stdlib::EntryId,
     pub name: &'static str,
     pub body: Body,
 }

@@ -22,7 +22,7 @@ pub mod wavefront;
 use rayon::prelude::*;
 
 use crate::eval::{Evaluator32, Evaluator64, Tape};
-use crate::ir::{Camera, Scene};
+use crate::ir::{Camera, FloatWidth, ParamValues, Scene};
 use crate::look;
 use crate::render::image::{heat, to_u8, Image};
 use crate::render::skip::SkipField;
@@ -59,11 +59,11 @@ pub struct RenderOptions {
     pub width: usize,
     pub height: usize,
     pub view: View,
-    /// Trace and evaluate in f32 (as a GPU would) instead of f64.
-    pub f32: bool,
+    /// Trace and evaluate in f32 (as a GPU would) or f64.
+    pub float: FloatWidth,
     pub trace: TraceOptions,
     /// Parameter values by index into `Scene::params`.
-    pub params: Vec<(usize, [f64; 4])>,
+    pub params: ParamValues,
 }
 
 impl Default for RenderOptions {
@@ -72,9 +72,9 @@ impl Default for RenderOptions {
             width: 256,
             height: 256,
             view: View::Shaded,
-            f32: false,
+            float: FloatWidth::F64,
             trace: TraceOptions::default(),
-            params: Vec::new(),
+            params: ParamValues::new(),
         }
     }
 }
@@ -226,7 +226,7 @@ pub fn coordinate_magnitude(scene: &Scene) -> f64 {
 
 /// Warnings about ε against the scene's scale: a stop distance larger than the whole scene,
 /// and (for f32) coordinates so large that f32 numbers are farther apart than ε / 4.
-pub fn scale_warnings(scene: &Scene, epsilon: f64, f32: bool) -> Vec<String> {
+pub fn scale_warnings(scene: &Scene, epsilon: f64, width: FloatWidth) -> Vec<String> {
     let mut out = Vec::new();
     if let Some(b) = scene.bounds {
         let extent = (0..scene.dim.min(3)).fold(0.0f64, |m, i| m.max(b.max[i] - b.min[i]));
@@ -239,7 +239,7 @@ pub fn scale_warnings(scene: &Scene, epsilon: f64, f32: bool) -> Vec<String> {
     }
     let mag = coordinate_magnitude(scene);
     let spacing = mag * f32::EPSILON as f64;
-    if f32 && spacing > 0.25 * epsilon {
+    if width.is_f32() && spacing > 0.25 * epsilon {
         out.push(format!(
             "f32 cannot resolve ε = {epsilon:e} here: coordinates reach {mag:.3e}, where neighbouring \
              f32 numbers are up to {spacing:.2e} apart, so f32 results are not trustworthy"
@@ -321,40 +321,40 @@ pub fn render_with(
         }
         let sign = opts.view == View::Sign;
         // As in 3D: f32 by tiles only where the f32 tape is the f32 reference bit for bit.
-        let tracing = if opts.f32 && !F32_TAPE_EXACT {
+        let tracing = if opts.float.is_f32() && !F32_TAPE_EXACT {
             Tracing::Scalar
         } else {
             engine.tracing
         };
-        return Ok(match (tracing, opts.f32) {
-            (Tracing::Scalar, true) => render_2d(
+        return Ok(match (tracing, opts.float) {
+            (Tracing::Scalar, FloatWidth::F32) => render_2d(
                 scene,
                 || with_params(Evaluator32::new(scene), &opts.params),
                 opts,
                 sign,
                 progress,
             ),
-            (Tracing::Scalar, false) => render_2d(
+            (Tracing::Scalar, FloatWidth::F64) => render_2d(
                 scene,
                 || with_params(Evaluator64::new(scene), &opts.params),
                 opts,
                 sign,
                 progress,
             ),
-            (Tracing::Wavefront, true) if engine.regions => {
+            (Tracing::Wavefront, FloatWidth::F32) if engine.regions => {
                 render_2d_tiles::<f32>(scene, opts, sign, progress)
             }
-            (Tracing::Wavefront, false) if engine.regions => {
+            (Tracing::Wavefront, FloatWidth::F64) if engine.regions => {
                 render_2d_tiles::<f64>(scene, opts, sign, progress)
             }
-            (_, true) => render_2d(
+            (_, FloatWidth::F32) => render_2d(
                 scene,
                 || with_params(Evaluator32::new(scene), &opts.params),
                 opts,
                 sign,
                 progress,
             ),
-            (_, false) => render_2d(
+            (_, FloatWidth::F64) => render_2d(
                 scene,
                 || with_params(Evaluator64::new(scene), &opts.params),
                 opts,
@@ -385,13 +385,13 @@ pub fn render_with(
         View::Steps => steps_view(&mut image, &frame),
         _ => {}
     }
-    let mut warnings = scale_warnings(scene, opts.trace.epsilon, opts.f32);
+    let mut warnings = scale_warnings(scene, opts.trace.epsilon, opts.float);
     let stalled = frame
         .rays
         .iter()
         .filter(|r| r.stop == Stop::Stalled)
         .count();
-    if opts.f32 && stalled * 100 > frame.rays.len() {
+    if opts.float.is_f32() && stalled * 100 > frame.rays.len() {
         warnings.push(format!(
             "{stalled} ray(s) stalled: their steps fell below the spacing of f32 numbers \
              before |f| < ε; f64 may not stall here"
@@ -427,9 +427,9 @@ fn check_size(opts: &RenderOptions) -> Result<(), RenderError> {
     }
 }
 
-fn with_params<E: FieldEval>(mut e: E, params: &[(usize, [f64; 4])]) -> E {
+fn with_params<E: FieldEval>(mut e: E, params: &ParamValues) -> E {
     for (i, v) in params {
-        e.set_param(*i, *v);
+        e.set_param(i, v);
     }
     e
 }
@@ -449,7 +449,7 @@ fn trace_rows(
     let rays = CameraRays::new(&cam);
     let topts = frame_trace_options(scene, &cam, &opts.trace);
     let run = (shade, engine);
-    if opts.f32 {
+    if opts.float.is_f32() {
         let make = || with_params(Evaluator32::new(scene), &opts.params);
         rows_3d(scene, make, &topts, &rays, opts, run, progress)
     } else {
@@ -475,11 +475,11 @@ where
     // The f32 tape equals the f32 reference evaluator bit for bit only where glam's vector
     // type is the SSE2 one (see `tape`); elsewhere f32 frames keep the scalar tracer, so
     // the default never changes a picture.
-    let exact = E::R::NAME == "f64" || F32_TAPE_EXACT;
+    let exact = E::R::WIDTH == FloatWidth::F64 || F32_TAPE_EXACT;
     if engine.tracing == Tracing::Wavefront && exact {
         let mut tape = Tape::new(scene);
         for (i, v) in &opts.params {
-            tape.set_param(*i, *v);
+            tape.set_param(i, v);
         }
         let skip = if engine.skip_bounded {
             let skip = SkipField::analyse(scene, &opts.params);
@@ -812,7 +812,7 @@ fn render_2d_tiles<R: Real>(
             })
             .collect(),
     };
-    let mut warnings = scale_warnings(scene, px, opts.f32);
+    let mut warnings = scale_warnings(scene, px, opts.float);
     if bad > 0 {
         warnings.push(format!(
             "{bad} pixel(s) have a field value that is not finite (drawn magenta)"
@@ -873,7 +873,7 @@ fn render_2d<E: FieldEval, F: Fn() -> E + Sync>(
         .collect();
     let bad: usize = rows.iter().map(|r| r.1).sum();
     let rgb: Vec<u8> = rows.into_iter().flat_map(|r| r.0).collect();
-    let mut warnings = scale_warnings(scene, px, opts.f32);
+    let mut warnings = scale_warnings(scene, px, opts.float);
     if bad > 0 {
         warnings.push(format!(
             "{bad} pixel(s) have a field value that is not finite (drawn magenta)"

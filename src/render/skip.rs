@@ -26,7 +26,7 @@ use crate::analysis::skip::{box_distance, sub_body, Child, Kind, Node, Plan};
 use crate::analysis::{self, Analysis};
 use crate::eval::tape::{self, Tape, Workspace};
 use crate::eval::Real;
-use crate::ir::{Aabb, NodeId, Scene};
+use crate::ir::{Aabb, NodeId, ParamValues, Scene};
 
 /// The top unions and intersections of a field, with boxes, for K1 skipping.
 #[derive(Clone, Debug)]
@@ -43,11 +43,7 @@ impl SkipField {
     /// The skip field of `scene` from its analysis, with params at `params` (index, value;
     /// the rest at their defaults). `None` when there is no [`Plan`], or when a param lies
     /// outside the range the facts were proven for.
-    pub fn new(
-        scene: &Scene,
-        analysis: &Analysis,
-        params: &[(usize, [f64; 4])],
-    ) -> Option<SkipField> {
+    pub fn new(scene: &Scene, analysis: &Analysis, params: &ParamValues) -> Option<SkipField> {
         if !params_in_range(scene, params) {
             return None;
         }
@@ -67,7 +63,7 @@ impl SkipField {
     }
 
     /// Builds the analysis with default options and then the skip field.
-    pub fn analyse(scene: &Scene, params: &[(usize, [f64; 4])]) -> Option<SkipField> {
+    pub fn analyse(scene: &Scene, params: &ParamValues) -> Option<SkipField> {
         let a = analysis::analyze(scene, &analysis::Options::default());
         SkipField::new(scene, &a, params)
     }
@@ -280,9 +276,9 @@ fn point_of<R: Real>(pts: [&[R]; 3], k: usize, dim: usize) -> [f64; 3] {
 
 /// Whether every param set is where the facts hold: in its declared range, or at its
 /// default when it has none (the analysis takes a param without a range at its default).
-fn params_in_range(scene: &Scene, params: &[(usize, [f64; 4])]) -> bool {
+fn params_in_range(scene: &Scene, params: &ParamValues) -> bool {
     params.iter().all(|(i, v)| {
-        let Some(p) = scene.params.get(*i) else {
+        let Some(p) = scene.params.get(i) else {
             return true;
         };
         (0..p.ty.width()).all(|k| match p.range {
@@ -293,14 +289,14 @@ fn params_in_range(scene: &Scene, params: &[(usize, [f64; 4])]) -> bool {
 }
 
 /// The subtree at `id` as a field of its own, compiled to a tape with the params set.
-fn leaf_tape(scene: &Scene, id: NodeId, params: &[(usize, [f64; 4])]) -> Tape {
+fn leaf_tape(scene: &Scene, id: NodeId, params: &ParamValues) -> Tape {
     let sub = Scene {
         field: sub_body(scene, id),
         ..scene.clone()
     };
     let mut tape = Tape::new(&sub);
     for (i, v) in params {
-        tape.set_param(*i, *v);
+        tape.set_param(i, v);
     }
     tape
 }

@@ -18,7 +18,7 @@ use rayon::prelude::*;
 use crate::eval::tape::region::Region;
 use crate::eval::tape::{Program, Workspace};
 use crate::eval::{Real, Tape};
-use crate::ir::Scene;
+use crate::ir::{ParamValues, Scene};
 
 /// Tile sizes, largest first: the interval levels. The distance view stops at `MID`
 /// (its pixels evaluated with the 64-pixel tile's program: simplifying again for 256
@@ -141,7 +141,7 @@ struct TileOut {
 /// `progress` gets the number of rows' worth of pixels finished.
 pub fn render_tiles<R: Real>(
     scene: &Scene,
-    params: &[(usize, [f64; 4])],
+    params: &ParamValues,
     xs: &[R],
     ys: &[R],
     sign: Option<f64>,
@@ -149,7 +149,7 @@ pub fn render_tiles<R: Real>(
 ) -> (Pixels, TileStats) {
     let mut tape = Tape::new(scene);
     for (i, v) in params {
-        tape.set_param(*i, *v);
+        tape.set_param(i, v);
     }
     let prog: &Program<R> = R::program(&tape);
     let (w, h) = (xs.len(), ys.len());

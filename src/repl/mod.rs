@@ -38,23 +38,8 @@ pub use input::is_complete;
 /// The error is a message such as "cannot read `x.sdf`: No such file or directory".
 pub type ReadFile = Box<dyn FnMut(&str) -> Result<String, String>>;
 
-/// Which evaluator answers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Precision {
-    /// What a GPU computes.
-    F32,
-    /// The reference.
-    F64,
-}
-
-impl Precision {
-    pub fn name(self) -> &'static str {
-        match self {
-            Precision::F32 => "f32",
-            Precision::F64 => "f64",
-        }
-    }
-}
+/// Which evaluator answers: the f32 or the f64 one.
+pub type Precision = crate::ir::FloatWidth;
 
 /// What `:set` changes.
 #[derive(Clone, Debug, PartialEq)]
@@ -929,7 +914,7 @@ impl Session {
     }
 
     /// The values `:set` gave the scene's params, by index.
-    fn param_overrides(&self, scene: &Scene) -> Vec<(usize, [f64; 4])> {
+    fn param_overrides(&self, scene: &Scene) -> crate::ir::ParamValues {
         scene
             .params
             .iter()

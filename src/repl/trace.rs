@@ -3,7 +3,7 @@
 //! The tracer is the interpreter's; this module only wraps the evaluator it runs on so the
 //! distances it sees along the ray can be shown, and formats the result.
 
-use crate::ir::Scene;
+use crate::ir::{ParamValues, Scene};
 use crate::render::trace::{FieldEval, Ray, RayHit, Real, TraceOptions, Tracer};
 
 use super::{number, Precision};
@@ -43,11 +43,11 @@ pub(crate) struct Traced {
 pub(crate) fn run<E: FieldEval>(
     scene: &Scene,
     mut eval: E,
-    params: &[(usize, [f64; 4])],
+    params: &ParamValues,
     opts: &TraceOptions,
     ray: &Ray,
 ) -> Traced {
-    for &(index, value) in params {
+    for (index, value) in params {
         eval.set_param(index, value);
     }
     let recording = Recording {

@@ -14,7 +14,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::ir::Scene;
+use crate::ir::{FloatWidth, ParamValues, Scene};
 use crate::render::image::{text_width, Image};
 use crate::render::trace::{
     clip_to_box, head_on_step_bound, tracer64, Precision, Ray, Stop, TraceOptions, Variant,
@@ -31,10 +31,10 @@ pub struct ReportOptions {
     pub epsilons: Vec<f64>,
     pub step_limits: Vec<u32>,
     pub variants: Vec<Variant>,
-    /// Which precisions to run: `false` is f64, `true` is f32.
-    pub f32: Vec<bool>,
+    /// Which widths to run, in order.
+    pub floats: Vec<FloatWidth>,
     pub precision: Option<Precision>,
-    pub params: Vec<(usize, [f64; 4])>,
+    pub params: ParamValues,
     pub reference_epsilon: f64,
     pub reference_steps: u32,
 }
@@ -47,9 +47,9 @@ impl Default for ReportOptions {
             epsilons: vec![1e-2, 1e-3, 1e-4],
             step_limits: vec![64, 256],
             variants: vec![Variant::Plain, Variant::Certified, Variant::OverRelaxed],
-            f32: vec![true, false],
+            floats: vec![FloatWidth::F32, FloatWidth::F64],
             precision: None,
-            params: Vec::new(),
+            params: ParamValues::new(),
             reference_epsilon: 1e-7,
             reference_steps: 4096,
         }
@@ -63,8 +63,8 @@ pub struct ReportRow {
     pub variant: &'static str,
     /// The variant that ran (certified runs as plain without a q).
     pub ran_as: &'static str,
-    /// `"f32"` or `"f64"`.
-    pub precision: &'static str,
+    /// f32 or f64 (written `"f32"` or `"f64"`).
+    pub precision: FloatWidth,
     pub epsilon: f64,
     pub max_steps_limit: u32,
     pub mean_steps: f64,
@@ -131,7 +131,7 @@ pub fn report(scene: &Scene, opts: &ReportOptions) -> Result<Report, RenderError
 /// number of times it calls its `progress`.
 pub fn report_rows(opts: &ReportOptions) -> usize {
     let settings =
-        opts.f32.len() * opts.variants.len() * opts.epsilons.len() * opts.step_limits.len();
+        opts.floats.len() * opts.variants.len() * opts.epsilons.len() * opts.step_limits.len();
     (1 + settings) * opts.height
 }
 
@@ -145,7 +145,7 @@ pub fn report_with(
         width: opts.width,
         height: opts.height,
         view: View::Shaded,
-        f32: false,
+        float: FloatWidth::F64,
         trace: TraceOptions {
             variant: Variant::Reference,
             epsilon: opts.reference_epsilon,
@@ -175,12 +175,12 @@ pub fn report_with(
             100.0 * ref_info.step_limit_share
         ));
     }
-    for &f32 in &opts.f32 {
+    for &float in &opts.floats {
         for &variant in &opts.variants {
             for &eps in &opts.epsilons {
                 for &limit in &opts.step_limits {
                     let mut ro = base.clone();
-                    ro.f32 = f32;
+                    ro.float = float;
                     ro.trace.variant = variant;
                     ro.trace.epsilon = eps;
                     ro.trace.max_steps = limit;
@@ -202,7 +202,7 @@ pub fn report_with(
                     rows.push(ReportRow {
                         variant: variant.name(),
                         ran_as: ran.name(),
-                        precision: if f32 { "f32" } else { "f64" },
+                        precision: float,
                         epsilon: eps,
                         max_steps_limit: limit,
                         mean_steps: frame.mean_steps(),
@@ -222,7 +222,7 @@ pub fn report_with(
     }
     if let Some(&eps) = opts.epsilons.iter().max_by(|a, b| a.total_cmp(b)) {
         warnings.extend(
-            scale_warnings(scene, eps, false)
+            scale_warnings(scene, eps, FloatWidth::F64)
                 .into_iter()
                 .filter(|w| !w.starts_with("f32")),
         );
@@ -291,20 +291,20 @@ fn compare(frame: &Frame, reference: &Frame) -> (usize, Option<f64>, Option<f64>
 /// and f32 rows that disagree with the reference much more than their f64 twins.
 fn f32_warnings(scene: &Scene, opts: &ReportOptions, rows: &[ReportRow], n: f64) -> Vec<String> {
     let mut out = Vec::new();
-    if !opts.f32.contains(&true) {
+    if !opts.floats.contains(&FloatWidth::F32) {
         return out;
     }
     for &eps in &opts.epsilons {
         out.extend(
-            scale_warnings(scene, eps, true)
+            scale_warnings(scene, eps, FloatWidth::F32)
                 .into_iter()
                 .filter(|w| w.starts_with("f32")),
         );
     }
     let mut bad = Vec::new();
-    for r in rows.iter().filter(|r| r.precision == "f32") {
+    for r in rows.iter().filter(|r| r.precision == FloatWidth::F32) {
         let Some(twin) = rows.iter().find(|t| {
-            t.precision == "f64"
+            t.precision == FloatWidth::F64
                 && t.variant == r.variant
                 && t.epsilon == r.epsilon
                 && t.max_steps_limit == r.max_steps_limit
@@ -337,7 +337,9 @@ fn f32_warnings(scene: &Scene, opts: &ReportOptions, rows: &[ReportRow], n: f64)
             "f32 is unreliable on this scene: {} of {} f32 settings show {} beyond their f64 \
              twins (worst: {} ε = {:e}, {} steps: {} pixels disagree with the reference)",
             bad.len(),
-            rows.iter().filter(|r| r.precision == "f32").count(),
+            rows.iter()
+                .filter(|r| r.precision == FloatWidth::F32)
+                .count(),
             why.join(", "),
             worst.variant,
             worst.epsilon,
@@ -371,7 +373,7 @@ fn head_on(scene: &Scene, opts: &ReportOptions, prec: &Precision) -> Vec<HeadOn>
         };
         let mut tr = tracer64(scene, &topts);
         for (i, v) in &opts.params {
-            crate::render::trace::FieldEval::set_param(tr.eval_mut(), *i, *v);
+            crate::render::trace::FieldEval::set_param(tr.eval_mut(), i, v);
         }
         let f0 = tr.field_at(cam.eye);
         let Some(g) = tr.normal_central(cam.eye) else {
@@ -692,8 +694,8 @@ pub fn plot(report: &Report, width: usize, height: usize) -> Image {
     );
     // One curve per variant and precision, points by time; f32 paler, with hollow points.
     for (name, colour) in VARIANT_COLOURS {
-        for prec in ["f64", "f32"] {
-            let colour = if prec == "f32" {
+        for prec in [FloatWidth::F64, FloatWidth::F32] {
+            let colour = if prec == FloatWidth::F32 {
                 colour.map(|c| ((c as u16 + 255) / 2) as u8)
             } else {
                 colour
@@ -712,7 +714,7 @@ pub fn plot(report: &Report, width: usize, height: usize) -> Image {
             for &i in &idx {
                 let (x, y) = (sx(pts[i].0), sy(pts[i].1));
                 img.dot(x, y, 2, colour);
-                if prec == "f32" {
+                if prec == FloatWidth::F32 {
                     img.dot(x, y, 1, [255; 3]);
                 }
             }

@@ -23,7 +23,7 @@ use crate::diagnostic::Diagnostic;
 use crate::ir::hash::{FastMap, FastSet};
 use crate::ir::{self, BinaryOp, Body, FuncId, Graph, MathFn, Node, NodeId, Op, Scene, Ty, F64};
 use crate::span::{FileId, Span};
-use crate::stdlib;
+use crate::stdlib::{self, EntryId};
 use crate::syntax::ast::{self, Expr, ExprKind, Item, Stmt};
 
 pub use builtins::{binary_result, math_result, math_signature};
@@ -105,7 +105,15 @@ pub fn lower_expression(
 struct Prelude {
     /// One declaration per library entry, in `stdlib::entries` order.
     decls: Vec<ast::FnDecl>,
-    by_name: HashMap<&'static str, Vec<usize>>,
+    by_name: HashMap<&'static str, Vec<EntryId>>,
+}
+
+impl Prelude {
+    /// The declaration of a library entry (every id names one: the table is checked
+    /// against `stdlib::entries` when it is built).
+    fn decl(&self, id: EntryId) -> &ast::FnDecl {
+        &self.decls[id.index()]
+    }
 }
 
 fn prelude() -> Result<&'static Prelude, &'static Vec<Diagnostic>> {
@@ -144,9 +152,9 @@ fn prelude() -> Result<&'static Prelude, &'static Vec<Diagnostic>> {
                     "standard library entries and their sources do not match",
                 )]);
             }
-            let mut by_name: HashMap<&'static str, Vec<usize>> = HashMap::new();
-            for (i, e) in entries.iter().enumerate() {
-                by_name.entry(e.name).or_default().push(i);
+            let mut by_name: HashMap<&'static str, Vec<EntryId>> = HashMap::new();
+            for (id, e) in stdlib::entry_ids() {
+                by_name.entry(e.name).or_default().push(id);
             }
             Ok(Prelude { decls, by_name })
         })
@@ -161,7 +169,7 @@ pub fn check_stdlib() -> Vec<Diagnostic> {
     };
     let mut cx = Lower::new(FileId::STDLIB, prelude);
     for i in 0..prelude.decls.len() {
-        cx.library_function(i, Span::new(FileId::STDLIB, 0, 0));
+        cx.library_function(EntryId(i as u32), Span::new(FileId::STDLIB, 0, 0));
     }
     cx.diags
 }
@@ -244,8 +252,8 @@ struct Lower<'a> {
     inline_memo: FastMap<(*const ast::FnDecl, Vec<NodeId>), NodeId>,
     used_fns: FastSet<*const ast::FnDecl>,
     functions: Vec<ir::Function>,
-    func_of_entry: FastMap<usize, FuncId>,
-    entries_in_progress: FastSet<usize>,
+    func_of_entry: FastMap<EntryId, FuncId>,
+    entries_in_progress: FastSet<EntryId>,
     const_values: FastMap<*const ast::ConstDecl, Option<([f64; 4], Ty)>>,
     params: Vec<ir::ParamInfo>,
     too_large: bool,
@@ -867,7 +875,7 @@ impl<'a> Lower<'a> {
 
     // -- library functions --------------------------------------------------------------
 
-    fn library_function(&mut self, entry: usize, call_span: Span) -> Option<FuncId> {
+    fn library_function(&mut self, entry: EntryId, call_span: Span) -> Option<FuncId> {
         if let Some(&id) = self.func_of_entry.get(&entry) {
             return Some(id);
         }
@@ -877,7 +885,7 @@ impl<'a> Lower<'a> {
             );
             return None;
         }
-        let decl = &self.prelude.decls[entry];
+        let decl = self.prelude.decl(entry);
         let tys: Option<Vec<Ty>> = decl.params.iter().map(|(_, t)| t.ty.map(ty_of)).collect();
         let saved_stdlib = std::mem::replace(&mut self.in_stdlib, true);
         let saved_stack = std::mem::take(&mut self.inline_stack);
@@ -888,7 +896,7 @@ impl<'a> Lower<'a> {
         self.in_stdlib = saved_stdlib;
         self.entries_in_progress.remove(&entry);
         let body = body?;
-        let name = stdlib::entries().nth(entry).map(|e| e.name).unwrap_or("?");
+        let name = entry.entry().map(|e| e.name).unwrap_or("?");
         let id = FuncId(self.functions.len() as u32);
         self.functions.push(ir::Function { entry, name, body });
         self.func_of_entry.insert(entry, id);
@@ -1453,7 +1461,7 @@ impl<'a> Lower<'a> {
         }
         if let Some(entries) = self.prelude.by_name.get(name) {
             let matching = entries.iter().copied().find(|&i| {
-                let d = &self.prelude.decls[i];
+                let d = self.prelude.decl(i);
                 d.params.len() == tys.len()
                     && d.params
                         .iter()
@@ -1463,11 +1471,11 @@ impl<'a> Lower<'a> {
             let Some(entry) = matching else {
                 let sigs: Vec<String> = entries
                     .iter()
-                    .map(|&i| signature(&self.prelude.decls[i]))
+                    .map(|&i| signature(self.prelude.decl(i)))
                     .collect();
                 let arity_ok = entries
                     .iter()
-                    .any(|&i| self.prelude.decls[i].params.len() == tys.len());
+                    .any(|&i| self.prelude.decl(i).params.len() == tys.len());
                 let (code, msg) = if arity_ok || entries.len() > 1 {
                     ("E0104", format!("no form of `{name}` takes ({})", found()))
                 } else {
@@ -1475,7 +1483,7 @@ impl<'a> Lower<'a> {
                         "E0103",
                         format!(
                             "`{name}` takes {}, found {}",
-                            suggest::count(self.prelude.decls[entries[0]].params.len(), "argument"),
+                            suggest::count(self.prelude.decl(entries[0]).params.len(), "argument"),
                             tys.len()
                         ),
                     )
@@ -1485,7 +1493,7 @@ impl<'a> Lower<'a> {
                 for s in sigs {
                     d = d.note(format!("expected `{s}`"));
                 }
-                if let Some(e) = stdlib::entries().nth(entries[0]) {
+                if let Some(e) = entries[0].entry() {
                     d = d.note(e.doc.to_string());
                 }
                 if let Some(habit) = suggest::shader_function(name, tys.len()) {
@@ -1494,7 +1502,9 @@ impl<'a> Lower<'a> {
                 self.report(d);
                 return Err(Poisoned);
             };
-            let ret = self.prelude.decls[entry]
+            let ret = self
+                .prelude
+                .decl(entry)
                 .ret
                 .ty
                 .map(ty_of)

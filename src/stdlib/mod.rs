@@ -207,7 +207,34 @@ pub enum WarpRule {
     Repeat,
 }
 
-/// Every entry of the library, in a fixed order (their index is their identity).
+/// The identity of a library entry: its index in [`entries`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct EntryId(pub u32);
+
+impl EntryId {
+    /// The position in [`entries`].
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// The entry itself (`None` for an id no entry has).
+    pub fn entry(self) -> Option<&'static Entry> {
+        entries().nth(self.index())
+    }
+}
+
+/// The entry with this id (`None` for an id no entry has).
+pub fn entry(id: EntryId) -> Option<&'static Entry> {
+    id.entry()
+}
+
+/// Every entry with its id, in [`entries`] order.
+pub fn entry_ids() -> impl Iterator<Item = (EntryId, &'static Entry)> {
+    entries().enumerate().map(|(i, e)| (EntryId(i as u32), e))
+}
+
+/// Every entry of the library, in a fixed order (their index is their identity, an
+/// [`EntryId`]).
 pub fn entries() -> impl Iterator<Item = &'static Entry> {
     prim3::ENTRIES
         .iter()

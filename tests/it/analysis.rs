@@ -669,7 +669,7 @@ fn call_facts(src: &str, entry: usize) -> Option<Facts> {
     let a = analysis::analyze(&scene, &analysis::Options::default());
     let g = &scene.field.graph;
     let found = g.nodes().find_map(|(id, node)| match &node.op {
-        sdfc::ir::Op::Call(func, _) if scene.function(*func).entry == entry => {
+        sdfc::ir::Op::Call(func, _) if scene.function(*func).entry.index() == entry => {
             Some(a.node(id).clone())
         }
         _ => None,

@@ -362,7 +362,7 @@ fn tiled_2d_renders_are_the_per_pixel_renders_byte_for_byte() {
                     width: 300,
                     height: 173,
                     view,
-                    f32,
+                    float: sdfc::ir::FloatWidth::f32_if(f32),
                     ..RenderOptions::default()
                 };
                 let tiled = render_with(scene, &opts, &Engine::default(), None).expect("renders");
@@ -420,7 +420,7 @@ fn pruned_3d_marching_gives_the_plain_wavefronts_hits_steps_and_pixels() {
                 width: 72,
                 height: 40,
                 view: View::Shaded,
-                f32,
+                float: sdfc::ir::FloatWidth::f32_if(f32),
                 ..RenderOptions::default()
             };
             let a = render_with(&scene, &opts, &Engine::default(), None).expect("renders");

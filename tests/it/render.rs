@@ -93,7 +93,7 @@ fn every_view_of_every_example_renders() {
                     width: 10,
                     height: 8,
                     view,
-                    f32,
+                    float: sdfc::ir::FloatWidth::f32_if(f32),
                     trace: TraceOptions {
                         max_steps: 64,
                         ..TraceOptions::default()
@@ -172,7 +172,11 @@ fn report_rows_are_internally_consistent() {
             );
         }
         // Errors shrink as ε shrinks, for every variant, precision and step limit in f64.
-        for r in rep.rows.iter().filter(|r| r.precision == "f64") {
+        for r in rep
+            .rows
+            .iter()
+            .filter(|r| r.precision == sdfc::ir::FloatWidth::F64)
+        {
             let finer = rep.rows.iter().find(|s| {
                 s.variant == r.variant
                     && s.precision == r.precision
@@ -358,7 +362,7 @@ fn k1_skipping_leaves_renders_of_exact_operands_unchanged() {
                 width: 40,
                 height: 32,
                 view,
-                f32,
+                float: sdfc::ir::FloatWidth::f32_if(f32),
                 ..RenderOptions::default()
             };
             let engine = |skip_bounded| Engine {

@@ -3,6 +3,7 @@
 //! why, the f32-against-f64 difference is measured and printed, and where f32 goes badly
 //! wrong the report says so.
 
+use sdfc::ir::{FloatWidth, ParamValues};
 use sdfc::render::trace::{Stop, TraceOptions, Variant};
 use sdfc::render::{render, trace_frame, Frame, RenderOptions, View};
 use sdfc::report::{report, ReportOptions};
@@ -11,16 +12,16 @@ use crate::support::*;
 
 const SIZE: usize = 24;
 
-fn frame(scene: &sdfc::Scene, f32: bool, params: &[(usize, [f64; 4])]) -> Frame {
+fn frame(scene: &sdfc::Scene, float: FloatWidth, params: &ParamValues) -> Frame {
     let opts = RenderOptions {
         width: SIZE,
         height: SIZE,
-        f32,
+        float,
         trace: TraceOptions {
             max_steps: 256,
             ..TraceOptions::default()
         },
-        params: params.to_vec(),
+        params: params.clone(),
         ..RenderOptions::default()
     };
     trace_frame(scene, &opts, None).expect("traces").0
@@ -70,14 +71,14 @@ fn stiff_corpus() {
             .unwrap_or_default();
         let scene = load_file(path).unwrap_or_else(|e| panic!("{name}: {e}"));
         // The division-by-zero case is traced at the bad end of its param range too.
-        let settings: Vec<Vec<(usize, [f64; 4])>> = if name == "param_div_zero" {
-            vec![vec![], vec![(0, [0.0; 4])]]
+        let settings: Vec<ParamValues> = if name == "param_div_zero" {
+            vec![ParamValues::new(), vec![(0, [0.0; 4])].into()]
         } else {
-            vec![vec![]]
+            vec![ParamValues::new()]
         };
         for params in settings {
-            let f64f = frame(&scene, false, &params);
-            let f32f = frame(&scene, true, &params);
+            let f64f = frame(&scene, FloatWidth::F64, &params);
+            let f32f = frame(&scene, FloatWidth::F32, &params);
             for h in f64f.rays.iter().chain(&f32f.rays) {
                 assert!(
                     h.t.is_finite() && h.value.is_finite() && h.point.iter().all(|x| x.is_finite()),
@@ -105,7 +106,7 @@ fn stiff_corpus() {
                 width: 12,
                 height: 12,
                 view: View::Shaded,
-                f32: true,
+                float: FloatWidth::F32,
                 params: params.clone(),
                 ..RenderOptions::default()
             };
@@ -126,12 +127,12 @@ fn stiff_corpus() {
             let row32 = rep
                 .rows
                 .iter()
-                .find(|r| r.precision == "f32")
+                .find(|r| r.precision == FloatWidth::F32)
                 .expect("f32 row");
             let row64 = rep
                 .rows
                 .iter()
-                .find(|r| r.precision == "f64")
+                .find(|r| r.precision == FloatWidth::F64)
                 .expect("f64 row");
             let garbage = row32.hit_mismatch > row64.hit_mismatch + 14
                 || row32

@@ -183,7 +183,7 @@ fn certified_hits_are_within_epsilon_of_the_surface() {
                 let ro = RenderOptions {
                     width: 24,
                     height: 24,
-                    f32,
+                    float: sdfc::ir::FloatWidth::f32_if(f32),
                     trace: opts(Variant::Certified, eps, Some(q.clone())),
                     ..RenderOptions::default()
                 };
@@ -295,7 +295,7 @@ fn every_example_and_variant_terminates_with_finite_results() {
                 let ro = RenderOptions {
                     width: 12,
                     height: 12,
-                    f32,
+                    float: sdfc::ir::FloatWidth::f32_if(f32),
                     trace: TraceOptions {
                         variant,
                         max_steps: 128,
@@ -325,7 +325,7 @@ fn a_field_that_is_nan_stops_every_ray_with_a_reason() {
     let ro = RenderOptions {
         width: 8,
         height: 8,
-        params: vec![(0, [0.0; 4])],
+        params: vec![(0, [0.0; 4])].into(),
         ..RenderOptions::default()
     };
     let (frame, _) = trace_frame(&scene, &ro, None).expect("traces");
@@ -403,7 +403,7 @@ fn the_wavefront_tracer_traces_exactly_as_the_scalar_tracer() {
                 let ro = RenderOptions {
                     width: 14,
                     height: 12,
-                    f32,
+                    float: sdfc::ir::FloatWidth::f32_if(f32),
                     trace: TraceOptions {
                         variant,
                         max_steps: 128,
@@ -456,7 +456,7 @@ fn points_in(b: &Aabb, n: usize) -> Vec<[f64; 3]> {
 fn skip_and_whole(scene: &sdfc::Scene, pts: &[[f64; 3]]) -> (Vec<f64>, Vec<f64>, bool) {
     use sdfc::eval::{Tape, Workspace64};
     use sdfc::render::skip::SkipField;
-    let skip = SkipField::analyse(scene, &[]).expect("a union with boxes");
+    let skip = SkipField::analyse(scene, &Default::default()).expect("a union with boxes");
     let tape = Tape::new(scene);
     let [xs, ys, zs]: [Vec<f64>; 3] = std::array::from_fn(|k| pts.iter().map(|p| p[k]).collect());
     let mut ws = Workspace64::new();
@@ -543,7 +543,8 @@ fn k1_skips_intersection_operands_outside_their_outside_box() {
     let scene = load_text("holes.sdf", src).expect("loads");
     use sdfc::render::skip::SkipField;
     // The holes' pair `max(b, c)` is one operand (small), with an `outside` box.
-    let skip = SkipField::analyse(&scene, &[]).expect("the holes have outside boxes");
+    let skip =
+        SkipField::analyse(&scene, &Default::default()).expect("the holes have outside boxes");
     assert!(skip.skippable() >= 1, "{}", skip.skippable());
     let pts = points_in(&scene.bounds.expect("bounds"), 4000);
     let (k1, whole, exact) = skip_and_whole(&scene, &pts);

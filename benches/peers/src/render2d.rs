@@ -114,7 +114,7 @@ pub fn race(name: &str, scene: &sdfc::Scene) -> Vec<String> {
         width: SIZE,
         height: SIZE,
         view: View::Sign,
-        f32: true,
+        float: sdfc::ir::FloatWidth::F32,
         ..Default::default()
     };
     let dist_opts = RenderOptions {

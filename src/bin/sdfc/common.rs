@@ -136,8 +136,8 @@ pub fn print_diagnostics(files: &SourceMap, diags: &[Diagnostic], color: ColorCh
 /// Parses `NAME=V` or `NAME=V1,V2,...` parameter settings against the scene's params,
 /// printing the problem and returning `Err(USAGE)` on a bad one. Values outside a declared
 /// range are allowed, with a warning.
-pub fn parse_params(scene: &sdfc::Scene, texts: &[String]) -> Result<Vec<(usize, [f64; 4])>, u8> {
-    let mut params = Vec::new();
+pub fn parse_params(scene: &sdfc::Scene, texts: &[String]) -> Result<sdfc::ir::ParamValues, u8> {
+    let mut params = sdfc::ir::ParamValues::new();
     for text in texts {
         let Some((name, value)) = text.split_once('=') else {
             eprintln!("error: `--param {text}` must be `NAME=VALUE`");
@@ -186,7 +186,7 @@ pub fn parse_params(scene: &sdfc::Scene, texts: &[String]) -> Result<Vec<(usize,
                 );
             }
         }
-        params.push((index, v));
+        params.set(index, v);
     }
     Ok(params)
 }

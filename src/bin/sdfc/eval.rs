@@ -60,7 +60,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     if args.f32 {
         let mut ev = Evaluator32::new(&scene);
         for (i, v) in &params {
-            ev.set_param(*i, *v);
+            ev.set_param(i, v);
         }
         for p in &points {
             let p: Vec<f32> = p.iter().map(|&x| x as f32).collect();
@@ -69,7 +69,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     } else {
         let mut ev = Evaluator64::new(&scene);
         for (i, v) in &params {
-            ev.set_param(*i, *v);
+            ev.set_param(i, v);
         }
         for p in &points {
             println!("{}", short64(ev.field(p)));

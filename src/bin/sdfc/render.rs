@@ -171,7 +171,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
             ViewArg::Depth => View::Depth,
             ViewArg::Sign => View::Sign,
         },
-        f32: args.f32,
+        float: sdfc::ir::FloatWidth::f32_if(args.f32),
         trace: TraceOptions {
             variant: args.variant.variant(),
             epsilon: args.epsilon,
@@ -241,7 +241,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     for warning in &rendered.warnings {
         eprintln!("warning: {warning}");
     }
-    let prec = if args.f32 { "f32" } else { "f64" };
+    let prec = sdfc::ir::FloatWidth::f32_if(args.f32);
     match &rendered.frame {
         Some(frame) => {
             let n = frame.rays.len().max(1) as f64;
@@ -310,8 +310,8 @@ fn render_gpu(args: &Args, scene: &sdfc::Scene, opts: &RenderOptions) -> u8 {
     let camera = sdfc::look::frame_camera(scene);
     let mut values = scene.default_params();
     for (i, v) in &opts.params {
-        if let Some(slot) = values.get_mut(*i) {
-            *slot = *v;
+        if let Some(slot) = values.get_mut(i) {
+            *slot = v;
         }
     }
     common::private_runtime_dir();

@@ -4,6 +4,7 @@
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use super::{Program, Tape};
+use crate::ir::FloatWidth;
 
 /// Points per batch: every register is a slice of this many values.
 pub const BATCH: usize = 256;
@@ -117,8 +118,10 @@ pub trait Real:
     const ONE: Self;
     /// Machine epsilon (the spacing of numbers at 1).
     const EPS: f64;
-    /// `"f32"` or `"f64"`.
-    const NAME: &'static str;
+    /// The width: f32 or f64.
+    const WIDTH: FloatWidth;
+    /// `"f32"` or `"f64"`: [`Self::WIDTH`]'s name.
+    const NAME: &'static str = Self::WIDTH.name();
     /// Whether `dot` adds lanes pairwise, `(x + z) + (y + w)`, as glam's SSE2 `Vec4` does,
     /// rather than in order, `((x + y) + z) + w`.
     const DOT_PAIRWISE: bool;
@@ -162,13 +165,13 @@ const GLAM_SSE2: bool = cfg!(all(
 ));
 
 macro_rules! real_impl {
-    ($R:ty, $pairwise:expr, $field:ident) => {
+    ($R:ty, $width:ident, $pairwise:expr, $field:ident) => {
         impl Real for $R {
             const ZERO: Self = 0.0;
             const ONE: Self = 1.0;
             const DOT_PAIRWISE: bool = $pairwise;
             const EPS: f64 = <$R>::EPSILON as f64;
-            const NAME: &'static str = stringify!($R);
+            const WIDTH: FloatWidth = FloatWidth::$width;
             #[inline(always)]
             fn from_f64(x: f64) -> Self {
                 x as $R
@@ -306,8 +309,8 @@ macro_rules! real_impl {
     };
 }
 
-real_impl!(f64, false, prog64);
-real_impl!(f32, GLAM_SSE2, prog32);
+real_impl!(f64, F64, false, prog64);
+real_impl!(f32, F32, GLAM_SSE2, prog32);
 
 #[inline(always)]
 pub(super) fn truth<R: Real>(x: R) -> bool {
