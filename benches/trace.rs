@@ -155,7 +155,8 @@ fn main() {
     let tape = Tape::new(&scene);
     let tape_ms = start.elapsed().as_secs_f64() * 1e3;
     let start = Instant::now();
-    let field = SkipField::analyse(&scene, &Default::default()).expect("crowd.sdf has a union with boxes");
+    let field =
+        SkipField::analyse(&scene, &Default::default()).expect("crowd.sdf has a union with boxes");
     let skip_ms = start.elapsed().as_secs_f64() * 1e3;
     println!(
         "crowd.sdf: tape of {} f64 instructions built in {tape_ms:.1} ms; analysis and {} \

@@ -20,8 +20,14 @@ pub(crate) struct Env<'a> {
     pub params: Option<(Handle<naga::GlobalVariable>, &'a [Option<u32>])>,
 }
 
-fn malformed(what: impl Into<String>) -> CodegenError {
-    CodegenError::Malformed(what.into())
+/// A node the lowering cannot read (unreachable for a verified scene: `ir::verify` runs
+/// first), reported as the verifier would.
+fn malformed(body: &str, node: usize, what: String) -> CodegenError {
+    CodegenError::Malformed(crate::ir::verify::VerifyError {
+        body: body.to_string(),
+        node,
+        what,
+    })
 }
 
 /// Splats an `f32` to the vector type `to`; anything else is returned as is.
@@ -51,9 +57,11 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
 
     let g = &body.graph;
     if body.result.index() >= g.len() {
-        return Err(malformed(format!(
-            "`{name}`: the result node is out of range"
-        )));
+        return Err(malformed(
+            name,
+            body.result.index(),
+            "the result is not a node of the graph".into(),
+        ));
     }
     let live = g.live(body.result);
     let mut vals: Vec<Option<H>> = vec![None; g.len()];
@@ -67,10 +75,11 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
         }
         let get = |a: NodeId| -> Result<(H, Ty), CodegenError> {
             let h = vals.get(a.index()).copied().flatten().ok_or_else(|| {
-                malformed(format!(
-                    "`{name}`: node {} uses node {} before it",
-                    id.0, a.0
-                ))
+                malformed(
+                    name,
+                    id.index(),
+                    format!("reads node {}, which is not before it", a.0),
+                )
             })?;
             Ok((h, g.node(a).ty))
         };
@@ -80,7 +89,11 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
             Op::Bool(b) => fb.expr(Expression::Literal(Literal::Bool(*b))),
             Op::Arg(i) => {
                 if *i as usize >= body.args.len() {
-                    return Err(malformed(format!("`{name}`: argument {i} does not exist")));
+                    return Err(malformed(
+                        name,
+                        id.index(),
+                        format!("argument {i} of {}", body.args.len()),
+                    ));
                 }
                 fb.expr(Expression::FunctionArgument(*i))
             }
@@ -89,9 +102,11 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                     Some((global, members.get(*i as usize).copied().flatten()?))
                 });
                 let Some((global, member)) = member else {
-                    return Err(malformed(format!(
-                        "`{name}`: parameter {i} has no uniform slot"
-                    )));
+                    return Err(malformed(
+                        name,
+                        id.index(),
+                        format!("param {i} has no uniform slot"),
+                    ));
                 };
                 let base = fb.expr(Expression::GlobalVariable(global));
                 let ptr = fb.index(base, member);
@@ -140,11 +155,11 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                     xs.push(get(*a)?);
                 }
                 if xs.len() != f.arity() {
-                    return Err(malformed(format!(
-                        "`{name}`: `{}` with {} arguments",
-                        f.name(),
-                        xs.len()
-                    )));
+                    return Err(malformed(
+                        name,
+                        id.index(),
+                        format!("`{}` with {} arguments", f.name(), xs.len()),
+                    ));
                 }
                 math(&mut fb, *f, &xs, ty)
             }
@@ -159,9 +174,11 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                     _ => {
                         let width: usize = xs.iter().map(|x| x.1.width()).sum();
                         if width != ty.width() || !ty.is_vector() {
-                            return Err(malformed(format!(
-                                "`{name}`: a {ty} composed of {width} components"
-                            )));
+                            return Err(malformed(
+                                name,
+                                id.index(),
+                                format!("a {ty} composed of {width} lanes"),
+                            ));
                         }
                         fb.compose(env.types.of(ty), xs.iter().map(|x| x.0).collect())
                     }
@@ -171,9 +188,11 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                 let (a, at) = get(*a)?;
                 let lanes = s.lanes();
                 if lanes.iter().any(|&l| l as usize >= at.width()) || lanes.is_empty() {
-                    return Err(malformed(format!(
-                        "`{name}`: swizzle out of range of a {at}"
-                    )));
+                    return Err(malformed(
+                        name,
+                        id.index(),
+                        format!("a swizzle reads past the lanes of a {at}"),
+                    ));
                 }
                 match (at.is_vector(), lanes) {
                     (false, _) => fit(&mut fb, a, at, ty),
@@ -191,16 +210,19 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
             }
             Op::Call(f, args) => {
                 let callee = env.functions.get(f.0 as usize).copied().ok_or_else(|| {
-                    malformed(format!(
-                        "`{name}` calls function {} before it is defined",
-                        f.0
-                    ))
+                    malformed(
+                        name,
+                        id.index(),
+                        format!("a call of function {}, which does not come before", f.0),
+                    )
                 })?;
                 let params = &env.scene.function(*f).body.args;
                 if params.len() != args.len() {
-                    return Err(malformed(format!(
-                        "`{name}`: a call with the wrong number of arguments"
-                    )));
+                    return Err(malformed(
+                        name,
+                        id.index(),
+                        "a call with the wrong number of arguments".into(),
+                    ));
                 }
                 let mut xs = Vec::with_capacity(args.len());
                 for (a, (_, pt)) in args.iter().zip(params) {
@@ -227,7 +249,7 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
         .get(body.result.index())
         .copied()
         .flatten()
-        .ok_or_else(|| malformed(format!("`{name}`: no result")))?;
+        .ok_or_else(|| malformed(name, body.result.index(), "no result".into()))?;
     let result = fit(&mut fb, result, g.node(body.result).ty, body.ret);
     fb.stmt(naga::Statement::Return {
         value: Some(result),

@@ -130,9 +130,9 @@ pub enum CodegenError {
     /// The scene uses something the shader lowering cannot express.
     #[error("cannot compile this scene to a shader: {0}")]
     Unsupported(String),
-    /// The IR broke one of its own invariants (a compiler bug).
-    #[error("internal compiler error: malformed IR: {0}")]
-    Malformed(String),
+    /// The IR broke one of its own invariants (a compiler bug): what `ir::verify` says.
+    #[error("internal compiler error: {0}")]
+    Malformed(crate::ir::verify::VerifyError),
     /// The generated module failed naga's validation (a compiler bug); the text is the
     /// whole `source()` chain of naga's error.
     #[error("internal compiler error: the generated shader module is invalid: {0}")]
@@ -297,6 +297,8 @@ fn build_module(
     options: &Options,
     extras: &Extras,
 ) -> Result<(Module, Layout), CodegenError> {
+    // What the lowering below assumes (see `ir::verify`).
+    crate::ir::verify::verify(scene).map_err(CodegenError::Malformed)?;
     let stage = options.stage;
     let mut module = Module::default();
     let types = Types::new(&mut module);
@@ -314,7 +316,11 @@ fn build_module(
             if let Op::Param(i) = node.op {
                 if live[id.index()] {
                     let slot = used.get_mut(i as usize).ok_or_else(|| {
-                        CodegenError::Malformed(format!("parameter {i} does not exist"))
+                        CodegenError::Malformed(crate::ir::verify::VerifyError {
+                            body: "a body".into(),
+                            node: id.index(),
+                            what: format!("param {i} of {}", scene.params.len()),
+                        })
                     })?;
                     *slot = true;
                 }

@@ -30,6 +30,15 @@ pub enum EvalError {
     Dimension { scene: usize, point: usize },
     #[error("{expected} points were asked for but a coordinate slice has {got}")]
     Length { expected: usize, got: usize },
+    /// The scene breaks the IR's invariants (a compiler bug; see [`crate::ir::verify`]).
+    #[error("internal compiler error: {0}")]
+    Malformed(crate::ir::verify::VerifyError),
+}
+
+/// [`crate::ir::verify::verify`], as an [`EvalError`]: the check of every evaluator's
+/// checked constructor.
+pub fn verified(scene: &Scene) -> Result<(), EvalError> {
+    crate::ir::verify::verify(scene).map_err(EvalError::Malformed)
 }
 
 fn check_dim(scene: &Scene, n: usize) -> Result<(), EvalError> {
@@ -43,14 +52,18 @@ fn check_dim(scene: &Scene, n: usize) -> Result<(), EvalError> {
     }
 }
 
-/// The field at one point in f64, with the parameters at their defaults.
+/// The field at one point in f64, with the parameters at their defaults; a malformed
+/// scene is an error.
 pub fn eval_f64(scene: &Scene, point: &[f64]) -> Result<f64, EvalError> {
+    verified(scene)?;
     check_dim(scene, point.len())?;
     Ok(Evaluator64::new(scene).field(point))
 }
 
-/// The field at one point in f32, with the parameters at their defaults.
+/// The field at one point in f32, with the parameters at their defaults; a malformed
+/// scene is an error.
 pub fn eval_f32(scene: &Scene, point: &[f32]) -> Result<f32, EvalError> {
+    verified(scene)?;
     check_dim(scene, point.len())?;
     Ok(Evaluator32::new(scene).field(point))
 }

@@ -30,6 +30,8 @@ macro_rules! node_eval {
         }
 
         impl<'s> $name<'s> {
+            /// An evaluator of `scene`, which must verify (`crate::ir::verify`); a
+            /// malformed one gives unspecified values or a panic. [`Self::try_new`] checks.
             pub fn new(scene: &'s Scene) -> $name<'s> {
                 let params = scene
                     .params
@@ -41,6 +43,12 @@ macro_rules! node_eval {
                     params,
                     spare: RefCell::new(Vec::new()),
                 }
+            }
+
+            /// [`Self::new`] for a scene that verifies; a malformed one is an error.
+            pub fn try_new(scene: &'s Scene) -> Result<$name<'s>, super::EvalError> {
+                super::verified(scene)?;
+                Ok(Self::new(scene))
             }
 
             /// Sets parameter `index` (its unused components are ignored).

@@ -16,6 +16,9 @@ macro_rules! evaluator {
         }
 
         impl<'s> $name<'s> {
+            /// An evaluator of `scene`, which must verify (`crate::ir::verify`: every
+            /// scene the front end makes does); a malformed one gives unspecified values
+            /// or a panic. [`Self::try_new`] checks first.
             pub fn new(scene: &'s Scene) -> Self {
                 let params = scene
                     .params
@@ -28,6 +31,12 @@ macro_rules! evaluator {
                     bufs: vec![Vec::new(); scene.functions.len()],
                     entry_buf: Vec::new(),
                 }
+            }
+
+            /// [`Self::new`] for a scene that verifies; a malformed one is an error.
+            pub fn try_new(scene: &'s Scene) -> Result<Self, super::EvalError> {
+                super::verified(scene)?;
+                Ok(Self::new(scene))
             }
 
             /// Sets parameter `index` (its unused components are ignored).

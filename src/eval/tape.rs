@@ -258,13 +258,21 @@ pub struct Tape {
 }
 
 impl Tape {
-    /// Compiles `scene`'s field, with the params at their defaults.
+    /// Compiles `scene`'s field, with the params at their defaults. The scene must verify
+    /// (`crate::ir::verify`: every scene the front end makes does); a malformed one gives
+    /// unspecified values. [`Self::try_new`] checks first.
     pub fn new(scene: &Scene) -> Tape {
         Tape {
             dim: scene.dim,
             prog64: compile::compile(scene),
             prog32: compile::compile(scene),
         }
+    }
+
+    /// [`Self::new`] for a scene that verifies; a malformed one is an error.
+    pub fn try_new(scene: &Scene) -> Result<Tape, EvalError> {
+        super::verified(scene)?;
+        Ok(Tape::new(scene))
     }
 
     /// The scene's dimension (2 or 3).

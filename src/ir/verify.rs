@@ -1,16 +1,22 @@
 //! The IR verifier: what every consumer of a [`Scene`] may assume, checked in one place.
 //!
-//! A lowering bug caught here reads the same whatever back end would have met it (codegen
-//! returned `Malformed`, the tape builder substituted zeros, the reference evaluator
-//! truncated). The checks: arguments come before their users (index order is evaluation
-//! order); the result is a node of its graph with the body's return type; `Arg` and
-//! `Param` indices exist, with their declared types; a call names an earlier library
-//! function with the right number and types of arguments; swizzles read lanes that exist;
-//! a composed vector's widths add up (or it splats one scalar); a select's condition is a `bool` and its branches
-//! have its type; a scene's field is a scalar of a 2D or 3D point.
+//! The checks: arguments come before their users (index order is evaluation order); the
+//! result is a node of its graph with the body's return type; `Arg` and `Param` indices
+//! exist, with their declared types; a math function has its number of arguments; a call
+//! names an earlier library function with the right number and types of arguments;
+//! swizzles read lanes that exist; a composed vector's widths add up (or it splats one
+//! scalar); a select's condition is a `bool` and its branches have its type; a scene's
+//! field is a scalar of a 2D or 3D point.
 //!
-//! `sema::lower_file` runs it in debug builds and tests after lowering; the
-//! scene-to-scene steps (normalisation, sub-bodies) are checked by the tests.
+//! One policy for malformed IR, in every back end: a scene is verified where it is made
+//! (`sema::lower_file` in debug builds and tests; the scene-to-scene steps, normalisation
+//! and sub-bodies, by the tests), and the back ends' fast constructors (`Tape::new`,
+//! `Evaluator64::new`, ...) trust it. Each back end also has a checked entry that runs
+//! this verifier first and reports a malformed scene as the same [`VerifyError`]:
+//! `codegen::compile` (as `CodegenError::Malformed`), `eval::eval_f64` and `eval_f32`,
+//! `Tape::try_new`, `Evaluator64::try_new`, `Evaluator32::try_new`, `NodeEval::try_new`
+//! and `NodeEval32::try_new` (as `EvalError::Malformed`). `tests/it/verify.rs` feeds
+//! broken scenes to each and checks that they agree.
 
 use super::{Body, Node, NodeId, Op, Scene, Ty};
 
@@ -132,6 +138,12 @@ fn check_node(scene: &Scene, body: &Body, node: &Node, callable: usize) -> Resul
             }
             _ => Ok(()),
         },
+        Op::Math(f, args) if args.len() != f.arity() => Err(format!(
+            "`{}` with {} arguments, not {}",
+            f.name(),
+            args.len(),
+            f.arity()
+        )),
         Op::Not(a) if ty(a) != Ty::Bool || node.ty != Ty::Bool => {
             Err("`!` of a value that is not bool".into())
         }
