@@ -349,7 +349,7 @@ fn prove_scene(
         return None;
     }
     let bound = f.lipschitz.is_some_and(|l| l <= 1.0 + 1e-9);
-    let exact = |q: Option<(f64, &str)>| q.is_some_and(|(q, _)| q >= 1.0);
+    let exact = |q: Option<(f64, Rule)>| q.is_some_and(|(q, _)| q >= 1.0);
     let wanted = prove::Wanted {
         lipschitz: !bound,
         precision: !(exact(f.q_out) && exact(f.q_in)),
@@ -361,11 +361,11 @@ fn prove_scene(
     if let Some(l) = proof.lipschitz.value() {
         if f.lipschitz.is_none_or(|old| l < old) {
             f.lipschitz = Some(l);
-            f.lipschitz_rule = "D1";
+            f.lipschitz_rule = Some(Rule::D1);
         }
     }
-    let better = |old: Option<(f64, &'static str)>, new: Option<f64>| match new {
-        Some(q) if old.is_none_or(|(o, _)| q > o) => Some((q, "D2-D4")),
+    let better = |old: Option<(f64, Rule)>, new: Option<f64>| match new {
+        Some(q) if old.is_none_or(|(o, _)| q > o) => Some((q, Rule::D2D4)),
         _ => old,
     };
     f.q_out = better(f.q_out, proof.outside.value());

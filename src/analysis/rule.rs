@@ -98,6 +98,11 @@ pub enum Rule {
     BoxMax,
     /// A box met from the inside and outside boxes.
     Boxes,
+    /// A Lipschitz bound proven over the bounds by subdivision (`docs/prover.md`).
+    D1,
+    /// A precision proven over the bounds by subdivision: D2 near the surface, D3 away
+    /// from it, D4 the minimum over the boxes.
+    D2D4,
 }
 
 impl Rule {
@@ -150,6 +155,8 @@ impl Rule {
             BoxMin => "min",
             BoxMax => "max",
             Boxes => "boxes",
+            D1 => "D1",
+            D2D4 => "D2-D4",
         }
     }
 
@@ -186,7 +193,7 @@ mod tests {
         let all = [
             L0, L1, L2, L3, L4, L5, L6, L7, L8, L8b, L9, L10, M10, M11, M3, M4, M6, M7, M8, M8b,
             P0, P1, P2, P4, P4Closer, P4b, P5, B1, B2, F0, C0, C2, C3, U1, U2, M1, M2, T1S1, T1S2,
-            T1S3, S2, S3, BoxMin, BoxMax, Boxes,
+            T1S3, S2, S3, BoxMin, BoxMax, Boxes, D1, D2D4,
         ];
         let names: std::collections::HashSet<&str> = all.iter().map(|r| r.name()).collect();
         assert_eq!(names.len(), all.len());
