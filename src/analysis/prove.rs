@@ -193,15 +193,6 @@ impl Cell {
         (3..3 + np).all(|k| self.lo[k] <= o.lo[k] && o.hi[k] <= self.hi[k])
     }
 
-    fn grown(&self, by: f64, dim: usize) -> Cell {
-        let mut c = *self;
-        for k in 0..dim {
-            c.lo[k] = (c.lo[k] - by).next_down();
-            c.hi[k] = (c.hi[k] + by).next_up();
-        }
-        c
-    }
-
     /// The largest distance from a point of the cell to `z`, rounded up.
     fn max_dist(&self, z: &[f64; 3], dim: usize) -> f64 {
         let mut s = 0.0f64;
@@ -397,33 +388,32 @@ impl Prover {
         (len > 0.0 && len.is_finite()).then(|| mid.map(|v| v / len))
     }
 
-    /// Rule D2 on a box whose range holds 0: find a direction and a slope g that hold on
-    /// the box grown by `max |f| / g`, shrinking g (and growing the box) a few times.
+    /// Rule D2 on a box whose range holds 0: find a direction u and a slope g that hold
+    /// on the box grown along u by `max |f| / g` (each axis k by `|u_k| max |f| / g`: the
+    /// paths of the proof run along ±u), shrinking g and turning u a few times.
     fn near(&mut self, c: &Cell, d: &Dual) -> BoxQ {
         if !d.is_smooth() {
             return BoxQ::Fail(why_not(d));
         }
         let m = d.value.mag();
-        let Some(u0) = self.direction(d).filter(|_| m.is_finite()) else {
+        let Some(mut u) = self.direction(d).filter(|_| m.is_finite()) else {
             return BoxQ::Fail(Why::Flat);
         };
-        let mut target = match self.slope(c, u0) {
+        let mut target = match self.slope(c, u) {
             Ok(g) => 0.9 * g,
             Err(w) => return BoxQ::Fail(w),
         };
-        for _ in 0..3 {
+        for _ in 0..4 {
             if !(target > 0.0) {
                 return BoxQ::Fail(Why::Flat);
             }
-            let wide = c.grown((m / target).next_up(), self.dim);
-            let mut wide = wide;
-            let dw = self.eval_cell(&mut wide, false);
-            if !dw.is_smooth() {
-                return BoxQ::Fail(why_not(&dw));
+            let reach = (m / target).next_up();
+            let mut wide = *c;
+            for k in 0..self.dim {
+                let by = (reach * u[k].abs()).next_up();
+                wide.lo[k] = (wide.lo[k] - by).next_down();
+                wide.hi[k] = (wide.hi[k] + by).next_up();
             }
-            let Some(u) = self.direction(&dw) else {
-                return BoxQ::Fail(Why::Flat);
-            };
             let g = match self.slope(&wide, u) {
                 Ok(g) => g,
                 Err(w) => return BoxQ::Fail(w),
@@ -433,12 +423,25 @@ impl Prover {
                     q: g,
                     zero: Zero {
                         c: c.centre(),
-                        r: (m / g).next_up(),
+                        r: reach,
                         cell: *c,
                     },
                 };
             }
-            target = 0.9 * g;
+            // Turn to the middle of the gradients over the grown box, and ask for less.
+            let dw = self.eval_cell(&mut wide, false);
+            if !dw.is_smooth() {
+                return BoxQ::Fail(why_not(&dw));
+            }
+            match self.direction(&dw) {
+                Some(v) => u = v,
+                None => return BoxQ::Fail(Why::Flat),
+            }
+            target = if g > 0.0 {
+                0.9 * g.min(target)
+            } else {
+                0.5 * target
+            };
         }
         BoxQ::Fail(Why::Flat)
     }
@@ -501,7 +504,7 @@ impl Zeros {
         let b = self.bucket_of(&c.centre());
         let mut best = f64::INFINITY;
         let mut found_at: Option<usize> = None;
-        let rmax = self.n.iter().copied().max().unwrap_or(1).min(6);
+        let rmax = self.n.iter().copied().max().unwrap_or(1).min(3);
         for ring in 0..=rmax {
             // One ring beyond the first hit can still hold a nearer point.
             if let Some(f) = found_at {
@@ -540,7 +543,7 @@ impl Zeros {
         }
         if !best.is_finite() {
             // Nothing near: any surface point gives a bound; try a spread of them.
-            let step = (self.zs.len() / 4096).max(1);
+            let step = (self.zs.len() / 256).max(1);
             for zr in self.zs.iter().step_by(step) {
                 if zr.cell.params_hold(c, np) {
                     best = best.min((c.max_dist(&zr.c, dim) + zr.r).next_up());

@@ -73,7 +73,7 @@ fn figure2_gets_a_proven_precision_on_both_sides() {
     let f = a.scene();
     let (q_out, q_in) = (f.q_out.expect("q outside"), f.q_in.expect("q inside"));
     assert!(q_out.0 >= 0.2 && q_in.0 >= 0.2, "{q_out:?} {q_in:?}");
-    assert_eq!(q_out.1, "D2-D4");
+    assert_eq!(q_out.1, sdfc::analysis::Rule::D2D4);
 }
 
 /// The reference's smallest `|f| / (d - h)` on one side: what a claimed q may not exceed.
@@ -146,11 +146,49 @@ fn surfaces_that_only_touch_get_no_precision() {
     assert!(p.outside.value().is_none(), "{}", proof_line(p));
 }
 
+/// The library's ellipsoid bound jumps at its centre (its limit along x is -0.8, along z
+/// -0.4, and its value there -0.4): the prover finds no Lipschitz bound and shows a pair of
+/// points that proves none exists.
 #[test]
-fn the_ellipsoid_gets_a_proven_lipschitz_bound() {
-    let (_, a) = analyse("ellipse3.sdf");
-    let f = a.scene();
-    let l = f.lipschitz.expect("L");
-    assert_eq!(f.lipschitz_rule, "D1");
-    assert!(l.is_finite() && l < 4.0, "{l}");
+fn the_ellipsoid_is_shown_discontinuous_at_its_centre() {
+    let (scene, a) = analyse("ellipse3.sdf");
+    let p = a.proof.as_ref().expect("proof");
+    assert!(p.lipschitz.value().is_none(), "{}", proof_line(p));
+    let w = p.witness.expect("a witness at the centre");
+    let ev = NodeEval::new(&scene);
+    let f = |x: [f64; 3]| ev.field_nodes(&x)[scene.field.result.index()].x;
+    let d = (0..3)
+        .map(|k| (w.a[k] - w.b[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!((f(w.a) - f(w.b)).abs() > d, "{w:?}");
+    assert!(w.a.iter().chain(&w.b).all(|c| c.abs() < 0.01), "{w:?}");
+}
+
+/// `sdfc lint --prove`: SDF003 stops firing where the proof decides, a discontinuous field
+/// gets SDF001 with the witness, and an undecided claim names the box where it stopped.
+#[test]
+fn lint_with_proofs_fires_only_where_the_proof_fails() {
+    let file = |n: &str| data_dir().join("prove").join(n).display().to_string();
+    let lint = |args: &[&str]| {
+        let (code, out, err) = crate::support::sdfc(args);
+        (code, format!("{out}{err}"))
+    };
+    let fig = file("figure2.sdf");
+    let (_, plain) = lint(&["lint", &fig]);
+    assert!(plain.contains("SDF003"), "{plain}");
+    let (code, proved) = lint(&["lint", "--prove", &fig]);
+    assert!(!proved.contains("SDF003"), "{proved}");
+    assert_eq!(code, 0, "{proved}");
+    let (code, out) = lint(&["lint", "--prove", &file("jump_on_face.sdf")]);
+    assert_ne!(code, 0);
+    assert!(
+        out.contains("SDF001") && out.contains("not a distance bound"),
+        "{out}"
+    );
+    let (_, out) = lint(&["lint", "--prove", &file("touching_point.sdf")]);
+    assert!(
+        out.contains("SDF003") && out.contains("the proof over the bounds"),
+        "{out}"
+    );
 }

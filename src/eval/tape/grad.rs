@@ -708,6 +708,9 @@ fn sqrt_sumsq(value: Iv, terms: &[u32], s: Iv, vals: &[Dual], jump: bool, nan: b
     let mut grad = ZERO_GRAD;
     let mut jump = jump;
     let mut nan = nan;
+    // Σ w_i ∇w_i / |w|, divided once (tighter than dividing each w_i when the terms
+    // have mixed signs), met with Σ u_i ∇w_i, u_i = w_i / |w| in [-1, 1].
+    let mut num = ZERO_GRAD;
     for w in rows {
         let u = if root.lo > 0.0 {
             w.value.div(root).meet(Iv::UNIT)
@@ -715,8 +718,14 @@ fn sqrt_sumsq(value: Iv, terms: &[u32], s: Iv, vals: &[Dual], jump: bool, nan: b
             Iv::UNIT
         };
         grad = g_add(grad, g_map(w.grad, |g| g.mul(u)));
+        num = g_add(num, g_map(w.grad, |g| g.mul(w.value)));
         jump |= w.jump;
         nan |= w.nan;
+    }
+    if root.lo > 0.0 {
+        for k in 0..3 {
+            grad[k] = num[k].div(root).meet(grad[k]);
+        }
     }
     let mut lam = 0.0f64;
     for wi in rows {
