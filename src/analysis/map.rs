@@ -87,8 +87,9 @@ pub enum MapError {
     NoSurface,
 }
 
-/// Samples a 2D scene on `size` x `size` pixels (the reference uses `3 * size` cells per
-/// axis), or a 3D scene on its z = 0 slice ([`precision_map_slice`]).
+/// Samples a 2D scene with `size` pixels along the longer side of its bounds (the other
+/// side keeps the aspect; the reference uses `3 * size` cells per axis), or a 3D scene on
+/// its z = 0 slice ([`precision_map_slice`]).
 pub fn precision_map(scene: &Scene, size: usize) -> Result<PrecisionMap, MapError> {
     let slice = (scene.dim == 3).then_some(Slice::Z0);
     precision_map_slice(scene, size, slice)
@@ -164,20 +165,28 @@ pub fn precision_map_with(
     picture.max[0] = dom.max[u];
     picture.min[1] = dom.min[v];
     picture.max[1] = dom.max[v];
+    // The longer side of the picture gets `size` pixels and the other keeps the aspect, so
+    // pixels are square in scene units.
     let n = size.max(2);
-    let mut field = Vec::with_capacity(n * n);
-    let mut reference = Vec::with_capacity(n * n);
-    let mut ratio = Vec::with_capacity(n * n);
+    let (du, dv) = (dom.max[u] - dom.min[u], dom.max[v] - dom.min[v]);
+    let (nw, nh) = if du >= dv {
+        (n, ((n as f64 * dv / du).round() as usize).clamp(2, n))
+    } else {
+        (((n as f64 * du / dv).round() as usize).clamp(2, n), n)
+    };
+    let mut field = Vec::with_capacity(nw * nh);
+    let mut reference = Vec::with_capacity(nw * nh);
+    let mut ratio = Vec::with_capacity(nw * nh);
     let (mut min_ratio, mut min_at, mut samples) = (f64::INFINITY, (0, 0), 0);
-    progress(MapProgress::Rows { done: 0, total: n });
-    for row in 0..n {
+    progress(MapProgress::Rows { done: 0, total: nh });
+    for row in 0..nh {
         progress(MapProgress::Rows {
             done: row,
-            total: n,
+            total: nh,
         });
-        for col in 0..n {
-            let x = dom.min[u] + (dom.max[u] - dom.min[u]) * (col as f64 + 0.5) / n as f64;
-            let y = dom.max[v] - (dom.max[v] - dom.min[v]) * (row as f64 + 0.5) / n as f64;
+        for col in 0..nw {
+            let x = dom.min[u] + du * (col as f64 + 0.5) / nw as f64;
+            let y = dom.max[v] - dv * (row as f64 + 0.5) / nh as f64;
             let mut p = [0.0; 3];
             p[u] = x;
             p[v] = y;
@@ -199,10 +208,13 @@ pub fn precision_map_with(
             ratio.push(r);
         }
     }
-    progress(MapProgress::Rows { done: n, total: n });
+    progress(MapProgress::Rows {
+        done: nh,
+        total: nh,
+    });
     Ok(PrecisionMap {
-        width: n,
-        height: n,
+        width: nw,
+        height: nh,
         domain: picture,
         slice,
         field,

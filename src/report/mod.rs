@@ -8,14 +8,18 @@
 //! head-on ray and sets its step count beside the bound `ceil(ln(d0 / (q ε)) / ln(1/(1-q)))`.
 //! Warnings say where f32 cannot deliver what is asked, instead of leaving it to a picture.
 //!
-//! [`plot`] draws error against time, one curve per variant, with the Pareto front marked.
+//! [`figure`] draws error against time, one curve per variant, precision and step limit,
+//! with the Pareto front marked, and the precision map's panels.
+
+pub mod figure;
 
 use std::time::Instant;
 
 use serde::Serialize;
 
+pub use figure::{plot, plot_file, FigureError, FigureFormat};
+
 use crate::ir::Scene;
-use crate::render::image::{text_width, Image};
 use crate::render::trace::{
     clip_to_box, head_on_step_bound, tracer64, Precision, Ray, Stop, TraceOptions, Variant,
 };
@@ -37,7 +41,14 @@ pub struct ReportOptions {
     pub params: Vec<(usize, [f64; 4])>,
     pub reference_epsilon: f64,
     pub reference_steps: u32,
+    /// Each setting's frame is traced again until this many milliseconds have been spent on
+    /// it (and at least [`ReportOptions::min_repetitions`] times); `time_ms` is the median.
+    pub min_time_ms: f64,
+    pub min_repetitions: u32,
 }
+
+/// The most times one setting's frame is traced for its timing.
+pub const MAX_REPETITIONS: u32 = 1000;
 
 impl Default for ReportOptions {
     fn default() -> Self {
@@ -52,6 +63,8 @@ impl Default for ReportOptions {
             params: Vec::new(),
             reference_epsilon: 1e-7,
             reference_steps: 4096,
+            min_time_ms: 100.0,
+            min_repetitions: 3,
         }
     }
 }
@@ -69,7 +82,10 @@ pub struct ReportRow {
     pub max_steps_limit: u32,
     pub mean_steps: f64,
     pub max_steps: u32,
+    /// The median wall time of one frame over `repetitions` traces.
     pub time_ms: f64,
+    /// How many times the frame was traced for `time_ms`.
+    pub repetitions: u32,
     /// Pixels whose hit or miss differs from the reference.
     pub hit_mismatch: usize,
     /// Mean and max of `|t - t_ref|` over pixels both hit; `None` when there are none.
@@ -109,6 +125,10 @@ pub struct ReferenceInfo {
 pub struct Report {
     pub width: usize,
     pub height: usize,
+    /// How `time_ms` was measured: each setting traced until `min_time_ms` were spent on
+    /// it, at least `min_repetitions` times (at most [`MAX_REPETITIONS`]).
+    pub min_time_ms: f64,
+    pub min_repetitions: u32,
     /// Where the precision q came from, if one was given.
     pub precision_source: Option<String>,
     pub q_inside: Option<f64>,
@@ -186,7 +206,19 @@ pub fn report_with(
                     ro.trace.max_steps = limit;
                     let start = Instant::now();
                     let (frame, row_notes) = trace_frame(scene, &ro, progress)?;
-                    let ms = start.elapsed().as_secs_f64() * 1e3;
+                    let mut times = vec![start.elapsed().as_secs_f64() * 1e3];
+                    let mut spent = times[0];
+                    while (spent < opts.min_time_ms || (times.len() as u32) < opts.min_repetitions)
+                        && (times.len() as u32) < MAX_REPETITIONS
+                    {
+                        let start = Instant::now();
+                        trace_frame(scene, &ro, None)?;
+                        let ms = start.elapsed().as_secs_f64() * 1e3;
+                        times.push(ms);
+                        spent += ms;
+                    }
+                    let repetitions = times.len() as u32;
+                    let ms = median(&mut times);
                     for note in row_notes {
                         let note = generic_note(&note);
                         if !notes.contains(&note) {
@@ -208,6 +240,7 @@ pub fn report_with(
                         mean_steps: frame.mean_steps(),
                         max_steps: frame.max_steps(),
                         time_ms: ms,
+                        repetitions,
                         hit_mismatch: mismatch,
                         mean_error: mean_e,
                         max_error: max_e,
@@ -235,6 +268,8 @@ pub fn report_with(
     Ok(Report {
         width: opts.width,
         height: opts.height,
+        min_time_ms: opts.min_time_ms,
+        min_repetitions: opts.min_repetitions,
         precision_source: opts.precision.as_ref().map(|p| p.source.clone()),
         q_inside: opts.precision.as_ref().map(|p| p.inside),
         q_outside: opts.precision.as_ref().map(|p| p.outside),
@@ -244,6 +279,16 @@ pub fn report_with(
         warnings,
         notes,
     })
+}
+
+/// The median of `xs` (0 for none); sorts them.
+fn median(xs: &mut [f64]) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    match xs.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => xs[n / 2],
+        n => 0.5 * (xs[n / 2 - 1] + xs[n / 2]),
+    }
 }
 
 /// A tracer note with its ε taken out, so one note stands for all rows.
@@ -408,13 +453,19 @@ fn head_on(scene: &Scene, opts: &ReportOptions, prec: &Precision) -> Vec<HeadOn>
 /// The output formats of [`format_report`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
+    /// The columns that matter most, fitting [`TABLE_WIDTH`] columns.
     Table,
+    /// Every column.
+    WideTable,
     Markdown,
     Csv,
     Json,
 }
 
-const COLUMNS: [&str; 15] = [
+/// The width the default table and its notes fit.
+pub const TABLE_WIDTH: usize = 100;
+
+const COLUMNS: [&str; 16] = [
     "variant",
     "ran_as",
     "precision",
@@ -423,6 +474,7 @@ const COLUMNS: [&str; 15] = [
     "mean_steps",
     "max_steps",
     "time_ms",
+    "repetitions",
     "hit_mismatch",
     "mean_error",
     "max_error",
@@ -432,9 +484,9 @@ const COLUMNS: [&str; 15] = [
     "hit_share",
 ];
 
-fn cells(r: &ReportRow) -> [String; 15] {
+fn cells(r: &ReportRow) -> Vec<String> {
     let opt = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.2e}"));
-    [
+    vec![
         r.variant.to_string(),
         r.ran_as.to_string(),
         r.precision.to_string(),
@@ -442,7 +494,8 @@ fn cells(r: &ReportRow) -> [String; 15] {
         r.max_steps_limit.to_string(),
         format!("{:.2}", r.mean_steps),
         r.max_steps.to_string(),
-        format!("{:.2}", r.time_ms),
+        format!("{:.3}", r.time_ms),
+        r.repetitions.to_string(),
         r.hit_mismatch.to_string(),
         opt(r.mean_error),
         opt(r.max_error),
@@ -453,31 +506,111 @@ fn cells(r: &ReportRow) -> [String; 15] {
     ]
 }
 
-/// The report as text in one of the formats.
+/// A row that only copies another: certified tracing without a q runs as plain.
+fn is_copy(r: &ReportRow) -> bool {
+    r.ran_as != r.variant
+}
+
+type Cell = fn(&ReportRow) -> String;
+
+/// The default table's columns: a short heading, the cell, and whether the column shows
+/// (a column that is empty for every row is left out).
+fn narrow_columns(rows: &[&ReportRow]) -> Vec<(&'static str, Cell)> {
+    let mut cols: Vec<(&'static str, Cell)> = vec![
+        ("variant", |r| r.variant.to_string()),
+        ("prec", |r| r.precision.to_string()),
+        ("eps", |r| format!("{:e}", r.epsilon)),
+        ("limit", |r| r.max_steps_limit.to_string()),
+        ("steps", |r| format!("{:.1}", r.mean_steps)),
+        ("ms", |r| format!("{:.3}", r.time_ms)),
+        ("miss", |r| r.hit_mismatch.to_string()),
+        ("mean_err", |r| {
+            r.mean_error.map_or("-".into(), |v| format!("{v:.1e}"))
+        }),
+        ("max_err", |r| {
+            r.max_error.map_or("-".into(), |v| format!("{v:.1e}"))
+        }),
+    ];
+    if rows.iter().any(|r| r.certified_bound.is_some()) {
+        cols.push(("bound", |r| {
+            r.certified_bound.map_or("-".into(), |v| format!("{v:.0e}"))
+        }));
+    }
+    cols.push(("out%", |r| format!("{:.1}", 100.0 * r.step_limit_share)));
+    if rows.iter().any(|r| r.stalled_share > 0.0) {
+        cols.push(("stall%", |r| format!("{:.1}", 100.0 * r.stalled_share)));
+    }
+    cols
+}
+
+/// Cells right-aligned in columns two spaces apart.
+fn aligned(header: &[String], rows: &[Vec<String>]) -> String {
+    let widths: Vec<usize> = (0..header.len())
+        .map(|i| {
+            rows.iter()
+                .map(|r| r[i].chars().count())
+                .chain([header[i].chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let line = |c: &[String]| {
+        c.iter()
+            .zip(&widths)
+            .map(|(x, w)| format!("{x:>w$}"))
+            .collect::<Vec<_>>()
+            .join("  ")
+            .trim_end()
+            .to_string()
+            + "\n"
+    };
+    let mut s = line(header);
+    for r in rows {
+        s += &line(r);
+    }
+    s
+}
+
+/// `text` broken at spaces into lines of at most `width` characters (a longer word stands
+/// alone), later lines indented by `indent` spaces.
+fn wrap(text: &str, width: usize, indent: usize) -> String {
+    let mut out = String::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        let len = line.chars().count();
+        if len > 0 && len + 1 + word.chars().count() > width {
+            out += line.trim_end();
+            out.push('\n');
+            line = " ".repeat(indent);
+        } else if len > 0 && !line.trim().is_empty() {
+            line.push(' ');
+        }
+        line += word;
+    }
+    out += line.trim_end();
+    out.push('\n');
+    out
+}
+
+/// The report as text in one of the formats. The tables and markdown leave out the rows
+/// that only copy others (certified without a q) and say so once; CSV and JSON keep every
+/// row.
 pub fn format_report(report: &Report, format: Format) -> String {
+    let shown: Vec<&ReportRow> = report.rows.iter().filter(|r| !is_copy(r)).collect();
     match format {
         Format::Json => serde_json::to_string_pretty(report).unwrap_or_else(|_| "{}".into()) + "\n",
         Format::Csv => {
             let mut s = COLUMNS.join(",") + "\n";
             for r in &report.rows {
                 let mut c = cells(r);
-                for (x, v) in c.iter_mut().zip([
-                    None,
-                    None,
-                    None,
-                    None,
-                    None,
-                    None,
-                    None,
-                    None,
-                    None,
-                    Some(r.mean_error),
-                    Some(r.max_error),
-                    Some(r.certified_bound),
-                ]) {
-                    if let Some(v) = v {
-                        *x = v.map_or(String::new(), |v| format!("{v:e}"));
-                    }
+                c[3] = format!("{:e}", r.epsilon);
+                c[7] = format!("{}", r.time_ms);
+                for (i, v) in [
+                    (10, r.mean_error),
+                    (11, r.max_error),
+                    (12, r.certified_bound),
+                ] {
+                    c[i] = v.map_or(String::new(), |v| format!("{v:e}"));
                 }
                 s += &c.join(",");
                 s.push('\n');
@@ -488,48 +621,50 @@ pub fn format_report(report: &Report, format: Format) -> String {
             let mut s = format!("| {} |\n|", COLUMNS.join(" | "));
             s += &"---|".repeat(COLUMNS.len());
             s.push('\n');
-            for r in &report.rows {
+            for r in &shown {
                 s += &format!("| {} |\n", cells(r).join(" | "));
             }
-            s += &footer(report, "- ");
+            s += &footer(report, "- ", None);
             s
         }
-        Format::Table => {
-            let rows: Vec<[String; 15]> = report.rows.iter().map(cells).collect();
-            let widths: Vec<usize> = (0..COLUMNS.len())
-                .map(|i| {
-                    rows.iter()
-                        .map(|r| r[i].chars().count())
-                        .chain([COLUMNS[i].len()])
-                        .max()
-                        .unwrap_or(0)
-                })
-                .collect();
-            let line = |c: &[String]| {
-                c.iter()
-                    .zip(&widths)
-                    .map(|(x, w)| format!("{x:>w$}"))
-                    .collect::<Vec<_>>()
-                    .join("  ")
-                    .trim_end()
-                    .to_string()
-                    + "\n"
-            };
+        Format::WideTable => {
             let header: Vec<String> = COLUMNS.iter().map(|c| c.to_string()).collect();
-            let mut s = line(&header);
-            for r in &rows {
-                s += &line(r);
+            let rows: Vec<Vec<String>> = shown.iter().map(|r| cells(r)).collect();
+            aligned(&header, &rows) + &footer(report, "", None)
+        }
+        Format::Table => {
+            let cols = narrow_columns(&shown);
+            let header: Vec<String> = cols.iter().map(|c| c.0.to_string()).collect();
+            let rows: Vec<Vec<String>> = shown
+                .iter()
+                .map(|r| cols.iter().map(|c| (c.1)(r)).collect())
+                .collect();
+            let mut s = aligned(&header, &rows);
+            let mut legend = "columns: prec f32 or f64; eps the ε asked for; limit the step \
+                              limit; steps mean steps per pixel; ms median time per frame; miss \
+                              pixels whose hit or miss differs from the reference; mean_err, \
+                              max_err |t - t_ref| over pixels both hit;"
+                .to_string();
+            if cols.iter().any(|c| c.0 == "bound") {
+                legend += " bound the distance every hit is certified within;";
             }
-            s += &footer(report, "");
+            legend += " out% rays out of steps;";
+            if cols.iter().any(|c| c.0 == "stall%") {
+                legend += " stall% rays that stalled;";
+            }
+            legend += " --wide shows every column";
+            s += "\n";
+            s += &wrap(&legend, TABLE_WIDTH, 2);
+            s += &footer(report, "", Some(TABLE_WIDTH));
             s
         }
     }
 }
 
-fn footer(report: &Report, bullet: &str) -> String {
+fn footer(report: &Report, bullet: &str, width: Option<usize>) -> String {
     let mut s = format!(
-        "\n{bullet}{}x{} pixels; reference: f64, ε = {:e}, up to {} steps, bisection refined: \
-         {} hits, {:.1} ms\n",
+        "{bullet}{}x{} pixels; reference: f64, ε = {:e}, up to {} steps, bisection refined: \
+         {} hits, {:.1} ms (traced once)\n",
         report.width,
         report.height,
         report.reference.epsilon,
@@ -537,6 +672,21 @@ fn footer(report: &Report, bullet: &str) -> String {
         report.reference.hits,
         report.reference.time_ms
     );
+    if let (Some(lo), Some(hi)) = (
+        report.rows.iter().map(|r| r.repetitions).min(),
+        report.rows.iter().map(|r| r.repetitions).max(),
+    ) {
+        let times = if lo == hi {
+            format!("{lo}")
+        } else {
+            format!("{lo} to {hi}")
+        };
+        s += &format!(
+            "{bullet}time_ms: the median of {times} traces of each setting's {}x{} frame (traced \
+             until {} ms were spent on it, at least {} times, at most {MAX_REPETITIONS})\n",
+            report.width, report.height, report.min_time_ms, report.min_repetitions
+        );
+    }
     match &report.precision_source {
         Some(src) => {
             s += &format!(
@@ -545,8 +695,12 @@ fn footer(report: &Report, bullet: &str) -> String {
                 report.q_outside.unwrap_or(0.0)
             );
         }
-        None if report.rows.iter().any(|r| r.variant == "certified") => {
-            s += &format!("{bullet}precision q: unknown (certified rows ran as plain)\n")
+        None if report.rows.iter().any(is_copy) => {
+            s += &format!(
+                "{bullet}precision q: unknown, so the certified rows are left out here: without \
+                 a q certified tracing runs as plain and its rows copy the plain ones (they stay \
+                 in CSV and JSON, with ran_as = plain; --assume-precision Q certifies)\n"
+            )
         }
         None => {
             s += &format!(
@@ -571,7 +725,15 @@ fn footer(report: &Report, bullet: &str) -> String {
     for n in &report.notes {
         s += &format!("{bullet}note: {n}\n");
     }
-    s
+    let s = match width {
+        Some(w) => s
+            .lines()
+            .map(|l| wrap(l, w, 2))
+            .collect::<Vec<_>>()
+            .concat(),
+        None => s,
+    };
+    format!("\n{s}")
 }
 
 /// The rows on the Pareto front of (time, mean error): no other row is both faster and
@@ -599,147 +761,4 @@ pub fn pareto_front(rows: &[ReportRow]) -> Vec<usize> {
 
 fn err(r: &ReportRow) -> f64 {
     r.mean_error.unwrap_or(f64::INFINITY)
-}
-
-const VARIANT_COLOURS: [(&str, [u8; 3]); 4] = [
-    ("plain", [60, 110, 220]),
-    ("certified", [40, 160, 80]),
-    ("over-relaxed", [230, 130, 30]),
-    ("reference", [150, 60, 170]),
-];
-
-/// Mean hit-distance error (log scale) against time per frame: one curve per variant and
-/// precision (f64 solid, f32 paler with hollow points), the Pareto front as a black staircase
-/// with its points marked.
-pub fn plot(report: &Report, width: usize, height: usize) -> Image {
-    let (w, h) = (width.max(160) as i64, height.max(120) as i64);
-    let mut img = Image::new(w as usize, h as usize, [255; 3]);
-    let (left, right, top, bottom) = (44i64, 12i64, 26i64, 22i64);
-    let (pw, ph) = ((w - left - right).max(1), (h - top - bottom).max(1));
-    let floor = 1e-12;
-    let pts: Vec<(f64, f64)> = report
-        .rows
-        .iter()
-        .map(|r| (r.time_ms, r.mean_error.unwrap_or(f64::NAN).max(floor)))
-        .collect();
-    let tmax = pts
-        .iter()
-        .map(|p| p.0)
-        .filter(|x| x.is_finite())
-        .fold(0.0f64, f64::max)
-        .max(1e-3)
-        * 1.05;
-    let errs = pts.iter().map(|p| p.1).filter(|x| x.is_finite());
-    let (elo, ehi) = errs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), e| {
-        (a.min(e), b.max(e))
-    });
-    let (dlo, dhi) = if elo.is_finite() {
-        (
-            elo.log10().floor(),
-            ehi.log10().ceil().max(elo.log10().floor() + 1.0),
-        )
-    } else {
-        (-6.0, 0.0)
-    };
-    let sx = |t: f64| left as f64 + t / tmax * pw as f64;
-    let sy = |e: f64| top as f64 + (dhi - e.log10()) / (dhi - dlo) * ph as f64;
-    let grey = [200, 200, 200];
-    let black = [0, 0, 0];
-    // Grid and axes, decades on y, five ticks on x.
-    let mut d = dlo;
-    while d <= dhi + 0.5 {
-        let y = sy(10f64.powf(d));
-        img.line((left as f64, y), ((left + pw) as f64, y), grey);
-        let label = format!("1e{}", d as i64);
-        img.text(
-            left - text_width(&label, 1) - 3,
-            y as i64 - 2,
-            &label,
-            1,
-            black,
-        );
-        d += 1.0;
-    }
-    for k in 0..=4 {
-        let t = tmax * k as f64 / 4.0;
-        let x = sx(t);
-        img.line((x, top as f64), (x, (top + ph) as f64), grey);
-        let label = format!("{t:.0}");
-        img.text(
-            x as i64 - text_width(&label, 1) / 2,
-            top + ph + 4,
-            &label,
-            1,
-            black,
-        );
-    }
-    img.text(
-        left + pw - text_width("ms", 1),
-        top + ph + 12,
-        "ms",
-        1,
-        black,
-    );
-    img.line(
-        (left as f64, top as f64),
-        (left as f64, (top + ph) as f64),
-        black,
-    );
-    img.line(
-        (left as f64, (top + ph) as f64),
-        ((left + pw) as f64, (top + ph) as f64),
-        black,
-    );
-    // One curve per variant and precision, points by time; f32 paler, with hollow points.
-    for (name, colour) in VARIANT_COLOURS {
-        for prec in ["f64", "f32"] {
-            let colour = if prec == "f32" {
-                colour.map(|c| ((c as u16 + 255) / 2) as u8)
-            } else {
-                colour
-            };
-            let mut idx: Vec<usize> = (0..report.rows.len())
-                .filter(|&i| {
-                    let r = &report.rows[i];
-                    r.variant == name && r.precision == prec && pts[i].1.is_finite()
-                })
-                .collect();
-            idx.sort_by(|&a, &b| pts[a].0.total_cmp(&pts[b].0));
-            for pair in idx.windows(2) {
-                let (a, b) = (pts[pair[0]], pts[pair[1]]);
-                img.line((sx(a.0), sy(a.1)), (sx(b.0), sy(b.1)), colour);
-            }
-            for &i in &idx {
-                let (x, y) = (sx(pts[i].0), sy(pts[i].1));
-                img.dot(x, y, 2, colour);
-                if prec == "f32" {
-                    img.dot(x, y, 1, [255; 3]);
-                }
-            }
-        }
-    }
-    // The Pareto front.
-    let front = pareto_front(&report.rows);
-    for pair in front.windows(2) {
-        let (a, b) = (pts[pair[0]], pts[pair[1]]);
-        img.line((sx(a.0), sy(a.1)), (sx(b.0), sy(a.1)), black);
-        img.line((sx(b.0), sy(a.1)), (sx(b.0), sy(b.1)), black);
-    }
-    for &i in &front {
-        let (x, y) = (sx(pts[i].0), sy(pts[i].1));
-        for (dx, dy) in [(-4, -4), (4, -4), (-4, 4), (4, 4)] {
-            img.line((x + dx as f64, y), (x, y + dy as f64), black);
-        }
-    }
-    // Legend across the top.
-    let mut x = left;
-    for (name, colour) in VARIANT_COLOURS {
-        if !report.rows.iter().any(|r| r.variant == name) {
-            continue;
-        }
-        img.fill_rect(x, 8, 8, 8, colour);
-        x += 11 + img.text(x + 11, 9, name, 1, black);
-        x += 8;
-    }
-    img
 }

@@ -879,6 +879,31 @@ fn slice_maps_measure_against_the_3d_distance() {
     );
 }
 
+/// Non-square bounds keep their shape: the longer side gets the pixels asked for, the
+/// other its share, in the map and in each panel of the figure.
+#[test]
+fn precision_map_keeps_the_aspect_of_its_bounds() {
+    let scene = sdfc::load(
+        "wide.sdf",
+        "bounds box(vec2(-3.0, -1.0), vec2(3.0, 1.0));\n\
+         scene(p: vec2) -> f32 { return min(sd_circle(p, 0.6), sd_circle(p - vec2(1.5, 0.0), 0.4)); }\n",
+    )
+    .expect("loads");
+    let map = analysis::precision_map(&scene, 96).unwrap();
+    assert_eq!((map.width, map.height), (96, 32));
+    assert_eq!(map.field.len(), 96 * 32);
+    let tall = sdfc::load(
+        "tall.sdf",
+        "bounds box(vec2(-1.0, -2.0), vec2(1.0, 2.0));\n\
+         scene(p: vec2) -> f32 { return sd_circle(p, 0.5); }\n",
+    )
+    .expect("loads");
+    let map = analysis::precision_map(&tall, 64).unwrap();
+    assert_eq!((map.width, map.height), (32, 64));
+    let img = sdfc::report::figure::map_image(&map, "tall").unwrap();
+    assert!(img.height() > 64, "{}x{}", img.width(), img.height());
+}
+
 #[test]
 fn precision_map_cli_draws_a_3d_slice() {
     use crate::support::sdfc as run;
@@ -902,12 +927,15 @@ fn precision_map_cli_draws_a_3d_slice() {
     assert!(stdout.contains("slice z=0.25"), "{stdout}");
     assert!(stdout.contains("measured minimum ratio"), "{stdout}");
     let img = sdfc::render::image::decode_png(&std::fs::read(&out).unwrap()).unwrap();
-    assert_eq!((img.width(), img.height()), (3 * 48 + 8, 48));
-    // The minimum is marked in red in the ratio panel.
-    let red = (0..48)
-        .flat_map(|y| (0..48).map(move |x| (x, y)))
-        .any(|(x, y)| img.get(2 * (48 + 4) + x, y) == Some([230, 20, 20]));
-    assert!(red, "no minimum marker");
+    assert!(img.width() > 3 * 48 && img.height() > 48);
+    // The minimum is marked in red in the ratio panel, the right half of the figure.
+    let mark = sdfc::report::figure::MINIMUM_MARK;
+    let red = (0..img.height())
+        .flat_map(|y| (0..img.width()).map(move |x| (x, y)))
+        .filter(|&(x, y)| img.get(x, y) == Some(mark))
+        .collect::<Vec<_>>();
+    assert!(!red.is_empty(), "no minimum marker");
+    assert!(red.iter().all(|&(x, _)| x > img.width() / 2), "{red:?}");
     // Default slice z = 0 for a 3D scene; errors exit 2.
     let (code, stdout, _) = run(&["precision-map", file, "-o", out_s, "--size", "32"]);
     assert_eq!(code, 0);

@@ -8,7 +8,9 @@
 use sdfc::render::image::{decode_png, encode_png, Image};
 use sdfc::render::trace::{Precision, TraceOptions};
 use sdfc::render::{render, RenderError, RenderOptions, View};
-use sdfc::report::{format_report, pareto_front, plot, report, Format, ReportOptions};
+use sdfc::report::{
+    format_report, pareto_front, plot, plot_file, report, FigureFormat, Format, ReportOptions,
+};
 
 use crate::support::*;
 
@@ -141,6 +143,8 @@ fn small_report(scene_file: &str, precision: Option<Precision>) -> sdfc::report:
         width: 20,
         height: 20,
         precision,
+        min_time_ms: 0.0,
+        min_repetitions: 2,
         ..ReportOptions::default()
     };
     report(&scene, &opts).expect("reports")
@@ -200,7 +204,7 @@ fn report_rows_are_internally_consistent() {
         }
         let text = format_report(&rep, Format::Table);
         assert!(
-            text.contains("mean_steps") && text.contains("reference"),
+            text.contains("mean_err") && text.contains("reference"),
             "{text}"
         );
         let json: serde_json::Value =
@@ -226,8 +230,58 @@ fn report_rows_are_internally_consistent() {
         assert_eq!(csv.lines().count(), rep.rows.len() + 1);
         let md = format_report(&rep, Format::Markdown);
         assert!(md.starts_with("| variant |"));
-        let img = plot(&rep, 320, 200);
-        assert_eq!((img.width(), img.height()), (320, 200));
+        let img = plot(&rep, "a title", 640, 400).expect("plots");
+        assert_eq!((img.width(), img.height()), (640, 400));
+        // Every setting was traced the number of times asked for, and the text says how.
+        assert!(
+            rep.rows.iter().all(|r| r.repetitions == 2),
+            "{:?}",
+            rep.rows
+        );
+        assert!(text.contains("the median of 2 traces"), "{text}");
+        // The default table fits 100 columns; the wide one has every column.
+        for line in text.lines() {
+            assert!(
+                line.chars().count() <= 100,
+                "{} columns: {line}",
+                line.len()
+            );
+        }
+        let wide = format_report(&rep, Format::WideTable);
+        assert!(wide
+            .lines()
+            .next()
+            .is_some_and(|l| l.contains("stalled_share")));
+        assert!(wide.lines().next().is_some_and(|l| l.chars().count() > 100));
+        // Without a q, the tables leave out the certified rows that copy the plain ones
+        // and say why once; CSV and JSON keep them.
+        let certified_lines = text
+            .lines()
+            .filter(|l| l.trim_start().starts_with("certified "))
+            .count();
+        if q.is_some() {
+            assert_eq!(certified_lines, 12, "{text}");
+        } else {
+            assert_eq!(certified_lines, 0, "{text}");
+            assert_eq!(text.matches("copy the plain ones").count(), 1, "{text}");
+            assert!(csv.contains("certified,plain"), "{csv}");
+        }
+        // The SVG names its axes, and its legend every curve and the Pareto front.
+        let svg = String::from_utf8(
+            plot_file(&rep, "a title", 640, 400, FigureFormat::Svg).expect("svg"),
+        )
+        .expect("utf-8");
+        assert!(svg.starts_with("<svg"), "{svg}");
+        for label in [
+            "a title",
+            "time per frame (ms)",
+            "mean |t - t_ref|",
+            "plain, f64, 64 steps",
+            "over-relaxed, f32, 256 steps",
+            "Pareto front",
+        ] {
+            assert!(svg.contains(label), "no `{label}` in the SVG");
+        }
         if q.is_some() {
             assert_eq!(rep.head_on.len(), 3);
             for h in &rep.head_on {
@@ -336,6 +390,27 @@ fn render_and_report_from_the_command_line() {
         .is_some_and(|s| s.contains("not proven")));
     assert!(json["rows"].as_array().is_some_and(|r| r.len() == 36));
     assert!(decode_png(&std::fs::read(&plot_path).expect("plot")).is_ok());
+    // An SVG plot by its name; other names are refused before any work.
+    let svg_path = dir.join("plot.svg");
+    let (code, _, stderr) = sdfc(&[
+        "report",
+        &sphere,
+        "--width",
+        "8",
+        "--min-time",
+        "0",
+        "--plot",
+        &svg_path.display().to_string(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(std::fs::read_to_string(&svg_path)
+        .expect("svg")
+        .starts_with("<svg"));
+    let jpg = dir.join("plot.jpg").display().to_string();
+    let (code, _, stderr) = sdfc(&["report", &sphere, "--width", "8", "--plot", &jpg]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stderr.contains("PNG or SVG"), "{stderr}");
+    assert!(!dir.join("plot.jpg").exists());
     assert_eq!(sdfc(&["report", &circle]).0, 2);
     // f32 at a million units from the origin is flagged, not rendered silently.
     let far = data_dir().join("stiff/far_away.sdf").display().to_string();

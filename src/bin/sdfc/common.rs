@@ -412,3 +412,15 @@ pub fn require_png(path: &Path) -> Result<(), u8> {
         }
     }
 }
+
+/// Refuses a figure output named other than `.png` or `.svg` (no extension writes PNG).
+pub fn require_figure(path: &Path) -> Result<(), u8> {
+    if sdfc::report::FigureFormat::from_path(path).is_some() {
+        return Ok(());
+    }
+    eprintln!(
+        "error: `{}`: plots are written as PNG or SVG; name the output `.png` or `.svg`",
+        path.display()
+    );
+    Err(USAGE)
+}

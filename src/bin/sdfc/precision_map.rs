@@ -5,9 +5,9 @@
 use std::io::IsTerminal;
 use std::path::PathBuf;
 
-use sdfc::analysis::{self, PrecisionMap, Slice};
+use sdfc::analysis::{self, Slice};
 use sdfc::diagnostic::ColorChoice;
-use sdfc::render::image::{encode_png, Image};
+use sdfc::report::figure::map_png;
 use sdfc::span::SourceMap;
 
 use crate::common;
@@ -19,7 +19,7 @@ pub struct Args {
     /// The PNG to write: field, reference distance and ratio side by side.
     #[arg(short = 'o', long = "output", value_name = "PNG")]
     pub output: PathBuf,
-    /// Pixels per panel side.
+    /// Pixels along the longer side of each panel (the other keeps the bounds' aspect).
     #[arg(long, default_value_t = 256)]
     pub size: usize,
     /// For a 3D scene, the plane to draw: `x=V`, `y=V` or `z=V` (default `z=0`). The
@@ -30,78 +30,6 @@ pub struct Args {
 
 fn parse_slice(text: &str) -> Result<Slice, String> {
     Slice::parse(text).ok_or_else(|| format!("`{text}` is not `x=V`, `y=V` or `z=V`"))
-}
-
-/// A distance colour: orange outside, blue inside, with bands every `band`.
-fn distance_rgb(v: f64, band: f64) -> [u8; 3] {
-    let base = if v >= 0.0 {
-        [0.9, 0.6, 0.3]
-    } else {
-        [0.4, 0.7, 0.85]
-    };
-    let t = (v.abs() / band).fract();
-    let shade = 0.75 + 0.25 * (t * std::f64::consts::TAU).cos();
-    let fade = 1.0 - (-v.abs() * 4.0 / band).exp() * 0.8;
-    let near = v.abs() < band * 0.02;
-    if near {
-        return [255, 255, 255];
-    }
-    base.map(|c| (255.0 * c * shade * fade).clamp(0.0, 255.0) as u8)
-}
-
-/// Ratio colour: dark purple (0) through teal to yellow (>= 1); grey where undefined.
-fn ratio_rgb(r: f64) -> [u8; 3] {
-    if !r.is_finite() {
-        return [90, 90, 90];
-    }
-    let t = r.clamp(0.0, 1.0);
-    let stops = [
-        [68.0, 1.0, 84.0],
-        [59.0, 82.0, 139.0],
-        [33.0, 145.0, 140.0],
-        [94.0, 201.0, 98.0],
-        [253.0, 231.0, 37.0],
-    ];
-    let x = t * 4.0;
-    let i = (x.floor() as usize).min(3);
-    let f = x - i as f64;
-    let mut out = [0u8; 3];
-    for k in 0..3 {
-        out[k] = (stops[i][k] * (1.0 - f) + stops[i + 1][k] * f) as u8;
-    }
-    out
-}
-
-const GAP: usize = 4;
-
-fn image(m: &PrecisionMap) -> Image {
-    let (w, h) = (m.width, m.height);
-    let total = 3 * w + 2 * GAP;
-    let mut img = Image::new(total, h, [255, 255, 255]);
-    let band = (m.domain.max[0] - m.domain.min[0]) / 8.0;
-    for row in 0..h {
-        for col in 0..w {
-            let i = row * w + col;
-            let panels = [
-                distance_rgb(m.field[i], band),
-                distance_rgb(m.reference[i], band),
-                ratio_rgb(m.ratio[i]),
-            ];
-            for (p, rgb) in panels.iter().enumerate() {
-                img.set((p * (w + GAP) + col) as i64, row as i64, *rgb);
-            }
-        }
-    }
-    // Mark the minimum ratio with a red cross in the third panel.
-    let (mc, mr) = m.min_at;
-    for d in -6i64..=6 {
-        for (c, r) in [(mc as i64 + d, mr as i64), (mc as i64, mr as i64 + d)] {
-            if c >= 0 && r >= 0 && (c as usize) < w && (r as usize) < h {
-                img.set((2 * (w + GAP)) as i64 + c, r, [230, 20, 20]);
-            }
-        }
-    }
-    img
 }
 
 pub fn run(args: Args, color: ColorChoice) -> u8 {
@@ -152,11 +80,22 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
     };
     let facts = analysis::analyze(&scene, &analysis::Options::default());
-    let bytes = match encode_png(&image(&map)) {
+    let name = args.file.file_name().map_or_else(
+        || args.file.display().to_string(),
+        |n| n.to_string_lossy().into(),
+    );
+    let title = match map.slice {
+        Some(s) => format!(
+            "{name}, slice {}: the field against the 3D distance to its surface",
+            s.name()
+        ),
+        None => format!("{name}: the field against the distance to its zero set"),
+    };
+    let bytes = match map_png(&map, &title) {
         Ok(b) => b,
         Err(e) => {
-            eprintln!("error: cannot encode the picture: {e}");
-            return common::USAGE;
+            eprintln!("error: cannot draw the picture: {e}");
+            return common::FAILED;
         }
     };
     if let Err(code) = common::write_atomic(&args.output, &bytes) {

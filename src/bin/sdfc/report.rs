@@ -4,9 +4,10 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use sdfc::diagnostic::ColorChoice;
-use sdfc::render::image::encode_png;
 use sdfc::render::trace::Variant;
-use sdfc::report::{format_report, plot, report_rows, report_with, Format, ReportOptions};
+use sdfc::report::{
+    format_report, plot_file, report_rows, report_with, FigureFormat, Format, ReportOptions,
+};
 use sdfc::span::SourceMap;
 
 use crate::common;
@@ -25,8 +26,16 @@ pub struct Args {
     pub file: PathBuf,
     #[arg(long, value_enum, default_value_t = FormatArg::Table)]
     pub format: FormatArg,
-    /// Also draw error against time per frame, with the Pareto front, into this PNG.
-    #[arg(long, value_name = "OUT.png")]
+    /// Show every column in the table (the default fits 100 columns).
+    #[arg(long)]
+    pub wide: bool,
+    /// Trace each setting's frame until this many milliseconds were spent on it (at least
+    /// 3 times); its time is the median.
+    #[arg(long = "min-time", value_name = "MS", default_value_t = 100.0)]
+    pub min_time_ms: f64,
+    /// Also draw error against time per frame, with the Pareto front, into this file
+    /// (`.png` or `.svg`).
+    #[arg(long, value_name = "OUT.png|OUT.svg")]
     pub plot: Option<PathBuf>,
     /// Width of the frame each setting renders.
     #[arg(long, default_value_t = 96)]
@@ -46,10 +55,17 @@ pub struct Args {
 pub fn run(args: Args, color: ColorChoice) -> u8 {
     if let Some(plot) = &args.plot {
         if let Err(code) = common::refuse_input_as_output(plot, &[&args.file])
-            .and_then(|()| common::require_png(plot))
+            .and_then(|()| common::require_figure(plot))
         {
             return code;
         }
+    }
+    if !(args.min_time_ms.is_finite() && args.min_time_ms >= 0.0) {
+        eprintln!(
+            "error: --min-time {} is not a number of milliseconds >= 0",
+            args.min_time_ms
+        );
+        return common::USAGE;
     }
     let mut files = SourceMap::new();
     let scene = match common::load(&mut files, &args.file, color) {
@@ -77,6 +93,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         height: args.height.unwrap_or(args.width),
         precision,
         params,
+        min_time_ms: args.min_time_ms,
         ..ReportOptions::default()
     };
     if opts.precision.is_none() {
@@ -109,6 +126,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
     };
     let format = match args.format {
+        FormatArg::Table if args.wide => Format::WideTable,
         FormatArg::Table => Format::Table,
         FormatArg::Markdown => Format::Markdown,
         FormatArg::Csv => Format::Csv,
@@ -125,7 +143,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         .max_by(|a, b| a.step_limit_share.total_cmp(&b.step_limit_share))
         .map(|r| {
             format!(
-                "rays ran out of steps in {} of {} settings (worst: {:.2}% of pixels at ε = {:e}, {} steps, {} {}): their errors are not the tracer's at convergence; see the step-limit column",
+                "rays ran out of steps in {} of {} settings (worst: {:.2}% of pixels at ε = {:e}, {} steps, {} {}): their errors are not the tracer's at convergence; see the out% column (step_limit_share with --wide)",
                 rep.rows.iter().filter(|r| r.step_limit_share > 0.0).count(),
                 rep.rows.len(),
                 100.0 * r.step_limit_share,
@@ -145,7 +163,16 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
     }
     if let Some(path) = &args.plot {
-        let bytes = match encode_png(&plot(&rep, 640, 400)) {
+        let format = FigureFormat::from_path(path).unwrap_or(FigureFormat::Png);
+        let name = args.file.file_name().map_or_else(
+            || args.file.display().to_string(),
+            |n| n.to_string_lossy().into(),
+        );
+        let title = format!(
+            "{name}: mean hit-distance error against time ({}x{} frame)",
+            rep.width, rep.height
+        );
+        let bytes = match plot_file(&rep, &title, 900, 520, format) {
             Ok(b) => b,
             Err(e) => {
                 eprintln!("error: {e}");
