@@ -279,10 +279,14 @@ impl<E: FieldEval> Tracer<E> {
             }
         }
         let exact = opts.precision.as_ref().is_some_and(Precision::is_exact);
-        let mut omega = opts.omega.unwrap_or(if exact { 1.6 } else { 1.2 });
+        let default_omega = if exact { 1.6 } else { 1.2 };
+        let mut omega = opts.omega.unwrap_or(default_omega);
         if !(omega.is_finite() && (1.0..2.0).contains(&omega)) {
-            notes.push(format!("ω = {omega} is not in [1, 2); using 1.2"));
-            omega = 1.2;
+            notes.push(format!(
+                "ω = {omega} is not in [1, 2); using the default {default_omega}{}",
+                if exact { " for an exact field" } else { "" }
+            ));
+            omega = default_omega;
         }
         let bounds = scene.bounds.filter(|b| {
             (0..scene.dim.min(3)).all(|i| b.min[i].is_finite() && b.max[i].is_finite())

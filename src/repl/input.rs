@@ -36,6 +36,27 @@ pub fn is_complete(text: &str) -> bool {
     depth <= 0
 }
 
+/// Where the block comment that `text` leaves open starts (a byte offset), if it leaves
+/// one open.
+pub fn open_comment(text: &str) -> Option<usize> {
+    let b = text.as_bytes();
+    let mut i = 0;
+    while i < b.len() {
+        match b[i] {
+            b'/' if b.get(i + 1) == Some(&b'/') => match text[i..].find('\n') {
+                Some(n) => i += n,
+                None => return None,
+            },
+            b'/' if b.get(i + 1) == Some(&b'*') => match text[i + 2..].find("*/") {
+                Some(n) => i += n + 4,
+                None => return Some(i),
+            },
+            _ => i += 1,
+        }
+    }
+    None
+}
+
 /// Whether `text` holds nothing but whitespace and comments.
 pub(crate) fn is_blank(text: &str) -> bool {
     let mut rest = text.trim_start();
@@ -110,6 +131,10 @@ mod tests {
         assert!(is_complete("min(1.0, 2.0) // (("));
         assert!(!is_complete("1.0 /* unclosed"));
         assert!(is_complete("1.0 /* ( */"));
+        assert_eq!(open_comment("1.0 /* unclosed"), Some(4));
+        assert_eq!(open_comment("1.0 /* closed */ 2.0"), None);
+        assert_eq!(open_comment("// /* in a line comment\n1.0"), None);
+        assert_eq!(open_comment("/* a */ x /* b"), Some(10));
         assert!(is_complete(")"));
     }
 

@@ -32,7 +32,7 @@ use crate::sema;
 use crate::span::{FileId, SourceMap, Span};
 use crate::syntax::{self, ast};
 
-pub use input::is_complete;
+pub use input::{is_complete, open_comment};
 
 /// Reads a file for `:load` and `:reload`: the front end's I/O, lent to the session.
 /// The error is a message such as "cannot read `x.sdf`: No such file or directory".
@@ -695,7 +695,7 @@ impl Session {
         });
         let semi = input[..end].ends_with(';').then(|| end - 1..end);
         let text = input::blank(input, eq + 1, semi);
-        let (expr, diags) = syntax::parse_expr(file, &text);
+        let (expr, diags) = syntax::parse_init(file, &text);
         if diags.iter().any(Diagnostic::is_error) {
             return Err(diags);
         }

@@ -10,4 +10,4 @@ pub mod lexer;
 mod parser;
 pub mod token;
 
-pub use parser::{parse, parse_expr, MAX_SOURCE_BYTES};
+pub use parser::{parse, parse_expr, parse_init, MAX_SOURCE_BYTES};

@@ -44,6 +44,16 @@ pub fn parse_expr(file: FileId, text: &str) -> (Expr, Vec<Diagnostic>) {
     (expr.unwrap_or(Expr::error(whole)), diagnostics)
 }
 
+/// Parses the value of a `let`: an expression or an if-expression (for the REPL's `let`,
+/// so it takes what a `let` in a file takes).
+pub fn parse_init(file: FileId, text: &str) -> (Expr, Vec<Diagnostic>) {
+    let (expr, diagnostics) = run(file, text, |recovered, deep, lexer| {
+        grammar::InitParser::new().parse(file, recovered, deep, lexer)
+    });
+    let whole = Span::new(file, 0, text.len());
+    (expr.unwrap_or(Expr::error(whole)), diagnostics)
+}
+
 type Recovered<'s> = Vec<ErrorRecovery<usize, Token<'s>, LexError>>;
 type Parsed<'s, T> = Result<T, ParseError<usize, Token<'s>, LexError>>;
 

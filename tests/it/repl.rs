@@ -169,6 +169,21 @@ fn piped_stdin_prints_only_the_answers() {
     assert_eq!(code, 2);
 }
 
+/// A block comment that never closes is an error in a piped session, and the lines after
+/// the one that opened it are still read as inputs.
+#[test]
+fn piped_unterminated_comment_swallows_nothing() {
+    let script = "1.0 /* never closed\n2.0 + 1.0\nlet z = if 1.0 > 0.0 { 4.0 } else { 5.0 };\nz\n";
+    let (code, stdout, stderr) = sdfc_repl(&[], script, &repl_dir());
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("unterminated block comment"), "{stderr}");
+    assert!(stderr.contains("<repl:1>"), "{stderr}");
+    assert_eq!(stdout, "3.0 : f32\nz = 4.0 : f32\n4.0 : f32\n", "{stderr}");
+    // A comment that closes on a later line is one input, as before.
+    let (code, stdout, stderr) = sdfc_repl(&[], "1.0 /* a\nb */ + 2.0\n", &repl_dir());
+    assert_eq!((code, stdout.as_str()), (0, "3.0 : f32\n"), "{stderr}");
+}
+
 #[cfg(unix)]
 #[test]
 fn terminal_session() {

@@ -86,37 +86,81 @@ fn show(reply: &Reply) {
 
 fn scripted_loop(session: &mut Session) -> u8 {
     let mut failed = false;
-    let mut pending = String::new();
+    let mut pending: Vec<String> = Vec::new();
+    // Lines handed back: those after a block comment that never closed.
+    let mut again: std::collections::VecDeque<String> = std::collections::VecDeque::new();
     let stdin = std::io::stdin();
-    for line in stdin.lock().lines() {
-        let Ok(line) = line else {
-            eprintln!("error: standard input is not UTF-8 text");
-            return common::USAGE;
+    let mut lines = stdin.lock().lines();
+    let mut ended = false;
+    loop {
+        let line = match again.pop_front() {
+            Some(l) => Some(l),
+            None if ended => None,
+            None => match lines.next() {
+                Some(Ok(l)) => Some(l),
+                Some(Err(_)) => {
+                    eprintln!("error: standard input is not UTF-8 text");
+                    return common::USAGE;
+                }
+                None => {
+                    ended = true;
+                    None
+                }
+            },
         };
-        pending.push_str(&line);
-        pending.push('\n');
-        if !is_complete(&pending) {
+        let Some(line) = line else {
+            if pending.iter().all(|l| l.trim().is_empty()) {
+                break;
+            }
+            let text = pending.join("\n");
+            match open_comment_line(&pending) {
+                // The input ended inside a block comment: the parser reports the comment
+                // on the lines up to the one that opened it, and the lines after it are
+                // read again as inputs of their own.
+                Some(k) if k + 1 < pending.len() => {
+                    let reply = session.handle(&pending[..=k].join("\n"));
+                    show(&reply);
+                    failed |= reply.is_error;
+                    again.extend(pending.drain(..).skip(k + 1));
+                    if reply.quit {
+                        break;
+                    }
+                    continue;
+                }
+                // The input ended inside brackets: the parser says what is missing.
+                _ => {
+                    let reply = session.handle(&text);
+                    show(&reply);
+                    failed |= reply.is_error;
+                    break;
+                }
+            }
+        };
+        pending.push(line);
+        let text = pending.join("\n");
+        if !is_complete(&text) {
             continue;
         }
-        let reply = session.handle(pending.trim_end_matches('\n'));
         pending.clear();
+        let reply = session.handle(&text);
         show(&reply);
         failed |= reply.is_error;
         if reply.quit {
             break;
         }
     }
-    if !pending.trim().is_empty() {
-        // The input ended inside brackets: the parser says what is missing.
-        let reply = session.handle(pending.trim_end_matches('\n'));
-        show(&reply);
-        failed |= reply.is_error;
-    }
     if failed {
         common::FAILED
     } else {
         common::OK
     }
+}
+
+/// The index of the line in `lines` that opens a block comment left open at their end.
+fn open_comment_line(lines: &[String]) -> Option<usize> {
+    let text = lines.join("\n");
+    let at = sdfc::repl::open_comment(&text)?;
+    Some(text[..at].matches('\n').count())
 }
 
 /// Tells rustyline that an input with open brackets goes on on the next line.
