@@ -1,6 +1,7 @@
-//! RGB images: the one place pixels become PNG bytes (and back), shared by the CPU renderer,
-//! the report's plot and any other renderer. Also the little drawing kit the legend and the
-//! plot use: rectangles, lines, dots, colour maps and a 3x5 pixel font for numbers.
+//! RGB images: the one place pixels become PNG bytes (and back), shared by the CPU renderer
+//! and the figures (`report::figure`, drawn with the plotting library). Also what the steps
+//! view's legend draws with, kept so renders stay byte for byte as they were: rectangles,
+//! colour maps and a 3x5 pixel font for its numbers.
 //!
 //! No I/O here: [`encode_png`] returns bytes, and the CLI writes them (atomically).
 
@@ -73,36 +74,8 @@ impl Image {
         }
     }
 
-    /// A one-pixel line (DDA); endpoints far outside are clamped first.
-    pub fn line(&mut self, a: (f64, f64), b: (f64, f64), c: [u8; 3]) {
-        let lim = 4.0 * (self.width + self.height) as f64 + 16.0;
-        let cl = |v: f64| {
-            if v.is_finite() {
-                v.clamp(-lim, lim)
-            } else {
-                0.0
-            }
-        };
-        let (ax, ay, bx, by) = (cl(a.0), cl(a.1), cl(b.0), cl(b.1));
-        let n = (bx - ax).abs().max((by - ay).abs()).ceil().max(1.0) as i64;
-        for i in 0..=n {
-            let s = i as f64 / n as f64;
-            let x = ax + (bx - ax) * s;
-            let y = ay + (by - ay) * s;
-            self.set(x.round() as i64, y.round() as i64, c);
-        }
-    }
-
-    /// A filled square dot of half-size `r` centred at `(x, y)`.
-    pub fn dot(&mut self, x: f64, y: f64, r: i64, c: [u8; 3]) {
-        if x.is_finite() && y.is_finite() {
-            let (x, y) = (x.round() as i64, y.round() as i64);
-            self.fill_rect(x - r, y - r, 2 * r + 1, 2 * r + 1, c);
-        }
-    }
-
-    /// Text in the 3x5 font (digits, `.-+%`, the lower-case letters of the variant names and
-    /// `ms`; anything else is a space), scaled by `scale`.
+    /// Text in the 3x5 font (digits and `.-+e`; anything else is a space), scaled by
+    /// `scale`.
     /// Returns the width drawn in pixels.
     pub fn text(&mut self, x: i64, y: i64, s: &str, scale: i64, c: [u8; 3]) -> i64 {
         let mut cx = x;
@@ -143,22 +116,6 @@ fn glyph(ch: char) -> [u8; 5] {
         '-' => [0, 0, 7, 0, 0],
         '+' => [0, 2, 7, 2, 0],
         'e' => [0, 7, 7, 4, 7],
-        'x' => [0, 5, 2, 5, 0],
-        '%' => [5, 1, 2, 4, 5],
-        'm' => [0, 7, 7, 7, 5],
-        'a' => [0, 3, 5, 5, 3],
-        'c' => [0, 3, 4, 4, 3],
-        'd' => [1, 3, 5, 5, 3],
-        'f' => [3, 4, 6, 4, 4],
-        'i' => [2, 0, 2, 2, 2],
-        'l' => [6, 2, 2, 2, 7],
-        'n' => [0, 6, 5, 5, 5],
-        'o' => [0, 2, 5, 5, 2],
-        'p' => [0, 6, 5, 6, 4],
-        'r' => [0, 3, 4, 4, 4],
-        't' => [2, 7, 2, 2, 3],
-        'v' => [0, 5, 5, 5, 2],
-        's' => [0, 3, 6, 1, 6],
         _ => [0; 5],
     }
 }

@@ -451,7 +451,7 @@ const PANEL_LEFT: u32 = 52;
 const PANEL_BOTTOM: u32 = 40;
 const PANEL_TOP: u32 = 30;
 const MARGIN: u32 = 8;
-const BAR_WIDTH: u32 = 86;
+const BAR_WIDTH: u32 = 110;
 const TITLE: u32 = 34;
 const FOOT: u32 = 22;
 
@@ -492,12 +492,7 @@ where
     let band = (dom.max[0] - dom.min[0]).max(dom.max[1] - dom.min[1]) / 8.0;
     let dist = move |v: f64| distance_rgb(v, band);
     let ratio = |r: f64| ratio_rgb(r);
-    let panels: [(
-        &DrawingArea<DB, Shift>,
-        &str,
-        &[f64],
-        &dyn Fn(f64) -> [u8; 3],
-    ); 3] = [
+    let panels: [Panel<DB>; 3] = [
         (&p1, "field f", &map.field, &dist),
         (
             &p2,
@@ -565,6 +560,14 @@ where
     Ok(())
 }
 
+/// A panel's area, title, values and colouring.
+type Panel<'a, DB> = (
+    &'a DrawingArea<DB, Shift>,
+    &'a str,
+    &'a [f64],
+    &'a dyn Fn(f64) -> [u8; 3],
+);
+
 /// A vertical colour bar for `colour` over `range`, with its scale.
 fn colour_bar<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
@@ -578,9 +581,9 @@ where
     let mut chart = ChartBuilder::on(area)
         .caption(name, (FAMILY, 12))
         .margin(MARGIN)
-        .margin_right(2)
+        .margin_right(4)
         .x_label_area_size(PANEL_BOTTOM)
-        .y_label_area_size(48)
+        .right_y_label_area_size(56)
         .build_cartesian_2d(0f64..1f64, range.clone())
         .map_err(draw_err)?;
     chart
