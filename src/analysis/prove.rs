@@ -29,6 +29,7 @@
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::ops::Sub;
 use std::time::Instant;
 
 use crate::eval::tape::grad::{box_mignorm, Dual, GradRegion, GradTape};
@@ -404,7 +405,7 @@ impl Prover {
             Err(w) => return BoxQ::Fail(w),
         };
         for _ in 0..4 {
-            if !(target > 0.0) {
+            if target.is_nan() || target <= 0.0 {
                 return BoxQ::Fail(Why::Flat);
             }
             let reach = (m / target).next_up();
@@ -777,8 +778,7 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
             inside: i,
         }
     };
-    loop {
-        let Some((e, why)) = heap.pop() else { break };
+    while let Some((e, why)) = heap.pop() {
         let q = -e.key;
         if q >= Q_ENOUGH {
             leaves.push(leaf(q, why, &e));
@@ -849,8 +849,7 @@ fn heap_refine_near(
     zeros: &mut Vec<Zero>,
     stop_at: usize,
 ) -> BinaryHeap<(Entry, Option<Zero>)> {
-    loop {
-        let Some((e, z)) = near.pop() else { break };
+    while let Some((e, z)) = near.pop() {
         let q = -e.key;
         if q >= Q_ENOUGH || p.evals + 6 > stop_at || e.cell.depth >= p.budget.max_depth {
             near.push((e, z));

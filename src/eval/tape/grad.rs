@@ -23,6 +23,8 @@
 //! generalized gradients gives an inclusion, and the rules below are enclosures of each
 //! operation's derivative over the box).
 
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
 use super::isa::{Binary, Mode, Opcode, Output, Unary};
 use super::region::{self, Choice, Interval};
 use super::Program;
@@ -95,56 +97,6 @@ impl Iv {
         }
     }
 
-    pub fn neg(self) -> Iv {
-        Iv {
-            lo: -self.hi,
-            hi: -self.lo,
-        }
-    }
-
-    pub fn add(self, o: Iv) -> Iv {
-        Iv::out(self.lo + o.lo, self.hi + o.hi)
-    }
-
-    pub fn sub(self, o: Iv) -> Iv {
-        self.add(o.neg())
-    }
-
-    pub fn mul(self, o: Iv) -> Iv {
-        let c = [
-            self.lo * o.lo,
-            self.lo * o.hi,
-            self.hi * o.lo,
-            self.hi * o.hi,
-        ];
-        if c.iter().any(|v| v.is_nan()) {
-            // 0 times an infinite end.
-            return Iv::WHOLE;
-        }
-        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Iv::out(lo, hi)
-    }
-
-    /// `self / o`; the whole line when `o` holds 0.
-    pub fn div(self, o: Iv) -> Iv {
-        if o.has_zero() {
-            return Iv::WHOLE;
-        }
-        let c = [
-            self.lo / o.lo,
-            self.lo / o.hi,
-            self.hi / o.lo,
-            self.hi / o.hi,
-        ];
-        if c.iter().any(|v| v.is_nan()) {
-            return Iv::WHOLE;
-        }
-        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Iv::out(lo, hi)
-    }
-
     pub fn scale(self, k: f64) -> Iv {
         self.mul(Iv::point(k))
     }
@@ -178,6 +130,71 @@ impl Iv {
     pub fn sqrt(self) -> Iv {
         let lo = self.lo.max(0.0).sqrt().next_down().max(0.0);
         Iv::new(lo, self.hi.max(0.0).sqrt().next_up())
+    }
+}
+
+impl Neg for Iv {
+    type Output = Iv;
+    fn neg(self) -> Iv {
+        Iv {
+            lo: -self.hi,
+            hi: -self.lo,
+        }
+    }
+}
+
+impl Add for Iv {
+    type Output = Iv;
+    fn add(self, o: Iv) -> Iv {
+        Iv::out(self.lo + o.lo, self.hi + o.hi)
+    }
+}
+
+impl Sub for Iv {
+    type Output = Iv;
+    fn sub(self, o: Iv) -> Iv {
+        self.add(o.neg())
+    }
+}
+
+impl Mul for Iv {
+    type Output = Iv;
+    fn mul(self, o: Iv) -> Iv {
+        let c = [
+            self.lo * o.lo,
+            self.lo * o.hi,
+            self.hi * o.lo,
+            self.hi * o.hi,
+        ];
+        if c.iter().any(|v| v.is_nan()) {
+            // 0 times an infinite end.
+            return Iv::WHOLE;
+        }
+        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Iv::out(lo, hi)
+    }
+}
+
+impl Div for Iv {
+    type Output = Iv;
+    /// `self / o`; the whole line when `o` holds 0.
+    fn div(self, o: Iv) -> Iv {
+        if o.has_zero() {
+            return Iv::WHOLE;
+        }
+        let c = [
+            self.lo / o.lo,
+            self.lo / o.hi,
+            self.hi / o.lo,
+            self.hi / o.hi,
+        ];
+        if c.iter().any(|v| v.is_nan()) {
+            return Iv::WHOLE;
+        }
+        let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        Iv::out(lo, hi)
     }
 }
 
