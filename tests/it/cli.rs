@@ -118,13 +118,15 @@ fn closed_stdout_is_not_a_crash() {
 #[test]
 fn theorem1_delta_is_the_tracers_tolerance_unless_set() {
     let f = path(&data_dir().join("lint/sdf006_fire.sdf"));
-    let (code, stdout, _) = sdfc(&["facts", &f]);
+    // The rules' facts only: the prover proves a global precision for this scene, which
+    // `facts` would show instead of Theorem 1's regional one.
+    let (code, stdout, _) = sdfc(&["facts", &f, "--no-prove"]);
     assert_eq!(code, 0);
     assert!(
         stdout.contains("at least 0.001 from the surface (T1+S3, proven)"),
         "{stdout}"
     );
-    let (code, stdout, _) = sdfc(&["facts", &f, "--delta", "0.05"]);
+    let (code, stdout, _) = sdfc(&["facts", &f, "--no-prove", "--delta", "0.05"]);
     assert_eq!(code, 0);
     assert!(
         stdout.contains("at least 0.05 from the surface"),
