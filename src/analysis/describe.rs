@@ -39,7 +39,12 @@ pub fn describe(name: &str, f: &Facts) -> String {
         Some(p) => format!(
             "precision >= {} {} ({}, {}){}",
             short(p.value),
-            p.region.name(),
+            if p.rule == super::Rule::D2D4 {
+                // The prover's figures hold on the bounds, where the tracer runs.
+                format!("{} on the bounds", p.region.name())
+            } else {
+                p.region.name()
+            },
             p.rule,
             match p.status {
                 Status::Proven => "proven".to_string(),
