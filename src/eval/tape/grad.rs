@@ -312,14 +312,28 @@ fn widen(x: Interval<f64>) -> Interval<f64> {
 
 const LN2: f64 = std::f64::consts::LN_2;
 
+/// The seeds of a gradient: one unit vector per coordinate.
+const AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+/// The seeds of a derivative along `u`, carried in the gradient's first component.
+fn along(u: [f64; 3]) -> [[f64; 3]; 3] {
+    [[u[0], 0.0, 0.0], [u[1], 0.0, 0.0], [u[2], 0.0, 0.0]]
+}
+
 impl Program<f64> {
+    fn view(&self) -> SsaRef<'_> {
+        SsaRef {
+            ssa: &self.ssa,
+            n_vals: self.n_vals,
+            output: self.ssa_output,
+            imms: &self.imms,
+            params: &self.params,
+        }
+    }
+
     /// The field over the box `bx` (a 2D program ignores z) with its gradient enclosure.
     pub fn eval_grad(&self, region: &mut GradRegion, bx: [[f64; 2]; 3]) -> Dual {
-        self.eval_seeded(
-            region,
-            bx,
-            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-        )
+        self.view().eval(region, bx, AXES)
     }
 
     /// The field over the box with its derivative along the unit vector `u` (in
@@ -332,27 +346,7 @@ impl Program<f64> {
         bx: [[f64; 2]; 3],
         u: [f64; 3],
     ) -> Dual {
-        self.eval_seeded(
-            region,
-            bx,
-            [[u[0], 0.0, 0.0], [u[1], 0.0, 0.0], [u[2], 0.0, 0.0]],
-        )
-    }
-
-    fn eval_seeded(
-        &self,
-        region: &mut GradRegion,
-        bx: [[f64; 2]; 3],
-        seeds: [[f64; 3]; 3],
-    ) -> Dual {
-        let tape = SsaRef {
-            ssa: &self.ssa,
-            n_vals: self.n_vals,
-            output: self.ssa_output,
-            imms: &self.imms,
-            params: &self.params,
-        };
-        tape.eval(region, bx, seeds)
+        self.view().eval(region, bx, along(u))
     }
 
     /// The program as a [`GradTape`]: what the prover simplifies per box.
@@ -400,11 +394,7 @@ impl GradTape {
 
     /// As [`Program::eval_grad`].
     pub fn eval_grad(&self, region: &mut GradRegion, bx: [[f64; 2]; 3]) -> Dual {
-        self.view().eval(
-            region,
-            bx,
-            [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
-        )
+        self.view().eval(region, bx, AXES)
     }
 
     /// As [`Program::eval_directional`].
@@ -414,11 +404,7 @@ impl GradTape {
         bx: [[f64; 2]; 3],
         u: [f64; 3],
     ) -> Dual {
-        self.view().eval(
-            region,
-            bx,
-            [[u[0], 0.0, 0.0], [u[1], 0.0, 0.0], [u[2], 0.0, 0.0]],
-        )
+        self.view().eval(region, bx, along(u))
     }
 
     /// How many `min`, `max` and selects the last evaluation with `region` decided.
