@@ -11,7 +11,7 @@
 
 pub(crate) mod fold;
 mod graph;
-pub(crate) mod hash;
+pub mod hash;
 mod params;
 pub mod value;
 pub mod verify;
