@@ -2,7 +2,7 @@
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and
-//! evaluates the field over each with interval gradients ([`Program::eval_grad`]: exact
+//! evaluates the field over each with interval gradients ([`GradTape::eval_grad`]: exact
 //! enclosures of the value and of every generalized gradient, and a flag for a possible
 //! discontinuity), refining the box that limits the claim first, until the claim is decided
 //! or the budget is spent.

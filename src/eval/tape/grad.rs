@@ -1,7 +1,7 @@
 //! Evaluation over boxes with interval gradients, in exact real arithmetic: what the prover
 //! ([`crate::analysis::prove`]) runs.
 //!
-//! [`Program::eval_grad`] walks the SSA instructions once in forward mode. Each value carries
+//! [`GradTape::eval_grad`] walks the SSA instructions once in forward mode. Each value carries
 //! * an interval holding the exact real value at every point of the box (the region
 //!   evaluator's interval, widened by one unit in the last place per operation, so that it
 //!   holds the real result and not only the rounded one);
@@ -275,7 +275,7 @@ impl Dual {
     }
 }
 
-/// Scratch space for [`Program::eval_grad`].
+/// Scratch space for [`GradTape::eval_grad`].
 #[derive(Clone, Debug, Default)]
 pub struct GradRegion {
     vals: Vec<Dual>,
@@ -321,34 +321,6 @@ fn along(u: [f64; 3]) -> [[f64; 3]; 3] {
 }
 
 impl Program<f64> {
-    fn view(&self) -> SsaRef<'_> {
-        SsaRef {
-            ssa: &self.ssa,
-            n_vals: self.n_vals,
-            output: self.ssa_output,
-            imms: &self.imms,
-            params: &self.params,
-        }
-    }
-
-    /// The field over the box `bx` (a 2D program ignores z) with its gradient enclosure.
-    pub fn eval_grad(&self, region: &mut GradRegion, bx: [[f64; 2]; 3]) -> Dual {
-        self.view().eval(region, bx, AXES)
-    }
-
-    /// The field over the box with its derivative along the unit vector `u` (in
-    /// `grad[0]`; the other components are 0): the hull of `grad f . u` over the box, exact
-    /// where [`Self::eval_grad`]'s box of gradients is not (the hull of two gradients at a
-    /// kink is their segment, not the box around it).
-    pub fn eval_directional(
-        &self,
-        region: &mut GradRegion,
-        bx: [[f64; 2]; 3],
-        u: [f64; 3],
-    ) -> Dual {
-        self.view().eval(region, bx, along(u))
-    }
-
     /// The program as a [`GradTape`]: what the prover simplifies per box.
     pub fn grad_tape(&self) -> GradTape {
         GradTape {
@@ -392,12 +364,15 @@ impl GradTape {
         self.ssa.is_empty()
     }
 
-    /// As [`Program::eval_grad`].
+    /// The field over the box `bx` (a 2D program ignores z) with its gradient enclosure.
     pub fn eval_grad(&self, region: &mut GradRegion, bx: [[f64; 2]; 3]) -> Dual {
         self.view().eval(region, bx, AXES)
     }
 
-    /// As [`Program::eval_directional`].
+    /// The field over the box with its derivative along the unit vector `u` (in
+    /// `grad[0]`; the other components are 0): the hull of `grad f . u` over the box, exact
+    /// where [`Self::eval_grad`]'s box of gradients is not (the hull of two gradients at a
+    /// kink is their segment, not the box around it).
     pub fn eval_directional(
         &self,
         region: &mut GradRegion,
