@@ -315,9 +315,18 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
     let mut facts = rules::body_facts(&cx, &scene.field, &[p], true);
     let result = scene.field.result;
     let mut proof = None;
-    if let (Some(budget), Some(dom), Some(f)) = (opts.prove, domain, facts.get_mut(result.index()))
-    {
-        proof = prove_scene(scene, &dom, budget, f);
+    if let (Some(budget), Some(dom)) = (opts.prove, domain) {
+        let nodes: Vec<prove::NodeFact> = facts
+            .iter()
+            .map(|f| prove::NodeFact {
+                lipschitz: f.ty == Ty::F32 && f.lipschitz.is_some() && !f.may_nan,
+                q_out: f.q_out.map(|(q, _)| q).filter(|_| !f.may_nan),
+                q_in: f.q_in.map(|(q, _)| q).filter(|_| !f.may_nan),
+            })
+            .collect();
+        if let Some(f) = facts.get_mut(result.index()) {
+            proof = prove_scene(scene, &dom, budget, f, &nodes);
+        }
     }
     let mut plan = None;
     if opts.normalize {
@@ -338,12 +347,13 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 }
 
 /// Runs the prover for what the rules left open on the scene's field and takes what it
-/// proves where it is better (rules D1-D4).
+/// proves where it is better (rules D1-D5).
 fn prove_scene(
     scene: &Scene,
     domain: &Aabb,
     budget: prove::Budget,
     f: &mut Facts,
+    nodes: &[prove::NodeFact],
 ) -> Option<prove::Proof> {
     if f.is_constant() || f.ty != Ty::F32 {
         return None;
@@ -357,7 +367,7 @@ fn prove_scene(
     if !wanted.lipschitz && !wanted.precision {
         return None;
     }
-    let proof = prove::prove(scene, domain, wanted, budget, f.lipschitz.is_some());
+    let proof = prove::prove(scene, domain, wanted, budget, f.lipschitz.is_some(), nodes);
     if let Some(l) = proof.lipschitz.value() {
         if f.lipschitz.is_none_or(|old| l < old) {
             f.lipschitz = Some(l);

@@ -1,4 +1,4 @@
-//! Proofs over the scene's bounds by subdivision (rules D1-D4 of `docs/analysis.md`).
+//! Proofs over the scene's bounds by subdivision (rules D0-D5 of `docs/prover.md`).
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and
@@ -34,6 +34,7 @@ use std::time::Instant;
 
 use crate::eval::tape::grad::{box_mignorm, Dual, GradRegion, GradTape};
 use crate::eval::tape::Tape;
+use crate::ir::hash::FastMap;
 use crate::ir::{Aabb, Scene};
 
 /// How much work a proof may do.
@@ -272,13 +273,18 @@ struct Prover {
     evals: usize,
     deepest: u32,
     budget: Budget,
+    /// Per value of the program's tape that holds a node with proven precision: that
+    /// precision where the node is positive and where it is negative (rule D5).
+    node_q: FastMap<u32, (f64, f64)>,
 }
 
 impl Prover {
     fn set_params(&mut self, c: &Cell) {
         // D0 holds where the rules' Lipschitz bound does: on the domain.
-        self.region.continuous = self.continuous
-            && (0..self.dim).all(|k| self.root.lo[k] <= c.lo[k] && c.hi[k] <= self.root.hi[k]);
+        let inside =
+            (0..self.dim).all(|k| self.root.lo[k] <= c.lo[k] && c.hi[k] <= self.root.hi[k]);
+        self.region.continuous = self.continuous && inside;
+        self.region.node_facts = inside;
         for (k, &i) in self.params.iter().enumerate() {
             self.region.set_param_range(i, c.lo[3 + k], c.hi[3 + k]);
         }
@@ -389,10 +395,68 @@ impl Prover {
         (len > 0.0 && len.is_finite()).then(|| mid.map(|v| v / len))
     }
 
+    /// Rule D5: where on the box grown by `max |f| / q` the field is, by the decided
+    /// choices, `±h` for a node h whose precision q the rules prove, the box has that
+    /// precision: the nearest zero of h from any p of the box lies within `|f(p)| / q`,
+    /// inside the grown box, where it is a zero of f.
+    fn delegate(&mut self, c: &Cell, d: &Dual) -> Option<BoxQ> {
+        if self.node_q.is_empty() || !self.region_inside(c) {
+            return None;
+        }
+        let m = d.value.mag();
+        if !m.is_finite() {
+            return None;
+        }
+        // The candidate from the choices of the last evaluation (that of `c` itself
+        // wherever D2 is asked right after it): only a hint, since the grown box's own
+        // evaluation below must decide the same node for the claim to stand.
+        let tape = &self.nodes.get(c.node as usize)?.tape;
+        let (v, negated) = tape.decided_output(&self.region)?;
+        let (qp, qn) = *self.node_q.get(&v)?;
+        // The node's side where f is positive, and where it is negative.
+        let (q_out, q_in) = if negated { (qn, qp) } else { (qp, qn) };
+        let (o, i) = sides(d);
+        let q = match (o, i) {
+            (true, true) => q_out.min(q_in),
+            (true, false) => q_out,
+            (false, true) => q_in,
+            (false, false) => return None,
+        };
+        if q.is_nan() || q <= 0.0 {
+            return None;
+        }
+        let reach = (m / q).next_up();
+        let mut wide = *c;
+        for k in 0..self.dim {
+            wide.lo[k] = (wide.lo[k] - reach).next_down();
+            wide.hi[k] = (wide.hi[k] + reach).next_up();
+        }
+        self.eval_cell(&mut wide, false);
+        let tape = &self.nodes[wide.node as usize].tape;
+        if tape.decided_output(&self.region)? != (v, negated) {
+            return None;
+        }
+        Some(BoxQ::Near {
+            q,
+            zero: Zero {
+                c: c.centre(),
+                r: reach,
+                cell: *c,
+            },
+        })
+    }
+
+    fn region_inside(&self, c: &Cell) -> bool {
+        (0..self.dim).all(|k| self.root.lo[k] <= c.lo[k] && c.hi[k] <= self.root.hi[k])
+    }
+
     /// Rule D2 on a box whose range holds 0: find a direction u and a slope g that hold
     /// on the box grown along u by `max |f| / g` (each axis k by `|u_k| max |f| / g`: the
     /// paths of the proof run along ±u), shrinking g and turning u a few times.
     fn near(&mut self, c: &Cell, d: &Dual) -> BoxQ {
+        if let Some(q) = self.delegate(c, d) {
+            return q;
+        }
         if !d.is_smooth() {
             return BoxQ::Fail(why_not(d));
         }
@@ -573,6 +637,52 @@ fn witness(p: &mut Prover, c: &Cell, d: &Dual) -> Option<Witness> {
     let size = (0..dim).map(|k| c.hi[k] - c.lo[k]).fold(0.0, f64::max);
     let mut best: Option<Witness> = None;
     p.set_params(c);
+    // Every pair of the box's corners and centre: a jump at a point inside the box (the
+    // centre of an ellipsoid) shows between points on different sides of it.
+    let mut corners: Vec<[f64; 3]> = Vec::new();
+    for bits in 0..(1usize << dim) {
+        let q = [0, 1, 2].map(|k| {
+            if k >= dim {
+                0.0
+            } else if bits >> k & 1 == 1 {
+                c.hi[k]
+            } else {
+                c.lo[k]
+            }
+        });
+        corners.push(q);
+    }
+    corners.push(centre);
+    let i = p.tape_for(c);
+    let pts: Vec<([f64; 3], Dual)> = corners
+        .into_iter()
+        .map(|q| {
+            let d = p.nodes[i]
+                .tape
+                .eval_grad(&mut p.region, [0, 1, 2].map(|k| [q[k], q[k]]));
+            (q, d)
+        })
+        .collect();
+    for (j, (a, fa)) in pts.iter().enumerate() {
+        for (b, fb) in &pts[j + 1..] {
+            if fa.nan || fb.nan {
+                continue;
+            }
+            let diff = fb.value.sub(fa.value).mig();
+            let s: f64 = (0..dim).map(|k| (b[k] - a[k]) * (b[k] - a[k])).sum();
+            let dist = s.next_up().sqrt().next_up();
+            if dist > 0.0 && diff > dist {
+                let slope = (diff / dist).next_down();
+                if best.is_none_or(|w| slope > w.slope) {
+                    best = Some(Witness {
+                        a: *a,
+                        b: *b,
+                        slope,
+                    });
+                }
+            }
+        }
+    }
     for u in dirs {
         for h in [size * 0.5, size * 0.05, size * 0.005] {
             let a = [0, 1, 2].map(|k| centre[k] - h * u[k]);
@@ -915,16 +1025,44 @@ impl Ord for Zero {
 ///
 /// `continuous`: the field is known to be continuous (a Lipschitz bound from the rules), so
 /// rule D0 applies: a step that may change value inside a box contributes derivative 0.
+/// What the symbolic rules proved of one node of the scene's field, for rules D0 (per
+/// node) and D5.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct NodeFact {
+    /// A Lipschitz bound is proven on the domain (so the node is continuous there).
+    pub lipschitz: bool,
+    /// Proven precision where the node is positive, and where it is negative.
+    pub q_out: Option<f64>,
+    pub q_in: Option<f64>,
+}
+
 pub fn prove(
     scene: &Scene,
     domain: &Aabb,
     wanted: Wanted,
     budget: Budget,
     continuous: bool,
+    node_facts: &[NodeFact],
 ) -> Proof {
     let started = Instant::now();
     let tape = Tape::new(scene);
     let prog = tape.program64();
+    let mut grad = prog.grad_tape();
+    let mut node_q: FastMap<u32, (f64, f64)> = FastMap::default();
+    let mut smooth = Vec::new();
+    for (fact, &v) in node_facts.iter().zip(prog.field_vals()) {
+        if v == u32::MAX {
+            continue;
+        }
+        if fact.lipschitz {
+            smooth.push(v);
+        }
+        if let (Some(a), Some(b)) = (fact.q_out, fact.q_in) {
+            let e = node_q.entry(v).or_insert((0.0, 0.0));
+            *e = (e.0.max(a), e.1.max(b));
+        }
+    }
+    grad.set_continuous(&smooth);
     let mut region = GradRegion::new();
     for (i, param) in scene.params.iter().enumerate() {
         if let Some((lo, hi)) = param.range {
@@ -957,7 +1095,7 @@ pub fn prove(
     let root_w: [f64; NDIM] = [0, 1, 2, 3, 4, 5, 6].map(|k| hi[k] - lo[k]);
     let mut p = Prover {
         nodes: vec![Node {
-            tape: prog.grad_tape(),
+            tape: grad,
             lo: [f64::NEG_INFINITY; NDIM],
             hi: [f64::INFINITY; NDIM],
             parent: None,
@@ -973,6 +1111,7 @@ pub fn prove(
         evals: 0,
         deepest: 0,
         budget,
+        node_q,
     };
     let (lipschitz, witness) = if wanted.lipschitz {
         let share = if wanted.precision {
@@ -1041,7 +1180,7 @@ pub fn describe(p: &Proof) -> String {
         }
     }
     let mut out = format!(
-        "    proof over the bounds (rules D1-D4): {} evaluations, {:.2} s",
+        "    proof over the bounds (rules D1-D5): {} evaluations, {:.2} s",
         p.evals, p.seconds
     );
     for t in parts {

@@ -73,6 +73,10 @@ pub struct Program<R> {
     ssa_output: Output,
     /// The immediates params overwrite (fusing may not fold them).
     param_imms: Vec<u32>,
+    /// Per node of the scene's field of type `f32`, the SSA value that holds it
+    /// (`u32::MAX`: none, or a constant): what lets the prover use the facts of a node.
+    /// Empty for a simplified program.
+    field_vals: Vec<u32>,
 }
 
 impl<R: Real> Program<R> {
@@ -124,6 +128,7 @@ impl<R: Real> Program<R> {
             n_vals,
             ssa_output: output,
             param_imms,
+            field_vals: Vec::new(),
         }
     }
 

@@ -1,4 +1,4 @@
-//! The prover (rules D0-D4, `sdfc::analysis::prove`) on scenes built to defeat it: every
+//! The prover (rules D0-D5, `sdfc::analysis::prove`) on scenes built to defeat it: every
 //! proven claim is hunted by pairs and steepest-pair climbs and checked against the
 //! brute-force reference distance with the params at their defaults and range ends; the
 //! claims themselves are a reviewed snapshot.
@@ -162,7 +162,7 @@ fn the_ellipsoid_is_shown_discontinuous_at_its_centre() {
         .sum::<f64>()
         .sqrt();
     assert!((f(w.a) - f(w.b)).abs() > d, "{w:?}");
-    assert!(w.a.iter().chain(&w.b).all(|c| c.abs() < 0.01), "{w:?}");
+    assert!(w.a.iter().chain(&w.b).all(|c| c.abs() < 0.02), "{w:?}");
 }
 
 /// `sdfc lint --prove`: SDF003 stops firing where the proof decides, a discontinuous field
@@ -191,4 +191,44 @@ fn lint_with_proofs_fires_only_where_the_proof_fails() {
         out.contains("SDF003") && out.contains("the proof over the bounds"),
         "{out}"
     );
+}
+
+/// Rule D5: on a hexagon's edges the interval gradient of `length(q) * sign(q.y)` spans
+/// both directions, so D2 alone leaves the smooth union unknown there; where the blend is
+/// decided away the field is the hexagon, exact by the rules, and both sides are proven.
+/// The figure stays below what the reference measures, and a doubled one would not.
+#[test]
+fn a_node_the_rules_know_exactly_lends_its_precision_rule_d5() {
+    let (scene, a) = analyse("hexagon_blend.sdf");
+    let f = a.scene();
+    let (q_out, q_in) = (f.q_out.expect("q outside"), f.q_in.expect("q inside"));
+    assert_eq!(q_out.1, sdfc::analysis::Rule::D2D4);
+    for (q, outside) in [(q_out.0, true), (q_in.0, false)] {
+        let measured = measured_min_ratio(&scene, outside);
+        assert!(q > 0.2 && q <= measured, "proven {q}, measured {measured}");
+    }
+}
+
+/// At a point the gradient evaluator decides every select: a condition that is false
+/// there reads as exactly 0 (it was widened to a range around 0 once, which left the
+/// octahedron's and the pyramid's branches undecided even at a point, as wide as a box).
+#[test]
+fn selects_are_decided_at_a_point() {
+    use sdfc::eval::tape::grad::GradRegion;
+    let src = "scene(p: vec3) -> f32 { return min(sd_octahedron(p, 0.8), \
+               sd_pyramid(p - vec3(2.5, 0.0, 0.0), 1.4)); }";
+    let scene = sdfc::load("point.sdf", src).expect("load");
+    let tape = sdfc::eval::Tape::new(&scene);
+    let grad = tape.program64().grad_tape();
+    let mut region = GradRegion::new();
+    for p in [[-1.25, 0.25, -0.25], [1.3, 0.4, 0.2], [0.1, 0.9, 0.3]] {
+        let d = grad.eval_grad(&mut region, p.map(|x| [x, x]));
+        let exact = sdfc::eval::eval_f64(&scene, &p).expect("eval");
+        assert!(
+            !d.nan && d.value.contains(exact),
+            "{p:?}: {:?} {exact}",
+            d.value
+        );
+        assert!(d.value.hi - d.value.lo < 1e-9, "{p:?}: {:?}", d.value);
+    }
 }

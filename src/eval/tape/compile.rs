@@ -64,6 +64,8 @@ struct Builder<'s, R> {
     cse: FastMap<Code, u32>,
     params: Vec<Lanes>,
     param_slots: Vec<[Option<u32>; 4]>,
+    /// Per node of the scene's field of type `f32`: the SSA value holding it.
+    field_vals: Vec<Option<u32>>,
 }
 
 pub(super) fn compile<R: Real>(scene: &Scene) -> Program<R> {
@@ -77,6 +79,7 @@ pub(super) fn compile<R: Real>(scene: &Scene) -> Program<R> {
         cse: FastMap::default(),
         params: Vec::new(),
         param_slots: Vec::new(),
+        field_vals: Vec::new(),
     };
     let zero = b.constant(R::ZERO);
     for p in &scene.params {
@@ -330,6 +333,13 @@ impl<R: Real> Builder<'_, R> {
                     if let [p] = &parts[..] {
                         if g.node(*p).ty == Ty::F32 {
                             let x = vals[p.index()][0];
+                            if std::ptr::eq(body, &self.scene.field) {
+                                let held = match x {
+                                    S::Val(v) if ty == Ty::F32 => Some(v),
+                                    _ => None,
+                                };
+                                self.field_vals.push(held);
+                            }
                             vals.push(self.fit([x; 4], ty));
                             continue;
                         }
@@ -364,6 +374,13 @@ impl<R: Real> Builder<'_, R> {
                     self.body(&scene.function(*f).body, &args)
                 }
             };
+            if std::ptr::eq(body, &self.scene.field) {
+                let held = match v[0] {
+                    S::Val(x) if ty == Ty::F32 => Some(x),
+                    _ => None,
+                };
+                self.field_vals.push(held);
+            }
             vals.push(v);
         }
         match vals.get(body.result.index()) {
@@ -565,6 +582,24 @@ impl<R: Real> Builder<'_, R> {
             .flatten()
             .copied()
             .collect();
-        Program::assemble(ssa, n_vals, output, self.imms, self.param_slots, param_imms)
+        // The field's nodes in the schedule's numbering (`renumber` names the k-th
+        // scheduled instruction `n_in + k`).
+        let mut pos = vec![u32::MAX; self.code.len()];
+        for (k, &c) in order.iter().enumerate() {
+            pos[c] = (n_in + k) as u32;
+        }
+        let field_vals = self
+            .field_vals
+            .iter()
+            .map(|v| match *v {
+                Some(x) if (x as usize) < n_in => x,
+                Some(x) => pos.get(x as usize - n_in).copied().unwrap_or(u32::MAX),
+                None => u32::MAX,
+            })
+            .collect();
+        let mut prog =
+            Program::assemble(ssa, n_vals, output, self.imms, self.param_slots, param_imms);
+        prog.field_vals = field_vals;
+        prog
     }
 }

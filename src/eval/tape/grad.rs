@@ -288,6 +288,9 @@ pub struct GradRegion {
     /// function that may change value in the box then contributes derivative 0 and an
     /// undecided select the hull of its branches, without the may-jump flag (rule D0).
     pub continuous: bool,
+    /// The box lies where the per-node facts of [`GradTape::set_continuous`] hold (the
+    /// analysis domain): they are used only then.
+    pub node_facts: bool,
 }
 
 impl GradRegion {
@@ -329,7 +332,15 @@ impl Program<f64> {
             output: self.ssa_output,
             imms: self.imms.clone(),
             params: self.params.clone(),
+            origin: (0..self.n_vals as u32).collect(),
+            continuous: Vec::new(),
         }
+    }
+
+    /// Per node of the scene's field of type `f32`, the SSA value of [`Self::grad_tape`]
+    /// that holds it (`u32::MAX`: none). Empty for a simplified program.
+    pub fn field_vals(&self) -> &[u32] {
+        &self.field_vals
     }
 }
 
@@ -342,6 +353,12 @@ pub struct GradTape {
     output: Output,
     imms: Vec<f64>,
     params: Vec<[Option<u32>; 4]>,
+    /// Per value, the value of the program's own tape it is (`u32::MAX`: a splat that
+    /// simplification added).
+    origin: Vec<u32>,
+    /// Per value (empty: none): known continuous (Lipschitz, from the symbolic rules), so
+    /// a step inside it that may change value does not make it jump (rule D0 per node).
+    continuous: Vec<bool>,
 }
 
 impl GradTape {
@@ -352,6 +369,158 @@ impl GradTape {
             output: self.output,
             imms: &self.imms,
             params: &self.params,
+            continuous: &self.continuous,
+        }
+    }
+
+    /// Marks the values of the program's own tape in `vals` continuous (rule D0 per node:
+    /// the symbolic rules prove each Lipschitz on the domain, for every allowed param).
+    pub fn set_continuous(&mut self, vals: &[u32]) {
+        self.continuous = vec![false; self.n_vals];
+        for &v in vals {
+            if let Some(c) = self.continuous.get_mut(v as usize) {
+                *c = true;
+            }
+        }
+    }
+
+    /// What the output is, with the `min`, `max` and selects decided by the last
+    /// evaluation with `region` followed: a value of the program's own tape and whether it
+    /// is negated (`None`: an immediate or an added splat).
+    pub fn decided_output(&self, region: &GradRegion) -> Option<(u32, bool)> {
+        let Output::Reg(mut v) = self.output else {
+            return None;
+        };
+        let mut negated = false;
+        let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
+        for _ in 0..self.ssa.len() + 1 {
+            let Some(k) = v.checked_sub(n_in) else { break };
+            let ins = self.ssa.get(k as usize)?;
+            if ins.out != v {
+                return None;
+            }
+            let choice = region
+                .choices
+                .get(k as usize)
+                .copied()
+                .unwrap_or(Choice::Both);
+            let zero = |s: Arg| self.is_zero(region, s, 12);
+            match ins.op {
+                Opcode::Unary(Unary::Neg) => {
+                    negated = !negated;
+                    v = ins.a;
+                }
+                // `x + 0`, `0 + x`, `x - 0` and `0 - x` in exact arithmetic: what a
+                // smooth blend decided on the box leaves (its correction term is 0).
+                Opcode::Binary(op @ (Binary::Add | Binary::Sub), mode) => {
+                    let (a, b) = operands(ins, mode);
+                    if let (Arg::Reg(x), true) = (a, zero(b)) {
+                        v = x;
+                    } else if let (true, Arg::Reg(y)) = (zero(a), b) {
+                        if op == Binary::Sub {
+                            negated = !negated;
+                        }
+                        v = y;
+                    } else {
+                        break;
+                    }
+                }
+                Opcode::Binary(Binary::Min | Binary::Max, mode) if choice != Choice::Both => {
+                    let (a, b) = operands(ins, mode);
+                    match if choice == Choice::First { a } else { b } {
+                        Arg::Reg(x) => v = x,
+                        Arg::Imm(_) => return None,
+                    }
+                }
+                Opcode::Select if choice != Choice::Both => {
+                    v = if choice == Choice::First {
+                        ins.b
+                    } else {
+                        ins.c
+                    };
+                }
+                _ => break,
+            }
+        }
+        let o = self.origin.get(v as usize).copied()?;
+        (o != u32::MAX).then_some((o, negated))
+    }
+
+    /// The operand is exactly 0 on the box of the last evaluation with `region`, in exact
+    /// arithmetic (a product with an exact 0 and a finite factor, a decided choice of 0...).
+    fn is_zero(&self, region: &GradRegion, a: Arg, fuel: u32) -> bool {
+        let imm_zero = |k: u32| {
+            region
+                .imms
+                .get(k as usize)
+                .is_some_and(|i| i.lo == 0.0 && i.hi == 0.0 && !i.nan)
+        };
+        let finite = |a: Arg| match a {
+            Arg::Imm(k) => region
+                .imms
+                .get(k as usize)
+                .is_some_and(|i| i.lo.is_finite() && i.hi.is_finite() && !i.nan),
+            Arg::Reg(v) => region
+                .vals
+                .get(v as usize)
+                .is_some_and(|d| d.value.lo.is_finite() && d.value.hi.is_finite() && !d.nan),
+        };
+        let v = match a {
+            Arg::Imm(k) => return imm_zero(k),
+            Arg::Reg(v) => v,
+        };
+        let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
+        let Some(k) = v.checked_sub(n_in) else {
+            return false;
+        };
+        let Some(ins) = self.ssa.get(k as usize) else {
+            return false;
+        };
+        if fuel == 0 || ins.out != v {
+            return false;
+        }
+        let choice = region
+            .choices
+            .get(k as usize)
+            .copied()
+            .unwrap_or(Choice::Both);
+        let zero = |a: Arg| self.is_zero(region, a, fuel - 1);
+        match ins.op {
+            Opcode::Splat => imm_zero(ins.a),
+            Opcode::Unary(Unary::Neg | Unary::Square | Unary::Abs | Unary::Sqrt) => {
+                zero(Arg::Reg(ins.a))
+            }
+            Opcode::Binary(op, mode) => {
+                let (x, y) = operands(ins, mode);
+                match op {
+                    Binary::Mul => (zero(x) && finite(y)) || (zero(y) && finite(x)),
+                    Binary::Div => {
+                        let denominator = match y {
+                            Arg::Imm(k) => region.imms.get(k as usize).map(|i| (i.lo, i.hi, i.nan)),
+                            Arg::Reg(w) => region
+                                .vals
+                                .get(w as usize)
+                                .map(|d| (d.value.lo, d.value.hi, d.nan)),
+                        };
+                        let away =
+                            denominator.is_some_and(|(lo, hi, nan)| !nan && (lo > 0.0 || hi < 0.0));
+                        away && zero(x)
+                    }
+                    Binary::Add | Binary::Sub => zero(x) && zero(y),
+                    Binary::Min | Binary::Max => match choice {
+                        Choice::First => zero(x),
+                        Choice::Second => zero(y),
+                        Choice::Both => false,
+                    },
+                    _ => false,
+                }
+            }
+            Opcode::Select => match choice {
+                Choice::First => zero(Arg::Reg(ins.b)),
+                Choice::Second => zero(Arg::Reg(ins.c)),
+                Choice::Both => false,
+            },
+            Opcode::Unary(_) => false,
         }
     }
 
@@ -396,15 +565,47 @@ impl GradTape {
     /// dropped. On every sub-box it encloses what `self` does, in exact arithmetic (the
     /// decisions were made on exact enclosures).
     pub fn simplify(&self, region: &GradRegion) -> GradTape {
-        let (ssa, n_vals, output) =
-            super::region::simplify_ssa(&self.ssa, self.n_vals, self.output, &region.choices);
+        let (ssa, n_vals, output, map) = super::region::simplify_ssa_traced(
+            &self.ssa,
+            self.n_vals,
+            self.output,
+            &region.choices,
+        );
+        let origin: Vec<u32> = map
+            .iter()
+            .map(|&o| self.origin.get(o as usize).copied().unwrap_or(u32::MAX))
+            .collect();
+        let continuous = if self.continuous.is_empty() {
+            Vec::new()
+        } else {
+            map.iter()
+                .map(|&o| self.continuous.get(o as usize).copied().unwrap_or(false))
+                .collect()
+        };
         GradTape {
             ssa,
             n_vals,
             output,
             imms: self.imms.clone(),
             params: self.params.clone(),
+            origin,
+            continuous,
         }
+    }
+}
+
+/// An operand of an SSA instruction: a value or an immediate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Arg {
+    Reg(u32),
+    Imm(u32),
+}
+
+fn operands(ins: &super::isa::Instr, mode: Mode) -> (Arg, Arg) {
+    match mode {
+        Mode::RegReg => (Arg::Reg(ins.a), Arg::Reg(ins.b)),
+        Mode::RegImm => (Arg::Reg(ins.a), Arg::Imm(ins.b)),
+        Mode::ImmReg => (Arg::Imm(ins.a), Arg::Reg(ins.b)),
     }
 }
 
@@ -414,11 +615,13 @@ struct SsaRef<'a> {
     output: Output,
     imms: &'a [f64],
     params: &'a [[Option<u32>; 4]],
+    continuous: &'a [bool],
 }
 
 impl SsaRef<'_> {
     fn eval(&self, region: &mut GradRegion, bx: [[f64; 2]; 3], seeds: [[f64; 3]; 3]) -> Dual {
         let continuous = region.continuous;
+        let node_facts = region.node_facts;
         let GradRegion {
             vals,
             imms,
@@ -534,7 +737,14 @@ impl SsaRef<'_> {
                 }
             };
             let mut out = out;
-            if continuous && out.jump {
+            let smooth_here = continuous
+                || node_facts
+                    && self
+                        .continuous
+                        .get(ins.out as usize)
+                        .copied()
+                        .unwrap_or(false);
+            if smooth_here && out.jump {
                 out.jump = false;
             }
             let nonneg = sq.1 > 0
@@ -860,9 +1070,11 @@ fn binary(op: Binary, x: Dual, y: Dual, xi: Interval<f64>, yi: Interval<f64>) ->
         | Binary::Ne
         | Binary::And
         | Binary::Or => {
+            // Exactly 0 or 1 (or their hull): not widened, so a decided false
+            // condition reads as false and its select is decided.
             let constant = v.lo == v.hi;
             Dual {
-                value,
+                value: Iv::from_interval(v),
                 grad: ZERO_GRAD,
                 norm: 0.0,
                 jump: !constant,

@@ -657,6 +657,18 @@ pub(super) fn simplify_ssa(
     ssa_output: Output,
     choices: &[Choice],
 ) -> (Vec<Instr>, usize, Output) {
+    let (out, n, output, _) = simplify_ssa_traced(ssa, n_vals, ssa_output, choices);
+    (out, n, output)
+}
+
+/// As [`simplify_ssa`], and for each value of the result the value of `ssa` it is
+/// (`u32::MAX` for a splat it adds).
+pub(super) fn simplify_ssa_traced(
+    ssa: &[Instr],
+    n_vals: usize,
+    ssa_output: Output,
+    choices: &[Choice],
+) -> (Vec<Instr>, usize, Output, Vec<u32>) {
     let n_in = 3usize;
     let mut src: Vec<Src> = (0..n_vals as u32).map(Src::Val).collect();
     let resolve = |src: &[Src], s: Src| match s {
@@ -780,7 +792,15 @@ pub(super) fn simplify_ssa(
         Src::Val(v) => Output::Reg(new_id.get(v as usize).copied().unwrap_or(0)),
         Src::Imm(k) => Output::Imm(k),
     };
-    (out, next as usize, output)
+    let mut origin = vec![u32::MAX; next as usize];
+    for (old, &new) in new_id.iter().enumerate() {
+        if let Some(o) = origin.get_mut(new as usize) {
+            if *o == u32::MAX {
+                *o = old as u32;
+            }
+        }
+    }
+    (out, next as usize, output, origin)
 }
 
 /// The SSA values an instruction reads from registers.
