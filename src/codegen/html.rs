@@ -12,7 +12,7 @@
 //! `#readback=WxH&api=webgl2` (or `webgpu`) forces one API, with no fallback.
 //! The script is `page.js`, beside this file.
 
-use super::{compile, CodegenError, Options, Stage, Target};
+use super::{compile_with, CodegenError, Extras, Options, Stage, Target};
 use crate::ir::Scene;
 
 /// Text made safe inside HTML elements.
@@ -30,7 +30,17 @@ fn script_json(s: &str) -> String {
 
 /// The page for a scene: `title` names it, `panel` holds the lines of facts and findings.
 pub fn html(scene: &Scene, title: &str, panel: &[String]) -> Result<String, CodegenError> {
-    let shader = |target, stage| compile(scene, &Options { target, stage });
+    html_with(scene, title, panel, &Extras::default())
+}
+
+/// [`html`] with the shaders compiled with [`Extras`].
+pub fn html_with(
+    scene: &Scene,
+    title: &str,
+    panel: &[String],
+    extras: &Extras,
+) -> Result<String, CodegenError> {
+    let shader = |target, stage| compile_with(scene, &Options { target, stage }, extras);
     let fs = shader(Target::Glsl, Stage::Fragment)?;
     let vs = shader(Target::Glsl, Stage::Vertex)?;
     let fs_wgsl = shader(Target::Wgsl, Stage::Fragment)?;

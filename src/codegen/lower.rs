@@ -54,7 +54,21 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
         ty: env.types.of(body.ret),
         binding: None,
     });
+    let result = lower_into(env, &mut fb, name, body)?;
+    fb.stmt(naga::Statement::Return {
+        value: Some(result),
+    });
+    Ok(fb.finish())
+}
 
+/// Lowers `body` into the function `fb` is building, whose arguments are `body`'s, and
+/// returns its value (of type `body.ret`); `name` names the body in errors.
+pub(crate) fn lower_into(
+    env: &Env,
+    fb: &mut FnBuilder,
+    name: &str,
+    body: &Body,
+) -> Result<H, CodegenError> {
     let g = &body.graph;
     if body.result.index() >= g.len() {
         return Err(malformed(
@@ -143,7 +157,7 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                 // naga (like WGSL's `*`) multiplies a vector by a scalar directly; the
                 // other arithmetic operators need both sides of the same type.
                 let (a, b) = if matches!(op, B::Add | B::Subtract | B::Divide) {
-                    (fit(&mut fb, a, at, ty), fit(&mut fb, b, bt, ty))
+                    (fit(fb, a, at, ty), fit(fb, b, bt, ty))
                 } else {
                     (a, b)
                 };
@@ -161,7 +175,7 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                         format!("`{}` with {} arguments", f.name(), xs.len()),
                     ));
                 }
-                math(&mut fb, *f, &xs, ty)
+                math(fb, *f, &xs, ty)
             }
             Op::Compose(parts) => {
                 let mut xs = Vec::with_capacity(parts.len());
@@ -169,7 +183,7 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                     xs.push(get(*a)?);
                 }
                 match xs.as_slice() {
-                    [(h, Ty::F32)] => fit(&mut fb, *h, Ty::F32, ty),
+                    [(h, Ty::F32)] => fit(fb, *h, Ty::F32, ty),
                     [(h, t)] if *t == ty => *h,
                     _ => {
                         let width: usize = xs.iter().map(|x| x.1.width()).sum();
@@ -195,7 +209,7 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                     ));
                 }
                 match (at.is_vector(), lanes) {
-                    (false, _) => fit(&mut fb, a, at, ty),
+                    (false, _) => fit(fb, a, at, ty),
                     (true, [lane]) => fb.index(a, u32::from(*lane)),
                     (true, lanes) => fb.swizzle(a, lanes),
                 }
@@ -204,8 +218,8 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                 let (c, _) = get(*c)?;
                 let (a, at) = get(*a)?;
                 let (b, bt) = get(*b)?;
-                let a = fit(&mut fb, a, at, ty);
-                let b = fit(&mut fb, b, bt, ty);
+                let a = fit(fb, a, at, ty);
+                let b = fit(fb, b, bt, ty);
                 fb.select(c, a, b)
             }
             Op::Call(f, args) => {
@@ -227,7 +241,7 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
                 let mut xs = Vec::with_capacity(args.len());
                 for (a, (_, pt)) in args.iter().zip(params) {
                     let (h, at) = get(*a)?;
-                    xs.push(fit(&mut fb, h, at, *pt));
+                    xs.push(fit(fb, h, at, *pt));
                 }
                 fb.call(callee, xs)
             }
@@ -250,11 +264,7 @@ pub(crate) fn lower_body(env: &Env, name: &str, body: &Body) -> Result<Function,
         .copied()
         .flatten()
         .ok_or_else(|| malformed(name, body.result.index(), "no result".into()))?;
-    let result = fit(&mut fb, result, g.node(body.result).ty, body.ret);
-    fb.stmt(naga::Statement::Return {
-        value: Some(result),
-    });
-    Ok(fb.finish())
+    Ok(fit(fb, result, g.node(body.result).ty, body.ret))
 }
 
 /// A built-in function; `xs` are the arguments with their types, `ty` the result type.

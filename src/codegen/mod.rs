@@ -12,10 +12,11 @@ mod entry;
 mod html;
 pub mod layout;
 mod lower;
+mod roll;
 mod shadertoy;
 mod skip;
 
-pub use html::html;
+pub use html::{html, html_with};
 pub use shadertoy::shadertoy;
 
 use std::fmt::Write as _;
@@ -51,7 +52,7 @@ pub struct Options {
     pub stage: Stage,
 }
 
-/// Options beyond [`Options`], off by default (`Default` gives the plain output).
+/// Options beyond [`Options`], off by default (`Default` gives the usual output).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct Extras {
     /// Guard the field's top union operands with `if dist_to_box < best { ... }` (rule K1;
@@ -60,6 +61,12 @@ pub struct Extras {
     /// a bounded operand, or with a parameter without a declared range, is compiled plain and
     /// the header says why. The boxes assume params stay within their declared ranges.
     pub skip_bounded: bool,
+    /// Write every operand of the field's top union as its own code, as the scene spells it.
+    /// By default operands of one shape (the same operations, differing only in their
+    /// constants), when at least four, are rolled into one loop over tables of their
+    /// constants calling one function: the same values, and a shader that software
+    /// renderers, which inline every call, compile in a fraction of the time.
+    pub unrolled: bool,
 }
 
 /// Shader source text.
@@ -166,7 +173,7 @@ pub fn compile_with(
         .filter(|(_, f)| {
             !f.name
                 .as_deref()
-                .is_some_and(|n| n.starts_with(PART_PREFIX))
+                .is_some_and(|n| n.starts_with(PART_PREFIX) || n.starts_with(SHAPE_PREFIX))
         })
         .count();
     let (mut code, blocks): (String, std::collections::HashMap<String, String>) =
@@ -228,6 +235,8 @@ const SDF_NAME: &str = "scene_sdf";
 const COLOR_NAME: &str = "scene_color";
 /// The operand functions of the `skip_bounded` option: `scene_part_0`, ...
 const PART_PREFIX: &str = "scene_part_";
+/// The functions of rolled operands (`roll`): `scene_shape_0`, ...
+const SHAPE_PREFIX: &str = "scene_shape_";
 
 /// What the header comment reports besides the module itself.
 struct Layout {
@@ -243,6 +252,8 @@ struct Layout {
     unused: Vec<String>,
     /// What the `skip_bounded` option did, when asked for.
     skip: Option<String>,
+    /// How `scene_sdf` rolls operands of one shape into loops, when it does.
+    roll: Option<String>,
 }
 
 fn error_chain(e: &dyn std::error::Error) -> String {
@@ -421,8 +432,40 @@ fn build_module(
     } else {
         None
     };
+    let rolled = if plan.is_none() && !extras.unrolled {
+        roll::plan(&scene.field)
+    } else {
+        None
+    };
+    let mut roll_note = None;
     let sdf = match &plan {
-        None => lower::lower_body(&env, SDF_NAME, &scene.field)?,
+        None => match &rolled {
+            None => lower::lower_body(&env, SDF_NAME, &scene.field)?,
+            Some(rolled) => {
+                let mut shapes = Vec::with_capacity(rolled.groups.len());
+                for (k, group) in rolled.groups.iter().enumerate() {
+                    let f = lower::lower_body(&env, &format!("{SHAPE_PREFIX}{k}"), &group.body)?;
+                    shapes.push(module.functions.append(f, Span::UNDEFINED));
+                }
+                let counts: Vec<String> = rolled
+                    .groups
+                    .iter()
+                    .enumerate()
+                    .map(|(k, g)| format!("{} by `{SHAPE_PREFIX}{k}`", g.members()))
+                    .collect();
+                roll_note = Some(format!(
+                    "`{SDF_NAME}` folds operands of one shape in a loop over tables of their \
+                     constants: {}{}.",
+                    counts.join(", "),
+                    if rolled.rest.is_some() {
+                        ", after the other operands"
+                    } else {
+                        ""
+                    }
+                ));
+                roll::rolled_sdf(&mut module, &env, SDF_NAME, &scene.field, rolled, &shapes)?
+            }
+        },
         Some(plan) => {
             let mut parts = Vec::with_capacity(plan.leaves.len());
             for (k, id) in plan.leaves.iter().enumerate() {
@@ -487,6 +530,7 @@ fn build_module(
                 .map(|(p, _)| p.name.clone())
                 .collect(),
             skip: skip_note,
+            roll: roll_note,
         },
     ))
 }
@@ -658,6 +702,9 @@ fn header(
         }
     }
     if let Some(note) = &layout.skip {
+        let _ = writeln!(h, "// {note}");
+    }
+    if let Some(note) = &layout.roll {
         let _ = writeln!(h, "// {note}");
     }
     if options.stage == Stage::Fragment && layout.dim == 2 {

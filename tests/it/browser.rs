@@ -608,8 +608,9 @@ fn the_readme_hosts_draw_from_the_layout_json() {
 mod common;
 
 /// First-frame time in SwiftShader (compiling the shaders and drawing one 128x96 frame, in
-/// a fresh browser each time, so no shader cache helps) for `crowd.sdf` and generated CSG
-/// scenes, with each API. A measurement, not a check:
+/// a fresh browser each time, so no shader cache helps) for `crowd.sdf`, generated CSG
+/// scenes and every example, with each API; where rolling unions into loops changes a
+/// shader, the unrolled one is timed beside it. A measurement, not a check:
 /// `cargo test --test it first_frame -- --ignored --nocapture` (`SDFC_FIRST_FRAME_LIMIT`
 /// seconds per frame, 60 unless set).
 #[test]
@@ -623,28 +624,47 @@ fn first_frame_in_swiftshader() {
     let dir = std::env::temp_dir().join(format!("sdfc-first-frame-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let crowd = std::fs::read_to_string(examples_dir().join("crowd.sdf")).expect("crowd");
-    let scenes = [
-        ("crowd.sdf", crowd),
-        ("CSG of 50", common::csg_source(50, 7)),
-        ("CSG of 200", common::csg_source(200, 7)),
+    let mut scenes = vec![
+        ("crowd.sdf".to_string(), crowd),
+        ("CSG of 50".to_string(), common::csg_source(50, 7)),
+        ("CSG of 200".to_string(), common::csg_source(200, 7)),
     ];
+    for f in sdf_files(&examples_dir()) {
+        let name = display_name(&f);
+        if name != "crowd.sdf" {
+            scenes.push((name, std::fs::read_to_string(&f).expect("example")));
+        }
+    }
+    let unrolled = sdfc::codegen::Extras {
+        unrolled: true,
+        ..Default::default()
+    };
     for (name, text) in &scenes {
         let scene = load_text(name, text).expect("loads");
         let page = sdfc::codegen::html(&scene, name, &[]).expect("exports");
-        let path = dir.join("page.html");
-        std::fs::write(&path, &page).expect("write page");
-        for api in ["webgl2", "webgpu"] {
-            let mut browser = Browser::start(&binary, "first-frame");
-            browser.timeout = Duration::from_secs(limit);
-            let t = std::time::Instant::now();
-            let got = readback(&mut browser, &path, &format!("readback=128x96&api={api}"));
-            let wall = t.elapsed().as_secs_f64();
-            match got {
-                Ok(r) => eprintln!(
-                    "first frame: {name} {api}: {:.2} s in the page, {wall:.2} s with the load",
-                    r.ms / 1000.0
-                ),
-                Err(e) => eprintln!("first frame: {name} {api}: none after {wall:.0} s ({e})"),
+        let plain = sdfc::codegen::html_with(&scene, name, &[], &unrolled).expect("exports");
+        let mut variants = vec![("", page)];
+        if plain != variants[0].1 {
+            variants.push((" (unrolled)", plain));
+        }
+        for (what, page) in &variants {
+            let path = dir.join("page.html");
+            std::fs::write(&path, page).expect("write page");
+            for api in ["webgl2", "webgpu"] {
+                let mut browser = Browser::start(&binary, "first-frame");
+                browser.timeout = Duration::from_secs(limit);
+                let t = std::time::Instant::now();
+                let got = readback(&mut browser, &path, &format!("readback=128x96&api={api}"));
+                let wall = t.elapsed().as_secs_f64();
+                match got {
+                    Ok(r) => eprintln!(
+                        "first frame: {name}{what} {api}: {:.2} s in the page, {wall:.2} s with the load",
+                        r.ms / 1000.0
+                    ),
+                    Err(e) => {
+                        eprintln!("first frame: {name}{what} {api}: none after {wall:.0} s ({e})")
+                    }
+                }
             }
         }
     }

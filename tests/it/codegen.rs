@@ -101,6 +101,101 @@ fn snowman_compute_wgsl_matches_its_snapshot() {
     insta::assert_snapshot!(out.code);
 }
 
+#[test]
+fn crowd_compute_wgsl_matches_its_snapshot() {
+    let out = compile_file(&example("crowd.sdf"), Target::Wgsl, Stage::Compute);
+    insta::assert_snapshot!(out.code);
+}
+
+/// A union of spheres `sd_sphere(p - vec3(x, 0, 0), r)`, one per `(x, r)`, and a box if
+/// `with_box`.
+fn spheres(at: &[(f64, f64)], with_box: bool) -> String {
+    let mut terms: Vec<String> = at
+        .iter()
+        .map(|(x, r)| format!("sd_sphere(p - vec3({x:?}, 0.0, 0.0), {r:?})"))
+        .collect();
+    if with_box {
+        terms.push("sd_box(p, vec3(0.5))".into());
+    }
+    let mut e = terms[0].clone();
+    for t in &terms[1..] {
+        e = format!("min({e}, {t})");
+    }
+    format!("scene(p: vec3) -> f32 {{\n    return {e};\n}}\n")
+}
+
+/// How often `needle` occurs in `code`.
+fn count(code: &str, needle: &str) -> usize {
+    code.matches(needle).count()
+}
+
+/// A union of many operands of one shape becomes one loop over tables of their constants,
+/// so each library function is called once, not once per operand; too few alike, or
+/// operands of other shapes, stay as written.
+#[test]
+fn operands_of_one_shape_become_one_loop() {
+    for target in TARGETS {
+        for stage in [Stage::Fragment, Stage::Compute] {
+            let out = compile_file(&example("crowd.sdf"), target, stage);
+            let code = &out.code;
+            assert!(code.contains(": 100 by `scene_shape_0`."), "{code}");
+            for f in ["rotate_y(", "sd_torus(", "sd_round_box(", "sd_capsule("] {
+                assert_eq!(
+                    count(code, f),
+                    2,
+                    "{target:?} {stage:?}: {f} defined and called once"
+                );
+            }
+            // The tables: the objects' x and z, and their angles (the last is 2.073).
+            assert!(code.contains("scene_table_0_2"), "{code}");
+            assert!(code.contains("2.073"), "{code}");
+            assert_eq!(
+                out.functions, 4,
+                "rolled operands are not library functions"
+            );
+            // Unrolled on request: every object as its own code.
+            let scene = load_file(&example("crowd.sdf")).expect("loads");
+            let extras = sdfc::codegen::Extras {
+                unrolled: true,
+                ..Default::default()
+            };
+            let plain = sdfc::codegen::compile_with(&scene, &Options { target, stage }, &extras)
+                .expect("compiles");
+            assert!(!plain.code.contains("scene_shape_"));
+            assert_eq!(count(&plain.code, "sd_torus("), 101);
+        }
+    }
+    let opts = Options {
+        target: Target::Wgsl,
+        stage: Stage::Compute,
+    };
+    let build = |text: &str| {
+        let scene = load_text("spheres.sdf", text).expect("loads");
+        compile(&scene, &opts).expect("compiles").code
+    };
+    let three = build(&spheres(&[(1.0, 0.5), (2.0, 0.25), (3.0, 0.125)], false));
+    assert!(!three.contains("scene_shape_"), "{three}");
+    assert_eq!(count(&three, "sd_sphere("), 4);
+    // (Not at x = 0, where `p - vec3(0.0)` folds to `p`: another shape.)
+    let four = [(1.0, 0.5), (2.0, 0.25), (3.0, 0.125), (4.0, 0.75)];
+    let code = build(&spheres(&four, false));
+    assert!(code.contains(": 4 by `scene_shape_0`."), "{code}");
+    assert!(!code.contains("after the other operands"), "{code}");
+    assert_eq!(count(&code, "sd_sphere("), 2, "{code}");
+    // One radius is the same in every sphere: a literal, not a table.
+    let same_r: Vec<(f64, f64)> = four.iter().map(|(x, _)| (*x, 0.5)).collect();
+    let code = build(&spheres(&same_r, false));
+    assert!(code.contains("scene_table_0_0"), "{code}");
+    assert!(!code.contains("scene_table_0_1"), "{code}");
+    // Another shape beside them is folded first, as written.
+    let code = build(&spheres(&four, true));
+    assert!(
+        code.contains(": 4 by `scene_shape_0`, after the other operands."),
+        "{code}"
+    );
+    assert_eq!(count(&code, "sd_box("), 2, "{code}");
+}
+
 /// The identifiers of a text, split at every character that cannot be in one.
 fn identifiers(code: &str) -> std::collections::HashSet<&str> {
     code.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
@@ -508,7 +603,10 @@ fn every_library_function_lowers_to_valid_shaders() {
 #[test]
 fn skip_bounded_guards_unions_and_leaves_the_default_output_alone() {
     use sdfc::codegen::{compile_with, Extras};
-    let on = Extras { skip_bounded: true };
+    let on = Extras {
+        skip_bounded: true,
+        ..Extras::default()
+    };
     for f in corpus() {
         let scene = load_file(&f).expect("loads");
         for target in TARGETS {
@@ -569,9 +667,16 @@ fn skip_bounded_glsl_passes_glslang_validator() {
                 target: Target::Glsl,
                 stage,
             };
-            let code = compile_with(&scene, &opts, &Extras { skip_bounded: true })
-                .expect("compiles")
-                .code;
+            let code = compile_with(
+                &scene,
+                &opts,
+                &Extras {
+                    skip_bounded: true,
+                    ..Extras::default()
+                },
+            )
+            .expect("compiles")
+            .code;
             let path = dir.join(format!("{name}.{ext}"));
             std::fs::write(&path, &code).expect("write shader");
             let result = Command::new("glslangValidator")
@@ -714,7 +819,14 @@ fn emitted_literals_are_within_f32_range_everywhere() {
             for stage in STAGES {
                 for skip_bounded in [false, true] {
                     let opts = Options { target, stage };
-                    let Ok(out) = compile_with(&scene, &opts, &Extras { skip_bounded }) else {
+                    let Ok(out) = compile_with(
+                        &scene,
+                        &opts,
+                        &Extras {
+                            skip_bounded,
+                            ..Extras::default()
+                        },
+                    ) else {
                         continue;
                     };
                     guarded += usize::from(out.code.contains("scene_part_0"));
@@ -1096,7 +1208,15 @@ fn the_3d_fragment_stage_calls_the_field_once() {
                     target,
                     stage: Stage::Fragment,
                 };
-                let out = compile_with(&scene, &opts, &Extras { skip_bounded }).expect("compiles");
+                let out = compile_with(
+                    &scene,
+                    &opts,
+                    &Extras {
+                        skip_bounded,
+                        ..Extras::default()
+                    },
+                )
+                .expect("compiles");
                 let body = out
                     .code
                     .split_once("fs_main(")

@@ -88,6 +88,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
     };
     let extras = codegen::Extras {
         skip_bounded: args.skip_bounded,
+        ..Default::default()
     };
     let mut out = match codegen::compile_with(&scene, &options, &extras) {
         Ok(out) => out,
