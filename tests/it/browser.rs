@@ -612,7 +612,9 @@ mod common;
 /// scenes and every example, with each API; where rolling unions into loops changes a
 /// shader, the unrolled one is timed beside it. A measurement, not a check:
 /// `cargo test --test it first_frame -- --ignored --nocapture` (`SDFC_FIRST_FRAME_LIMIT`
-/// seconds per frame, 60 unless set).
+/// seconds per frame, 60 unless set; `SDFC_FIRST_FRAME_RUNS` runs of each, the best
+/// reported, 1 unless set: on a busy machine the best is the least disturbed;
+/// `SDFC_FIRST_FRAME_ONLY` a part of the names of the scenes to time, all unless set).
 #[test]
 #[ignore = "a measurement; takes minutes"]
 fn first_frame_in_swiftshader() {
@@ -621,6 +623,11 @@ fn first_frame_in_swiftshader() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(60);
+    let runs: usize = std::env::var("SDFC_FIRST_FRAME_RUNS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1)
+        .max(1);
     let dir = std::env::temp_dir().join(format!("sdfc-first-frame-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let crowd = std::fs::read_to_string(examples_dir().join("crowd.sdf")).expect("crowd");
@@ -631,9 +638,12 @@ fn first_frame_in_swiftshader() {
     ];
     for f in sdf_files(&examples_dir()) {
         let name = display_name(&f);
-        if name != "crowd.sdf" {
+        if !name.ends_with("crowd.sdf") {
             scenes.push((name, std::fs::read_to_string(&f).expect("example")));
         }
+    }
+    if let Ok(only) = std::env::var("SDFC_FIRST_FRAME_ONLY") {
+        scenes.retain(|(name, _)| name.contains(&only));
     }
     let unrolled = sdfc::codegen::Extras {
         unrolled: true,
@@ -651,18 +661,31 @@ fn first_frame_in_swiftshader() {
             let path = dir.join("page.html");
             std::fs::write(&path, page).expect("write page");
             for api in ["webgl2", "webgpu"] {
-                let mut browser = Browser::start(&binary, "first-frame");
-                browser.timeout = Duration::from_secs(limit);
-                let t = std::time::Instant::now();
-                let got = readback(&mut browser, &path, &format!("readback=128x96&api={api}"));
-                let wall = t.elapsed().as_secs_f64();
-                match got {
-                    Ok(r) => eprintln!(
-                        "first frame: {name}{what} {api}: {:.2} s in the page, {wall:.2} s with the load",
-                        r.ms / 1000.0
-                    ),
-                    Err(e) => {
-                        eprintln!("first frame: {name}{what} {api}: none after {wall:.0} s ({e})")
+                let mut times = Vec::new();
+                let mut failed = None;
+                for _ in 0..runs {
+                    let mut browser = Browser::start(&binary, "first-frame");
+                    browser.timeout = Duration::from_secs(limit);
+                    let t = std::time::Instant::now();
+                    let got = readback(&mut browser, &path, &format!("readback=128x96&api={api}"));
+                    let wall = t.elapsed().as_secs_f64();
+                    match got {
+                        Ok(r) => times.push((r.ms / 1000.0, wall)),
+                        Err(e) => failed = Some(format!("none after {wall:.0} s ({e})")),
+                    }
+                }
+                match failed {
+                    Some(why) => eprintln!("first frame: {name}{what} {api}: {why}"),
+                    None => {
+                        let best = times.iter().map(|t| t.0).fold(f64::INFINITY, f64::min);
+                        let all: Vec<String> =
+                            times.iter().map(|t| format!("{:.2}", t.0)).collect();
+                        eprintln!(
+                            "first frame: {name}{what} {api}: {best:.2} s in the page (best of {}: {}), {:.2} s with the load",
+                            times.len(),
+                            all.join(" "),
+                            times.iter().map(|t| t.1).fold(f64::INFINITY, f64::min)
+                        );
                     }
                 }
             }
