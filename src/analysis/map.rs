@@ -6,8 +6,13 @@
 //! For a slice the reference is the 3D distance to the 3D zero set (its nearest point may
 //! lie off the slice), not the distance to the curve the slice cuts out.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+
 use super::reference::ZeroSet;
 use crate::eval::nodes::NodeEval;
+use crate::eval::Tape;
 use crate::ir::{Aabb, Scene};
 
 /// A plane `axis = value` through a 3D scene (axis 0, 1, 2 for x, y, z).
@@ -111,6 +116,17 @@ pub fn precision_map_slice(
     precision_map_with(scene, size, slice, &|_| {})
 }
 
+/// Which evaluator a map samples the field with. Both give the same map to the bit: the
+/// tape's f64 values are the reference evaluator's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Sampling {
+    /// The tape, over batches of points spread over threads (the default).
+    #[default]
+    Tape,
+    /// The reference evaluator, one point at a time (what the tests compare with).
+    Reference,
+}
+
 /// How far [`precision_map_with`] has got.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MapProgress {
@@ -125,7 +141,18 @@ pub fn precision_map_with(
     scene: &Scene,
     size: usize,
     slice: Option<Slice>,
-    progress: &dyn Fn(MapProgress),
+    progress: &(dyn Fn(MapProgress) + Sync),
+) -> Result<PrecisionMap, MapError> {
+    precision_map_by(scene, size, slice, Sampling::Tape, progress)
+}
+
+/// [`precision_map_with`], sampling the field with the evaluator `by` names.
+pub fn precision_map_by(
+    scene: &Scene,
+    size: usize,
+    slice: Option<Slice>,
+    by: Sampling,
+    progress: &(dyn Fn(MapProgress) + Sync),
 ) -> Result<PrecisionMap, MapError> {
     let dom = scene.bounds.ok_or(MapError::NoBounds)?;
     let dim = scene.dim;
@@ -140,7 +167,16 @@ pub fn precision_map_with(
         }
     }
     let ev = NodeEval::new(scene);
-    let f = |p: &[f64]| ev.field(p);
+    let tape = (by == Sampling::Tape).then(|| Tape::new(scene));
+    let f = |xs: &[f64], ys: &[f64], zs: &[f64], out: &mut [f64]| match &tape {
+        // The slices come in one length, so the tape cannot refuse them.
+        Some(t) if t.eval_many(xs, ys, zs, out).is_ok() => {}
+        _ => {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = ev.field(&[xs[i], ys[i], zs[i]][..dim]);
+            }
+        }
+    };
     // The reference covers the bounds grown by a quarter on each side, so zeros just
     // outside the picture still count.
     let mut big = dom;
@@ -151,7 +187,7 @@ pub fn precision_map_with(
     }
     let cells = if dim == 2 { 3 * size } else { cells_3d(size) };
     progress(MapProgress::Reference);
-    let zs = ZeroSet::sample(&f, &big, dim, cells);
+    let zs = ZeroSet::sample_batch(&f, &big, dim, cells);
     if zs.is_empty() {
         return Err(MapError::NoSurface);
     }
@@ -174,39 +210,67 @@ pub fn precision_map_with(
     } else {
         (((n as f64 * du / dv).round() as usize).clamp(2, n), n)
     };
-    let mut field = Vec::with_capacity(nw * nh);
-    let mut reference = Vec::with_capacity(nw * nh);
+    // Every pixel's point, then the field at all of them in one batched call.
+    let point = |col: usize, row: usize| {
+        let x = dom.min[u] + du * (col as f64 + 0.5) / nw as f64;
+        let y = dom.max[v] - dv * (row as f64 + 0.5) / nh as f64;
+        let mut p = [0.0; 3];
+        p[u] = x;
+        p[v] = y;
+        if let Some(s) = slice {
+            p[s.axis] = s.value;
+        }
+        p
+    };
+    let mut xyz: [Vec<f64>; 3] = Default::default();
+    for row in 0..nh {
+        for col in 0..nw {
+            for (c, x) in xyz.iter_mut().zip(point(col, row)) {
+                c.push(x);
+            }
+        }
+    }
+    let mut field = vec![0.0; nw * nh];
+    f(&xyz[0], &xyz[1], &xyz[2], &mut field);
+    drop(xyz);
+    progress(MapProgress::Rows { done: 0, total: nh });
+    // The reference distances, rows spread over threads.
+    let done = AtomicUsize::new(0);
+    let reference: Vec<f64> = field
+        .par_chunks(nw)
+        .enumerate()
+        .flat_map_iter(|(row, vals)| {
+            let out: Vec<f64> = vals
+                .iter()
+                .enumerate()
+                .map(|(col, &val)| {
+                    let p = point(col, row);
+                    let d = zs.distance(&p[..dim]);
+                    if val < 0.0 {
+                        -d
+                    } else {
+                        d
+                    }
+                })
+                .collect();
+            let done = done.fetch_add(1, Ordering::Relaxed) + 1;
+            progress(MapProgress::Rows { done, total: nh });
+            out
+        })
+        .collect();
     let mut ratio = Vec::with_capacity(nw * nh);
     let (mut min_ratio, mut min_at, mut samples) = (f64::INFINITY, (0, 0), 0);
-    progress(MapProgress::Rows { done: 0, total: nh });
-    for row in 0..nh {
-        progress(MapProgress::Rows {
-            done: row,
-            total: nh,
-        });
-        for col in 0..nw {
-            let x = dom.min[u] + du * (col as f64 + 0.5) / nw as f64;
-            let y = dom.max[v] - dv * (row as f64 + 0.5) / nh as f64;
-            let mut p = [0.0; 3];
-            p[u] = x;
-            p[v] = y;
-            if let Some(s) = slice {
-                p[s.axis] = s.value;
+    for (i, (&val, &sd)) in field.iter().zip(&reference).enumerate() {
+        let d = sd.abs();
+        let r = if d > 2.0 * h { val.abs() / d } else { f64::NAN };
+        if r.is_finite() {
+            samples += 1;
+            if r < min_ratio {
+                min_ratio = r;
+                min_at = (i % nw, i / nw);
             }
-            let val = f(&p[..dim]);
-            let d = zs.distance(&p[..dim]);
-            field.push(val);
-            reference.push(if val < 0.0 { -d } else { d });
-            let r = if d > 2.0 * h { val.abs() / d } else { f64::NAN };
-            if r.is_finite() {
-                samples += 1;
-                if r < min_ratio {
-                    min_ratio = r;
-                    min_at = (col, row);
-                }
-            }
-            ratio.push(r);
         }
+        ratio.push(r);
     }
     progress(MapProgress::Rows {
         done: nh,

@@ -48,8 +48,8 @@ pub use facts::{
 };
 pub use interval::Interval;
 pub use map::{
-    precision_map, precision_map_slice, precision_map_with, MapError, MapProgress, PrecisionMap,
-    Slice,
+    precision_map, precision_map_by, precision_map_slice, precision_map_with, MapError,
+    MapProgress, PrecisionMap, Sampling, Slice,
 };
 pub use rule::{text as rule_text, Rule};
 

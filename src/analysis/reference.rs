@@ -36,8 +36,23 @@ pub struct ZeroSet {
 }
 
 impl ZeroSet {
-    /// Samples `f` on `n` cells per axis of `domain` (`dim` = 2 or 3).
+    /// Samples `f` on `n` cells per axis of `domain` (`dim` = 2 or 3), one point at a time.
+    /// The same zero set as [`ZeroSet::sample_batch`] with the same values.
     pub fn sample(f: &dyn Fn(&[f64]) -> f64, domain: &Aabb, dim: usize, n: usize) -> ZeroSet {
+        let batch = |xs: &[f64], ys: &[f64], zs: &[f64], out: &mut [f64]| {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = f(&[xs[i], ys[i], zs[i]][..dim]);
+            }
+        };
+        ZeroSet::sample_batch(&batch, domain, dim, n)
+    }
+
+    /// Samples a field given over batches of points (`f(xs, ys, zs, out)`, structure of
+    /// arrays: the tape's form; `zs` is zeros in 2D) on `n` cells per axis of `domain`. The
+    /// grid corners go to `f` in slabs, and the bisections of every crossing edge advance in
+    /// lockstep, one batch of points per step, so each edge performs the same steps at the
+    /// same points as a bisection run alone.
+    pub fn sample_batch(f: &BatchField, domain: &Aabb, dim: usize, n: usize) -> ZeroSet {
         let n = n.max(1);
         let mut cell = [0.0; 3];
         for (k, c) in cell.iter_mut().enumerate().take(dim) {
@@ -54,83 +69,30 @@ impl ZeroSet {
         let nz = if dim == 3 { m } else { 1 };
         let mut vals = vec![0.0; m * m * nz];
         let vid = |i: usize, j: usize, k: usize| (k * m + j) * m + i;
-        for k in 0..nz {
-            for j in 0..m {
+        // Rows of corners in slabs of about `SLAB` points, so the coordinates never cost
+        // more than a slab's worth of memory.
+        let rows_per_slab = (SLAB / m).max(1);
+        let mut pts = Points::default();
+        for (r0, chunk) in vals.chunks_mut(m * rows_per_slab).enumerate() {
+            pts.clear();
+            let first_row = r0 * rows_per_slab;
+            for (r, _) in chunk.chunks(m).enumerate() {
+                let row = first_row + r;
+                let (j, k) = (row % m, row / m);
                 for i in 0..m {
-                    vals[vid(i, j, k)] = f(&corner([i, j, k])[..dim]);
+                    pts.push(corner([i, j, k]));
                 }
             }
+            pts.eval(f, chunk);
         }
         let cells_z = if dim == 3 { n } else { 1 };
         let mut buckets = vec![Vec::new(); n * n * cells_z];
         let mut count = 0;
-        // A zero on the edge a-b (fa, fb of opposite signs, or one of them 0), to within
-        // BISECT_TOL of the edge: the bracket [lo, hi] always has the sign of fa at lo and
-        // the other sign (or 0) at hi. False-position guesses, each checked by evaluating a
-        // bracket of width BISECT_TOL around it, alternate with bisection steps, so the
-        // bracket at least halves every second step and a near-linear field ends in a few
-        // evaluations.
-        let bisect = |a: [f64; 3], b: [f64; 3], fa: f64, fb: f64| -> [f64; 3] {
-            let at = |t: f64| {
-                let mut p = [0.0; 3];
-                for k in 0..3 {
-                    p[k] = a[k] + (b[k] - a[k]) * t;
-                }
-                p
-            };
-            if fa == 0.0 {
-                return a;
-            }
-            if fb == 0.0 {
-                return b;
-            }
-            let lo_side = |fm: f64| (fm < 0.0) == (fa < 0.0) && fm != 0.0;
-            let (mut lo, mut hi) = (0.0f64, 1.0f64);
-            let (mut flo, mut fhi) = (fa, fb);
-            let mut guess = true;
-            while hi - lo > BISECT_TOL {
-                let t = flo / (flo - fhi);
-                if guess && t.is_finite() {
-                    let g = lo + (hi - lo) * t.clamp(0.0, 1.0);
-                    let (g0, g1) = (
-                        (g - 0.5 * BISECT_TOL).max(lo),
-                        (g + 0.5 * BISECT_TOL).min(hi),
-                    );
-                    let f0 = f(&at(g0)[..dim]);
-                    if lo_side(f0) {
-                        lo = g0;
-                        flo = f0;
-                        let f1 = f(&at(g1)[..dim]);
-                        if lo_side(f1) {
-                            lo = g1;
-                            flo = f1;
-                        } else {
-                            hi = g1;
-                            fhi = f1;
-                        }
-                    } else {
-                        hi = g0;
-                        fhi = f0;
-                    }
-                } else {
-                    let mid = 0.5 * (lo + hi);
-                    let fm = f(&at(mid)[..dim]);
-                    if lo_side(fm) {
-                        lo = mid;
-                        flo = fm;
-                    } else {
-                        hi = mid;
-                        fhi = fm;
-                    }
-                }
-                guess = !guess;
-            }
-            at(0.5 * (lo + hi))
-        };
         let crosses = |fa: f64, fb: f64| (fa < 0.0) != (fb < 0.0) || fa == 0.0 || fb == 0.0;
         // Each grid edge is bisected once (from its lower corner, along `axis`) and its
         // crossing shared by the 2 (2D) or 4 (3D) cells around it.
         let mut crossing: [Vec<Option<[f64; 3]>>; 3] = Default::default();
+        let mut edges: Vec<(usize, usize, Bisection)> = Vec::new();
         for (axis, slot) in crossing.iter_mut().enumerate().take(dim) {
             *slot = vec![None; vals.len()];
             for k in 0..nz {
@@ -145,11 +107,40 @@ impl ZeroSet {
                         let fa = vals[vid(lo[0], lo[1], lo[2])];
                         let fb = vals[vid(hi[0], hi[1], hi[2])];
                         if crosses(fa, fb) {
-                            slot[vid(i, j, k)] = Some(bisect(corner(lo), corner(hi), fa, fb));
+                            let b = Bisection::new(corner(lo), corner(hi), fa, fb);
+                            edges.push((axis, vid(i, j, k), b));
                         }
                     }
                 }
             }
+        }
+        // Every edge's next point, evaluated together, until every bracket is closed.
+        let mut live: Vec<usize> = (0..edges.len()).collect();
+        let mut ts = Vec::new();
+        let mut fs = Vec::new();
+        while !live.is_empty() {
+            pts.clear();
+            ts.clear();
+            live.retain(|&e| match edges[e].2.next() {
+                Some(p) => {
+                    pts.push(p);
+                    ts.push(e);
+                    true
+                }
+                None => false,
+            });
+            if live.is_empty() {
+                break;
+            }
+            fs.clear();
+            fs.resize(ts.len(), 0.0);
+            pts.eval(f, &mut fs);
+            for (&e, &fv) in ts.iter().zip(&fs) {
+                edges[e].2.feed(fv);
+            }
+        }
+        for (axis, at, b) in &edges {
+            crossing[*axis][*at] = Some(b.zero());
         }
         let edge_point = |a: [usize; 3], b: [usize; 3]| -> Option<[f64; 3]> {
             let (lo, axis) = (0..3).find_map(|k| {
@@ -358,6 +349,170 @@ impl ZeroSet {
         } else {
             f64::INFINITY
         }
+    }
+}
+
+/// A field over a batch of points: `f(xs, ys, zs, out)` sets `out[i]` to the field at
+/// `(xs[i], ys[i], zs[i])` (the first `dim` coordinates count).
+pub type BatchField<'a> = dyn Fn(&[f64], &[f64], &[f64], &mut [f64]) + 'a;
+
+/// Points per batch handed to a [`BatchField`] for the grid corners.
+const SLAB: usize = 1 << 16;
+
+/// Points in structure-of-arrays form.
+#[derive(Default)]
+struct Points {
+    xyz: [Vec<f64>; 3],
+}
+
+impl Points {
+    fn clear(&mut self) {
+        self.xyz.iter_mut().for_each(Vec::clear);
+    }
+
+    fn push(&mut self, p: [f64; 3]) {
+        for (c, x) in self.xyz.iter_mut().zip(p) {
+            c.push(x);
+        }
+    }
+
+    fn eval(&self, f: &BatchField, out: &mut [f64]) {
+        let [xs, ys, zs] = &self.xyz;
+        f(xs, ys, zs, out);
+    }
+}
+
+/// A zero on the edge a-b (fa, fb of opposite signs, or one of them 0), to within
+/// [`BISECT_TOL`] of the edge: the bracket [lo, hi] always has the sign of fa at lo and the
+/// other sign (or 0) at hi. False-position guesses, each checked by evaluating a bracket of
+/// width `BISECT_TOL` around it, alternate with bisection steps, so the bracket at least
+/// halves every second step and a near-linear field ends in a few evaluations.
+///
+/// As a state machine: [`Bisection::next`] names the point to evaluate next (none when the
+/// bracket is closed) and [`Bisection::feed`] takes the field's value there, so many edges
+/// can be advanced with one batch.
+struct Bisection {
+    a: [f64; 3],
+    b: [f64; 3],
+    fa: f64,
+    lo: f64,
+    hi: f64,
+    flo: f64,
+    fhi: f64,
+    guess: bool,
+    step: Pending,
+    /// Where a zero end of the edge settles it at once.
+    end: Option<[f64; 3]>,
+}
+
+/// What [`Bisection::next`] asked for.
+#[derive(Clone, Copy)]
+enum Pending {
+    None,
+    /// The lower side of a guess's bracket (then possibly the upper side).
+    Guess0(f64, f64),
+    /// The upper side of a guess's bracket.
+    Guess1(f64),
+    Mid(f64),
+}
+
+impl Bisection {
+    fn new(a: [f64; 3], b: [f64; 3], fa: f64, fb: f64) -> Bisection {
+        let end = if fa == 0.0 {
+            Some(a)
+        } else if fb == 0.0 {
+            Some(b)
+        } else {
+            None
+        };
+        Bisection {
+            a,
+            b,
+            fa,
+            lo: 0.0,
+            hi: 1.0,
+            flo: fa,
+            fhi: fb,
+            guess: true,
+            step: Pending::None,
+            end,
+        }
+    }
+
+    fn at(&self, t: f64) -> [f64; 3] {
+        let mut p = [0.0; 3];
+        for k in 0..3 {
+            p[k] = self.a[k] + (self.b[k] - self.a[k]) * t;
+        }
+        p
+    }
+
+    fn lo_side(&self, fm: f64) -> bool {
+        (fm < 0.0) == (self.fa < 0.0) && fm != 0.0
+    }
+
+    /// The point whose value [`Self::feed`] wants next, or `None` when the bracket is closed.
+    fn next(&mut self) -> Option<[f64; 3]> {
+        if self.end.is_some() {
+            return None;
+        }
+        if let Pending::Guess1(g1) = self.step {
+            return Some(self.at(g1));
+        }
+        if self.hi - self.lo <= BISECT_TOL {
+            return None;
+        }
+        let (lo, hi) = (self.lo, self.hi);
+        let t = self.flo / (self.flo - self.fhi);
+        if self.guess && t.is_finite() {
+            let g = lo + (hi - lo) * t.clamp(0.0, 1.0);
+            let (g0, g1) = (
+                (g - 0.5 * BISECT_TOL).max(lo),
+                (g + 0.5 * BISECT_TOL).min(hi),
+            );
+            self.step = Pending::Guess0(g0, g1);
+            Some(self.at(g0))
+        } else {
+            let mid = 0.5 * (lo + hi);
+            self.step = Pending::Mid(mid);
+            Some(self.at(mid))
+        }
+    }
+
+    /// The field's value at the point [`Self::next`] named.
+    fn feed(&mut self, fv: f64) {
+        let side = self.lo_side(fv);
+        match self.step {
+            Pending::None => return,
+            Pending::Guess0(g0, g1) => {
+                if side {
+                    self.lo = g0;
+                    self.flo = fv;
+                    // The upper side is evaluated before the step ends.
+                    self.step = Pending::Guess1(g1);
+                    return;
+                }
+                self.hi = g0;
+                self.fhi = fv;
+            }
+            Pending::Guess1(g1) | Pending::Mid(g1) => {
+                if side {
+                    self.lo = g1;
+                    self.flo = fv;
+                } else {
+                    self.hi = g1;
+                    self.fhi = fv;
+                }
+            }
+        }
+        self.step = Pending::None;
+        self.guess = !self.guess;
+    }
+
+    /// The zero found.
+    fn zero(&self) -> [f64; 3] {
+        self.end
+            .unwrap_or_else(|| self.at(0.5 * (self.lo + self.hi)))
     }
 }
 

@@ -23,6 +23,14 @@ pub use tape::{Real, Tape, Workspace32, Workspace64};
 
 use crate::ir::Scene;
 
+/// Whether the f32 tape is bit for bit the f32 reference evaluator on this target (x86 with
+/// SSE2, where glam's `Vec4` is the SSE2 one; see [`tape`]). Elsewhere a path that must give
+/// the reference's f32 values keeps [`Evaluator32`]; the f64 tape is exact everywhere.
+pub const F32_TAPE_EXACT: bool = cfg!(all(
+    any(target_arch = "x86", target_arch = "x86_64"),
+    target_feature = "sse2"
+));
+
 /// Why a point could not be evaluated.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum EvalError {

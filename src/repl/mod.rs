@@ -403,7 +403,7 @@ impl Session {
         };
         let scene = self.scene(file, here)?;
         let (tolerance, color) = (self.options.tolerance, self.options.color);
-        Ok(self.with_field(&scene, |field| {
+        Ok(self.with_batch(&scene, |field| {
             render::distance_map(&scene, field, width, height, tolerance, color)
         }))
     }
@@ -952,6 +952,55 @@ impl Session {
     }
 }
 
+impl Session {
+    /// Runs `f` with the scene's field over batches of points (structure of arrays; `zs`
+    /// is ignored in 2D) at the session's precision and param values: the tape, whose values
+    /// are [`Self::with_field`]'s bit for bit (in f32 only where
+    /// [`crate::eval::F32_TAPE_EXACT`] holds; elsewhere the reference, point by point).
+    fn with_batch<R>(&self, scene: &Scene, f: impl FnOnce(&mut render::BatchField) -> R) -> R {
+        let values = self.param_overrides(scene);
+        let f32 = matches!(self.options.precision, Precision::F32);
+        if f32 && !crate::eval::F32_TAPE_EXACT {
+            return self.with_field(scene, |field| {
+                f(&mut |xs: &[f64], ys: &[f64], zs: &[f64], out: &mut [f64]| {
+                    for (i, o) in out.iter_mut().enumerate() {
+                        *o = field(&[xs[i], ys[i], zs[i]][..scene.dim]);
+                    }
+                })
+            });
+        }
+        let mut tape = crate::eval::Tape::new(scene);
+        for (i, v) in values {
+            tape.set_param(i, v);
+        }
+        let mut ws64 = crate::eval::Workspace64::new();
+        let mut ws32 = crate::eval::Workspace32::new();
+        let mut buf: [Vec<f32>; 4] = Default::default();
+        f(&mut |xs: &[f64], ys: &[f64], zs: &[f64], out: &mut [f64]| {
+            // The lengths agree by construction; a refusal leaves NaN, drawn as unknown.
+            if !f32 {
+                if tape.eval_f64(&mut ws64, xs, ys, zs, out).is_err() {
+                    out.fill(f64::NAN);
+                }
+                return;
+            }
+            for (b, c) in buf.iter_mut().zip([xs, ys, zs]) {
+                b.clear();
+                b.extend(c.iter().map(|&x| x as f32));
+            }
+            let [bx, by, bz, bo] = &mut buf;
+            bo.clear();
+            bo.resize(out.len(), 0.0);
+            if tape.eval_f32(&mut ws32, bx, by, bz, bo).is_err() {
+                bo.fill(f32::NAN);
+            }
+            for (o, &v) in out.iter_mut().zip(bo.iter()) {
+                *o = f64::from(v);
+            }
+        })
+    }
+}
+
 fn key_of(item: &ast::Item) -> Option<Key> {
     Some(match item {
         ast::Item::Fn(f) => Key::Name(f.name.name.clone()),
@@ -1080,4 +1129,80 @@ fn proven_precision(scene: &Scene) -> Option<crate::render::trace::Precision> {
             "proven by the analysis (inside: rule {rule_in}, outside: rule {rule_out})"
         ),
     })
+}
+
+#[cfg(test)]
+mod tape_tests {
+    use super::*;
+
+    /// `:render` samples through the tape (`with_batch`); drawn through the reference
+    /// evaluator point by point (`with_field`) every example gives the same map, in both
+    /// precisions and with a param moved.
+    #[test]
+    fn render_through_the_tape_is_the_reference_map() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+        let mut paths: Vec<_> = std::fs::read_dir(&dir)
+            .expect("examples")
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "sdf"))
+            .collect();
+        paths.sort();
+        assert!(paths.len() >= 10, "{} examples", paths.len());
+        let mut compared = 0;
+        for path in &paths {
+            let source = std::fs::read_to_string(path).expect("read");
+            let name = path.display().to_string();
+            let scene = crate::load(&name, &source).expect("examples load");
+            for precision in [Precision::F64, Precision::F32] {
+                let mut s = Session::new(Box::new(|_| Err("no files".into())));
+                s.options_mut().precision = precision;
+                if let Some(p) = scene.params.first() {
+                    let (lo, hi) = p.range.unwrap_or((-1.0, 1.0));
+                    let moved = p.default.map(|d| (d + 0.3 * (hi - lo)).clamp(lo, hi));
+                    s.param_values.insert(p.name.clone(), moved);
+                }
+                let draw = |field: &mut render::BatchField| {
+                    render::distance_map(&scene, field, 48, 20, 1e-3, false)
+                };
+                let tape = s.with_batch(&scene, draw);
+                let reference = s.with_field(&scene, |field| {
+                    draw(&mut |xs: &[f64], ys: &[f64], zs: &[f64], out: &mut [f64]| {
+                        for (i, o) in out.iter_mut().enumerate() {
+                            *o = field(&[xs[i], ys[i], zs[i]][..scene.dim]);
+                        }
+                    })
+                });
+                assert_eq!(tape, reference, "{name} in {precision:?}");
+                // And the values under the map, to the bit.
+                let k = 257;
+                let c = |i: usize, m: f64| -2.5 + 5.0 * ((i * 37 + 11) % k) as f64 / k as f64 * m;
+                let xs: Vec<f64> = (0..k).map(|i| c(i, 1.0)).collect();
+                let ys: Vec<f64> = (0..k).map(|i| c(i * 3, 0.9)).collect();
+                let zs: Vec<f64> = (0..k).map(|i| c(i * 7, 0.8)).collect();
+                let mut a = vec![0.0; k];
+                s.with_batch(&scene, |field| field(&xs, &ys, &zs, &mut a));
+                let b: Vec<f64> = s.with_field(&scene, |field| {
+                    (0..k)
+                        .map(|i| field(&[xs[i], ys[i], zs[i]][..scene.dim]))
+                        .collect()
+                });
+                for i in 0..k {
+                    let same = a[i].to_bits() == b[i].to_bits() || (a[i].is_nan() && b[i].is_nan());
+                    assert!(
+                        same,
+                        "{name} {precision:?} at {i}: tape {} reference {}",
+                        a[i], b[i]
+                    );
+                }
+                // The map draws something: not one character everywhere.
+                let mut chars: Vec<char> = tape.lines().next().unwrap_or("").chars().collect();
+                chars.dedup();
+                compared += usize::from(tape.contains('#') || chars.len() > 1);
+            }
+        }
+        assert!(
+            compared > paths.len(),
+            "{compared} maps show a surface or rings"
+        );
+    }
 }

@@ -13,6 +13,10 @@ pub const DEFAULT_HEIGHT: usize = 32;
 /// The largest size accepted, to keep a typo from printing megabytes.
 pub const MAX_SIDE: usize = 400;
 
+/// A field over a batch of points: `field(xs, ys, zs, out)` sets `out[i]` to the field at
+/// `(xs[i], ys[i], zs[i])` (`zs` is ignored for a 2D scene).
+pub(crate) type BatchField<'a> = dyn FnMut(&[f64], &[f64], &[f64], &mut [f64]) + 'a;
+
 /// Rings are this many cells wide.
 const RING_CELLS: f64 = 4.0;
 
@@ -22,7 +26,7 @@ const RING_CELLS: f64 = 4.0;
 /// distance of a column, and shapes keep their proportions.
 pub(crate) fn distance_map(
     scene: &Scene,
-    field: &mut dyn FnMut(&[f64]) -> f64,
+    field: &mut BatchField,
     width: usize,
     height: usize,
     tolerance: f64,
@@ -36,16 +40,23 @@ pub(crate) fn distance_map(
     let cell = ((hi[0] - lo[0]) / width as f64).max((hi[1] - lo[1]) / (2.0 * height as f64));
     let surface = tolerance.max(cell);
     let ring = RING_CELLS * cell;
-    let mut out = String::new();
+    // Every sample's point, then the field at all of them in one call.
+    let n = width * height;
+    let (mut xs, mut ys) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for row in 0..height {
         let y = centre[1] + (height as f64 / 2.0 - row as f64 - 0.5) * 2.0 * cell;
         for col in 0..width {
-            let x = centre[0] + (col as f64 + 0.5 - width as f64 / 2.0) * cell;
-            let d = if scene.dim == 2 {
-                field(&[x, y])
-            } else {
-                field(&[x, y, 0.0])
-            };
+            xs.push(centre[0] + (col as f64 + 0.5 - width as f64 / 2.0) * cell);
+            ys.push(y);
+        }
+    }
+    let zs = vec![0.0; n];
+    let mut values = vec![0.0; n];
+    field(&xs, &ys, &zs, &mut values);
+    let mut out = String::new();
+    for row in 0..height {
+        for col in 0..width {
+            let d = values[row * width + col];
             let (ch, shade) = classify(d, surface, ring);
             if color {
                 out.push_str(&format!("\x1b[38;5;{shade}m{ch}"));

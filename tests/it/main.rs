@@ -24,6 +24,7 @@ mod repl;
 mod stiff;
 mod support;
 mod tape;
+mod tape_paths;
 mod trace;
 mod verify;
 #[cfg(feature = "gpu")]

@@ -19,7 +19,7 @@ pub enum Format {
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The `.sdf` files to lint.
+    /// The `.sdf` files to lint; a folder stands for the `.sdf` files directly in it.
     #[arg(required = true)]
     pub files: Vec<PathBuf>,
     /// Report a precision below Q (SDF004).
@@ -84,12 +84,41 @@ pub fn config_for(file: &Path, flags: &Args) -> Result<Config, String> {
     Ok(config)
 }
 
+/// The files `paths` name: a folder gives the `.sdf` files directly in it, sorted by name.
+fn expand(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    let mut out = Vec::new();
+    for path in paths {
+        if !path.is_dir() {
+            out.push(path.clone());
+            continue;
+        }
+        let cannot = |e: std::io::Error| format!("cannot read `{}`: {e}", path.display());
+        let mut inside = Vec::new();
+        for entry in std::fs::read_dir(path).map_err(cannot)? {
+            let p = entry.map_err(cannot)?.path();
+            if p.extension().is_some_and(|e| e == "sdf") && p.is_file() {
+                inside.push(p);
+            }
+        }
+        inside.sort();
+        out.extend(inside);
+    }
+    Ok(out)
+}
+
 pub fn run(args: Args, color: ColorChoice) -> u8 {
     let mut worst = common::OK;
     let mut files = SourceMap::new();
     let mut all = Vec::new();
     let mut notes = Vec::new();
-    for path in &args.files {
+    let paths = match expand(&args.files) {
+        Ok(p) => p,
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            return common::USAGE;
+        }
+    };
+    for path in &paths {
         let config = match config_for(path, &args) {
             Ok(c) => c,
             Err(msg) => {
@@ -125,7 +154,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         }
         all.extend(found);
     }
-    let summary = lint::Summary::of(args.files.len(), &all);
+    let summary = lint::Summary::of(paths.len(), &all);
     match args.format {
         Format::Human => {
             eprint!("{}", format::human(&files, &all, color));
