@@ -54,6 +54,7 @@ pub use map::{
 pub use rule::{text as rule_text, Rule};
 
 use crate::eval::nodes::NodeEval;
+use crate::eval::Tape;
 use crate::ir::{Aabb, BinaryOp, Node, NodeId, Op, Scene, Ty, F64};
 
 /// δ of Theorem 1 when none is given: the tracers' default tolerance ε, as in the paper,
@@ -205,6 +206,40 @@ pub(crate) struct Ctx<'s> {
 }
 
 impl Ctx<'_> {
+    /// The field graph's scalar node `id` compiled alone to a tape (only the nodes it
+    /// depends on, params at their defaults): what the sampled rules evaluate on many
+    /// points. Its f64 values are `eval`'s values of the node, bit for bit.
+    pub(crate) fn node_tape(&self, id: NodeId) -> Tape {
+        let f = &self.scene.field;
+        let (graph, result) = f.graph.compact(id);
+        let ret = graph.node(result).ty;
+        let sub = Scene {
+            file: self.scene.file,
+            dim: self.dim,
+            field: crate::ir::Body {
+                graph,
+                args: f.args.clone(),
+                ret,
+                result,
+            },
+            color: None,
+            functions: self.scene.functions.clone(),
+            params: self.scene.params.clone(),
+            bounds: self.scene.bounds,
+            camera: None,
+        };
+        Tape::new(&sub)
+    }
+
+    /// The field at many points given as `[x, y, z]`, evaluated with `tape` over threads.
+    pub(crate) fn eval_points(tape: &Tape, pts: &[[f64; 3]]) -> Vec<f64> {
+        let [xs, ys, zs] = [0, 1, 2].map(|k| pts.iter().map(|p| p[k]).collect::<Vec<_>>());
+        let mut out = vec![f64::NAN; pts.len()];
+        // The slices are built with one length, so the tape cannot refuse them.
+        let _ = tape.eval_many(&xs, &ys, &zs, &mut out);
+        out
+    }
+
     /// A grid over the domain: the witness points.
     fn witness_points(&self) -> &[[f64; 3]] {
         self.witness_points.get_or_init(|| {
@@ -252,8 +287,15 @@ impl Ctx<'_> {
             h_of(&buf)
         };
         let (mut lo, mut hi) = ((f64::INFINITY, [0.0; 3]), (f64::NEG_INFINITY, [0.0; 3]));
-        for p in self.witness_points() {
-            let (h, _) = h_at(p);
+        // The grid on the operands' tapes, in one batch each: the same values as `h_at`.
+        let grid = self.witness_points();
+        let xa = Self::eval_points(&self.node_tape(a), grid);
+        let xb = Self::eval_points(&self.node_tape(b), grid);
+        let mut v = vec![DVec4::ZERO; a.index().max(b.index()) + 1];
+        for (i, p) in grid.iter().enumerate() {
+            v[a.index()].x = xa[i];
+            v[b.index()].x = xb[i];
+            let (h, _) = h_of(&v);
             if h < lo.0 {
                 lo = (h, *p);
             }

@@ -165,7 +165,21 @@ fn estimate_sigma(
     } else {
         cx.opts.grid_3d
     };
-    // Each operand alone: only the nodes it depends on, so a site costs its operands' size.
+    // Each operand alone on its own tape: only the nodes it depends on, so a site costs its
+    // operands' size.
+    let sample = |id: NodeId| {
+        let tape = cx.node_tape(id);
+        let f = |xs: &[f64], ys: &[f64], zs: &[f64], out: &mut [f64]| {
+            // The slices come in one length, so the tape cannot refuse them.
+            if tape.eval_many(xs, ys, zs, out).is_err() {
+                out.fill(f64::NAN);
+            }
+        };
+        ZeroSet::sample_batch(&f, domain, cx.dim, n)
+    };
+    let za = sample(a);
+    let zb = sample(b);
+    // Single points (the gradients at contacts) on the operands' cones.
     let eval = &cx.eval;
     let (cone_a, cone_b) = (eval.cone(&[a]), eval.cone(&[b]));
     let buf = RefCell::new(Vec::new());
@@ -176,8 +190,6 @@ fn estimate_sigma(
     };
     let fa = |p: &[f64]| value(&cone_a, a, p);
     let fb = |p: &[f64]| value(&cone_b, b, p);
-    let za = ZeroSet::sample(&fa, domain, cx.dim, n);
-    let zb = ZeroSet::sample(&fb, domain, cx.dim, n);
     if za.is_empty() || zb.is_empty() {
         return None;
     }

@@ -207,3 +207,23 @@ fn eval_prints_short_round_trip_numbers() {
     assert!((v - 0.3 * 1e-20).abs() < 1e-26, "{out}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `sdfc lint DIR` lints the `.sdf` files directly in the folder, in name order: the same
+/// output and exit code as naming them, and a folder that cannot be read is a usage error.
+#[test]
+fn lint_takes_a_folder() {
+    let dir = examples_dir();
+    let files: Vec<String> = sdf_files(&dir).iter().map(|p| path(p)).collect();
+    assert!(files.len() > 5);
+    let mut args = vec!["lint", "--format", "json"];
+    args.extend(files.iter().map(String::as_str));
+    let listed = sdfc(&args);
+    let folder = sdfc(&["lint", "--format", "json", &path(&dir)]);
+    assert_eq!(folder, listed);
+    assert!(
+        folder.1.contains(&format!("\"files\": {}", files.len())),
+        "{}",
+        folder.1
+    );
+    assert_eq!(sdfc(&["lint", "/nonexistent/folder/"]).0, 2);
+}

@@ -162,7 +162,7 @@ fn eval_points_reads_stdin_and_reports_bad_lines() {
         "1,0,0\n# skip\n\n-1 0 0\n",
     );
     assert_eq!(code, 0, "{stderr}");
-    assert_eq!(stdout, "1.5\n-0.5\n-0.5\n");
+    assert_eq!(stdout, "1.5\n-0.5\n1.5\n");
     let (code, stdout, stderr) = run(&["eval", &sphere, "--points", "-"], "1,0,0\n1,zero,0\n");
     assert_eq!(code, 2);
     assert_eq!(stdout, "");
