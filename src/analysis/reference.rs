@@ -121,7 +121,7 @@ impl ZeroSet {
         while !live.is_empty() {
             pts.clear();
             ts.clear();
-            live.retain(|&e| match edges[e].2.next() {
+            live.retain(|&e| match edges[e].2.ask() {
                 Some(p) => {
                     pts.push(p);
                     ts.push(e);
@@ -388,7 +388,7 @@ impl Points {
 /// width `BISECT_TOL` around it, alternate with bisection steps, so the bracket at least
 /// halves every second step and a near-linear field ends in a few evaluations.
 ///
-/// As a state machine: [`Bisection::next`] names the point to evaluate next (none when the
+/// As a state machine: [`Bisection::ask`] names the point to evaluate next (none when the
 /// bracket is closed) and [`Bisection::feed`] takes the field's value there, so many edges
 /// can be advanced with one batch.
 struct Bisection {
@@ -405,7 +405,7 @@ struct Bisection {
     end: Option<[f64; 3]>,
 }
 
-/// What [`Bisection::next`] asked for.
+/// What [`Bisection::ask`] asked for.
 #[derive(Clone, Copy)]
 enum Pending {
     None,
@@ -452,7 +452,7 @@ impl Bisection {
     }
 
     /// The point whose value [`Self::feed`] wants next, or `None` when the bracket is closed.
-    fn next(&mut self) -> Option<[f64; 3]> {
+    fn ask(&mut self) -> Option<[f64; 3]> {
         if self.end.is_some() {
             return None;
         }
@@ -479,7 +479,7 @@ impl Bisection {
         }
     }
 
-    /// The field's value at the point [`Self::next`] named.
+    /// The field's value at the point [`Self::ask`] named.
     fn feed(&mut self, fv: f64) {
         let side = self.lo_side(fv);
         match self.step {
