@@ -1,7 +1,8 @@
 //! Tracer speed: 512x512 shaded f64 renders of examples with the wavefront tracer (the
 //! default) and the scalar reference tracer, and K1 bounding-box skipping on the
 //! many-object scene `examples/crowd.sdf`; megapixels and tracer steps per second, on all
-//! cores (rayon).
+//! cores (rayon). Then region pruning (the default) against the plain wavefront on every
+//! example (`-- --prune`: that race only).
 //!
 //! `cargo bench --bench trace` runs criterion groups on small frames, then prints one line per
 //! full-size render (`-- --summary`: those lines only). The scalar tracer is slow, so it
@@ -106,13 +107,25 @@ fn criterion_groups() {
 
 fn main() {
     // Criterion reads the command line too, and knows none of this bench's own flags.
-    let own = ["--summary", "--runs", "--size"];
+    let own = ["--summary", "--runs", "--size", "--prune"];
     if !std::env::args().any(|a| own.contains(&a.as_str())) {
         criterion_groups();
     }
     let runs = arg("--runs", 3).max(1);
     let size = arg("--size", 512);
-    let wave = Engine::default();
+    if std::env::args().any(|a| a == "--prune") {
+        println!(
+            "{} threads; best of {runs}; f64, plain tracing, ε = 1e-3, 256 steps",
+            rayon::current_num_threads()
+        );
+        prune_race(runs, size);
+        return;
+    }
+    // The plain wavefront (no region pruning), as the tables before pruning measured it.
+    let wave = Engine {
+        prune_3d: false,
+        ..Engine::default()
+    };
     let scalar = Engine {
         tracing: Tracing::Scalar,
         skip_bounded: false,
@@ -184,4 +197,45 @@ fn main() {
             "DIFFER"
         }
     );
+    prune_race(runs, size);
+}
+
+/// Region pruning against the plain wavefront on every example, in alternation (alone
+/// with `-- --prune`).
+fn prune_race(runs: usize, size: usize) {
+    let plain = Engine {
+        prune_3d: false,
+        ..Engine::default()
+    };
+    let pruned = Engine {
+        prune_3d: true,
+        ..Engine::default()
+    };
+    for name in [
+        "snowman.sdf",
+        "gallery.sdf",
+        "pillars.sdf",
+        "material.sdf",
+        "crowd.sdf",
+    ] {
+        let scene = load(name);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for _ in 0..runs {
+            a.push(render(&scene, size, &plain));
+            b.push(render(&scene, size, &pruned));
+        }
+        let (a, b) = (best(a), best(b));
+        line(&format!("{name} plain wavefront"), &a);
+        line(&format!("{name} pruned by region"), &b);
+        println!(
+            "{:<34} pruning speedup {:.2}x; images {}",
+            "",
+            a.secs / b.secs,
+            if a.image == b.image && a.steps == b.steps {
+                "identical"
+            } else {
+                "DIFFER"
+            }
+        );
+    }
 }

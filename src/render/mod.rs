@@ -27,7 +27,7 @@ use crate::look;
 use crate::render::image::{heat, to_u8, Image};
 use crate::render::skip::SkipField;
 use crate::render::trace::{normalize3, FieldEval, Ray, RayHit, Real, Stop, TraceOptions, Tracer};
-use crate::render::wavefront::Wavefront;
+use crate::render::wavefront::{Prune, Wavefront};
 
 /// What a render shows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -102,10 +102,10 @@ pub struct Engine {
     /// 2D pictures by tiles ([`tiles`]: intervals, tapes simplified per tile; on by
     /// default). The same pixels.
     pub regions: bool,
-    /// 3D marching by region (wavefront only; off by default): tiles of rays and slabs of
-    /// depth, each with the tape simplified for the box it sweeps
-    /// ([`wavefront::Wavefront::trace_pruned`]). The same hits, steps and pixels; today it
-    /// costs more than it saves on the examples (see the README's performance section).
+    /// 3D marching by region (wavefront only, without K1; on by default, and only with
+    /// `regions`): a k-d tree of boxes over the marched space, each with the tape simplified
+    /// for it ([`wavefront::Prune`]); every point runs the tape of the smallest box holding
+    /// it. The same hits, steps and pixels.
     pub prune_3d: bool,
 }
 
@@ -115,7 +115,7 @@ impl Default for Engine {
             tracing: Tracing::Wavefront,
             skip_bounded: false,
             regions: true,
-            prune_3d: false,
+            prune_3d: true,
         }
     }
 }
@@ -498,7 +498,7 @@ where
             progress,
             &tape,
             skip.as_ref(),
-            engine.prune_3d,
+            engine.prune_3d && engine.regions,
         );
         return (rows, notes);
     }
@@ -584,19 +584,28 @@ where
     E::R: Real,
 {
     let (w, h) = (opts.width, opts.height);
-    // Pruning by region wants tiles of rays: bands of 32 rows.
-    let band = if regions && skip.is_none() {
-        32.min(h.max(1))
+    let prune = if regions && skip.is_none() {
+        prune_tree::<E::R>(&Tracer::new(scene, make(), topts), tape, rays, w, h)
     } else {
-        (BAND_RAYS / w.max(1)).clamp(1, h.max(1))
+        None
     };
+    // Pruned bands are larger: their rays split into groups by the tape they run.
+    let per_band = if prune.is_some() {
+        4 * BAND_RAYS
+    } else {
+        BAND_RAYS
+    };
+    let band = (per_band / w.max(1)).clamp(1, h.max(1));
     let bands: Vec<Vec<Row>> = (0..h.div_ceil(band))
         .into_par_iter()
         .map_init(
             || {
                 (
                     Tracer::new(scene, make(), topts),
-                    Wavefront::new(tape, skip),
+                    match &prune {
+                        Some(p) => Wavefront::pruned(tape, p),
+                        None => Wavefront::new(tape, skip),
+                    },
                 )
             },
             |(tracer, wave), b| {
@@ -604,11 +613,7 @@ where
                 let band_rays: Vec<Ray> = (y0..y1)
                     .flat_map(|y| (0..w).map(move |x| rays.ray(x, y, w, h)))
                     .collect();
-                let hits = if regions && skip.is_none() {
-                    wave.trace_pruned(tracer, &band_rays, w)
-                } else {
-                    wave.trace(tracer, &band_rays)
-                };
+                let hits = wave.trace(tracer, &band_rays);
                 let mut normals = vec![None; hits.len()];
                 if shade {
                     let want: Vec<usize> = (0..hits.len())
@@ -645,6 +650,45 @@ where
         )
         .collect();
     bands.into_iter().flatten().collect()
+}
+
+/// The region-pruning tree over the space the frame's rays march through: the scene's
+/// bounds box, or (without one) the hull of every ray's stretch; `None` where that is not
+/// finite (3D only).
+fn prune_tree<R: Real>(
+    tracer: &Tracer<impl FieldEval<R = R>>,
+    tape: &Tape,
+    rays: &CameraRays,
+    w: usize,
+    h: usize,
+) -> Option<Prune<R>> {
+    let dim = tracer.dim();
+    if dim != 3 {
+        return None;
+    }
+    let (lo, hi) = match tracer.bounds() {
+        Some(b) => (b.min, b.max),
+        None => {
+            let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+            for y in 0..h {
+                for x in 0..w {
+                    let Ok(st) = tracer.start(&rays.ray(x, y, w, h)) else {
+                        continue;
+                    };
+                    let (t0, t1) = st.span();
+                    for t in [t0, t1] {
+                        for k in 0..3 {
+                            let v = st.ray.origin[k] + t * st.ray.dir[k];
+                            lo[k] = lo[k].min(v);
+                            hi[k] = hi[k].max(v);
+                        }
+                    }
+                }
+            }
+            (lo, hi)
+        }
+    };
+    Prune::build(R::program(tape), lo, hi, dim)
 }
 
 /// Whether a pixel's colour needs the normal at its hit.

@@ -635,6 +635,11 @@ impl<E: FieldEval> Tracer<E> {
         TETRA.map(|k| [p[0] + k[0] * h, p[1] + k[1] * h, p[2] + k[2] * h])
     }
 
+    /// The box rays are clipped to, if the scene has one.
+    pub fn bounds(&self) -> Option<Aabb> {
+        self.bounds
+    }
+
     /// The scene's dimension.
     pub fn dim(&self) -> usize {
         self.dim

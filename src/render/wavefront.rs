@@ -11,10 +11,16 @@
 //! Normals are batched the same way ([`Wavefront::normals`]): the four tetrahedron points of
 //! every hit, one tape call. The reference variant's bisection and the `color` function stay
 //! scalar (they run once per pixel).
+//!
+//! With region pruning ([`Prune`], [`Wavefront::pruned`]) each point is evaluated with the
+//! tape simplified for the smallest box of a k-d tree over the marched space that holds it
+//! (the four points of a normal: that holds all four); rays are grouped by tape in each
+//! iteration. Each tape gives the whole tape's bits in its box, so hits, steps and normals
+//! are unchanged.
 
-use std::collections::HashMap;
+use std::sync::OnceLock;
 
-use crate::eval::tape::region::Region;
+use crate::eval::tape::region::{Region, Simplified};
 use crate::eval::tape::{Program, Tape, Workspace};
 use crate::eval::{BatchEval, Real};
 use crate::render::skip::SkipField;
@@ -27,45 +33,272 @@ pub struct WaveStats {
     pub evaluations: u64,
     /// Marching iterations (batched evaluations of all live rays).
     pub iterations: u64,
-    /// Region pruning: boxes evaluated, and evaluations that ran a simplified tape.
-    pub boxes: u64,
+    /// Region pruning: evaluations (marching and normals) that ran a simplified tape.
     pub pruned: u64,
 }
 
-/// Region pruning's tiles: `COARSE` columns of the band, then `FINE` x `FINE` rays, each
-/// with its stretch of depths cut into `SLABS` slabs.
-const COARSE: usize = 32;
-const FINE: usize = 8;
-/// Below this many steps a coarse slab's tape is not simplified further.
-const SMALL_STEPS: usize = 48;
-const SLABS: usize = 8;
+/// Region pruning's tree: boxes are halved along their longest axis until the tape
+/// simplified for a box has at most `LEAF_SSA` instructions, or `MAX_DEPTH` halvings.
+const LEAF_SSA: usize = 200;
+const MAX_DEPTH: u32 = 12;
 
-/// A slab of a tile: the box its rays sweep between two depths (in the precision the
-/// rays are evaluated in) and the tape simplified for it (`None`: nothing to simplify).
-struct Slab<R> {
+/// One box of a [`Prune`] tree and the tape for it (`prog`: 0 the whole tape, else
+/// `Prune::progs[prog - 1]`); an inner box has two halves, split at `split` on `axis`.
+#[derive(Clone, Debug)]
+struct Node<R> {
     bx: [[R; 2]; 3],
-    prog: Option<Box<Program<R>>>,
-    /// For a fine slab, the coarse slab whose tape it was cut from.
-    parent: usize,
+    prog: usize,
+    axis: usize,
+    split: R,
+    /// The lower half's index (the upper one follows it); 0 for a leaf.
+    kids: u32,
 }
 
-impl<R: Real> Slab<R> {
+impl<R: Real> Node<R> {
     fn holds(&self, p: [R; 3]) -> bool {
         (0..3).all(|k| self.bx[k][0] <= p[k] && p[k] <= self.bx[k][1])
     }
 }
 
-/// A tile's rays and its depth range.
-struct TileRays {
-    rays: Vec<usize>,
-    t_lo: f64,
-    t_hi: f64,
+/// Region pruning for 3D marching: the space the rays march through, cut into boxes
+/// (a k-d tree, halving each box along its longest axis), each with the tape simplified
+/// for it from its parent's, down to boxes whose tape is small. A point is evaluated with
+/// the tape of the smallest box that holds it: every tape gives the whole tape's bits in
+/// its box, so marching with it gives the plain wavefront's hits, steps and normals.
+#[derive(Clone, Debug)]
+pub struct Prune<R> {
+    nodes: Vec<Node<R>>,
+    /// The leaves' tapes, in SSA form, each fused and allocated the first time a point
+    /// needs it (so leaves no ray reaches cost no fusing, and the fusing is spread over
+    /// the workers).
+    progs: Vec<(Simplified<R>, OnceLock<Program<R>>)>,
+}
+
+/// Counts of a pruning tree.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PruneStats {
+    pub boxes: usize,
+    pub leaves: usize,
+    pub tapes: usize,
+    /// SSA instructions of the root's tape, and the most and mean of the leaves' tapes.
+    pub whole_steps: usize,
+    pub max_leaf_steps: usize,
+    pub mean_leaf_steps: f64,
+}
+
+impl<R: Real> Prune<R> {
+    /// The tree over the box `[lo, hi]` (`dim` axes) for `prog`; `None` where the box is
+    /// empty or not finite.
+    pub fn build(prog: &Program<R>, lo: [f64; 3], hi: [f64; 3], dim: usize) -> Option<Prune<R>> {
+        if !(0..dim).all(|a| lo[a].is_finite() && hi[a].is_finite() && lo[a] <= hi[a]) {
+            return None;
+        }
+        // A little wider than asked: points computed in `R` near the faces still fall in.
+        let bx: [[R; 2]; 3] = std::array::from_fn(|a| {
+            if a >= dim {
+                return [R::ZERO, R::ZERO];
+            }
+            let m = 1e-6 * (hi[a] - lo[a]) + 1e-9 * (1.0 + lo[a].abs().max(hi[a].abs()));
+            [R::from_f64(lo[a] - m), R::from_f64(hi[a] + m)]
+        });
+        let mut tree = Prune {
+            nodes: vec![Node {
+                bx,
+                prog: 0,
+                axis: 0,
+                split: R::ZERO,
+                kids: 0,
+            }],
+            progs: Vec::new(),
+        };
+        let mut region = Region::new();
+        // Interior boxes keep their tape in SSA form only (what smaller boxes evaluate and
+        // simplify); a leaf's is fused and allocated, once per distinct tape.
+        let mut simps: Vec<Simplified<R>> = Vec::new();
+        let mut runnable: Vec<usize> = Vec::new();
+        // (node, its parent's tape: 0 the whole one, else `simps[k - 1]`, depth)
+        let mut todo: Vec<(usize, usize, u32)> = vec![(0, 0, 0)];
+        while let Some((n, parent, depth)) = todo.pop() {
+            let bx = tree.nodes[n].bx;
+            match parent {
+                0 => prog.eval_region(&mut region, bx),
+                k => simps[k - 1].eval_region(&mut region, bx),
+            };
+            let mut key = parent;
+            if region.decided() > 0 {
+                let simple = match parent {
+                    0 => prog.simplified(&region),
+                    k => simps[k - 1].simplified(&region),
+                };
+                simps.push(simple);
+                runnable.push(0);
+                key = simps.len();
+            }
+            let size = match key {
+                0 => prog.ssa_len(),
+                k => simps[k - 1].ssa_len(),
+            };
+            let axis = (0..dim)
+                .max_by(|&a, &b| {
+                    let w = |k: usize| bx[k][1].to_f64() - bx[k][0].to_f64();
+                    w(a).total_cmp(&w(b))
+                })
+                .unwrap_or(0);
+            let [a, b] = bx[axis];
+            let split = R::from_f64(0.5 * (a.to_f64() + b.to_f64()));
+            if size <= LEAF_SSA || depth >= MAX_DEPTH || !(a < split && split < b) {
+                if key != 0 {
+                    if runnable[key - 1] == 0 {
+                        tree.progs.push((simps[key - 1].clone(), OnceLock::new()));
+                        runnable[key - 1] = tree.progs.len();
+                    }
+                    tree.nodes[n].prog = runnable[key - 1];
+                }
+                continue;
+            }
+            let kids = tree.nodes.len();
+            let (mut lower, mut upper) = (bx, bx);
+            lower[axis][1] = split;
+            upper[axis][0] = split;
+            for half in [lower, upper] {
+                tree.nodes.push(Node {
+                    bx: half,
+                    prog: 0,
+                    axis: 0,
+                    split: R::ZERO,
+                    kids: 0,
+                });
+            }
+            // An inner box is never the answer for one point (its halves cover it); for
+            // the four points of a normal that straddle its split, the whole tape.
+            let node = &mut tree.nodes[n];
+            node.prog = 0;
+            node.axis = axis;
+            node.split = split;
+            node.kids = kids as u32;
+            todo.push((kids, key, depth + 1));
+            todo.push((kids + 1, key, depth + 1));
+        }
+        Some(tree)
+    }
+
+    /// The tree's counts.
+    pub fn stats(&self) -> PruneStats {
+        let steps = |k: usize| match k {
+            0 => None,
+            k => Some(self.progs[k - 1].0.ssa_len()),
+        };
+        let leaves: Vec<&Node<R>> = self.nodes.iter().filter(|n| n.kids == 0).collect();
+        let whole = self.nodes.first().map_or(0, |n| n.prog);
+        let leaf_steps: Vec<usize> = leaves.iter().filter_map(|n| steps(n.prog)).collect();
+        PruneStats {
+            boxes: self.nodes.len(),
+            leaves: leaves.len(),
+            tapes: self.progs.len(),
+            whole_steps: steps(whole).unwrap_or(0),
+            max_leaf_steps: leaf_steps.iter().copied().max().unwrap_or(0),
+            mean_leaf_steps: leaf_steps.iter().sum::<usize>() as f64
+                / leaf_steps.len().max(1) as f64,
+        }
+    }
+
+    /// The runnable tape of key `k` (at least 1).
+    fn program(&self, k: usize) -> &Program<R> {
+        let (ssa, prog) = &self.progs[k - 1];
+        prog.get_or_init(|| ssa.clone().assemble())
+    }
+
+    /// The smallest box holding every point of `ps`; `None` where the root does not.
+    fn find(&self, ps: &[[R; 3]]) -> Option<usize> {
+        let mut n = 0;
+        if !ps.iter().all(|p| self.nodes[0].holds(*p)) {
+            return None;
+        }
+        loop {
+            let node = &self.nodes[n];
+            if node.kids == 0 {
+                return Some(n);
+            }
+            let upper = |p: &[R; 3]| p[node.axis] >= node.split;
+            let up = upper(&ps[0]);
+            if ps[1..].iter().any(|p| upper(p) != up) {
+                return Some(n);
+            }
+            // The halves share the split plane and cover the box, so the half a point's
+            // side names holds it.
+            n = node.kids as usize + usize::from(up);
+        }
+    }
+}
+
+/// Points grouped by the tape they are evaluated with.
+struct Group<R> {
+    tags: Vec<usize>,
+    xs: Vec<R>,
+    ys: Vec<R>,
+    zs: Vec<R>,
+}
+
+impl<R> Default for Group<R> {
+    fn default() -> Self {
+        Group {
+            tags: Vec::new(),
+            xs: Vec::new(),
+            ys: Vec::new(),
+            zs: Vec::new(),
+        }
+    }
+}
+
+struct Groups<R> {
+    by_key: Vec<Group<R>>,
+    used: Vec<usize>,
+}
+
+impl<R> Default for Groups<R> {
+    fn default() -> Self {
+        Groups {
+            by_key: Vec::new(),
+            used: Vec::new(),
+        }
+    }
+}
+
+impl<R: Copy> Groups<R> {
+    fn clear(&mut self) {
+        for &k in &self.used {
+            let g = &mut self.by_key[k];
+            g.tags.clear();
+            g.xs.clear();
+            g.ys.clear();
+            g.zs.clear();
+        }
+        self.used.clear();
+    }
+
+    fn push(&mut self, key: usize, tag: usize, p: [R; 3]) {
+        if self.by_key.len() <= key {
+            self.by_key.resize_with(key + 1, Group::default);
+        }
+        let g = &mut self.by_key[key];
+        if g.tags.is_empty() {
+            self.used.push(key);
+        }
+        g.tags.push(tag);
+        g.xs.push(p[0]);
+        g.ys.push(p[1]);
+        g.zs.push(p[2]);
+    }
 }
 
 /// Scratch space and the field of one worker's wavefront traces.
 pub struct Wavefront<'a, R: Real> {
     tape: &'a Tape,
     skip: Option<&'a SkipField>,
+    prune: Option<&'a Prune<R>>,
+    groups: Groups<R>,
+    /// Per state of the trace under way: the leaf box its last point fell in.
+    leaf_of: Vec<usize>,
     ws: Workspace<R>,
     xs: Vec<R>,
     ys: Vec<R>,
@@ -81,6 +314,9 @@ impl<'a, R: Real> Wavefront<'a, R> {
         Wavefront {
             tape,
             skip,
+            prune: None,
+            groups: Groups::default(),
+            leaf_of: Vec::new(),
             ws: Workspace::new(),
             xs: Vec::new(),
             ys: Vec::new(),
@@ -88,6 +324,14 @@ impl<'a, R: Real> Wavefront<'a, R> {
             fs: Vec::new(),
             stats: WaveStats::default(),
         }
+    }
+
+    /// A wavefront over `tape` that evaluates each point with the tape `prune` has
+    /// simplified for the smallest box holding it (marching and normals).
+    pub fn pruned(tape: &'a Tape, prune: &'a Prune<R>) -> Wavefront<'a, R> {
+        let mut w = Wavefront::new(tape, None);
+        w.prune = Some(prune);
+        w
     }
 
     pub fn stats(&self) -> WaveStats {
@@ -117,17 +361,39 @@ impl<'a, R: Real> Wavefront<'a, R> {
         // `live` indexes `states`; it shrinks as rays stop.
         let mut live: Vec<usize> = (0..states.len()).collect();
         let mut finished: Vec<(usize, RayHit)> = Vec::new();
+        self.leaf_of.clear();
+        self.leaf_of.resize(states.len(), 0);
         while !live.is_empty() {
-            self.xs.clear();
-            self.ys.clear();
-            self.zs.clear();
-            for &k in &live {
-                let p = tracer.next_point(&states[k]);
-                self.xs.push(p[0]);
-                self.ys.push(p[1]);
-                self.zs.push(p[2]);
+            if let Some(prune) = self.prune {
+                self.groups.clear();
+                for (j, &k) in live.iter().enumerate() {
+                    let p = tracer.next_point(&states[k]);
+                    // Rays move little per step: the last leaf is tried first.
+                    let last = self.leaf_of[k];
+                    let node = if last != 0 && prune.nodes[last].holds(p) {
+                        Some(last)
+                    } else {
+                        prune.find(&[p])
+                    };
+                    if let Some(n) = node {
+                        self.leaf_of[k] = n;
+                    }
+                    let key = node.map_or(0, |n| prune.nodes[n].prog);
+                    self.groups.push(key, j, p);
+                }
+                self.eval_groups(prune, dim, live.len());
+            } else {
+                self.xs.clear();
+                self.ys.clear();
+                self.zs.clear();
+                for &k in &live {
+                    let p = tracer.next_point(&states[k]);
+                    self.xs.push(p[0]);
+                    self.ys.push(p[1]);
+                    self.zs.push(p[2]);
+                }
+                self.eval_gathered(dim, false);
             }
-            self.eval_gathered(dim, false);
             self.stats.evaluations += live.len() as u64;
             self.stats.iterations += 1;
             let fs = &self.fs;
@@ -152,201 +418,6 @@ impl<'a, R: Real> Wavefront<'a, R> {
             .collect()
     }
 
-    /// As [`Self::trace`], with region pruning: `rays` are `width` columns of a band, row
-    /// by row. Each tile of rays has its depth range cut into slabs; the first time a ray
-    /// of the tile steps in a slab, the field's interval over the box the tile's rays sweep
-    /// there gives a tape simplified for that box (from the coarser tile's, itself from the
-    /// whole tape). A ray's point is evaluated with the finest such tape whose box holds
-    /// it (checked on the point itself), else with the whole tape: the simplified tapes give
-    /// the whole tape's bits there, so hits, steps and stops are those of [`Self::trace`].
-    pub fn trace_pruned<E: FieldEval<R = R>>(
-        &mut self,
-        tracer: &mut Tracer<E>,
-        rays: &[Ray],
-        width: usize,
-    ) -> Vec<RayHit> {
-        let mut out: Vec<Option<RayHit>> = vec![None; rays.len()];
-        let mut states: Vec<RayState<R>> = Vec::with_capacity(rays.len());
-        let mut owner: Vec<usize> = Vec::with_capacity(rays.len());
-        let width = width.max(1);
-        // Per state: its fine tile and coarse tile.
-        let mut fine_of: Vec<usize> = Vec::with_capacity(rays.len());
-        let mut coarse_of: Vec<usize> = Vec::with_capacity(rays.len());
-        let mut fine_tiles: Vec<TileRays> = Vec::new();
-        let mut coarse_tiles: Vec<TileRays> = Vec::new();
-        let mut fine_index: HashMap<(usize, usize), usize> = HashMap::new();
-        let mut coarse_index: HashMap<(usize, usize), usize> = HashMap::new();
-        for (i, ray) in rays.iter().enumerate() {
-            match tracer.start(ray) {
-                Ok(st) => {
-                    let (x, y) = (i % width, i / width);
-                    let (t0, t1) = st.span();
-                    let add = |tiles: &mut Vec<TileRays>, k: usize| {
-                        let t = &mut tiles[k];
-                        t.rays.push(states.len());
-                        t.t_lo = t.t_lo.min(t0);
-                        t.t_hi = t.t_hi.max(t1);
-                    };
-                    let n = fine_tiles.len();
-                    let f = *fine_index.entry((x / FINE, y / FINE)).or_insert(n);
-                    if f == n {
-                        fine_tiles.push(TileRays::new());
-                    }
-                    add(&mut fine_tiles, f);
-                    let n = coarse_tiles.len();
-                    let c = *coarse_index.entry((x / COARSE, y / COARSE)).or_insert(n);
-                    if c == n {
-                        coarse_tiles.push(TileRays::new());
-                    }
-                    add(&mut coarse_tiles, c);
-                    fine_of.push(f);
-                    coarse_of.push(c);
-                    states.push(st);
-                    owner.push(i);
-                }
-                Err(miss) => out[i] = Some(miss),
-            }
-        }
-        let dim = tracer.dim();
-        let prog: &Program<R> = R::program(self.tape);
-        let mut coarse_slabs: Vec<Option<Slab<R>>> = Vec::new();
-        coarse_slabs.resize_with(coarse_tiles.len() * SLABS, || None);
-        let mut fine_slabs: Vec<Option<Slab<R>>> = Vec::new();
-        fine_slabs.resize_with(fine_tiles.len() * SLABS, || None);
-        let mut region = Region::new();
-        let mut live: Vec<usize> = (0..states.len()).collect();
-        let mut finished: Vec<(usize, RayHit)> = Vec::new();
-        // Rays grouped by the tape they run this iteration: key = slab index + 1 in the
-        // fine (or, offset, coarse) table, 0 for the whole tape.
-        let mut groups: HashMap<usize, Vec<(usize, [R; 3])>> = HashMap::new();
-        let mut fs_of: Vec<R> = vec![R::ZERO; states.len()];
-        while !live.is_empty() {
-            for g in groups.values_mut() {
-                g.clear();
-            }
-            for &k in &live {
-                let p = tracer.next_point(&states[k]);
-                let t = states[k].t().to_f64();
-                let (f, c) = (fine_of[k], coarse_of[k]);
-                let slab = |tile: &TileRays| {
-                    let w = (tile.t_hi - tile.t_lo) / SLABS as f64;
-                    if w > 0.0 && w.is_finite() {
-                        (((t - tile.t_lo) / w).floor().max(0.0) as usize).min(SLABS - 1)
-                    } else {
-                        0
-                    }
-                };
-                let (sf, sc) = (slab(&fine_tiles[f]), slab(&coarse_tiles[c]));
-                let ci = c * SLABS + sc;
-                if coarse_slabs[ci].is_none() {
-                    coarse_slabs[ci] = Some(make_slab(
-                        prog,
-                        &mut region,
-                        &coarse_tiles[c],
-                        sc,
-                        &states,
-                        dim,
-                    ));
-                    self.stats.boxes += 1;
-                }
-                let mut key = 0;
-                let coarse_small = coarse_slabs[ci]
-                    .as_ref()
-                    .and_then(|s| s.prog.as_deref())
-                    .is_some_and(|p| p.steps().len() < SMALL_STEPS);
-                if let Some(cs) = coarse_slabs[ci].as_ref().filter(|s| s.holds(p)) {
-                    key = 1 + fine_slabs.len() + ci;
-                    let fi = f * SLABS + sf;
-                    if fine_slabs[fi].is_none() && !coarse_small {
-                        let parent = cs.prog.as_deref().unwrap_or(prog);
-                        let mut slab =
-                            make_slab(parent, &mut region, &fine_tiles[f], sf, &states, dim);
-                        slab.parent = ci;
-                        fine_slabs[fi] = Some(slab);
-                        self.stats.boxes += 1;
-                    }
-                    // The fine box was cut from the coarse slab's tape, so its own tape
-                    // holds only inside the coarse box too: both are checked.
-                    let fine_ok = fine_slabs[fi].as_ref().is_some_and(|s| {
-                        s.holds(p)
-                            && coarse_slabs
-                                .get(s.parent)
-                                .and_then(|c| c.as_ref())
-                                .is_some_and(|c| c.holds(p))
-                    });
-                    if fine_ok {
-                        key = 1 + fi;
-                    }
-                }
-                groups.entry(key).or_default().push((k, p));
-            }
-            for (&key, group) in &groups {
-                if group.is_empty() {
-                    continue;
-                }
-                let program = if key == 0 {
-                    prog
-                } else if key <= fine_slabs.len() {
-                    // A fine slab that decided nothing runs the tape it was cut from.
-                    fine_slabs[key - 1]
-                        .as_ref()
-                        .and_then(|s| {
-                            s.prog.as_deref().or_else(|| {
-                                coarse_slabs
-                                    .get(s.parent)
-                                    .and_then(|c| c.as_ref())
-                                    .and_then(|c| c.prog.as_deref())
-                            })
-                        })
-                        .unwrap_or(prog)
-                } else {
-                    coarse_slabs[key - 1 - fine_slabs.len()]
-                        .as_ref()
-                        .and_then(|s| s.prog.as_deref())
-                        .unwrap_or(prog)
-                };
-                if key != 0 {
-                    self.stats.pruned += group.len() as u64;
-                }
-                self.xs.clear();
-                self.ys.clear();
-                self.zs.clear();
-                for (_, p) in group {
-                    self.xs.push(p[0]);
-                    self.ys.push(p[1]);
-                    self.zs.push(p[2]);
-                }
-                self.fs.clear();
-                self.fs.resize(group.len(), R::ZERO);
-                let z: &[R] = if dim == 3 { &self.zs } else { &self.xs };
-                if program
-                    .eval_points(&mut self.ws, [&self.xs, &self.ys, z], &mut self.fs)
-                    .is_err()
-                {
-                    self.fs.fill(R::from_f64(f64::NAN));
-                }
-                for ((k, _), &f) in group.iter().zip(&self.fs) {
-                    fs_of[*k] = f;
-                }
-            }
-            self.stats.evaluations += live.len() as u64;
-            self.stats.iterations += 1;
-            live.retain(|&k| match tracer.advance(&mut states[k], fs_of[k]) {
-                Some(hit) => {
-                    finished.push((k, hit));
-                    false
-                }
-                None => true,
-            });
-        }
-        for (k, hit) in finished {
-            out[owner[k]] = Some(tracer.finish(&states[k], hit));
-        }
-        out.into_iter()
-            .map(|h| h.unwrap_or_else(|| unreachable_miss(rays)))
-            .collect()
-    }
-
     /// The tetrahedron normal at each point, equal to [`Tracer::normal_tetra`] there (3D;
     /// with a skip field only where it [changes no value](SkipField::is_exact)).
     pub fn normals<E: FieldEval<R = R>>(
@@ -356,6 +427,25 @@ impl<'a, R: Real> Wavefront<'a, R> {
     ) -> Vec<Option<[f64; 3]>> {
         if tracer.dim() != 3 {
             return points.iter().map(|p| tracer.normal_tetra(*p)).collect();
+        }
+        if let Some(prune) = self.prune {
+            // Each hit's four points with the smallest box holding all four.
+            self.groups.clear();
+            for (i, p) in points.iter().enumerate() {
+                let qs = tracer
+                    .tetra_points(*p)
+                    .map(|q| q.map(<R as Real>::from_f64));
+                let key = prune.find(&qs).map_or(0, |n| prune.nodes[n].prog);
+                for (j, q) in qs.into_iter().enumerate() {
+                    self.groups.push(key, 4 * i + j, q);
+                }
+            }
+            self.eval_groups(prune, 3, 4 * points.len());
+            return self
+                .fs
+                .chunks_exact(4)
+                .map(|v| tetra_normal([0, 1, 2, 3].map(|i| Real::to_f64(v[i]))))
+                .collect();
         }
         self.xs.clear();
         self.ys.clear();
@@ -374,6 +464,37 @@ impl<'a, R: Real> Wavefront<'a, R> {
             .chunks_exact(4)
             .map(|v| tetra_normal([0, 1, 2, 3].map(|i| Real::to_f64(v[i]))))
             .collect()
+    }
+
+    /// The field at the grouped points into `fs` (`n` values, each at its point's tag),
+    /// each group evaluated with its tape (key 0: the whole tape).
+    fn eval_groups(&mut self, prune: &Prune<R>, dim: usize, n: usize) {
+        let whole: &Program<R> = R::program(self.tape);
+        self.fs.clear();
+        self.fs.resize(n, R::ZERO);
+        let mut vals: Vec<R> = Vec::new();
+        for &key in &self.groups.used {
+            let group = &self.groups.by_key[key];
+            let program = match key {
+                0 => whole,
+                k => {
+                    self.stats.pruned += group.tags.len() as u64;
+                    prune.program(k)
+                }
+            };
+            vals.clear();
+            vals.resize(group.tags.len(), R::ZERO);
+            let z: &[R] = if dim == 3 { &group.zs } else { &group.xs };
+            if program
+                .eval_points(&mut self.ws, [&group.xs, &group.ys, z], &mut vals)
+                .is_err()
+            {
+                vals.fill(R::from_f64(f64::NAN));
+            }
+            for (&t, &f) in group.tags.iter().zip(&vals) {
+                self.fs[t] = f;
+            }
+        }
     }
 
     /// The field at the gathered points into `fs`; `whole` forces the whole tape.
@@ -406,66 +527,6 @@ impl<'a, R: Real> Wavefront<'a, R> {
             // rays stop with a non-finite field rather than use stale values.
             self.fs.fill(<R as Real>::from_f64(f64::NAN));
         }
-    }
-}
-
-impl TileRays {
-    fn new() -> TileRays {
-        TileRays {
-            rays: Vec::new(),
-            t_lo: f64::INFINITY,
-            t_hi: f64::NEG_INFINITY,
-        }
-    }
-}
-
-/// Slab `k` of `tile`: the hull of its rays' points at the slab's two depths, a little
-/// widened (rays are checked against it point by point, so the box need only be a good
-/// guess), and `prog` simplified for it.
-fn make_slab<R: Real>(
-    prog: &Program<R>,
-    region: &mut Region<R>,
-    tile: &TileRays,
-    k: usize,
-    states: &[RayState<R>],
-    dim: usize,
-) -> Slab<R> {
-    let w = (tile.t_hi - tile.t_lo) / SLABS as f64;
-    let (ta, tb) = (tile.t_lo + k as f64 * w, tile.t_lo + (k + 1) as f64 * w);
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for &r in &tile.rays {
-        let ray = &states[r].ray;
-        for t in [ta, tb] {
-            for a in 0..3 {
-                let v = ray.origin[a] + t * ray.dir[a];
-                lo[a] = lo[a].min(v);
-                hi[a] = hi[a].max(v);
-            }
-        }
-    }
-    let bx: [[R; 2]; 3] = std::array::from_fn(|a| {
-        if a >= dim || !(lo[a].is_finite() && hi[a].is_finite()) {
-            return [R::ZERO, R::ZERO];
-        }
-        let m = 1e-6 * (hi[a] - lo[a]) + 1e-9 * (1.0 + lo[a].abs().max(hi[a].abs()));
-        [R::from_f64(lo[a] - m), R::from_f64(hi[a] + m)]
-    });
-    if !(0..dim).all(|a| lo[a].is_finite() && hi[a].is_finite()) {
-        // An empty or endless slab holds no point.
-        let none = [R::from_f64(f64::INFINITY), R::from_f64(f64::NEG_INFINITY)];
-        return Slab {
-            bx: [none; 3],
-            prog: None,
-            parent: usize::MAX,
-        };
-    }
-    prog.eval_region(region, bx);
-    let prog = (region.decided() > 0).then(|| Box::new(prog.simplify(region)));
-    Slab {
-        bx,
-        prog,
-        parent: usize::MAX,
     }
 }
 

@@ -404,6 +404,10 @@ fn pruned_3d_marching_gives_the_plain_wavefronts_hits_steps_and_pixels() {
         prune_3d: true,
         ..Engine::default()
     };
+    let plain = Engine {
+        prune_3d: false,
+        ..Engine::default()
+    };
     let mut failures = Vec::new();
     let mut checked = 0;
     for path in &files {
@@ -423,7 +427,7 @@ fn pruned_3d_marching_gives_the_plain_wavefronts_hits_steps_and_pixels() {
                 float: sdfc::ir::FloatWidth::f32_if(f32),
                 ..RenderOptions::default()
             };
-            let a = render_with(&scene, &opts, &Engine::default(), None).expect("renders");
+            let a = render_with(&scene, &opts, &plain, None).expect("renders");
             let b = render_with(&scene, &opts, &pruned, None).expect("renders");
             checked += 1;
             if a.image != b.image || a.frame != b.frame {

@@ -93,13 +93,13 @@ pub struct Args {
     /// K1; the image is unchanged where they are exact outside, the notes say whether).
     #[arg(long = "skip-bounded")]
     pub skip_bounded: bool,
-    /// 2D: evaluate every pixel with the whole tape, no tiles (the same picture, slower;
-    /// for comparison).
+    /// Evaluate every pixel (2D) or every ray's step (3D) with the whole tape, no tiles
+    /// or boxes (the same picture, slower; for comparison).
     #[arg(long = "no-regions")]
     pub no_regions: bool,
-    /// 3D: march tiles of rays with tapes simplified per slab of depth (the same picture;
-    /// experimental: slower than the plain wavefront on the examples today).
-    #[arg(long = "prune-3d")]
+    /// 3D: march with tapes simplified per box of the marched space (the same picture).
+    /// The default; kept so that older command lines still run.
+    #[arg(long = "prune-3d", hide = true)]
     pub prune_3d: bool,
     /// Trace the field divided by its proven Lipschitz bound when that exceeds 1 (rule P4),
     /// as `sdfc compile --normalize` emits it.
@@ -211,7 +211,7 @@ pub fn run(args: Args, color: ColorChoice) -> u8 {
         },
         skip_bounded: args.skip_bounded,
         regions: !args.no_regions,
-        prune_3d: args.prune_3d,
+        prune_3d: args.prune_3d || !args.no_regions,
     };
     let result = render_with(&scene, &opts, &engine, Some(&tick));
     let secs = start.elapsed().as_secs_f64();

@@ -21,7 +21,10 @@
 //! Each `min`, `max` and select records a [`Choice`]: whether one operand decided it at
 //! every point of the box. [`Program::simplify`] then rewrites the program for that box:
 //! a decided operation becomes its operand, the instructions nothing reads any more are
-//! dropped, and the rest is fused and allocated afresh. For every point of the box the
+//! dropped (with the immediates nothing reads), and the rest is fused and allocated afresh.
+//! [`Program::simplified`] stops before fusing: a [`Simplified`] program can be evaluated
+//! over smaller boxes and simplified again, and is fused only where it is run
+//! ([`Simplified::assemble`]), since fusing costs more than the other two steps together. For every point of the box the
 //! simplified program performs the same operations on the same values as the full one,
 //! so it gives the same bits.
 
@@ -570,6 +573,105 @@ impl<R: Real> Program<R> {
     /// The field over the box `bx` (`[low, high]` per axis; a 2D program ignores z), with
     /// the choices recorded in `region` for [`Self::simplify`].
     pub fn eval_region(&self, region: &mut Region<R>, bx: [[R; 2]; 3]) -> Interval<R> {
+        self.parts().eval_region(region, bx)
+    }
+
+    /// The SSA form and what it reads, borrowed.
+    fn parts(&self) -> Parts<'_, R> {
+        Parts {
+            ssa: &self.ssa,
+            n_vals: self.n_vals,
+            output: self.ssa_output,
+            imms: &self.imms,
+            params: &self.params,
+            param_imms: &self.param_imms,
+        }
+    }
+
+    /// This program simplified for the box `region` was last evaluated over (with this
+    /// program), not yet fused and allocated: cheaper where it only serves to evaluate and
+    /// simplify smaller boxes; [`Simplified::assemble`] makes it runnable.
+    pub fn simplified(&self, region: &Region<R>) -> Simplified<R> {
+        self.parts().simplified(region)
+    }
+
+    /// This program simplified for the box `region` was last evaluated over (with this
+    /// program): every decided `min`, `max` and select replaced by its operand, dead
+    /// instructions dropped, fused and allocated afresh. At every point of that box it
+    /// returns the same bits as `self`.
+    pub fn simplify(&self, region: &Region<R>) -> Program<R> {
+        self.simplified(region).assemble()
+    }
+}
+
+/// A program's SSA form and what it reads, borrowed.
+#[derive(Clone, Copy)]
+struct Parts<'a, R> {
+    ssa: &'a [Instr],
+    n_vals: usize,
+    output: Output,
+    imms: &'a [R],
+    params: &'a [[Option<u32>; 4]],
+    param_imms: &'a [u32],
+}
+
+/// A program simplified for a box ([`Program::simplified`]), in SSA form only: it can be
+/// evaluated over (smaller) boxes and simplified again, and [`Self::assemble`]d into a
+/// runnable [`Program`] with the same bits.
+#[derive(Clone, Debug)]
+pub struct Simplified<R> {
+    ssa: Vec<Instr>,
+    n_vals: usize,
+    output: Output,
+    imms: Vec<R>,
+    params: Vec<[Option<u32>; 4]>,
+    param_imms: Vec<u32>,
+}
+
+impl<R: Real> Simplified<R> {
+    fn parts(&self) -> Parts<'_, R> {
+        Parts {
+            ssa: &self.ssa,
+            n_vals: self.n_vals,
+            output: self.output,
+            imms: &self.imms,
+            params: &self.params,
+            param_imms: &self.param_imms,
+        }
+    }
+
+    /// As [`Program::eval_region`].
+    pub fn eval_region(&self, region: &mut Region<R>, bx: [[R; 2]; 3]) -> Interval<R> {
+        self.parts().eval_region(region, bx)
+    }
+
+    /// As [`Program::simplified`].
+    pub fn simplified(&self, region: &Region<R>) -> Simplified<R> {
+        self.parts().simplified(region)
+    }
+
+    /// The number of SSA instructions.
+    pub fn ssa_len(&self) -> usize {
+        self.ssa.len()
+    }
+
+    /// The runnable program: fused and allocated.
+    pub fn assemble(self) -> Program<R> {
+        Program::assemble_fused(
+            self.ssa,
+            self.n_vals,
+            self.output,
+            self.imms,
+            self.params,
+            self.param_imms,
+        )
+    }
+}
+
+impl<R: Real> Parts<'_, R> {
+    /// The field over the box `bx` (`[low, high]` per axis; a 2D program ignores z), with
+    /// the choices recorded in `region` for [`Self::simplify`].
+    fn eval_region(&self, region: &mut Region<R>, bx: [[R; 2]; 3]) -> Interval<R> {
         let Region {
             vals,
             imms,
@@ -595,7 +697,7 @@ impl<R: Real> Program<R> {
         let whole = Interval::whole(true);
         // The SSA is built by the compiler: every operand names an earlier value or an
         // immediate, and every output a value below `n_vals`.
-        for ins in &self.ssa {
+        for ins in self.ssa {
             let val = |k: u32| vals[k as usize];
             let imm = |k: u32| imms[k as usize];
             let (iv, choice) = match ins.op {
@@ -623,27 +725,54 @@ impl<R: Real> Program<R> {
             vals[ins.out as usize] = iv;
             choices.push(choice);
         }
-        match self.ssa_output {
+        match self.output {
             Output::Reg(v) => vals.get(v as usize).copied().unwrap_or(whole),
             Output::Imm(k) => imms.get(k as usize).copied().unwrap_or(whole),
         }
     }
 
-    /// This program simplified for the box `region` was last evaluated over (with this
-    /// program): every decided `min`, `max` and select replaced by its operand, dead
-    /// instructions dropped, fused and allocated afresh. At every point of that box it
-    /// returns the same bits as `self`.
-    pub fn simplify(&self, region: &Region<R>) -> Program<R> {
-        let (out, n_vals, output) =
-            simplify_ssa(&self.ssa, self.n_vals, self.ssa_output, &region.choices);
-        Program::assemble_fused(
-            out,
+    fn simplified(&self, region: &Region<R>) -> Simplified<R> {
+        let (mut out, n_vals, mut output) =
+            simplify_ssa(self.ssa, self.n_vals, self.output, &region.choices);
+        // Only the immediates the kept instructions read travel along (renumbered in the
+        // order they are first read), so that evaluating and simplifying the small program
+        // again costs what it keeps, not what the whole tape holds.
+        let mut new_of = vec![u32::MAX; self.imms.len()];
+        let mut imms: Vec<R> = Vec::new();
+        let mut take = |k: &mut u32| {
+            if let Some(slot) = new_of.get_mut(*k as usize) {
+                if *slot == u32::MAX {
+                    *slot = imms.len() as u32;
+                    imms.push(self.imms[*k as usize]);
+                }
+                *k = *slot;
+            }
+        };
+        for ins in &mut out {
+            match ins.op {
+                Opcode::Binary(_, Mode::RegImm) => take(&mut ins.b),
+                Opcode::Binary(_, Mode::ImmReg) | Opcode::Splat => take(&mut ins.a),
+                _ => {}
+            }
+        }
+        if let Output::Imm(k) = &mut output {
+            take(k);
+        }
+        let moved = |k: u32| new_of.get(k as usize).copied().filter(|&s| s != u32::MAX);
+        let params = self
+            .params
+            .iter()
+            .map(|slots| slots.map(|s| s.and_then(moved)))
+            .collect();
+        let param_imms = self.param_imms.iter().filter_map(|&k| moved(k)).collect();
+        Simplified {
+            ssa: out,
             n_vals,
             output,
-            self.imms.clone(),
-            self.params.clone(),
-            self.param_imms.clone(),
-        )
+            imms,
+            params,
+            param_imms,
+        }
     }
 }
 
