@@ -17,6 +17,15 @@ use sdfc::eval::Tape;
 use sdfc::render::skip::SkipField;
 use sdfc::render::{render_with, Engine, RenderOptions, Tracing};
 
+/// The examples the 512x512 races run on.
+const RACED: [&str; 5] = [
+    "snowman.sdf",
+    "gallery.sdf",
+    "pillars.sdf",
+    "material.sdf",
+    "crowd.sdf",
+];
+
 fn load(name: &str) -> sdfc::Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("examples")
@@ -140,13 +149,7 @@ fn main() {
         "{} threads; best of {runs}; f64, plain tracing, ε = 1e-3, 256 steps",
         rayon::current_num_threads()
     );
-    for name in [
-        "snowman.sdf",
-        "gallery.sdf",
-        "pillars.sdf",
-        "material.sdf",
-        "crowd.sdf",
-    ] {
+    for name in RACED {
         let scene = load(name);
         let (mut w, mut s) = (Vec::new(), Vec::new());
         for _ in 0..runs {
@@ -211,13 +214,7 @@ fn prune_race(runs: usize, size: usize) {
         prune_3d: true,
         ..Engine::default()
     };
-    for name in [
-        "snowman.sdf",
-        "gallery.sdf",
-        "pillars.sdf",
-        "material.sdf",
-        "crowd.sdf",
-    ] {
+    for name in RACED {
         let scene = load(name);
         let (mut a, mut b) = (Vec::new(), Vec::new());
         for _ in 0..runs {

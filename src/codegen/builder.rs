@@ -311,4 +311,21 @@ impl FnBuilder {
     pub fn store(&mut self, pointer: H, value: H) {
         self.stmt(Statement::Store { pointer, value });
     }
+
+    /// Closes the open block as the body of a loop whose continuing block adds 1 to the
+    /// `u32` counter behind `counter`, and emits the loop (its body breaks out itself).
+    pub fn close_counted_loop(&mut self, counter: H) {
+        let body = self.close();
+        self.open();
+        let i = self.load(counter);
+        let one = self.u(1);
+        let next = self.bin(BinaryOperator::Add, i, one);
+        self.store(counter, next);
+        let continuing = self.close();
+        self.stmt(Statement::Loop {
+            body,
+            continuing,
+            break_if: None,
+        });
+    }
 }

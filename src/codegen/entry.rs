@@ -648,18 +648,7 @@ fn sphere_trace(
             reject: Default::default(),
         });
     }
-    let body = fb.close();
-    fb.open();
-    let i = fb.load(i_ptr);
-    let one_u = fb.u(1);
-    let next = fb.bin(B::Add, i, one_u);
-    fb.store(i_ptr, next);
-    let continuing = fb.close();
-    fb.stmt(Statement::Loop {
-        body,
-        continuing,
-        break_if: None,
-    });
+    fb.close_counted_loop(i_ptr);
 
     // Background: a sky gradient on the ray's height, gamma-encoded (as the CPU renderer).
     let lo = fb.vec3(t, f3(look::BACKGROUND_LOW));

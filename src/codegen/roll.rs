@@ -414,18 +414,7 @@ pub(crate) fn rolled_sdf(
             };
             fb.store(best, next);
         }
-        let body = fb.close();
-        fb.open();
-        let i = fb.load(i_ptr);
-        let one = fb.u(1);
-        let next = fb.bin(B::Add, i, one);
-        fb.store(i_ptr, next);
-        let continuing = fb.close();
-        fb.stmt(Statement::Loop {
-            body,
-            continuing,
-            break_if: None,
-        });
+        fb.close_counted_loop(i_ptr);
     }
     let value = fb.load(best);
     fb.stmt(Statement::Return { value: Some(value) });
