@@ -13,17 +13,9 @@ use std::collections::HashMap;
 use std::hash::{BuildHasher, RandomState};
 use std::time::Instant;
 
+use common::arg;
 use sdfc::ir::hash::FastBuild;
 use sdfc::ir::Node;
-
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
 
 /// Best (insert, lookup) nanoseconds per node over `runs` runs.
 fn time<S: BuildHasher + Default>(nodes: &[Node], runs: usize) -> (f64, f64) {

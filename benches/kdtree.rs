@@ -13,16 +13,8 @@ mod common;
 
 use std::time::Instant;
 
+use common::arg;
 use sdfc::analysis::reference::KdTree;
-
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
 
 fn best(runs: usize, mut f: impl FnMut() -> f64) -> (f64, f64) {
     let mut t = f64::INFINITY;

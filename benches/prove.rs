@@ -6,19 +6,14 @@
 //! bound (or a witness that the field is not a bound) and how many with a proven precision
 //! outside the solid. The examples without bounds are counted with their symbolic facts.
 
+#[path = "common/mod.rs"]
+mod common;
+
 use std::time::Instant;
 
+use common::arg;
 use sdfc::analysis::prove::{Budget, Claim};
 use sdfc::analysis::{self, Options};
-
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
 
 fn claim(c: &Claim) -> String {
     match c {

@@ -14,18 +14,10 @@ mod common;
 
 use std::time::Instant;
 
+use common::arg;
 use sdfc::eval::tape::region::Region;
 use sdfc::eval::Tape;
 use sdfc::render::{render_with, view_2d, Engine, RenderOptions, View};
-
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
 
 fn best(runs: usize, mut f: impl FnMut()) -> f64 {
     let mut t = f64::INFINITY;

@@ -10,9 +10,13 @@
 //! is the best of `--runs N` (default 3) renders, taken in alternation with the others.
 //! `--size N` changes the wavefront frame size.
 
+#[path = "common/mod.rs"]
+mod common;
+
 use std::path::Path;
 use std::time::Instant;
 
+use common::arg;
 use sdfc::eval::Tape;
 use sdfc::render::skip::SkipField;
 use sdfc::render::{render_with, Engine, RenderOptions, Tracing};
@@ -57,15 +61,6 @@ fn render(scene: &sdfc::Scene, size: usize, engine: &Engine) -> Run {
         steps: frame.rays.iter().map(|h| u64::from(h.steps)).sum(),
         image: r.image.rgb().to_vec(),
     }
-}
-
-fn arg(name: &str, default: usize) -> usize {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
 }
 
 fn line(label: &str, run: &Run) {

@@ -1,6 +1,16 @@
 //! Scene generators and points shared by the benchmarks (and the peer comparison).
 #![allow(dead_code)]
 
+/// The value after `name` on the command line (`--runs 5`), or `default`.
+pub fn arg(name: &str, default: usize) -> usize {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 /// splitmix64: fixed seeds, so every run measures the same scenes and points.
 pub struct Rng(pub u64);
 

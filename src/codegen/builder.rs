@@ -312,6 +312,18 @@ impl FnBuilder {
         self.stmt(Statement::Store { pointer, value });
     }
 
+    /// `if condition { break; }`.
+    pub fn break_if(&mut self, condition: H) {
+        self.open();
+        self.stmt(Statement::Break);
+        let accept = self.close();
+        self.stmt(Statement::If {
+            condition,
+            accept,
+            reject: Default::default(),
+        });
+    }
+
     /// Closes the open block as the body of a loop whose continuing block adds 1 to the
     /// `u32` counter behind `counter`, and emits the loop (its body breaks out itself).
     pub fn close_counted_loop(&mut self, counter: H) {

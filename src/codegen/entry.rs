@@ -546,14 +546,7 @@ fn sphere_trace(
         let out_of_steps = fb.bin(B::GreaterEqual, i, max_steps);
         let marching = fb.not(hit);
         let done = fb.bin(B::LogicalAnd, marching, out_of_steps);
-        fb.open();
-        fb.stmt(Statement::Break);
-        let accept = fb.close();
-        fb.stmt(Statement::If {
-            condition: done,
-            accept,
-            reject: Default::default(),
-        });
+        fb.break_if(done);
         // The k-th vertex of the tetrahedron (1,-1,-1), (-1,-1,1), (-1,1,-1), (1,1,1).
         let k = fb.load(k_ptr);
         let (c0, c1, c2, c3) = (fb.u(0), fb.u(1), fb.u(2), fb.u(3));
@@ -590,14 +583,7 @@ fn sphere_trace(
             fb.store(k_ptr, k1);
             let four = fb.u(4);
             let all = fb.bin(B::GreaterEqual, k1, four);
-            fb.open();
-            fb.stmt(Statement::Break);
-            let accept = fb.close();
-            fb.stmt(Statement::If {
-                condition: all,
-                accept,
-                reject: Default::default(),
-            });
+            fb.break_if(all);
             fb.stmt(Statement::Continue);
         }
         let accept = fb.close();
@@ -639,14 +625,7 @@ fn sphere_trace(
         let tn = fb.bin(B::Add, tt, sd);
         fb.store(t_ptr, tn);
         let gone = fb.bin(B::Greater, tn, t_end);
-        fb.open();
-        fb.stmt(Statement::Break);
-        let accept = fb.close();
-        fb.stmt(Statement::If {
-            condition: gone,
-            accept,
-            reject: Default::default(),
-        });
+        fb.break_if(gone);
     }
     fb.close_counted_loop(i_ptr);
 

@@ -385,14 +385,7 @@ pub(crate) fn rolled_sdf(
             let i = fb.load(i_ptr);
             let n = fb.u(group.members() as u32);
             let past = fb.bin(B::GreaterEqual, i, n);
-            fb.open();
-            fb.stmt(Statement::Break);
-            let accept = fb.close();
-            fb.stmt(Statement::If {
-                condition: past,
-                accept,
-                reject: Default::default(),
-            });
+            fb.break_if(past);
             let mut args: Vec<_> = (0..field.args.len() as u32)
                 .map(|a| fb.expr(Expression::FunctionArgument(a)))
                 .collect();
