@@ -2,7 +2,7 @@
 
 use super::interval::Interval;
 use super::rule::Rule;
-use crate::ir::{Aabb, Ty};
+use crate::ir::{Aabb, NodeId, Ty};
 use crate::stdlib::Exactness;
 
 /// Whether a fact was proven by a rule or estimated by sampling.
@@ -148,6 +148,13 @@ pub struct Facts {
     pub normalized_by: Option<f64>,
     /// For a repetition warp, the range of its cell size per lane (rule L10).
     pub repeat: Option<[Interval; 4]>,
+    /// For a smooth union, intersection or subtraction with a radius constant in the point:
+    /// its operand nodes and whether the second enters negated (`smax(a, -b)`). Its
+    /// partials in them are >= 0 and sum to 1 (rule L9), which rule D6 of the prover uses.
+    pub blend: Option<(NodeId, NodeId, bool)>,
+    /// For `revolve(p, o)` of the scene point (or an isometry of it) with a constant o:
+    /// o (rule M5).
+    pub revolve: Option<f64>,
     /// An undefined operation this node (or, for a call, the library body) may perform,
     /// with the library function it is in.
     pub hazard: Option<(Hazard, Option<&'static str>)>,
@@ -348,6 +355,8 @@ impl Facts {
             contact: None,
             normalized_by: None,
             repeat: None,
+            revolve: None,
+            blend: None,
             hazard: None,
             t1_unmet: None,
             crosses_cell: None,

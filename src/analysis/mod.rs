@@ -364,6 +364,10 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
                 lipschitz: f.ty == Ty::F32 && f.lipschitz.is_some() && !f.may_nan,
                 q_out: f.q_out.map(|(q, _)| q).filter(|_| !f.may_nan),
                 q_in: f.q_in.map(|(q, _)| q).filter(|_| !f.may_nan),
+                blend: f
+                    .blend
+                    .filter(|_| !f.may_nan)
+                    .map(|(a, b, neg)| (a.index(), b.index(), neg)),
             })
             .collect();
         if let Some(f) = facts.get_mut(result.index()) {
@@ -389,7 +393,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 }
 
 /// Runs the prover for what the rules left open on the scene's field and takes what it
-/// proves where it is better (rules D1-D5).
+/// proves where it is better (rules D1-D6).
 fn prove_scene(
     scene: &Scene,
     domain: &Aabb,

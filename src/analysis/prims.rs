@@ -418,6 +418,18 @@ fn apply_shape(
         super::cells::apply(f, &c, local_box, shape, diam_lo, cx.dim);
         return;
     }
+    // rule M5: a revolution keeps an exact shape exact when the shape lies where
+    // `length(p.xz) - o` reaches (u >= -o), or when o = 0 and the shape is symmetric in u.
+    if let (Some(o), Some(b)) = (w.revolve, local_box) {
+        let off_axis = b.min[0] >= -o;
+        let mirrored = o == 0.0 && super::cells::symmetric_axes(shape) & 1 == 1;
+        if claim == ShapeClaim::Exact && (off_axis || mirrored) {
+            f.q_out = Some((1.0, Rule::M5));
+            f.q_in = Some((1.0, Rule::M5));
+            f.regional = None;
+        }
+        return;
+    }
     // Precision passes only through a bijection (rules P1, M3); a fold loses it.
     let Some(warp) = w.warp.filter(|x| x.bijective || x.projection) else {
         return;

@@ -1,4 +1,4 @@
-//! Proofs over the scene's bounds by subdivision (rules D0-D5 of `docs/prover.md`).
+//! Proofs over the scene's bounds by subdivision (rules D0-D6 of `docs/prover.md`).
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and
@@ -276,6 +276,9 @@ struct Prover {
     /// Per value of the program's tape that holds a node with proven precision: that
     /// precision where the node is positive and where it is negative (rule D5).
     node_q: FastMap<u32, (f64, f64)>,
+    /// Per value of the program's tape that holds a smooth blend `S(a, ±b)`: the values of
+    /// a and b, and whether b enters negated (rule D6).
+    blends: FastMap<u32, (u32, u32, bool)>,
 }
 
 impl Prover {
@@ -373,7 +376,8 @@ impl Prover {
         d
     }
 
-    /// The smallest derivative along `u` over the cell, and whether it is defined there.
+    /// The smallest derivative along `u` over the cell, and whether it is defined there:
+    /// the enclosure's, or rule D6's where the field is a blend.
     fn slope(&mut self, c: &Cell, u: [f64; 3]) -> Result<f64, Why> {
         self.set_params(c);
         self.evals += 1;
@@ -381,11 +385,61 @@ impl Prover {
         let tape = &self.nodes[i].tape;
         self.work += tape.len() as u64;
         let d = tape.eval_directional(&mut self.region, c.bx(), u);
-        if d.is_smooth() {
-            Ok(d.grad[0].lo)
-        } else {
-            Err(why_not(&d))
+        let blend = self.blend_slope(i);
+        match (d.is_smooth(), blend) {
+            (true, Some(g)) => Ok(d.grad[0].lo.max(g)),
+            (true, None) => Ok(d.grad[0].lo),
+            (false, Some(g)) => Ok(g),
+            (false, None) => Err(why_not(&d)),
         }
+    }
+
+    /// The operands' enclosures of the blend the last evaluation (with node `i`'s tape)
+    /// decided the field to be, `±S(a, ±b)`, and the signs: `None` where it is not one, or
+    /// an operand may jump or be undefined.
+    fn blend_parts(&self, i: usize) -> Option<(Dual, Dual, bool)> {
+        if self.blends.is_empty() {
+            return None;
+        }
+        let tape = &self.nodes.get(i)?.tape;
+        let dec = tape.decided_output(&self.region);
+        let (v, negated) = dec?;
+        let &(va, vb, neg_b) = self.blends.get(&v)?;
+        let a = tape.dual_of(&self.region, va)?;
+        let mut b = tape.dual_of(&self.region, vb)?;
+        if !a.is_smooth() || !b.is_smooth() {
+            return None;
+        }
+        if neg_b {
+            b.grad = b.grad.map(|g| -g);
+        }
+        Some((a, b, negated))
+    }
+
+    /// Rule D6: where the field is `S(a, b)` with S's partials >= 0 summing to 1 (a smooth
+    /// blend with a radius constant in the point), its derivative along u is a convex
+    /// combination of a's and b's, so at least the smaller of their lower bounds (for `-S`,
+    /// minus the larger upper bound). From a directional evaluation.
+    fn blend_slope(&self, i: usize) -> Option<f64> {
+        let (a, b, negated) = self.blend_parts(i)?;
+        let g = if negated {
+            -(a.grad[0].hi.max(b.grad[0].hi))
+        } else {
+            a.grad[0].lo.min(b.grad[0].lo)
+        };
+        (!g.is_nan()).then_some(g)
+    }
+
+    /// For a blend (rule D6), the direction between the middles of its operands'
+    /// gradients, from a gradient evaluation.
+    fn blend_direction(&self, i: usize) -> Option<[f64; 3]> {
+        let (a, b, negated) = self.blend_parts(i)?;
+        let unit = |d: &Dual| self.direction(d);
+        let (ua, ub) = (unit(&a)?, unit(&b)?);
+        let s = if negated { -1.0 } else { 1.0 };
+        let m = [0, 1, 2].map(|k| s * (ua[k] + ub[k]));
+        let len = m.iter().map(|v| v * v).sum::<f64>().sqrt();
+        (len > 1e-9 && len.is_finite()).then(|| m.map(|v| v / len))
     }
 
     /// The unit vector along the middle of `d`'s gradient box.
@@ -431,9 +485,8 @@ impl Prover {
             wide.lo[k] = (wide.lo[k] - reach).next_down();
             wide.hi[k] = (wide.hi[k] + reach).next_up();
         }
-        self.eval_cell(&mut wide, false);
-        let tape = &self.nodes[wide.node as usize].tape;
-        if tape.decided_output(&self.region)? != (v, negated) {
+        let mut fuel = D5_FUEL;
+        if !self.decides(wide, (v, negated), &mut fuel) {
             return None;
         }
         Some(BoxQ::Near {
@@ -444,6 +497,28 @@ impl Prover {
                 cell: *c,
             },
         })
+    }
+
+    /// Whether the choices decided over `c`, or over each box of a cover of it found by
+    /// halving (at most `fuel` evaluations in all), make the field `±h` as `want` says.
+    fn decides(&mut self, c: Cell, want: (u32, bool), fuel: &mut usize) -> bool {
+        let mut stack = vec![c];
+        while let Some(mut b) = stack.pop() {
+            if *fuel == 0 || self.spent() {
+                return false;
+            }
+            *fuel -= 1;
+            self.eval_cell(&mut b, false);
+            let tape = &self.nodes[b.node as usize].tape;
+            if tape.decided_output(&self.region) == Some(want) {
+                continue;
+            }
+            if b.depth >= self.budget.max_depth {
+                return false;
+            }
+            stack.extend(self.split(&b, false));
+        }
+        true
     }
 
     fn region_inside(&self, c: &Cell) -> bool {
@@ -495,10 +570,11 @@ impl Prover {
             }
             // Turn to the middle of the gradients over the grown box, and ask for less.
             let dw = self.eval_cell(&mut wide, false);
-            if !dw.is_smooth() {
+            let between = self.blend_direction(wide.node as usize);
+            if !dw.is_smooth() && between.is_none() {
                 return BoxQ::Fail(why_not(&dw));
             }
-            match self.direction(&dw) {
+            match between.or_else(|| self.direction(&dw)) {
                 Some(v) => u = v,
                 None => return BoxQ::Fail(Why::Flat),
             }
@@ -812,6 +888,9 @@ fn qentry(q: f64, cell: Cell, dual: Dual) -> Entry {
 
 const Q_ENOUGH: f64 = 0.98;
 
+/// The most evaluations rule D5 spends on covering the grown box of one box.
+const D5_FUEL: usize = 15;
+
 fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) {
     // Stage 1: the boxes the surface may cross, refined until D2 holds on them.
     let mut near = BinaryHeap::new();
@@ -1034,6 +1113,9 @@ pub struct NodeFact {
     /// Proven precision where the node is positive, and where it is negative.
     pub q_out: Option<f64>,
     pub q_in: Option<f64>,
+    /// A smooth union, intersection or subtraction of the nodes at these indices, the
+    /// second negated with the flag (rule D6).
+    pub blend: Option<(usize, usize, bool)>,
 }
 
 pub fn prove(
@@ -1050,9 +1132,19 @@ pub fn prove(
     let mut grad = prog.grad_tape();
     let mut node_q: FastMap<u32, (f64, f64)> = FastMap::default();
     let mut smooth = Vec::new();
-    for (fact, &v) in node_facts.iter().zip(prog.field_vals()) {
+    let mut blends: FastMap<u32, (u32, u32, bool)> = FastMap::default();
+    let vals = prog.field_vals();
+    for (fact, &v) in node_facts.iter().zip(vals) {
         if v == u32::MAX {
             continue;
+        }
+        if let Some((a, b, neg)) = fact.blend {
+            let (va, vb) = (vals.get(a).copied(), vals.get(b).copied());
+            if let (Some(va), Some(vb)) = (va, vb) {
+                if va != u32::MAX && vb != u32::MAX {
+                    blends.insert(v, (va, vb, neg));
+                }
+            }
         }
         if fact.lipschitz {
             smooth.push(v);
@@ -1112,6 +1204,7 @@ pub fn prove(
         deepest: 0,
         budget,
         node_q,
+        blends,
     };
     let (lipschitz, witness) = if wanted.lipschitz {
         let share = if wanted.precision {
@@ -1180,7 +1273,7 @@ pub fn describe(p: &Proof) -> String {
         }
     }
     let mut out = format!(
-        "    proof over the bounds (rules D1-D5): {} evaluations, {:.2} s",
+        "    proof over the bounds (rules D1-D6): {} evaluations, {:.2} s",
         p.evals, p.seconds
     );
     for t in parts {

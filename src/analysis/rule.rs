@@ -36,6 +36,8 @@ pub enum Rule {
     M3,
     /// A vector constructor.
     M4,
+    /// Revolution of an exact 2D shape that stays off the axis (or is symmetric about it).
+    M5,
     /// The exact extrusion.
     M6,
     /// Elongation.
@@ -124,6 +126,7 @@ impl Rule {
             L10 => "L10",
             M3 => "M3",
             M4 => "M4",
+            M5 => "M5",
             M6 => "M6",
             M7 => "M7",
             M10 => "M10",
@@ -191,9 +194,9 @@ mod tests {
     fn names_are_distinct() {
         use Rule::*;
         let all = [
-            L0, L1, L2, L3, L4, L5, L6, L7, L8, L8b, L9, L10, M10, M11, M3, M4, M6, M7, M8, M8b,
-            P0, P1, P2, P4, P4Closer, P4b, P5, B1, B2, F0, C0, C2, C3, U1, U2, M1, M2, T1S1, T1S2,
-            T1S3, S2, S3, BoxMin, BoxMax, Boxes, D1, D2D4,
+            L0, L1, L2, L3, L4, L5, L6, L7, L8, L8b, L9, L10, M10, M11, M3, M4, M5, M6, M7, M8,
+            M8b, P0, P1, P2, P4, P4Closer, P4b, P5, B1, B2, F0, C0, C2, C3, U1, U2, M1, M2, T1S1,
+            T1S2, T1S3, S2, S3, BoxMin, BoxMax, Boxes, D1, D2D4,
         ];
         let names: std::collections::HashSet<&str> = all.iter().map(|r| r.name()).collect();
         assert_eq!(names.len(), all.len());

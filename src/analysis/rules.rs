@@ -590,6 +590,8 @@ fn fold_constant(_cx: &Ctx, fs: &[Facts], op: &Op, ty: Ty) -> Option<Facts> {
 
 fn neg(a: &Facts) -> Facts {
     let mut f = a.clone();
+    f.revolve = None;
+    f.blend = None;
     f.range = map_range(a, Interval::neg);
     if let Some(aa) = &mut f.affine {
         for k in 0..4 {
@@ -1248,6 +1250,8 @@ fn compose(parts: Vec<&Facts>, ty: Ty) -> Facts {
             g.outside = BoxFact::UNBOUNDED;
             g.surface = BoxFact::UNBOUNDED;
             g.warp = None;
+            g.revolve = None;
+            g.blend = None;
             g.form = None;
             g.sumsq = None;
             if lanes(ty) > 1 {
@@ -1398,6 +1402,9 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
         OpRule::SmoothUnion | OpRule::SmoothIntersect | OpRule::SmoothSubtract => {
             let (a, b, k) = (&ops[0], &ops[1], &ops[2]);
             if k.is_constant() && k.range[0].lo() >= 0.0 {
+                if let [ia, ib, ..] = ids {
+                    f.blend = Some((*ia, *ib, rule == OpRule::SmoothSubtract));
+                }
                 // rule L9: the partials in a and b are >= 0 and sum to 1 (k = 0 is min/max).
                 if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
                     f.lipschitz = Some(la.max(lb));
@@ -1518,6 +1525,23 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts], dim: usize) {
                 }
             }
             f.warp = None;
+        }
+        WarpRule::Revolve => {
+            // The map is 1-Lipschitz: |(|a.xz| - |b.xz|, a.y - b.y)| <= |a - b| (rule M5;
+            // rule M4 on its body gives sqrt 2 once p is rotated).
+            let o = &ops[1];
+            if o.is_constant() {
+                refine_lip(f, lp, Rule::M5);
+            }
+            // rule M5's hypothesis on the point: the scene point moved by an isometry, and a
+            // constant offset.
+            let iso = p
+                .warp
+                .is_some_and(|w| w.bijective && w.lower >= 1.0 - 1e-12)
+                && lp.is_some_and(|l| l <= 1.0 + 1e-9);
+            if dim == 3 && iso && o.is_constant() && o.range[0].lo() == o.range[0].hi() {
+                f.revolve = Some(o.range[0].lo());
+            }
         }
         WarpRule::Repeat => {
             // rule L10: not proven for the discontinuous cell map.

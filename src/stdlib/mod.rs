@@ -205,6 +205,9 @@ pub enum WarpRule {
     Bend,
     /// Repetition (rule L10): not proven; Lipschitz unknown.
     Repeat,
+    /// `vec2(length(p.xz) - o, p.y)`: stretch 1; exactness passes to a shape that stays
+    /// off the axis (rule M5).
+    Revolve,
 }
 
 /// The identity of a library entry: its index in [`entries`].

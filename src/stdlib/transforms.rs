@@ -191,7 +191,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Transform,
         doc: "The 2D point (length(p.xz) - o, p.y): a 2D shape evaluated at it is revolved around the y axis at distance `o`.",
         exactness: Exactness::NotAField,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Transform(WarpRule::Revolve),
         source: "fn revolve(p: vec3, o: f32) -> vec2 { return vec2(length(p.xz) - o, p.y); }",
     },
     Entry {

@@ -1793,3 +1793,61 @@ fn declared_shape_symmetries_hold() {
     let (a, b) = (ev.field(&[0.0, 0.5 - 1e-4]), ev.field(&[0.0, 0.5 + 1e-4]));
     assert!((a - b).abs() > 100.0 * 2e-4, "{a} {b}");
 }
+
+/// rule M5: a revolution of an exact 2D shape is exact when the shape stays on the side of
+/// the axis that `length(p.xz) - o` reaches (u >= -o), or when o = 0 and the shape is
+/// symmetric in u; each claim is sampled and hunted, and a shape that reaches past the
+/// axis claims nothing, where the reference shows the claim would be false.
+#[test]
+fn revolutions_of_exact_shapes_off_the_axis_are_exact() {
+    let cases = [
+        (
+            "rim",
+            scene3("return sd_round_box(revolve(p, 1.2), vec2(0.2, 0.35), 0.05);"),
+        ),
+        ("ring", scene3("return sd_circle(revolve(p, 0.8), 0.3);")),
+        (
+            "hub_symmetric",
+            scene3("return sd_box(revolve(p, 0.0), vec2(0.35, 0.45));"),
+        ),
+        (
+            "disc_symmetric",
+            scene3("return sd_hexagon(revolve(p, 0.0), 0.5);"),
+        ),
+        (
+            "touching_axis",
+            scene3("return sd_box(revolve(p, 0.5), vec2(0.5, 0.2));"),
+        ),
+        (
+            "moved",
+            scene3("return sd_circle(revolve(rotate_x(p - vec3(0.1, 0.2, 0.0), 0.4), 0.9), 0.25);"),
+        ),
+    ];
+    for (name, src) in &cases {
+        let f = scene_facts(name, src);
+        let p = f
+            .precision()
+            .unwrap_or_else(|| panic!("{name}: no precision: {f:?}"));
+        assert_eq!((p.rule, p.value), (Rule::M5, 1.0), "{name}");
+        assert_eq!(analysis::exactness_name(&f), "exact", "{name}");
+        let tally = check(name, src);
+        assert!(tally.distance_points > 100, "{name}: {tally:?}");
+        let (lo, at) = hunt_ratio(name, src, false, p.region);
+        assert!(lo >= 1.0 - 1e-6, "{name}: |f| / d = {lo} at {at:?}");
+    }
+    let crossing = [
+        ("box_past_axis", scene3("return sd_box(revolve(p, 0.3), vec2(0.5, 0.4));")),
+        ("triangle_at_axis", scene3("return sd_triangle(revolve(p, 0.0), vec2(-0.4, -0.3), vec2(0.5, -0.3), vec2(0.1, 0.5));")),
+    ];
+    for (name, src) in &crossing {
+        let f = scene_facts(name, src);
+        let rule = f.precision().map(|p| p.rule);
+        assert!(!matches!(rule, Some(Rule::M5)), "{name}: claims {rule:?}");
+        check(name, src);
+    }
+    // The mutation: past the axis the box's part at u < -o is never reached, so on the
+    // axis the solid (r <= 0.8, |y| <= 0.4) is 0.4 deep where the field says 0.2.
+    let scene = sdfc::load("box_past_axis.sdf", &crossing[0].1).expect("load");
+    let f = sdfc::eval::eval_f64(&scene, &[0.0, 0.0, 0.0]).expect("eval");
+    assert!((f + 0.2).abs() < 1e-6 && f.abs() < 0.95 * 0.4, "{f}");
+}

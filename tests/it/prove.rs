@@ -1,4 +1,4 @@
-//! The prover (rules D0-D5, `sdfc::analysis::prove`) on scenes built to defeat it: every
+//! The prover (rules D0-D6, `sdfc::analysis::prove`) on scenes built to defeat it: every
 //! proven claim is hunted by pairs and steepest-pair climbs and checked against the
 //! brute-force reference distance with the params at their defaults and range ends; the
 //! claims themselves are a reviewed snapshot.
@@ -231,4 +231,126 @@ fn selects_are_decided_at_a_point() {
         );
         assert!(d.value.hi - d.value.lo < 1e-9, "{p:?}: {:?}", d.value);
     }
+}
+
+/// The gradient evaluator's enclosures, checked on sampled points: over random boxes of
+/// every example and prover scene, every point's value lies in the box's interval, and
+/// where the box may not jump, every pair's difference quotient lies in the gradient box
+/// dotted with its direction and within the length bound (the mean value theorem for
+/// Lipschitz functions). Where the rules prove the field Lipschitz, again with rule D0 on,
+/// which splits a box at steps that take two values (repetition seams). This is what the
+/// identities the evaluator uses (`max(x, c) + min(x, c)`, `|x| sign(x)`, `x - x`) and the
+/// split must not break.
+#[test]
+fn gradient_enclosures_hold_between_sampled_points() {
+    use sdfc::eval::tape::grad::GradRegion;
+    let mut seed = 0x5eed_1234_u64;
+    let mut rnd = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut files = sdf_files(&crate::support::examples_dir());
+    files.extend(sdf_files(&data_dir().join("prove")));
+    let (mut smooth_boxes, mut pairs) = (0usize, 0usize);
+    for path in files {
+        let name = display_name(&path);
+        let scene = load_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let facts = analysis::analyze(
+            &scene,
+            &analysis::Options {
+                prove: None,
+                ..analysis::Options::default()
+            },
+        );
+        let lipschitz = facts.scene().lipschitz().is_some();
+        let tape = sdfc::eval::Tape::new(&scene);
+        let grad = tape.program64().grad_tape();
+        let dim = scene.dim;
+        let (lo, hi) = match scene.bounds {
+            Some(b) => (b.min, b.max),
+            None => ([-2.0; 3], [2.0; 3]),
+        };
+        for continuous in [false, true] {
+            if continuous && !lipschitz {
+                continue;
+            }
+            let mut region = GradRegion::new();
+            region.continuous = continuous;
+            for _ in 0..300 {
+                let size = 10f64.powf(-4.0 + 3.5 * rnd());
+                let mut bx = [[0.0; 2]; 3];
+                for k in 0..dim {
+                    let w = (hi[k] - lo[k]) * size;
+                    let a = lo[k] + (hi[k] - lo[k] - w) * rnd();
+                    bx[k] = [a, a + w];
+                }
+                let d = grad.eval_grad(&mut region, bx);
+                let pts: Vec<[f64; 3]> = (0..6)
+                    .map(|_| {
+                        let mut p = [0.0; 3];
+                        for k in 0..dim {
+                            p[k] = bx[k][0] + (bx[k][1] - bx[k][0]) * rnd();
+                        }
+                        p
+                    })
+                    .collect();
+                let vals: Vec<f64> = pts
+                    .iter()
+                    .map(|p| sdfc::eval::eval_f64(&scene, &p[..dim]).expect("eval"))
+                    .collect();
+                let tol = |x: f64| 1e-9 * (1.0 + x.abs());
+                for (p, &v) in pts.iter().zip(&vals) {
+                    if v.is_finite() && !d.nan {
+                        assert!(
+                            d.value.lo - tol(v) <= v && v <= d.value.hi + tol(v),
+                            "{name} (D0 {continuous}): f({p:?}) = {v} outside {:?} over {bx:?}",
+                            d.value
+                        );
+                    }
+                }
+                if !d.is_smooth() {
+                    continue;
+                }
+                smooth_boxes += 1;
+                for i in 0..pts.len() {
+                    for j in i + 1..pts.len() {
+                        let (a, b) = (pts[i], pts[j]);
+                        let (fa, fb) = (vals[i], vals[j]);
+                        let dist = (0..dim).map(|k| (b[k] - a[k]).powi(2)).sum::<f64>().sqrt();
+                        if !(fa.is_finite() && fb.is_finite()) || dist < 1e-12 {
+                            continue;
+                        }
+                        pairs += 1;
+                        let (mut slo, mut shi) = (0.0, 0.0);
+                        for k in 0..dim {
+                            let s = b[k] - a[k];
+                            let (x, y) = (d.grad[k].lo * s, d.grad[k].hi * s);
+                            slo += x.min(y);
+                            shi += x.max(y);
+                        }
+                        let diff = fb - fa;
+                        let slack = 1e-7 * dist + tol(fa) + tol(fb);
+                        assert!(
+                            slo - slack <= diff && diff <= shi + slack,
+                            "{name} (D0 {continuous}): f({b:?}) - f({a:?}) = {diff} outside \
+                             [{slo}, {shi}] from the gradient box {:?} over {bx:?}",
+                            d.grad
+                        );
+                        assert!(
+                            diff.abs() <= d.norm * dist + slack,
+                            "{name} (D0 {continuous}): slope {} above the length bound {}",
+                            diff.abs() / dist,
+                            d.norm
+                        );
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        smooth_boxes > 2000 && pairs > 20_000,
+        "{smooth_boxes} boxes, {pairs} pairs"
+    );
 }

@@ -282,8 +282,15 @@ pub struct GradRegion {
     imms: Vec<Interval<f64>>,
     /// For an SSA value that is a sum of squares `Σ w_i²`, the values `w_i` (at most 4).
     sumsq: Vec<([u32; 4], u8)>,
+    /// Per SSA value, the value it equals exactly on the box (itself, or what a decided
+    /// choice or `sqrt(w * w)` with `w >= 0` passed on), and the kink it is, if any.
+    alias: Vec<(u32, Tag)>,
     choices: Vec<Choice>,
     ranges: Vec<(usize, f64, f64)>,
+    /// The steps of the last pass that take two values, `n - 1` and `n`: `(instruction, n)`.
+    straddles: Vec<(u32, f64)>,
+    /// A pass with steps fixed found one whose range is not within its two values.
+    split_failed: bool,
     /// The field is known to be continuous (Lipschitz, from the symbolic rules): a step
     /// function that may change value in the box then contributes derivative 0 and an
     /// undecided select the hull of its branches, without the may-jump flag (rule D0).
@@ -303,6 +310,46 @@ impl GradRegion {
         self.ranges.retain(|r| r.0 != index);
         self.ranges.push((index, lo, hi));
     }
+}
+
+/// The most steps [`GradTape::eval_grad`] splits a box's evaluation at (2^this passes).
+const MAX_SPLIT: usize = 3;
+
+fn hull_dual(a: Dual, b: Dual) -> Dual {
+    Dual {
+        value: a.value.hull(b.value),
+        grad: g_hull(a.grad, b.grad),
+        norm: a.norm.max(b.norm),
+        jump: a.jump || b.jump,
+        nan: a.nan || b.nan,
+    }
+}
+
+/// A value that is `max(x, c)` or `min(x, c)` of the value `x` and the constant `c` on the
+/// box, with the choice undecided: `max(x, c) + min(x, c)` is `x + c` exactly, whose
+/// gradient is `x`'s, where the hulls of the two kinks added would lose that the one is
+/// flat wherever the other is not (the faces of a box: `length(max(d, 0)) +
+/// min(max(d.x, d.y), 0)` with one component of `d` crossing 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Tag {
+    None,
+    Kink(Kink),
+    /// `|x|`, or `-|x|` with `neg`.
+    Abs {
+        x: u32,
+        neg: bool,
+    },
+    /// `sign(x)`.
+    Sign {
+        x: u32,
+    },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Kink {
+    x: u32,
+    c: f64,
+    max: bool,
 }
 
 fn widen(x: Interval<f64>) -> Interval<f64> {
@@ -524,6 +571,13 @@ impl GradTape {
         }
     }
 
+    /// The enclosure the last evaluation with `region` found for the value `orig` of the
+    /// program's own tape, if this tape still computes it.
+    pub fn dual_of(&self, region: &GradRegion, orig: u32) -> Option<Dual> {
+        let i = self.origin.iter().position(|&o| o == orig)?;
+        region.vals.get(i).copied()
+    }
+
     /// The number of SSA instructions.
     pub fn len(&self) -> usize {
         self.ssa.len()
@@ -619,17 +673,81 @@ struct SsaRef<'a> {
 }
 
 impl SsaRef<'_> {
+    /// One pass, then, where the field is known continuous and a step (`floor`, `ceil`,
+    /// `round`, `trunc`) takes two values n - 1 and n on the box, one pass per choice of
+    /// the value of each such step (at most [`MAX_SPLIT`] of them), hulled: at every
+    /// point of the box the field is one of those passes' functions, and where they meet
+    /// they agree (continuity), so the hull holds its values and generalized gradients. A
+    /// repetition's seam then costs its cell coordinate a sliver on each side, not the
+    /// whole cell.
     fn eval(&self, region: &mut GradRegion, bx: [[f64; 2]; 3], seeds: [[f64; 3]; 3]) -> Dual {
+        let first = self.pass(region, bx, seeds, &[]);
+        if !region.continuous || region.straddles.is_empty() {
+            return first;
+        }
+        let steps: Vec<(u32, f64)> = region.straddles.iter().copied().take(MAX_SPLIT).collect();
+        let mut acc: Option<(Vec<Dual>, Vec<Choice>, Dual)> = None;
+        let mut fixed = Vec::with_capacity(steps.len());
+        for combo in 0..1u32 << steps.len() {
+            fixed.clear();
+            fixed.extend(
+                steps
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &(k, n))| (k, n, if combo >> i & 1 == 1 { n } else { n - 1.0 })),
+            );
+            let out = self.pass(region, bx, seeds, &fixed);
+            if region.split_failed {
+                // A step's range in this case is not what the first pass saw.
+                return self.pass(region, bx, seeds, &[]);
+            }
+            match &mut acc {
+                None => acc = Some((region.vals.clone(), region.choices.clone(), out)),
+                Some((vals, choices, o)) => {
+                    for (a, b) in vals.iter_mut().zip(&region.vals) {
+                        *a = hull_dual(*a, *b);
+                    }
+                    for (a, b) in choices.iter_mut().zip(&region.choices) {
+                        if a != b {
+                            *a = Choice::Both;
+                        }
+                    }
+                    *o = hull_dual(*o, out);
+                }
+            }
+        }
+        match acc {
+            Some((vals, choices, out)) => {
+                region.vals = vals;
+                region.choices = choices;
+                out
+            }
+            None => first,
+        }
+    }
+
+    fn pass(
+        &self,
+        region: &mut GradRegion,
+        bx: [[f64; 2]; 3],
+        seeds: [[f64; 3]; 3],
+        fixed: &[(u32, f64, f64)],
+    ) -> Dual {
         let continuous = region.continuous;
         let node_facts = region.node_facts;
         let GradRegion {
             vals,
             imms,
             sumsq,
+            alias,
             choices,
             ranges,
+            straddles,
+            split_failed,
             ..
         } = region;
+        straddles.clear();
+        *split_failed = false;
         imms.clear();
         imms.extend(self.imms.iter().map(|&v| Interval::point(v)));
         for &(index, lo, hi) in ranges.iter() {
@@ -650,6 +768,8 @@ impl SsaRef<'_> {
         vals.resize(self.n_vals, unknown);
         sumsq.clear();
         sumsq.resize(self.n_vals, ([0; 4], 0));
+        alias.clear();
+        alias.extend((0..self.n_vals as u32).map(|v| (v, Tag::None)));
         for (k, (v, [lo, hi])) in vals.iter_mut().zip(bx).enumerate() {
             let grad = seeds[k].map(Iv::point);
             *v = Dual {
@@ -661,7 +781,7 @@ impl SsaRef<'_> {
             };
         }
         choices.clear();
-        for ins in self.ssa {
+        for (k, ins) in self.ssa.iter().enumerate() {
             let val = |k: u32| vals.get(k as usize).copied().unwrap_or(unknown);
             let imm = |k: u32| {
                 Dual::constant(
@@ -737,6 +857,25 @@ impl SsaRef<'_> {
                 }
             };
             let mut out = out;
+            if let Opcode::Unary(Unary::Floor | Unary::Ceil | Unary::Round | Unary::Trunc) = ins.op
+            {
+                let (lo, hi) = (out.value.lo, out.value.hi);
+                if let Some(&(_, n, v)) = fixed.iter().find(|f| f.0 == k as u32) {
+                    if out.nan || lo < n - 1.0 || hi > n {
+                        *split_failed = true;
+                    }
+                    out = Dual {
+                        nan: out.nan,
+                        ..Dual::constant(Interval::point(v))
+                    };
+                } else if fixed.is_empty() && !out.nan && lo.is_finite() && hi == lo + 1.0 {
+                    straddles.push((k as u32, hi));
+                }
+            }
+            let (same, kink) = pair_kinks(ins, choice, &mut out, vals, imms, sumsq, alias);
+            if let Some(a) = alias.get_mut(ins.out as usize) {
+                *a = (same.unwrap_or(ins.out), kink);
+            }
             let smooth_here = continuous
                 || node_facts
                     && self
@@ -768,6 +907,172 @@ impl SsaRef<'_> {
             Output::Reg(v) => vals.get(v as usize).copied().unwrap_or(unknown),
             Output::Imm(k) => imms.get(k as usize).map_or(unknown, |&i| Dual::constant(i)),
         }
+    }
+}
+
+/// What value `ins` equals exactly on the box (`None`: itself) and what [`Tag`] it has;
+/// where an identity below holds, `out` takes the exact value's gradient (and its value and
+/// flags, for `|x| sign(x)`):
+/// * `max(x, c) + min(x, c) = x + c`;
+/// * `x - x = 0` for a finite x (what `p - clamp(p, lo, hi)` is where the clamp passes p);
+/// * `sqrt(w * w + 0 ...) = |w|`, and `= w` where `w >= 0`;
+/// * `|x| * sign(x) = x`, and `-|x| * sign(x) = -x` (a primitive's signed length along the
+///   edge it is nearest to: `length(q) * sign(q.y)` with `q.x` exactly 0), which is
+///   continuous although `sign(x)` may jump.
+fn pair_kinks(
+    ins: &super::isa::Instr,
+    choice: Choice,
+    out: &mut Dual,
+    vals: &[Dual],
+    imms: &[Interval<f64>],
+    sumsq: &[([u32; 4], u8)],
+    alias: &[(u32, Tag)],
+) -> (Option<u32>, Tag) {
+    let of = |v: u32| alias.get(v as usize).copied().unwrap_or((v, Tag::None));
+    let exact = |v: u32| {
+        vals.get(v as usize)
+            .filter(|d| !d.nan && d.value.lo == d.value.hi && d.grad == ZERO_GRAD)
+            .map(|d| d.value.lo)
+    };
+    let imm = |k: u32| {
+        imms.get(k as usize)
+            .filter(|i| !i.nan && i.lo == i.hi)
+            .map(|i| i.lo)
+    };
+    let finite = |v: u32| {
+        vals.get(v as usize)
+            .is_some_and(|d| !d.nan && d.value.lo.is_finite() && d.value.hi.is_finite())
+    };
+    match ins.op {
+        Opcode::Binary(op @ (Binary::Min | Binary::Max), mode) => {
+            let (a, b) = operands(ins, mode);
+            if choice != Choice::Both {
+                return match if choice == Choice::First { a } else { b } {
+                    Arg::Reg(r) => {
+                        let (v, k) = of(r);
+                        (Some(v), k)
+                    }
+                    Arg::Imm(_) => (None, Tag::None),
+                };
+            }
+            let (x, c) = match (a, b) {
+                (Arg::Reg(x), Arg::Imm(k)) | (Arg::Imm(k), Arg::Reg(x)) => (x, imm(k)),
+                (Arg::Reg(x), Arg::Reg(y)) => match (exact(x), exact(y)) {
+                    (None, Some(c)) => (x, Some(c)),
+                    (Some(c), None) => (y, Some(c)),
+                    _ => return (None, Tag::None),
+                },
+                _ => return (None, Tag::None),
+            };
+            let tag = match c.filter(|c| c.is_finite()) {
+                Some(c) => Tag::Kink(Kink {
+                    x: of(x).0,
+                    c,
+                    max: op == Binary::Max,
+                }),
+                None => Tag::None,
+            };
+            (None, tag)
+        }
+        Opcode::Select if choice != Choice::Both => {
+            let (v, k) = of(if choice == Choice::First {
+                ins.b
+            } else {
+                ins.c
+            });
+            (Some(v), k)
+        }
+        Opcode::Binary(Binary::Add, Mode::RegReg) => {
+            let (Tag::Kink(ka), Tag::Kink(kb)) = (of(ins.a).1, of(ins.b).1) else {
+                return (None, Tag::None);
+            };
+            if ka.x != kb.x || ka.c != kb.c || ka.max == kb.max {
+                return (None, Tag::None);
+            }
+            if let Some(x) = vals.get(ka.x as usize) {
+                // max(x, c) + min(x, c) = x + c.
+                out.grad = x.grad;
+                out.norm = x.norm;
+            }
+            (None, Tag::None)
+        }
+        Opcode::Binary(Binary::Sub, Mode::RegReg) => {
+            let x = of(ins.a).0;
+            if x == of(ins.b).0 && finite(x) {
+                // x - x = 0.
+                *out = Dual::constant(Interval::point(0.0));
+            }
+            (None, Tag::None)
+        }
+        Opcode::Binary(Binary::Mul, Mode::RegReg) => {
+            let (ta, tb) = (of(ins.a).1, of(ins.b).1);
+            let ((Tag::Abs { x, neg }, Tag::Sign { x: y })
+            | (Tag::Sign { x: y }, Tag::Abs { x, neg })) = (ta, tb)
+            else {
+                return (None, Tag::None);
+            };
+            match vals.get(x as usize) {
+                Some(d) if x == y => {
+                    // |x| sign(x) = x.
+                    let nan = out.nan || d.nan;
+                    *out = if neg {
+                        Dual {
+                            value: -d.value,
+                            grad: g_map(d.grad, Iv::neg),
+                            nan,
+                            ..*d
+                        }
+                    } else {
+                        Dual { nan, ..*d }
+                    };
+                    (if neg { None } else { Some(x) }, Tag::None)
+                }
+                _ => (None, Tag::None),
+            }
+        }
+        Opcode::Unary(Unary::Neg) => match of(ins.a).1 {
+            Tag::Abs { x, neg } => (None, Tag::Abs { x, neg: !neg }),
+            _ => (None, Tag::None),
+        },
+        Opcode::Unary(Unary::Abs) => (
+            None,
+            Tag::Abs {
+                x: of(ins.a).0,
+                neg: false,
+            },
+        ),
+        Opcode::Unary(Unary::Sign) => (None, Tag::Sign { x: of(ins.a).0 }),
+        Opcode::Unary(Unary::Sqrt) => {
+            let (terms, n) = sumsq.get(ins.a as usize).copied().unwrap_or(([0; 4], 0));
+            let zero = |w: u32| {
+                vals.get(w as usize)
+                    .is_some_and(|d| !d.nan && d.value.lo == 0.0 && d.value.hi == 0.0)
+            };
+            let mut rest = terms[..n as usize].iter().copied().filter(|&w| !zero(w));
+            let (Some(w), None) = (rest.next(), rest.next()) else {
+                return (None, Tag::None);
+            };
+            let (same, tag) = of(w);
+            let nonneg = vals.get(w as usize).is_some_and(|d| d.value.lo >= 0.0)
+                || matches!(tag, Tag::Kink(k) if k.max && k.c >= 0.0);
+            match (nonneg, vals.get(w as usize)) {
+                (true, Some(d)) => {
+                    // sqrt(w * w) = w where w >= 0, the other terms being 0 on the box.
+                    out.grad = d.grad;
+                    out.norm = d.norm;
+                    out.jump |= d.jump;
+                    (Some(same), tag)
+                }
+                _ => (
+                    None,
+                    Tag::Abs {
+                        x: same,
+                        neg: false,
+                    },
+                ),
+            }
+        }
+        _ => (None, Tag::None),
     }
 }
 
