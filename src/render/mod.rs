@@ -591,7 +591,7 @@ where
     };
     // Pruned bands are larger: their rays split into groups by the tape they run.
     let per_band = if prune.is_some() {
-        4 * BAND_RAYS
+        8 * BAND_RAYS
     } else {
         BAND_RAYS
     };

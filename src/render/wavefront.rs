@@ -14,11 +14,17 @@
 //!
 //! With region pruning ([`Prune`], [`Wavefront::pruned`]) each point is evaluated with the
 //! tape simplified for the smallest box of a k-d tree over the marched space that holds it
-//! (the four points of a normal: that holds all four); rays are grouped by tape in each
-//! iteration. Each tape gives the whole tape's bits in its box, so hits, steps and normals
-//! are unchanged.
+//! (the four points of a normal: that holds all four). Rays do not march in lockstep then:
+//! each waits in the queue of the tape its next point needs, and the queue whose boxes are
+//! nearest to the rays' origin runs next, so rays bound for a box gather before it runs.
+//! Each tape gives the whole tape's bits in its box, and a ray's values do not depend on
+//! when it is stepped, so hits, steps and normals are unchanged.
 
-use std::sync::OnceLock;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+use std::sync::{Arc, OnceLock};
+
+use rustc_hash::FxHashMap;
 
 use crate::eval::tape::region::{Region, Simplified};
 use crate::eval::tape::{Program, Tape, Workspace};
@@ -31,7 +37,8 @@ use crate::render::trace::{self, tetra_normal, FieldEval, Ray, RayHit, RayState,
 pub struct WaveStats {
     /// Field evaluations while marching (one per ray per iteration it was live).
     pub evaluations: u64,
-    /// Marching iterations (batched evaluations of all live rays).
+    /// Marching iterations (batched evaluations of all live rays; with region pruning,
+    /// of one tape's queue).
     pub iterations: u64,
     /// Region pruning: evaluations (marching and normals) that ran a simplified tape.
     pub pruned: u64,
@@ -39,8 +46,10 @@ pub struct WaveStats {
 
 /// Region pruning's tree: boxes are halved along their longest axis until the tape
 /// simplified for a box has at most `LEAF_SSA` instructions, or `MAX_DEPTH` halvings.
-const LEAF_SSA: usize = 200;
-const MAX_DEPTH: u32 = 12;
+const LEAF_SSA: usize = 300;
+const MAX_DEPTH: u32 = 11;
+/// Subtrees above this depth are built on separate workers.
+const PAR_DEPTH: u32 = 6;
 
 /// One box of a [`Prune`] tree and the tape for it (`prog`: 0 the whole tape, else
 /// `Prune::progs[prog - 1]`); an inner box has two halves, split at `split` on `axis`.
@@ -52,6 +61,8 @@ struct Node<R> {
     split: R,
     /// The lower half's index (the upper one follows it); 0 for a leaf.
     kids: u32,
+    /// The box this one halves (the root: itself).
+    parent: u32,
 }
 
 impl<R: Real> Node<R> {
@@ -70,8 +81,19 @@ pub struct Prune<R> {
     nodes: Vec<Node<R>>,
     /// The leaves' tapes, in SSA form, each fused and allocated the first time a point
     /// needs it (so leaves no ray reaches cost no fusing, and the fusing is spread over
-    /// the workers).
-    progs: Vec<(Simplified<R>, OnceLock<Program<R>>)>,
+    /// the workers). Leaves with equal tapes share one.
+    progs: Vec<(Arc<Simplified<R>>, OnceLock<Program<R>>)>,
+}
+
+/// A subtree as it is built (on any worker), before it is laid out in [`Prune::nodes`].
+enum Built<R> {
+    /// A leaf and its tape (`None`: the whole one).
+    Leaf(Option<Arc<Simplified<R>>>),
+    Split {
+        axis: usize,
+        split: R,
+        halves: Box<[Built<R>; 2]>,
+    },
 }
 
 /// Counts of a pruning tree.
@@ -86,11 +108,70 @@ pub struct PruneStats {
     pub mean_leaf_steps: f64,
 }
 
+/// The subtree over `bx` whose parent runs `parent` (`None`: the whole tape `prog`).
+fn grow<R: Real>(
+    prog: &Program<R>,
+    parent: Option<&Arc<Simplified<R>>>,
+    bx: [[R; 2]; 3],
+    dim: usize,
+    depth: u32,
+    region: &mut Region<R>,
+) -> Built<R> {
+    match parent {
+        None => prog.eval_region(region, bx),
+        Some(t) => t.eval_region(region, bx),
+    };
+    let own: Option<Arc<Simplified<R>>> = if region.decided() > 0 {
+        Some(Arc::new(match parent {
+            None => prog.simplified(region),
+            Some(t) => t.simplified(region),
+        }))
+    } else {
+        parent.cloned()
+    };
+    let size = own.as_ref().map_or(prog.ssa_len(), |t| t.ssa_len());
+    let axis = (0..dim)
+        .max_by(|&a, &b| {
+            let w = |k: usize| bx[k][1].to_f64() - bx[k][0].to_f64();
+            w(a).total_cmp(&w(b))
+        })
+        .unwrap_or(0);
+    let [a, b] = bx[axis];
+    let split = R::from_f64(0.5 * (a.to_f64() + b.to_f64()));
+    if size <= LEAF_SSA || depth >= MAX_DEPTH || !(a < split && split < b) {
+        return Built::Leaf(own);
+    }
+    let (mut lower, mut upper) = (bx, bx);
+    lower[axis][1] = split;
+    upper[axis][0] = split;
+    let own = own.as_ref();
+    let halves = if depth < PAR_DEPTH {
+        let (l, u) = rayon::join(
+            || grow(prog, own, lower, dim, depth + 1, &mut Region::new()),
+            || grow(prog, own, upper, dim, depth + 1, &mut Region::new()),
+        );
+        [l, u]
+    } else {
+        let l = grow(prog, own, lower, dim, depth + 1, region);
+        let u = grow(prog, own, upper, dim, depth + 1, region);
+        [l, u]
+    };
+    Built::Split {
+        axis,
+        split,
+        halves: Box::new(halves),
+    }
+}
+
 impl<R: Real> Prune<R> {
     /// The tree over the box `[lo, hi]` (`dim` axes) for `prog`; `None` where the box is
-    /// empty or not finite.
+    /// empty or not finite, or where the whole tape is already a leaf's size (the tree
+    /// would be one box: its bookkeeping costs more than it saves).
     pub fn build(prog: &Program<R>, lo: [f64; 3], hi: [f64; 3], dim: usize) -> Option<Prune<R>> {
         if !(0..dim).all(|a| lo[a].is_finite() && hi[a].is_finite() && lo[a] <= hi[a]) {
+            return None;
+        }
+        if prog.ssa_len() <= LEAF_SSA {
             return None;
         }
         // A little wider than asked: points computed in `R` near the faces still fall in.
@@ -101,6 +182,7 @@ impl<R: Real> Prune<R> {
             let m = 1e-6 * (hi[a] - lo[a]) + 1e-9 * (1.0 + lo[a].abs().max(hi[a].abs()));
             [R::from_f64(lo[a] - m), R::from_f64(hi[a] + m)]
         });
+        let built = grow(prog, None, bx, dim, 0, &mut Region::new());
         let mut tree = Prune {
             nodes: vec![Node {
                 bx,
@@ -108,76 +190,62 @@ impl<R: Real> Prune<R> {
                 axis: 0,
                 split: R::ZERO,
                 kids: 0,
+                parent: 0,
             }],
             progs: Vec::new(),
         };
-        let mut region = Region::new();
-        // Interior boxes keep their tape in SSA form only (what smaller boxes evaluate and
-        // simplify); a leaf's is fused and allocated, once per distinct tape.
-        let mut simps: Vec<Simplified<R>> = Vec::new();
-        let mut runnable: Vec<usize> = Vec::new();
-        // (node, its parent's tape: 0 the whole one, else `simps[k - 1]`, depth)
-        let mut todo: Vec<(usize, usize, u32)> = vec![(0, 0, 0)];
-        while let Some((n, parent, depth)) = todo.pop() {
-            let bx = tree.nodes[n].bx;
-            match parent {
-                0 => prog.eval_region(&mut region, bx),
-                k => simps[k - 1].eval_region(&mut region, bx),
-            };
-            let mut key = parent;
-            if region.decided() > 0 {
-                let simple = match parent {
-                    0 => prog.simplified(&region),
-                    k => simps[k - 1].simplified(&region),
-                };
-                simps.push(simple);
-                runnable.push(0);
-                key = simps.len();
-            }
-            let size = match key {
-                0 => prog.ssa_len(),
-                k => simps[k - 1].ssa_len(),
-            };
-            let axis = (0..dim)
-                .max_by(|&a, &b| {
-                    let w = |k: usize| bx[k][1].to_f64() - bx[k][0].to_f64();
-                    w(a).total_cmp(&w(b))
-                })
-                .unwrap_or(0);
-            let [a, b] = bx[axis];
-            let split = R::from_f64(0.5 * (a.to_f64() + b.to_f64()));
-            if size <= LEAF_SSA || depth >= MAX_DEPTH || !(a < split && split < b) {
-                if key != 0 {
-                    if runnable[key - 1] == 0 {
-                        tree.progs.push((simps[key - 1].clone(), OnceLock::new()));
-                        runnable[key - 1] = tree.progs.len();
-                    }
-                    tree.nodes[n].prog = runnable[key - 1];
+        // Lay the subtree out breadth-first-per-pair (halves next to each other), and give
+        // each distinct leaf tape one slot.
+        let mut seen: FxHashMap<u64, Vec<usize>> = FxHashMap::default();
+        let mut todo: Vec<(usize, Built<R>)> = vec![(0, built)];
+        while let Some((n, b)) = todo.pop() {
+            match b {
+                Built::Leaf(None) => {}
+                Built::Leaf(Some(t)) => {
+                    let h = t.content_hash();
+                    let slots = seen.entry(h).or_default();
+                    let slot = match slots.iter().find(|&&k| tree.progs[k].0.same(&t)) {
+                        Some(&k) => k,
+                        None => {
+                            tree.progs.push((t, OnceLock::new()));
+                            slots.push(tree.progs.len() - 1);
+                            tree.progs.len() - 1
+                        }
+                    };
+                    tree.nodes[n].prog = slot + 1;
                 }
-                continue;
+                Built::Split {
+                    axis,
+                    split,
+                    halves,
+                } => {
+                    let kids = tree.nodes.len();
+                    let bx = tree.nodes[n].bx;
+                    let (mut lower, mut upper) = (bx, bx);
+                    lower[axis][1] = split;
+                    upper[axis][0] = split;
+                    for half in [lower, upper] {
+                        tree.nodes.push(Node {
+                            bx: half,
+                            prog: 0,
+                            axis: 0,
+                            split: R::ZERO,
+                            kids: 0,
+                            parent: n as u32,
+                        });
+                    }
+                    // An inner box is never the answer for one point (its halves cover
+                    // it); for the four points of a normal that straddle its split, the
+                    // whole tape.
+                    let node = &mut tree.nodes[n];
+                    node.axis = axis;
+                    node.split = split;
+                    node.kids = kids as u32;
+                    let [l, u] = *halves;
+                    todo.push((kids, l));
+                    todo.push((kids + 1, u));
+                }
             }
-            let kids = tree.nodes.len();
-            let (mut lower, mut upper) = (bx, bx);
-            lower[axis][1] = split;
-            upper[axis][0] = split;
-            for half in [lower, upper] {
-                tree.nodes.push(Node {
-                    bx: half,
-                    prog: 0,
-                    axis: 0,
-                    split: R::ZERO,
-                    kids: 0,
-                });
-            }
-            // An inner box is never the answer for one point (its halves cover it); for
-            // the four points of a normal that straddle its split, the whole tape.
-            let node = &mut tree.nodes[n];
-            node.prog = 0;
-            node.axis = axis;
-            node.split = split;
-            node.kids = kids as u32;
-            todo.push((kids, key, depth + 1));
-            todo.push((kids + 1, key, depth + 1));
         }
         Some(tree)
     }
@@ -205,7 +273,36 @@ impl<R: Real> Prune<R> {
     /// The runnable tape of key `k` (at least 1).
     fn program(&self, k: usize) -> &Program<R> {
         let (ssa, prog) = &self.progs[k - 1];
-        prog.get_or_init(|| ssa.clone().assemble())
+        prog.get_or_init(|| Simplified::clone(ssa).assemble())
+    }
+
+    /// The tape key for a point in `leaf` (found by [`Self::find_near`]; 0 where it is
+    /// outside the tree, or for the whole tape).
+    fn key_of(&self, leaf: usize, p: [R; 3]) -> usize {
+        let node = &self.nodes[leaf];
+        if leaf == 0 && !node.holds(p) {
+            return 0;
+        }
+        node.prog
+    }
+
+    /// The leaf holding `p`, searched from the box `near` upwards (its last leaf, for a
+    /// ray); `None` where the root does not hold it.
+    fn find_near(&self, near: usize, p: [R; 3]) -> Option<usize> {
+        let mut n = near;
+        while !self.nodes[n].holds(p) {
+            if n == 0 {
+                return None;
+            }
+            n = self.nodes[n].parent as usize;
+        }
+        loop {
+            let node = &self.nodes[n];
+            if node.kids == 0 {
+                return Some(n);
+            }
+            n = node.kids as usize + usize::from(p[node.axis] >= node.split);
+        }
     }
 
     /// The smallest box holding every point of `ps`; `None` where the root does not.
@@ -231,63 +328,120 @@ impl<R: Real> Prune<R> {
     }
 }
 
-/// Points grouped by the tape they are evaluated with.
-struct Group<R> {
-    tags: Vec<usize>,
+/// Points keyed by the tape they are evaluated with, then sorted by key (a counting
+/// sort into one set of coordinate slices) so each tape runs once over its points.
+struct Keyed<R> {
+    keys: Vec<u32>,
+    points: Vec<[R; 3]>,
+    /// Per key: how many points it has; after sorting, where its points end.
+    count: Vec<u32>,
+    /// The keys with points, in the order first met, and where each one's points start.
+    used: Vec<u32>,
+    first: Vec<u32>,
     xs: Vec<R>,
     ys: Vec<R>,
     zs: Vec<R>,
+    /// Per sorted point: its place in push order.
+    tags: Vec<u32>,
+    vals: Vec<R>,
 }
 
-impl<R> Default for Group<R> {
+impl<R> Default for Keyed<R> {
     fn default() -> Self {
-        Group {
-            tags: Vec::new(),
+        Keyed {
+            keys: Vec::new(),
+            points: Vec::new(),
+            count: Vec::new(),
+            used: Vec::new(),
+            first: Vec::new(),
             xs: Vec::new(),
             ys: Vec::new(),
             zs: Vec::new(),
+            tags: Vec::new(),
+            vals: Vec::new(),
         }
     }
 }
 
-struct Groups<R> {
-    by_key: Vec<Group<R>>,
-    used: Vec<usize>,
-}
-
-impl<R> Default for Groups<R> {
-    fn default() -> Self {
-        Groups {
-            by_key: Vec::new(),
-            used: Vec::new(),
-        }
-    }
-}
-
-impl<R: Copy> Groups<R> {
+impl<R: Real> Keyed<R> {
     fn clear(&mut self) {
-        for &k in &self.used {
-            let g = &mut self.by_key[k];
-            g.tags.clear();
-            g.xs.clear();
-            g.ys.clear();
-            g.zs.clear();
+        self.keys.clear();
+        self.points.clear();
+    }
+
+    fn push(&mut self, key: usize, p: [R; 3]) {
+        self.keys.push(key as u32);
+        self.points.push(p);
+    }
+
+    /// Sorts the points by key: afterwards the points of key `used[i]` are
+    /// `first[i]..count[used[i]]` of the coordinate slices.
+    fn sort(&mut self, n_keys: usize) {
+        if self.count.len() < n_keys {
+            self.count.resize(n_keys, 0);
         }
         self.used.clear();
+        for &k in &self.keys {
+            let c = &mut self.count[k as usize];
+            if *c == 0 {
+                self.used.push(k);
+            }
+            *c += 1;
+        }
+        // Each key's start; counting up as its points are placed gives its end.
+        let mut at = 0u32;
+        self.first.clear();
+        for &k in &self.used {
+            let c = self.count[k as usize];
+            self.count[k as usize] = at;
+            self.first.push(at);
+            at += c;
+        }
+        let n = self.keys.len();
+        for v in [&mut self.xs, &mut self.ys, &mut self.zs, &mut self.vals] {
+            v.clear();
+            v.resize(n, R::ZERO);
+        }
+        self.tags.clear();
+        self.tags.resize(n, 0);
+        for (j, (&k, p)) in self.keys.iter().zip(&self.points).enumerate() {
+            let o = &mut self.count[k as usize];
+            let i = *o as usize;
+            *o += 1;
+            self.xs[i] = p[0];
+            self.ys[i] = p[1];
+            self.zs[i] = p[2];
+            self.tags[i] = j as u32;
+        }
+    }
+}
+
+/// Rays waiting for their next evaluation, by the key of the tape it needs.
+#[derive(Default)]
+struct Queues<R> {
+    /// Per key: the rays waiting and their next points.
+    rays: Vec<Vec<(u32, [R; 3])>>,
+    /// The keys whose queue is not empty, nearest to the rays' origin first (the distance
+    /// to the nearest of the key's boxes, as bits: they order as the distances do).
+    active: BinaryHeap<Reverse<(u64, usize)>>,
+    /// Per key: that distance.
+    near: Vec<u64>,
+    /// Per ray: the leaf box holding its next point (0: outside the tree).
+    leaf: Vec<u32>,
+}
+
+impl<R> Queues<R> {
+    fn enqueue(&mut self, key: usize, ray: u32, p: [R; 3]) {
+        let q = &mut self.rays[key];
+        if q.is_empty() {
+            self.active.push(Reverse((self.near[key], key)));
+        }
+        q.push((ray, p));
     }
 
-    fn push(&mut self, key: usize, tag: usize, p: [R; 3]) {
-        if self.by_key.len() <= key {
-            self.by_key.resize_with(key + 1, Group::default);
-        }
-        let g = &mut self.by_key[key];
-        if g.tags.is_empty() {
-            self.used.push(key);
-        }
-        g.tags.push(tag);
-        g.xs.push(p[0]);
-        g.ys.push(p[1]);
-        g.zs.push(p[2]);
+    /// The waiting key nearest to the origin, taken off the active list.
+    fn nearest(&mut self) -> Option<usize> {
+        self.active.pop().map(|Reverse((_, k))| k)
     }
 }
 
@@ -296,9 +450,11 @@ pub struct Wavefront<'a, R: Real> {
     tape: &'a Tape,
     skip: Option<&'a SkipField>,
     prune: Option<&'a Prune<R>>,
-    groups: Groups<R>,
-    /// Per state of the trace under way: the leaf box its last point fell in.
-    leaf_of: Vec<usize>,
+    keyed: Keyed<R>,
+    queues: Queues<R>,
+    states: Vec<RayState<R>>,
+    owner: Vec<usize>,
+    finished: Vec<(usize, RayHit)>,
     ws: Workspace<R>,
     xs: Vec<R>,
     ys: Vec<R>,
@@ -315,8 +471,11 @@ impl<'a, R: Real> Wavefront<'a, R> {
             tape,
             skip,
             prune: None,
-            groups: Groups::default(),
-            leaf_of: Vec::new(),
+            keyed: Keyed::default(),
+            queues: Queues::default(),
+            states: Vec::new(),
+            owner: Vec::new(),
+            finished: Vec::new(),
             ws: Workspace::new(),
             xs: Vec::new(),
             ys: Vec::new(),
@@ -346,8 +505,13 @@ impl<'a, R: Real> Wavefront<'a, R> {
         rays: &[Ray],
     ) -> Vec<RayHit> {
         let mut out: Vec<Option<RayHit>> = vec![None; rays.len()];
-        let mut states: Vec<RayState<R>> = Vec::with_capacity(rays.len());
-        let mut owner: Vec<usize> = Vec::with_capacity(rays.len());
+        // Kept between calls: a worker's bands reuse the memory.
+        let mut states = std::mem::take(&mut self.states);
+        let mut owner = std::mem::take(&mut self.owner);
+        let mut finished = std::mem::take(&mut self.finished);
+        states.clear();
+        owner.clear();
+        finished.clear();
         for (i, ray) in rays.iter().enumerate() {
             match tracer.start(ray) {
                 Ok(st) => {
@@ -358,42 +522,43 @@ impl<'a, R: Real> Wavefront<'a, R> {
             }
         }
         let dim = tracer.dim();
+        if let Some(prune) = self.prune {
+            self.march_by_leaf(prune, tracer, &mut states, &mut finished);
+        } else {
+            self.march_lockstep(tracer, dim, &mut states, &mut finished);
+        }
+        for &(k, hit) in &finished {
+            out[owner[k]] = Some(tracer.finish(&states[k], hit));
+        }
+        self.states = states;
+        self.owner = owner;
+        self.finished = finished;
+        out.into_iter()
+            .map(|h| h.unwrap_or_else(|| unreachable_miss(rays)))
+            .collect()
+    }
+
+    /// Plain marching: every live ray's next point in one batch per iteration.
+    fn march_lockstep<E: FieldEval<R = R>>(
+        &mut self,
+        tracer: &Tracer<E>,
+        dim: usize,
+        states: &mut [RayState<R>],
+        finished: &mut Vec<(usize, RayHit)>,
+    ) {
         // `live` indexes `states`; it shrinks as rays stop.
         let mut live: Vec<usize> = (0..states.len()).collect();
-        let mut finished: Vec<(usize, RayHit)> = Vec::new();
-        self.leaf_of.clear();
-        self.leaf_of.resize(states.len(), 0);
         while !live.is_empty() {
-            if let Some(prune) = self.prune {
-                self.groups.clear();
-                for (j, &k) in live.iter().enumerate() {
-                    let p = tracer.next_point(&states[k]);
-                    // Rays move little per step: the last leaf is tried first.
-                    let last = self.leaf_of[k];
-                    let node = if last != 0 && prune.nodes[last].holds(p) {
-                        Some(last)
-                    } else {
-                        prune.find(&[p])
-                    };
-                    if let Some(n) = node {
-                        self.leaf_of[k] = n;
-                    }
-                    let key = node.map_or(0, |n| prune.nodes[n].prog);
-                    self.groups.push(key, j, p);
-                }
-                self.eval_groups(prune, dim, live.len());
-            } else {
-                self.xs.clear();
-                self.ys.clear();
-                self.zs.clear();
-                for &k in &live {
-                    let p = tracer.next_point(&states[k]);
-                    self.xs.push(p[0]);
-                    self.ys.push(p[1]);
-                    self.zs.push(p[2]);
-                }
-                self.eval_gathered(dim, false);
+            self.xs.clear();
+            self.ys.clear();
+            self.zs.clear();
+            for &k in &live {
+                let p = tracer.next_point(&states[k]);
+                self.xs.push(p[0]);
+                self.ys.push(p[1]);
+                self.zs.push(p[2]);
             }
+            self.eval_gathered(dim, false);
             self.stats.evaluations += live.len() as u64;
             self.stats.iterations += 1;
             let fs = &self.fs;
@@ -410,12 +575,102 @@ impl<'a, R: Real> Wavefront<'a, R> {
                 }
             });
         }
-        for (k, hit) in finished {
-            out[owner[k]] = Some(tracer.finish(&states[k], hit));
+    }
+
+    /// Pruned marching: each ray waits in the queue of the tape its next point needs, and
+    /// the queue of the boxes nearest to the rays' origin runs next, so that rays gather
+    /// while other tapes run and each tape runs over many points at once. A ray's values do not depend on the order
+    /// in which rays are stepped, so hits and steps are the lockstep march's.
+    fn march_by_leaf<E: FieldEval<R = R>>(
+        &mut self,
+        prune: &Prune<R>,
+        tracer: &Tracer<E>,
+        states: &mut [RayState<R>],
+        finished: &mut Vec<(usize, RayHit)>,
+    ) {
+        let dim = tracer.dim();
+        let whole: &Program<R> = R::program(self.tape);
+        let n_keys = prune.progs.len() + 1;
+        let q = &mut self.queues;
+        if q.rays.len() < n_keys {
+            q.rays.resize_with(n_keys, Vec::new);
         }
-        out.into_iter()
-            .map(|h| h.unwrap_or_else(|| unreachable_miss(rays)))
-            .collect()
+        q.active.clear();
+        // Rays move away from their origin: where boxes nearer to it run first, the rays
+        // bound for a box have mostly arrived when it runs.
+        q.near.clear();
+        q.near.resize(n_keys, u64::MAX);
+        q.near[0] = 0;
+        let origin = states.first().map_or([0.0; 3], |st| st.ray.origin);
+        for node in prune.nodes.iter().filter(|n| n.kids == 0 && n.prog != 0) {
+            let d2: f64 = (0..3)
+                .map(|a| {
+                    let (lo, hi) = (node.bx[a][0].to_f64(), node.bx[a][1].to_f64());
+                    let o = origin[a];
+                    let g = if o < lo {
+                        lo - o
+                    } else if o > hi {
+                        o - hi
+                    } else {
+                        0.0
+                    };
+                    g * g
+                })
+                .sum();
+            let bits = d2.sqrt().to_bits();
+            let near = &mut q.near[node.prog];
+            *near = (*near).min(bits);
+        }
+        q.leaf.clear();
+        for (k, st) in states.iter().enumerate() {
+            let p = tracer.next_point(st);
+            let leaf = prune.find_near(0, p).unwrap_or(0);
+            q.leaf.push(leaf as u32);
+            q.enqueue(prune.key_of(leaf, p), k as u32, p);
+        }
+        let mut batch: Vec<(u32, [R; 3])> = Vec::new();
+        while let Some(key) = q.nearest() {
+            std::mem::swap(&mut batch, &mut q.rays[key]);
+            let program = match key {
+                0 => whole,
+                k => {
+                    self.stats.pruned += batch.len() as u64;
+                    prune.program(k)
+                }
+            };
+            self.xs.clear();
+            self.ys.clear();
+            self.zs.clear();
+            for &(_, p) in &batch {
+                self.xs.push(p[0]);
+                self.ys.push(p[1]);
+                self.zs.push(p[2]);
+            }
+            self.fs.clear();
+            self.fs.resize(batch.len(), R::ZERO);
+            let z: &[R] = if dim == 3 { &self.zs } else { &self.xs };
+            if program
+                .eval_points(&mut self.ws, [&self.xs, &self.ys, z], &mut self.fs)
+                .is_err()
+            {
+                self.fs.fill(R::from_f64(f64::NAN));
+            }
+            self.stats.evaluations += batch.len() as u64;
+            self.stats.iterations += 1;
+            for (&(k, _), &f) in batch.iter().zip(&self.fs) {
+                let k = k as usize;
+                if let Some(hit) = tracer.advance(&mut states[k], f) {
+                    finished.push((k, hit));
+                    continue;
+                }
+                let p = tracer.next_point(&states[k]);
+                // Rays move little per step: the search starts at the last leaf.
+                let leaf = prune.find_near(q.leaf[k] as usize, p).unwrap_or(0);
+                q.leaf[k] = leaf as u32;
+                q.enqueue(prune.key_of(leaf, p), k as u32, p);
+            }
+            batch.clear();
+        }
     }
 
     /// The tetrahedron normal at each point, equal to [`Tracer::normal_tetra`] there (3D;
@@ -430,17 +685,17 @@ impl<'a, R: Real> Wavefront<'a, R> {
         }
         if let Some(prune) = self.prune {
             // Each hit's four points with the smallest box holding all four.
-            self.groups.clear();
-            for (i, p) in points.iter().enumerate() {
+            self.keyed.clear();
+            for p in points {
                 let qs = tracer
                     .tetra_points(*p)
                     .map(|q| q.map(<R as Real>::from_f64));
                 let key = prune.find(&qs).map_or(0, |n| prune.nodes[n].prog);
-                for (j, q) in qs.into_iter().enumerate() {
-                    self.groups.push(key, 4 * i + j, q);
+                for q in qs {
+                    self.keyed.push(key, q);
                 }
             }
-            self.eval_groups(prune, 3, 4 * points.len());
+            self.eval_groups(prune, 3);
             return self
                 .fs
                 .chunks_exact(4)
@@ -466,34 +721,39 @@ impl<'a, R: Real> Wavefront<'a, R> {
             .collect()
     }
 
-    /// The field at the grouped points into `fs` (`n` values, each at its point's tag),
-    /// each group evaluated with its tape (key 0: the whole tape).
-    fn eval_groups(&mut self, prune: &Prune<R>, dim: usize, n: usize) {
+    /// The field at the keyed points into `fs`, in the order they were pushed, each key's
+    /// points evaluated together with its tape (key 0: the whole tape).
+    fn eval_groups(&mut self, prune: &Prune<R>, dim: usize) {
         let whole: &Program<R> = R::program(self.tape);
-        self.fs.clear();
-        self.fs.resize(n, R::ZERO);
-        let mut vals: Vec<R> = Vec::new();
-        for &key in &self.groups.used {
-            let group = &self.groups.by_key[key];
+        let kd = &mut self.keyed;
+        kd.sort(prune.progs.len() + 1);
+        for (&key, &first) in kd.used.iter().zip(&kd.first) {
+            let r = first as usize..kd.count[key as usize] as usize;
+            kd.count[key as usize] = 0;
             let program = match key {
                 0 => whole,
                 k => {
-                    self.stats.pruned += group.tags.len() as u64;
-                    prune.program(k)
+                    self.stats.pruned += r.len() as u64;
+                    prune.program(k as usize)
                 }
             };
-            vals.clear();
-            vals.resize(group.tags.len(), R::ZERO);
-            let z: &[R] = if dim == 3 { &group.zs } else { &group.xs };
+            let z: &[R] = if dim == 3 {
+                &kd.zs[r.clone()]
+            } else {
+                &kd.xs[r.clone()]
+            };
+            let out = &mut kd.vals[r.clone()];
             if program
-                .eval_points(&mut self.ws, [&group.xs, &group.ys, z], &mut vals)
+                .eval_points(&mut self.ws, [&kd.xs[r.clone()], &kd.ys[r.clone()], z], out)
                 .is_err()
             {
-                vals.fill(R::from_f64(f64::NAN));
+                out.fill(R::from_f64(f64::NAN));
             }
-            for (&t, &f) in group.tags.iter().zip(&vals) {
-                self.fs[t] = f;
-            }
+        }
+        self.fs.clear();
+        self.fs.resize(kd.keys.len(), R::ZERO);
+        for (&t, &f) in kd.tags.iter().zip(&kd.vals) {
+            self.fs[t as usize] = f;
         }
     }
 

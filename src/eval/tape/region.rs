@@ -239,8 +239,15 @@ fn trig<R: Real>(x: Interval<R>, sin: bool) -> Interval<R> {
     clamp_to(r, -1.0, 1.0).with_nan(x.nan)
 }
 
+/// The interval of a unary operation over `x`.
 #[inline]
 pub(super) fn unary<R: Real>(op: Unary, x: Interval<R>) -> Interval<R> {
+    unary_in(op, x)
+}
+
+/// [`unary`], inlined into the region evaluator's loop.
+#[inline(always)]
+fn unary_in<R: Real>(op: Unary, x: Interval<R>) -> Interval<R> {
     let zero = R::ZERO;
     match op {
         Unary::Neg => Interval {
@@ -365,8 +372,16 @@ pub enum Choice {
     Second,
 }
 
+/// The interval of a binary operation over `x` and `y`, and which operand decided a
+/// `min` or `max`.
 #[inline]
 pub(super) fn binary<R: Real>(op: Binary, x: Interval<R>, y: Interval<R>) -> (Interval<R>, Choice) {
+    binary_in(op, x, y)
+}
+
+/// [`binary`], inlined into the region evaluator's loop.
+#[inline(always)]
+fn binary_in<R: Real>(op: Binary, x: Interval<R>, y: Interval<R>) -> (Interval<R>, Choice) {
     let nan = x.nan || y.nan;
     let ninf = -inf::<R>();
     let pinf = inf::<R>();
@@ -655,6 +670,42 @@ impl<R: Real> Simplified<R> {
         self.ssa.len()
     }
 
+    /// A hash of the whole program (instructions, immediates' bits, params): equal
+    /// programs hash equal.
+    pub fn content_hash(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let mut h = rustc_hash::FxHasher::default();
+        for ins in &self.ssa {
+            (ins.op, ins.out, ins.a, ins.b, ins.c).hash(&mut h);
+        }
+        self.n_vals.hash(&mut h);
+        match self.output {
+            Output::Reg(v) => (0u8, v).hash(&mut h),
+            Output::Imm(k) => (1u8, k).hash(&mut h),
+        }
+        for v in &self.imms {
+            v.bits().hash(&mut h);
+        }
+        self.params.hash(&mut h);
+        self.param_imms.hash(&mut h);
+        h.finish()
+    }
+
+    /// Whether `other` is the same program (immediates compared by their bits).
+    pub fn same(&self, other: &Simplified<R>) -> bool {
+        self.ssa == other.ssa
+            && self.n_vals == other.n_vals
+            && self.output == other.output
+            && self.imms.len() == other.imms.len()
+            && self
+                .imms
+                .iter()
+                .zip(&other.imms)
+                .all(|(a, b)| a.bits() == b.bits())
+            && self.params == other.params
+            && self.param_imms == other.param_imms
+    }
+
     /// The runnable program: fused and allocated.
     pub fn assemble(self) -> Program<R> {
         Program::assemble_fused(
@@ -701,14 +752,14 @@ impl<R: Real> Parts<'_, R> {
             let val = |k: u32| vals[k as usize];
             let imm = |k: u32| imms[k as usize];
             let (iv, choice) = match ins.op {
-                Opcode::Unary(u) => (unary(u, val(ins.a)), Choice::Both),
+                Opcode::Unary(u) => (unary_in(u, val(ins.a)), Choice::Both),
                 Opcode::Binary(b, mode) => {
                     let (x, y) = match mode {
                         Mode::RegReg => (val(ins.a), val(ins.b)),
                         Mode::RegImm => (val(ins.a), imm(ins.b)),
                         Mode::ImmReg => (imm(ins.a), val(ins.b)),
                     };
-                    binary(b, x, y)
+                    binary_in(b, x, y)
                 }
                 Opcode::Splat => (imm(ins.a), Choice::Both),
                 Opcode::Select => {
@@ -732,12 +783,21 @@ impl<R: Real> Parts<'_, R> {
     }
 
     fn simplified(&self, region: &Region<R>) -> Simplified<R> {
+        SCRATCH.with(|sc| {
+            let mut sc = sc.borrow_mut();
+            self.simplified_with(region, &mut sc)
+        })
+    }
+
+    fn simplified_with(&self, region: &Region<R>, sc: &mut Scratch) -> Simplified<R> {
         let (mut out, n_vals, mut output) =
-            simplify_ssa(self.ssa, self.n_vals, self.output, &region.choices);
+            simplify_fast(self.ssa, self.n_vals, self.output, &region.choices, sc);
         // Only the immediates the kept instructions read travel along (renumbered in the
         // order they are first read), so that evaluating and simplifying the small program
         // again costs what it keeps, not what the whole tape holds.
-        let mut new_of = vec![u32::MAX; self.imms.len()];
+        let new_of = &mut sc.new_of;
+        new_of.clear();
+        new_of.resize(self.imms.len(), u32::MAX);
         let mut imms: Vec<R> = Vec::new();
         let mut take = |k: &mut u32| {
             if let Some(slot) = new_of.get_mut(*k as usize) {
@@ -758,6 +818,7 @@ impl<R: Real> Parts<'_, R> {
         if let Output::Imm(k) = &mut output {
             take(k);
         }
+        let new_of = &sc.new_of;
         let moved = |k: u32| new_of.get(k as usize).copied().filter(|&s| s != u32::MAX);
         let params = self
             .params
@@ -779,19 +840,8 @@ impl<R: Real> Parts<'_, R> {
 /// The SSA schedule `ssa` simplified by `choices` (one per instruction, from an evaluation
 /// over a box): every decided `min`, `max` and select replaced by its operand, dead
 /// instructions dropped, values renumbered densely. Returns the instructions, the number of
-/// values they may name and where the result is.
-pub(super) fn simplify_ssa(
-    ssa: &[Instr],
-    n_vals: usize,
-    ssa_output: Output,
-    choices: &[Choice],
-) -> (Vec<Instr>, usize, Output) {
-    let (out, n, output, _) = simplify_ssa_traced(ssa, n_vals, ssa_output, choices);
-    (out, n, output)
-}
-
-/// As [`simplify_ssa`], and for each value of the result the value of `ssa` it is
-/// (`u32::MAX` for a splat it adds).
+/// values they may name, where the result is, and for each value of the result the value
+/// of `ssa` it is (`u32::MAX` for a splat it adds).
 pub(super) fn simplify_ssa_traced(
     ssa: &[Instr],
     n_vals: usize,
@@ -930,6 +980,193 @@ pub(super) fn simplify_ssa_traced(
         }
     }
     (out, next as usize, output, origin)
+}
+
+/// Reusable buffers of [`simplify_fast`] (one set per thread).
+#[derive(Default)]
+struct Scratch {
+    live: Vec<bool>,
+    new_id: Vec<u32>,
+    splats: Vec<(u32, u32)>,
+    new_of: Vec<u32>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::new(Scratch::default());
+}
+
+/// Marks an operand as an immediate (else an SSA value) in [`simplify_fast`].
+const IMM: u32 = 1 << 31;
+
+/// The operand a decided `min`, `max` or select keeps (`first`: its first one), as an
+/// SSA value or an immediate tagged [`IMM`].
+fn chosen(ins: &Instr, first: bool) -> u32 {
+    match ins.op {
+        Opcode::Binary(_, Mode::RegImm) if !first => ins.b | IMM,
+        Opcode::Binary(_, Mode::ImmReg) if first => ins.a | IMM,
+        Opcode::Binary(..) => {
+            if first {
+                ins.a
+            } else {
+                ins.b
+            }
+        }
+        _ => {
+            if first {
+                ins.b
+            } else {
+                ins.c
+            }
+        }
+    }
+}
+
+/// The choice of instruction `k` where it decides one (a `min`, `max` or select one
+/// operand won): `Some(first)`.
+fn decided_at(ssa: &[Instr], choices: &[Choice], k: usize) -> Option<bool> {
+    match choices.get(k).copied().unwrap_or(Choice::Both) {
+        Choice::Both => None,
+        c => matches!(
+            ssa[k].op,
+            Opcode::Binary(Binary::Min | Binary::Max, _) | Opcode::Select
+        )
+        .then_some(c == Choice::First),
+    }
+}
+
+/// [`simplify_ssa_traced`] without the origins, in two passes with reused buffers: the
+/// same instructions, values and result, for less. Liveness walks back from the result,
+/// through a decided instruction to the operand it keeps only; the forward pass then
+/// emits the live undecided instructions, each decided one naming its kept operand's
+/// new register (or immediate, splatted where a register is read).
+fn simplify_fast(
+    ssa: &[Instr],
+    n_vals: usize,
+    ssa_output: Output,
+    choices: &[Choice],
+    sc: &mut Scratch,
+) -> (Vec<Instr>, usize, Output) {
+    let Scratch {
+        live,
+        new_id,
+        splats,
+        ..
+    } = sc;
+    live.clear();
+    live.resize(n_vals, false);
+    let mark = |live: &mut [bool], v: u32| {
+        if v & IMM == 0 {
+            if let Some(l) = live.get_mut(v as usize) {
+                *l = true;
+            }
+        }
+    };
+    let root = match ssa_output {
+        Output::Reg(v) => v,
+        Output::Imm(k) => k | IMM,
+    };
+    mark(live, root);
+    let mut count = 0;
+    for (k, ins) in ssa.iter().enumerate().rev() {
+        if !live.get(ins.out as usize).copied().unwrap_or(false) {
+            continue;
+        }
+        match decided_at(ssa, choices, k) {
+            Some(first) => mark(live, chosen(ins, first)),
+            None => {
+                count += 1;
+                for s in reg_operands(ins) {
+                    mark(live, s);
+                }
+            }
+        }
+    }
+    new_id.clear();
+    new_id.resize(n_vals, u32::MAX);
+    for (i, id) in new_id.iter_mut().enumerate().take(3) {
+        *id = i as u32;
+    }
+    splats.clear();
+    let mut next = 3u32;
+    let mut out: Vec<Instr> = Vec::with_capacity(count + 4);
+    // What operand `v` is now: a new register, or an immediate tagged `IMM`.
+    let now = |new_id: &[u32], v: u32| -> u32 {
+        if v & IMM != 0 {
+            v
+        } else {
+            new_id.get(v as usize).copied().unwrap_or(0)
+        }
+    };
+    // The new register of operand `v`; an immediate is splatted into one first.
+    let reg = |v: u32,
+               new_id: &[u32],
+               splats: &mut Vec<(u32, u32)>,
+               out: &mut Vec<Instr>,
+               next: &mut u32| {
+        let r = now(new_id, v);
+        if r & IMM == 0 {
+            return r;
+        }
+        let k = r & !IMM;
+        if let Some(&(_, s)) = splats.iter().find(|(i, _)| *i == k) {
+            return s;
+        }
+        let s = *next;
+        *next += 1;
+        out.push(Instr {
+            op: Opcode::Splat,
+            out: s,
+            a: k,
+            b: 0,
+            c: 0,
+        });
+        splats.push((k, s));
+        s
+    };
+    for (k, ins) in ssa.iter().enumerate() {
+        if !live.get(ins.out as usize).copied().unwrap_or(false) {
+            continue;
+        }
+        if let Some(first) = decided_at(ssa, choices, k) {
+            let v = now(new_id, chosen(ins, first));
+            if let Some(id) = new_id.get_mut(ins.out as usize) {
+                *id = v;
+            }
+            continue;
+        }
+        let mut n = *ins;
+        match ins.op {
+            Opcode::Unary(_) | Opcode::Binary(_, Mode::RegImm) => {
+                n.a = reg(ins.a, new_id, splats, &mut out, &mut next);
+            }
+            Opcode::Binary(_, Mode::RegReg) => {
+                n.a = reg(ins.a, new_id, splats, &mut out, &mut next);
+                n.b = reg(ins.b, new_id, splats, &mut out, &mut next);
+            }
+            Opcode::Binary(_, Mode::ImmReg) => {
+                n.b = reg(ins.b, new_id, splats, &mut out, &mut next);
+            }
+            Opcode::Splat => {}
+            Opcode::Select => {
+                n.a = reg(ins.a, new_id, splats, &mut out, &mut next);
+                n.b = reg(ins.b, new_id, splats, &mut out, &mut next);
+                n.c = reg(ins.c, new_id, splats, &mut out, &mut next);
+            }
+        }
+        n.out = next;
+        if let Some(id) = new_id.get_mut(ins.out as usize) {
+            *id = next;
+        }
+        next += 1;
+        out.push(n);
+    }
+    let r = now(new_id, root);
+    let output = if r & IMM == 0 {
+        Output::Reg(r)
+    } else {
+        Output::Imm(r & !IMM)
+    };
+    (out, next as usize, output)
 }
 
 /// The SSA values an instruction reads from registers.
