@@ -82,8 +82,12 @@ pub struct Prune<R> {
     /// The leaves' tapes, in SSA form, each fused and allocated the first time a point
     /// needs it (so leaves no ray reaches cost no fusing, and the fusing is spread over
     /// the workers). Leaves with equal tapes share one.
-    progs: Vec<(Arc<Simplified<R>>, OnceLock<Program<R>>)>,
+    progs: Vec<LeafTape<R>>,
 }
+
+/// A leaf's tape in SSA form (shared by the leaves with equal tapes), and its runnable
+/// form once a point has needed it.
+type LeafTape<R> = (Arc<Simplified<R>>, OnceLock<Program<R>>);
 
 /// A subtree as it is built (on any worker), before it is laid out in [`Prune::nodes`].
 enum Built<R> {

@@ -438,3 +438,26 @@ fn pruned_3d_marching_gives_the_plain_wavefronts_hits_steps_and_pixels() {
     assert!(checked >= 20, "only {checked} renders compared");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+#[test]
+fn the_pruning_tree_cuts_a_large_scene_into_small_shared_tapes_and_leaves_small_ones_alone() {
+    use sdfc::render::wavefront::Prune;
+    let crowd = load_file(&examples_dir().join("crowd.sdf")).expect("crowd loads");
+    let tape = Tape::new(&crowd);
+    let whole = tape.program64().ssa_len();
+    let (lo, hi) = ([-10.5, -0.6, -10.5], [10.5, 0.6, 10.5]);
+    let tree = Prune::<f64>::build(tape.program64(), lo, hi, 3).expect("a tree for crowd");
+    let st = tree.stats();
+    assert!(st.leaves > 1 && st.boxes == 2 * st.leaves - 1, "{st:?}");
+    // Leaves with equal tapes share one; every leaf runs a tape far smaller than the whole.
+    assert!(st.tapes < st.leaves, "{st:?}");
+    assert!(st.max_leaf_steps * 4 < whole, "{st:?}, whole tape {whole}");
+    // A scene whose whole tape is already a leaf's size gets no tree (it marches plain).
+    let small = sdfc::load(
+        "small.sdf",
+        "scene(p: vec3) -> f32 { return length(p) - 1.0; }",
+    )
+    .expect("loads");
+    let tape = Tape::new(&small);
+    assert!(Prune::<f64>::build(tape.program64(), [-1.0; 3], [1.0; 3], 3).is_none());
+}
