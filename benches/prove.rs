@@ -1,4 +1,4 @@
-//! The prover over the bounds (rules D0-D4) on every example, at its default budget.
+//! The prover over the bounds (rules D0-D6) on every example, at its default budget.
 //!
 //! `cargo bench --bench prove` prints, per example with `bounds`: the symbolic facts' L and
 //! precision, the prover's claims, its box evaluations and depth, and its time (the best of
@@ -84,7 +84,10 @@ fn main() {
                 "{name:<14} {:>9} {:>9} | {:>22} {:>22} {:>22} | {:>7} {:>5} {:>8.3}",
                 num(rf.lipschitz),
                 num(rf.q_out.map(|q| q.0)),
-                claim(&p.lipschitz),
+                match &p.witness {
+                    Some(w) => format!("witness: slope {:.3e}", w.slope),
+                    None => claim(&p.lipschitz),
+                },
                 claim(&p.outside),
                 claim(&p.inside),
                 p.evals,

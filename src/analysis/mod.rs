@@ -338,6 +338,23 @@ impl Ctx<'_> {
     }
 }
 
+/// What the prover takes from the rules' facts of each node of the field (rules D0 per
+/// node, D5 and D6): nothing of a node that may be NaN.
+pub fn node_facts(facts: &[Facts]) -> Vec<prove::NodeFact> {
+    facts
+        .iter()
+        .map(|f| prove::NodeFact {
+            lipschitz: f.lipschitz.filter(|_| f.ty == Ty::F32 && !f.may_nan),
+            q_out: f.q_out.map(|(q, _)| q).filter(|_| !f.may_nan),
+            q_in: f.q_in.map(|(q, _)| q).filter(|_| !f.may_nan),
+            blend: f
+                .blend
+                .filter(|_| !f.may_nan)
+                .map(|(a, b, neg)| (a.index(), b.index(), neg)),
+        })
+        .collect()
+}
+
 /// Analyses the scene's field.
 pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
     let domain = scene.bounds.filter(|b| {
@@ -358,18 +375,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
     let result = scene.field.result;
     let mut proof = None;
     if let (Some(budget), Some(dom)) = (opts.prove, domain) {
-        let nodes: Vec<prove::NodeFact> = facts
-            .iter()
-            .map(|f| prove::NodeFact {
-                lipschitz: f.ty == Ty::F32 && f.lipschitz.is_some() && !f.may_nan,
-                q_out: f.q_out.map(|(q, _)| q).filter(|_| !f.may_nan),
-                q_in: f.q_in.map(|(q, _)| q).filter(|_| !f.may_nan),
-                blend: f
-                    .blend
-                    .filter(|_| !f.may_nan)
-                    .map(|(a, b, neg)| (a.index(), b.index(), neg)),
-            })
-            .collect();
+        let nodes = node_facts(&facts);
         if let Some(f) = facts.get_mut(result.index()) {
             proof = prove_scene(scene, &dom, budget, f, &nodes);
         }

@@ -32,7 +32,7 @@ use std::collections::BinaryHeap;
 use std::ops::Sub;
 use std::time::Instant;
 
-use crate::eval::tape::grad::{box_mignorm, Dual, GradRegion, GradTape};
+use crate::eval::tape::grad::{box_mignorm, Dual, GradRegion, GradTape, Iv};
 use crate::eval::tape::Tape;
 use crate::ir::hash::FastMap;
 use crate::ir::{Aabb, Scene};
@@ -789,6 +789,90 @@ fn witness(p: &mut Prover, c: &Cell, d: &Dual) -> Option<Witness> {
     best
 }
 
+/// The field at the point `q` of the cell `c` (a point interval of the exact value).
+/// How many boxes that may jump [`hunt_jump`] searches when the Lipschitz proof fails.
+const HUNTS: usize = 16;
+
+fn point_value(p: &mut Prover, c: &Cell, q: [f64; 3]) -> Option<Iv> {
+    let i = p.tape_for(c);
+    p.evals += 1;
+    let d = p.nodes[i]
+        .tape
+        .eval_grad(&mut p.region, [0, 1, 2].map(|k| [q[k], q[k]]));
+    (!d.nan).then_some(d.value)
+}
+
+/// A witness that the field jumps inside the cell `c`, where it may jump: the pairs of the
+/// cell's corners and centre whose values differ most are bisected, each step keeping the
+/// half whose ends differ more, so that a jump of height h stays between them while they
+/// close in. A pair is a witness once its certified difference exceeds its distance; the
+/// steepest one the bisection reaches is kept.
+fn hunt_jump(p: &mut Prover, c: &Cell) -> Option<Witness> {
+    const PAIRS: usize = 3;
+    const STEPS: usize = 64;
+    let dim = p.dim;
+    p.set_params(c);
+    let mut pts: Vec<([f64; 3], Iv)> = Vec::new();
+    for bits in 0..=(1usize << dim) {
+        let q = if bits == 1 << dim {
+            c.centre()
+        } else {
+            [0, 1, 2].map(|k| match k {
+                k if k >= dim => 0.0,
+                k if bits >> k & 1 == 1 => c.hi[k],
+                k => c.lo[k],
+            })
+        };
+        if let Some(v) = point_value(p, c, q) {
+            pts.push((q, v));
+        }
+    }
+    let dist = |a: &[f64; 3], b: &[f64; 3]| {
+        let s: f64 = (0..dim).map(|k| (b[k] - a[k]) * (b[k] - a[k])).sum();
+        s.next_up().sqrt().next_up()
+    };
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for i in 0..pts.len() {
+        for j in i + 1..pts.len() {
+            let d = dist(&pts[i].0, &pts[j].0);
+            if d > 0.0 {
+                pairs.push(((pts[j].1.mid() - pts[i].1.mid()).abs() / d, i, j));
+            }
+        }
+    }
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut best: Option<Witness> = None;
+    for &(_, i, j) in pairs.iter().take(PAIRS) {
+        let ((mut a, mut fa), (mut b, mut fb)) = (pts[i], pts[j]);
+        for _ in 0..STEPS {
+            let d = dist(&a, &b);
+            let diff = fb.sub(fa).mig();
+            if d > 0.0 && diff > d {
+                let slope = (diff / d).next_down();
+                if best.is_none_or(|w| slope > w.slope) {
+                    best = Some(Witness { a, b, slope });
+                }
+            }
+            let m = [0, 1, 2].map(|k| 0.5 * (a[k] + b[k]));
+            if m == a || m == b {
+                break;
+            }
+            let Some(fm) = point_value(p, c, m) else {
+                break;
+            };
+            if (fm.mid() - fa.mid()).abs() >= (fb.mid() - fm.mid()).abs() {
+                (b, fb) = (m, fm);
+            } else {
+                (a, fa) = (m, fm);
+            }
+        }
+        if best.is_some() {
+            break;
+        }
+    }
+    best
+}
+
 fn lipschitz_phase(p: &mut Prover, root: Cell, share: usize) -> (Claim, Option<Witness>) {
     let stop_at = p.evals + share;
     let mut heap = BinaryHeap::new();
@@ -835,7 +919,22 @@ fn lipschitz_phase(p: &mut Prover, root: Cell, share: usize) -> (Claim, Option<W
             );
         }
         if out {
-            let w = witness(p, &e.cell, &e.dual);
+            let mut w = witness(p, &e.cell, &e.dual);
+            // Where the field may jump, look for the jump among the boxes left.
+            if w.is_none() && !p.continuous {
+                let mut jumps: Vec<Cell> = std::iter::once(&e)
+                    .chain(heap.iter())
+                    .filter(|x| x.dual.jump && !x.dual.nan)
+                    .map(|x| x.cell)
+                    .collect();
+                jumps.sort_by_key(|c| std::cmp::Reverse(c.depth));
+                for c in jumps.iter().take(HUNTS) {
+                    w = hunt_jump(p, c);
+                    if w.is_some() {
+                        break;
+                    }
+                }
+            }
             let why = if e.cell.depth >= p.budget.max_depth {
                 why_not(&e.dual)
             } else {
@@ -1108,8 +1207,8 @@ impl Ord for Zero {
 /// node) and D5.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct NodeFact {
-    /// A Lipschitz bound is proven on the domain (so the node is continuous there).
-    pub lipschitz: bool,
+    /// A Lipschitz bound proven on the domain (so the node is continuous there).
+    pub lipschitz: Option<f64>,
     /// Proven precision where the node is positive, and where it is negative.
     pub q_out: Option<f64>,
     pub q_in: Option<f64>,
@@ -1146,15 +1245,15 @@ pub fn prove(
                 }
             }
         }
-        if fact.lipschitz {
-            smooth.push(v);
+        if let Some(l) = fact.lipschitz {
+            smooth.push((v, l));
         }
         if let (Some(a), Some(b)) = (fact.q_out, fact.q_in) {
             let e = node_q.entry(v).or_insert((0.0, 0.0));
             *e = (e.0.max(a), e.1.max(b));
         }
     }
-    grad.set_continuous(&smooth);
+    grad.set_node_lipschitz(&smooth);
     let mut region = GradRegion::new();
     for (i, param) in scene.params.iter().enumerate() {
         if let Some((lo, hi)) = param.range {
@@ -1281,16 +1380,29 @@ pub fn describe(p: &Proof) -> String {
         out.push_str(&t);
     }
     if let Some(w) = &p.witness {
-        out.push_str(&format!(
-            "\n      not a distance bound: |f(a) - f(b)| >= {} |a - b| at a = ({}, {}, {}), b = ({}, {}, {})",
-            num(w.slope),
-            num(w.a[0]),
-            num(w.a[1]),
-            num(w.a[2]),
-            num(w.b[0]),
-            num(w.b[1]),
-            num(w.b[2])
-        ));
+        out.push_str("\n      not a distance bound: ");
+        out.push_str(&w.text(3));
     }
     out
+}
+
+impl Witness {
+    /// `|f(a) - f(b)| >= S |a - b| at a = (..), b = (..)`, the points to every digit (so that
+    /// `sdfc eval --at` reproduces them: a jump's two sides may agree to many places).
+    pub fn text(&self, dim: usize) -> String {
+        let pt = |p: &[f64; 3]| {
+            let parts: Vec<String> = p[..dim.min(3)].iter().map(|v| format!("{v}")).collect();
+            format!("({})", parts.join(", "))
+        };
+        let slope = if self.slope < 1e6 {
+            num(self.slope)
+        } else {
+            format!("{:.3e}", self.slope)
+        };
+        format!(
+            "|f(a) - f(b)| >= {slope} |a - b| at a = {}, b = {}",
+            pt(&self.a),
+            pt(&self.b)
+        )
+    }
 }

@@ -430,12 +430,11 @@ fn raw_findings(scene: &Scene, analysis: &Analysis, config: &Config) -> Vec<Find
                     out.push(finding(
                         NOT_A_BOUND,
                         scene,
-                        root,
+                        at,
                         format!(
-                            "the field is not a distance bound: |f(a) - f(b)| >= {} |a - b| at a = {}, b = {} (found by the proof over the bounds)",
-                            short(w.slope),
-                            point_text(&w.a, scene.dim),
-                            point_text(&w.b, scene.dim)
+                            "the field is not a distance bound: {} (found by the proof over the bounds){}",
+                            w.text(scene.dim),
+                            if at == root { "" } else { "; the bound is lost at this expression" }
                         ),
                         "the field changes faster than the distance there (a jump, or a slope above 1): remove the discontinuity, or divide the field by its slope".into(),
                     ))

@@ -120,7 +120,7 @@ fn a_tripled_precision_claim_is_refuted_by_the_reference() {
 
 #[test]
 fn discontinuous_fields_are_never_proven_and_get_a_witness() {
-    for name in ["jump_on_face.sdf", "select_jump.sdf"] {
+    for name in ["jump_on_face.sdf", "select_jump.sdf", "small_jump.sdf"] {
         let (scene, a) = analyse(name);
         let p = a.proof.as_ref().expect("proof");
         assert!(!p.continuous, "{name}");
@@ -128,7 +128,7 @@ fn discontinuous_fields_are_never_proven_and_get_a_witness() {
             assert!(c.value().is_none(), "{name}: {}", proof_line(p));
         }
         assert!(a.scene().lipschitz.is_none(), "{name}");
-        if name == "jump_on_face.sdf" {
+        if name != "select_jump.sdf" {
             let w = p.witness.expect("a witness across the jump");
             let ev = NodeEval::new(&scene);
             let f = |x: [f64; 3]| ev.field_nodes(&x[..2])[scene.field.result.index()].x;
@@ -238,9 +238,12 @@ fn selects_are_decided_at_a_point() {
 /// where the box may not jump, every pair's difference quotient lies in the gradient box
 /// dotted with its direction and within the length bound (the mean value theorem for
 /// Lipschitz functions). Where the rules prove the field Lipschitz, again with rule D0 on,
-/// which splits a box at steps that take two values (repetition seams). This is what the
-/// identities the evaluator uses (`max(x, c) + min(x, c)`, `|x| sign(x)`, `x - x`) and the
-/// split must not break.
+/// which splits a box at steps that take two values (repetition seams). And once more with
+/// the rules' per-node Lipschitz bounds (rule D0 per node: a node's jump flag cleared and
+/// its gradient capped), half the boxes on a tape simplified over a box twice as wide that
+/// holds them (a node a decided choice passes on lends its bound to the value it passes).
+/// This is what the identities the evaluator uses (`max(x, c) + min(x, c)`, `|x| sign(x)`,
+/// `x - x`, `x (k x) >= 0`), the node bounds and the split must not break.
 #[test]
 fn gradient_enclosures_hold_between_sampled_points() {
     use sdfc::eval::tape::grad::GradRegion;
@@ -266,27 +269,45 @@ fn gradient_enclosures_hold_between_sampled_points() {
         );
         let lipschitz = facts.scene().lipschitz().is_some();
         let tape = sdfc::eval::Tape::new(&scene);
-        let grad = tape.program64().grad_tape();
+        let prog = tape.program64();
+        let plain = prog.grad_tape();
+        let mut with_nodes = prog.grad_tape();
+        let node_lip: Vec<(u32, f64)> = analysis::node_facts(&facts.facts)
+            .iter()
+            .zip(prog.field_vals())
+            .filter_map(|(f, &v)| Some((v, f.lipschitz?)).filter(|_| v != u32::MAX))
+            .collect();
+        with_nodes.set_node_lipschitz(&node_lip);
         let dim = scene.dim;
         let (lo, hi) = match scene.bounds {
             Some(b) => (b.min, b.max),
             None => ([-2.0; 3], [2.0; 3]),
         };
-        for continuous in [false, true] {
-            if continuous && !lipschitz {
+        for (continuous, nodes) in [(false, false), (true, false), (false, true)] {
+            if continuous && !lipschitz || nodes && node_lip.is_empty() {
                 continue;
             }
+            let grad = if nodes { &with_nodes } else { &plain };
             let mut region = GradRegion::new();
             region.continuous = continuous;
-            for _ in 0..300 {
+            region.node_facts = nodes;
+            for i in 0..300 {
                 let size = 10f64.powf(-4.0 + 3.5 * rnd());
+                let mut parent = [[0.0; 2]; 3];
                 let mut bx = [[0.0; 2]; 3];
                 for k in 0..dim {
                     let w = (hi[k] - lo[k]) * size;
                     let a = lo[k] + (hi[k] - lo[k] - w) * rnd();
-                    bx[k] = [a, a + w];
+                    parent[k] = [a, a + w];
+                    let b = a + 0.5 * w * rnd();
+                    bx[k] = [b, b + 0.5 * w];
                 }
-                let d = grad.eval_grad(&mut region, bx);
+                let d = if nodes && i % 2 == 1 {
+                    grad.eval_grad(&mut region, parent);
+                    grad.simplify(&region).eval_grad(&mut region, bx)
+                } else {
+                    grad.eval_grad(&mut region, bx)
+                };
                 let pts: Vec<[f64; 3]> = (0..6)
                     .map(|_| {
                         let mut p = [0.0; 3];
@@ -305,7 +326,7 @@ fn gradient_enclosures_hold_between_sampled_points() {
                     if v.is_finite() && !d.nan {
                         assert!(
                             d.value.lo - tol(v) <= v && v <= d.value.hi + tol(v),
-                            "{name} (D0 {continuous}): f({p:?}) = {v} outside {:?} over {bx:?}",
+                            "{name} (D0 {continuous}, nodes {nodes}): f({p:?}) = {v} outside {:?} over {bx:?}",
                             d.value
                         );
                     }
@@ -334,13 +355,13 @@ fn gradient_enclosures_hold_between_sampled_points() {
                         let slack = 1e-7 * dist + tol(fa) + tol(fb);
                         assert!(
                             slo - slack <= diff && diff <= shi + slack,
-                            "{name} (D0 {continuous}): f({b:?}) - f({a:?}) = {diff} outside \
+                            "{name} (D0 {continuous}, nodes {nodes}): f({b:?}) - f({a:?}) = {diff} outside \
                              [{slo}, {shi}] from the gradient box {:?} over {bx:?}",
                             d.grad
                         );
                         assert!(
                             diff.abs() <= d.norm * dist + slack,
-                            "{name} (D0 {continuous}): slope {} above the length bound {}",
+                            "{name} (D0 {continuous}, nodes {nodes}): slope {} above the length bound {}",
                             diff.abs() / dist,
                             d.norm
                         );

@@ -285,6 +285,10 @@ pub struct GradRegion {
     /// Per SSA value, the value it equals exactly on the box (itself, or what a decided
     /// choice or `sqrt(w * w)` with `w >= 0` passed on), and the kink it is, if any.
     alias: Vec<(u32, Tag)>,
+    /// Per SSA value, a value it is a constant multiple of on the box and whether the
+    /// constant is >= 0 (itself and true by default): `x * (k x)` is never negative for
+    /// k >= 0, which the product of the two intervals loses.
+    scaled: Vec<(u32, bool)>,
     choices: Vec<Choice>,
     ranges: Vec<(usize, f64, f64)>,
     /// The steps of the last pass that take two values, `n - 1` and `n`: `(instruction, n)`.
@@ -380,7 +384,7 @@ impl Program<f64> {
             imms: self.imms.clone(),
             params: self.params.clone(),
             origin: (0..self.n_vals as u32).collect(),
-            continuous: Vec::new(),
+            node_lip: Vec::new(),
         }
     }
 
@@ -403,9 +407,11 @@ pub struct GradTape {
     /// Per value, the value of the program's own tape it is (`u32::MAX`: a splat that
     /// simplification added).
     origin: Vec<u32>,
-    /// Per value (empty: none): known continuous (Lipschitz, from the symbolic rules), so
-    /// a step inside it that may change value does not make it jump (rule D0 per node).
-    continuous: Vec<bool>,
+    /// Per value (empty: none): a Lipschitz bound the symbolic rules prove of it on the
+    /// domain (infinite: none). Such a value is continuous, so a step inside it that may
+    /// change value does not make it jump, and its generalized gradients are no longer
+    /// than the bound (rule D0 per node).
+    node_lip: Vec<f64>,
 }
 
 impl GradTape {
@@ -416,17 +422,17 @@ impl GradTape {
             output: self.output,
             imms: &self.imms,
             params: &self.params,
-            continuous: &self.continuous,
+            node_lip: &self.node_lip,
         }
     }
 
-    /// Marks the values of the program's own tape in `vals` continuous (rule D0 per node:
-    /// the symbolic rules prove each Lipschitz on the domain, for every allowed param).
-    pub fn set_continuous(&mut self, vals: &[u32]) {
-        self.continuous = vec![false; self.n_vals];
-        for &v in vals {
-            if let Some(c) = self.continuous.get_mut(v as usize) {
-                *c = true;
+    /// Gives the values of the program's own tape in `vals` their Lipschitz bounds (rule
+    /// D0 per node: the symbolic rules prove each on the domain, for every allowed param).
+    pub fn set_node_lipschitz(&mut self, vals: &[(u32, f64)]) {
+        self.node_lip = vec![f64::INFINITY; self.n_vals];
+        for &(v, l) in vals {
+            if let Some(c) = self.node_lip.get_mut(v as usize) {
+                *c = c.min(l);
             }
         }
     }
@@ -619,21 +625,25 @@ impl GradTape {
     /// dropped. On every sub-box it encloses what `self` does, in exact arithmetic (the
     /// decisions were made on exact enclosures).
     pub fn simplify(&self, region: &GradRegion) -> GradTape {
+        // A node known continuous that a decided choice passes on stays so on the box:
+        // the value that replaces it equals it there (rule D0 per node).
+        let mut carried = self.node_lip.clone();
         let (ssa, n_vals, output, map) = super::region::simplify_ssa_traced(
             &self.ssa,
             self.n_vals,
             self.output,
             &region.choices,
+            &mut carried,
         );
         let origin: Vec<u32> = map
             .iter()
             .map(|&o| self.origin.get(o as usize).copied().unwrap_or(u32::MAX))
             .collect();
-        let continuous = if self.continuous.is_empty() {
+        let node_lip = if self.node_lip.is_empty() {
             Vec::new()
         } else {
             map.iter()
-                .map(|&o| self.continuous.get(o as usize).copied().unwrap_or(false))
+                .map(|&o| carried.get(o as usize).copied().unwrap_or(f64::INFINITY))
                 .collect()
         };
         GradTape {
@@ -643,7 +653,7 @@ impl GradTape {
             imms: self.imms.clone(),
             params: self.params.clone(),
             origin,
-            continuous,
+            node_lip,
         }
     }
 }
@@ -669,7 +679,7 @@ struct SsaRef<'a> {
     output: Output,
     imms: &'a [f64],
     params: &'a [[Option<u32>; 4]],
-    continuous: &'a [bool],
+    node_lip: &'a [f64],
 }
 
 impl SsaRef<'_> {
@@ -740,6 +750,7 @@ impl SsaRef<'_> {
             imms,
             sumsq,
             alias,
+            scaled,
             choices,
             ranges,
             straddles,
@@ -770,6 +781,8 @@ impl SsaRef<'_> {
         sumsq.resize(self.n_vals, ([0; 4], 0));
         alias.clear();
         alias.extend((0..self.n_vals as u32).map(|v| (v, Tag::None)));
+        scaled.clear();
+        scaled.extend((0..self.n_vals as u32).map(|v| (v, true)));
         for (k, (v, [lo, hi])) in vals.iter_mut().zip(bx).enumerate() {
             let grad = seeds[k].map(Iv::point);
             *v = Dual {
@@ -781,6 +794,20 @@ impl SsaRef<'_> {
             };
         }
         choices.clear();
+        // The length of each seed direction (the derivative carried in gradient component
+        // j is along (seeds[0][j], seeds[1][j], seeds[2][j])) and a bound on the seeds'
+        // operator norm (1 for the axes, the Frobenius norm otherwise), rounded up.
+        let up = 1.0 + 1e-12;
+        let seed_len: [f64; 3] = std::array::from_fn(|j| {
+            (seeds[0][j] * seeds[0][j] + seeds[1][j] * seeds[1][j] + seeds[2][j] * seeds[2][j])
+                .sqrt()
+                * up
+        });
+        let seed_norm = if seeds == AXES {
+            1.0
+        } else {
+            seed_len.iter().map(|l| l * l).sum::<f64>().sqrt() * up
+        };
         for (k, ins) in self.ssa.iter().enumerate() {
             let val = |k: u32| vals.get(k as usize).copied().unwrap_or(unknown);
             let imm = |k: u32| {
@@ -876,27 +903,97 @@ impl SsaRef<'_> {
             if let Some(a) = alias.get_mut(ins.out as usize) {
                 *a = (same.unwrap_or(ins.out), kink);
             }
-            let smooth_here = continuous
-                || node_facts
-                    && self
-                        .continuous
-                        .get(ins.out as usize)
-                        .copied()
-                        .unwrap_or(false);
-            if smooth_here && out.jump {
+            let node_lip = if node_facts {
+                self.node_lip
+                    .get(ins.out as usize)
+                    .copied()
+                    .unwrap_or(f64::INFINITY)
+            } else {
+                f64::INFINITY
+            };
+            if (continuous || node_lip.is_finite()) && out.jump {
                 out.jump = false;
             }
+            if node_lip.is_finite() && !out.nan {
+                // Every generalized gradient of an L-Lipschitz function is at most L long,
+                // so its derivative along seed direction j at most L |v_j|.
+                for (g, len) in out.grad.iter_mut().zip(seed_len) {
+                    let c = node_lip * len;
+                    *g = g.meet(Iv::new(-c, c));
+                }
+                out.norm = out.norm.min(node_lip * seed_norm);
+            }
+            // Operands never negative in exact arithmetic (their intervals were met with
+            // [0, inf) when they were computed, so outward rounding does not hide it).
+            let nonneg_arg = |a: Arg| match a {
+                Arg::Reg(v) => vals.get(v as usize).is_some_and(|d| d.value.lo >= 0.0),
+                Arg::Imm(v) => imms.get(v as usize).is_some_and(|i| i.lo >= 0.0),
+            };
+            // The sign of a constant operand, where it has one.
+            let imm_sign = |k: u32| {
+                imms.get(k as usize).and_then(|i| {
+                    if i.nan {
+                        None
+                    } else if i.lo >= 0.0 {
+                        Some(true)
+                    } else if i.hi <= 0.0 {
+                        Some(false)
+                    } else {
+                        None
+                    }
+                })
+            };
+            let base = |v: u32| scaled.get(v as usize).copied().unwrap_or((v, true));
+            let scale = match ins.op {
+                Opcode::Unary(Unary::Neg) => Some((base(ins.a).0, !base(ins.a).1)),
+                Opcode::Binary(Binary::Mul | Binary::Div, Mode::RegImm) => {
+                    imm_sign(ins.b).map(|k| (base(ins.a).0, base(ins.a).1 == k))
+                }
+                Opcode::Binary(Binary::Mul, Mode::ImmReg) => {
+                    imm_sign(ins.a).map(|k| (base(ins.b).0, base(ins.b).1 == k))
+                }
+                _ => None,
+            };
+            // `(k1 x) * (k2 x) = k1 k2 x^2`, of the sign of k1 k2.
+            let square_sign = match ins.op {
+                Opcode::Binary(Binary::Mul, Mode::RegReg) => {
+                    let (a, b) = (base(ins.a), base(ins.b));
+                    (a.0 == b.0).then_some(a.1 == b.1)
+                }
+                _ => None,
+            };
+            if square_sign == Some(false) {
+                out.value = out.value.meet(Iv::new(f64::NEG_INFINITY, 0.0));
+            }
             let nonneg = sq.1 > 0
+                || square_sign == Some(true)
                 || matches!(
                     ins.op,
                     Opcode::Unary(Unary::Abs | Unary::Sqrt | Unary::Exp | Unary::Exp2)
-                );
+                )
+                || match ins.op {
+                    Opcode::Binary(b, mode) => {
+                        let (x, y) = operands(ins, mode);
+                        match b {
+                            Binary::Add | Binary::Mul | Binary::Min | Binary::Div => {
+                                nonneg_arg(x) && nonneg_arg(y)
+                            }
+                            Binary::Max => nonneg_arg(x) || nonneg_arg(y),
+                            _ => false,
+                        }
+                    }
+                    Opcode::Select => nonneg_arg(Arg::Reg(ins.b)) && nonneg_arg(Arg::Reg(ins.c)),
+                    _ => false,
+                };
             if nonneg {
                 // Values that are never negative in exact arithmetic.
                 out.value = out.value.meet(Iv::new(0.0, f64::INFINITY));
             }
             if let Some(v) = vals.get_mut(ins.out as usize) {
                 *v = out;
+            }
+            if let (Some(sc), Some(slot)) = (scale, scaled.get_mut(ins.out as usize)) {
+                *slot = sc;
             }
             if let Some(s) = sumsq.get_mut(ins.out as usize) {
                 *s = sq;

@@ -841,12 +841,15 @@ impl<R: Real> Parts<'_, R> {
 /// over a box): every decided `min`, `max` and select replaced by its operand, dead
 /// instructions dropped, values renumbered densely. Returns the instructions, the number of
 /// values they may name, where the result is, and for each value of the result the value
-/// of `ssa` it is (`u32::MAX` for a splat it adds).
+/// of `ssa` it is (`u32::MAX` for a splat it adds). `carry` (per value of `ssa`, or empty)
+/// is a bound that a decided instruction's output passes on to the value that replaces it
+/// (the smaller of the two is kept).
 pub(super) fn simplify_ssa_traced(
     ssa: &[Instr],
     n_vals: usize,
     ssa_output: Output,
     choices: &[Choice],
+    carry: &mut [f64],
 ) -> (Vec<Instr>, usize, Output, Vec<u32>) {
     let n_in = 3usize;
     let mut src: Vec<Src> = (0..n_vals as u32).map(Src::Val).collect();
@@ -874,6 +877,13 @@ pub(super) fn simplify_ssa_traced(
             let s = resolve(&src, operand(ins, choice == Choice::First));
             if let Some(slot) = src.get_mut(ins.out as usize) {
                 *slot = s;
+            }
+            // What is known of the decided value holds of the value it passes on, which
+            // equals it on the box.
+            if let (Src::Val(v), Some(&l)) = (s, carry.get(ins.out as usize)) {
+                if let Some(c) = carry.get_mut(v as usize) {
+                    *c = c.min(l);
+                }
             }
         } else {
             kept[k] = true;
