@@ -139,7 +139,15 @@ impl Interval {
         ];
         let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = c.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        Interval::out(lo, hi)
+        let r = Interval::out(lo, hi);
+        // A product of two reals of one sign is non-negative (as in `add`): rounding must
+        // not take `2 * x * x` below 0.
+        let same_sign = self.lo >= 0.0 && o.lo >= 0.0 || self.hi <= 0.0 && o.hi <= 0.0;
+        if same_sign {
+            r.max(Interval::point(0.0))
+        } else {
+            r
+        }
     }
 
     /// `self / o`; the entire line when `o` holds 0.
@@ -261,6 +269,23 @@ mod tests {
     fn samples(i: Interval) -> Vec<f64> {
         let (lo, hi) = (i.lo().max(-1e6), i.hi().min(1e6));
         (0..=20).map(|k| lo + (hi - lo) * k as f64 / 20.0).collect()
+    }
+
+    /// Rounding outward must not take a product or quotient of two reals of one sign below
+    /// 0: `sqrt(2.0 * (x * x))` would look like a hazard (SDF008) where x's range holds 0.
+    #[test]
+    fn products_of_one_sign_stay_non_negative() {
+        let sq = Interval::new(-1.5, 2.0).unwrap().sqr();
+        assert_eq!(sq.lo(), 0.0);
+        let two = Interval::point(2.0);
+        assert_eq!(two.mul(sq).lo(), 0.0);
+        assert_eq!(sq.mul(two).lo(), 0.0);
+        assert_eq!(sq.div(Interval::point(3.0)).lo(), 0.0);
+        let neg = Interval::new(-3.0, 0.0).unwrap();
+        assert_eq!(neg.mul(neg).lo(), 0.0);
+        // Of two signs, the product still rounds outward.
+        assert!(Interval::point(-2.0).mul(sq).hi() > 0.0);
+        assert!(Interval::point(-2.0).mul(sq).lo() < -8.0);
     }
 
     #[test]

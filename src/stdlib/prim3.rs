@@ -234,8 +234,8 @@ pub(super) const ENTRIES: &[Entry] = &[
     let q = vec3(c.y, h * p.y - 0.5 * c.x, h * c.x + 0.5 * p.y);
     let s = max(-q.x, 0.0);
     let t = clamp((q.y - 0.5 * c.y) / (m2 + 0.25), 0.0, 1.0);
-    let da = m2 * (q.x + s) * (q.x + s) + q.y * q.y;
-    let db = m2 * (q.x + 0.5 * t) * (q.x + 0.5 * t) + (q.y - m2 * t) * (q.y - m2 * t);
+    let da = m2 * ((q.x + s) * (q.x + s)) + q.y * q.y;
+    let db = m2 * ((q.x + 0.5 * t) * (q.x + 0.5 * t)) + (q.y - m2 * t) * (q.y - m2 * t);
     let d2 = select(min(q.y, -q.x * m2 - q.y * 0.5) > 0.0, 0.0, min(da, db));
     let d = sqrt((d2 + q.z * q.z) / m2) * sign(max(q.z, -p.y));
     return max(d, -p.y);
