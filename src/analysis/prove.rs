@@ -1107,7 +1107,10 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
         {
             boxes += 1;
             depth = depth.max(l.cell.depth);
-            if worst.is_none_or(|w| l.q < w.q) {
+            // The lowest bound; among boxes left at 0, one that failed at the depth limit
+            // (what no budget would fix) before one the budget left, then the deepest.
+            let rank = |l: &Leaf| (l.why == Some(Why::Budget), std::cmp::Reverse(l.cell.depth));
+            if worst.is_none_or(|w| l.q < w.q || l.q == w.q && rank(l) < rank(w)) {
                 worst = Some(l);
             }
         }
@@ -1170,8 +1173,10 @@ fn heap_refine_near(
     let mut kept = BinaryHeap::new();
     for (e, z) in near.drain() {
         if z.is_none() {
+            // Above the depth limit, what stopped the box is the budget: halving it further
+            // might have decided it.
             let why = match p.classify(&e.cell, &e.dual) {
-                BoxQ::Fail(w) => w,
+                BoxQ::Fail(w) if e.cell.depth >= p.budget.max_depth => w,
                 _ => Why::Budget,
             };
             fails.push((e.cell, e.dual, why));

@@ -144,6 +144,43 @@ fn surfaces_that_only_touch_get_no_precision() {
     let (_, a) = analyse("touching_point.sdf");
     let p = a.proof.as_ref().expect("proof");
     assert!(p.outside.value().is_none(), "{}", proof_line(p));
+    // What stops it is the contact, at the depth limit: no budget would do.
+    assert!(
+        matches!(p.outside, Claim::Unknown { why, .. } if why != sdfc::analysis::prove::Why::Budget),
+        "{}",
+        proof_line(p)
+    );
+}
+
+/// A proof the budget cuts short says so, with the box it had not decided, rather than
+/// what was failing in that box when it stopped (figure 2 is proven at the tests' budget).
+#[test]
+fn a_proof_cut_short_says_the_budget_stopped_it() {
+    let path = data_dir().join("prove/figure2.sdf");
+    let scene = load_file(&path).expect("figure2");
+    let small = analysis::Options {
+        prove: Some(Budget {
+            evals: 300,
+            max_depth: 24,
+            work: 6_000_000,
+        }),
+        ..analysis::Options::default()
+    };
+    let a = analysis::analyze(&scene, &small);
+    let p = a.proof.as_ref().expect("proof");
+    for c in [&p.outside, &p.inside] {
+        assert!(
+            matches!(
+                c,
+                Claim::Unknown {
+                    why: sdfc::analysis::prove::Why::Budget,
+                    ..
+                }
+            ),
+            "{}",
+            proof_line(p)
+        );
+    }
 }
 
 /// The library's ellipsoid bound jumps at its centre (its limit along x is -0.8, along z
