@@ -429,6 +429,10 @@ pub fn prove_budget(
     }
     let mut b = sdfc::analysis::prove::Budget::for_dim(scene.dim);
     if let Some(n) = evals {
+        // The cap on instructions scales with the evaluations asked for, or a larger
+        // budget would stop where the default does on a large scene.
+        let scale = n as f64 / b.evals.max(1) as f64;
+        b.work = (b.work as f64 * scale).min(u64::MAX as f64 / 2.0) as u64;
         b.evals = n;
     }
     Some(b)

@@ -33,7 +33,8 @@ pub struct Args {
     /// Do not prove over the bounds by subdivision (rules D1-D6): the rules' facts only.
     #[arg(long)]
     pub no_prove: bool,
-    /// The prover's budget in box evaluations (default 60000).
+    /// The prover's budget in box evaluations (default 60000 in 2D, 100000 in 3D); its cap
+    /// on instructions evaluated grows in proportion.
     #[arg(long, value_name = "N")]
     pub prove_budget: Option<usize>,
 }
