@@ -117,10 +117,19 @@ impl<R: Real> Program<R> {
     ) -> Program<R> {
         let steps = fuse::fuse(&ssa, output, n_vals, &mut imms, &param_imms);
         let fused = fuse::allocate(steps, n_vals, output);
+        // Nothing runs the unfused form of a fused-only program (its `instrs` are empty):
+        // only its registers, inputs and output are read, so its steps are not copied (a
+        // pruned render holds one such program per leaf of its tree).
+        let plain = fuse::Allocated {
+            steps: Vec::new(),
+            n_regs: fused.n_regs,
+            inputs: fused.inputs,
+            output: fused.output,
+        };
         Program {
             instrs: Vec::new(),
             n_regs: fused.n_regs,
-            plain: fused.clone(),
+            plain,
             imms,
             params,
             fused,
