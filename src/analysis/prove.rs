@@ -715,84 +715,29 @@ fn witness(p: &mut Prover, c: &Cell, d: &Dual) -> Option<Witness> {
     p.set_params(c);
     // Every pair of the box's corners and centre: a jump at a point inside the box (the
     // centre of an ellipsoid) shows between points on different sides of it.
-    let mut corners: Vec<[f64; 3]> = Vec::new();
-    for bits in 0..(1usize << dim) {
-        let q = [0, 1, 2].map(|k| {
-            if k >= dim {
-                0.0
-            } else if bits >> k & 1 == 1 {
-                c.hi[k]
-            } else {
-                c.lo[k]
-            }
-        });
-        corners.push(q);
-    }
-    corners.push(centre);
-    let i = p.tape_for(c);
-    let pts: Vec<([f64; 3], Dual)> = corners
-        .into_iter()
-        .map(|q| {
-            let d = p.nodes[i]
-                .tape
-                .eval_grad(&mut p.region, [0, 1, 2].map(|k| [q[k], q[k]]));
-            (q, d)
-        })
-        .collect();
-    for (j, (a, fa)) in pts.iter().enumerate() {
-        for (b, fb) in &pts[j + 1..] {
-            if fa.nan || fb.nan {
-                continue;
-            }
-            let diff = fb.value.sub(fa.value).mig();
-            let s: f64 = (0..dim).map(|k| (b[k] - a[k]) * (b[k] - a[k])).sum();
-            let dist = s.next_up().sqrt().next_up();
-            if dist > 0.0 && diff > dist {
-                let slope = (diff / dist).next_down();
-                if best.is_none_or(|w| slope > w.slope) {
-                    best = Some(Witness {
-                        a: *a,
-                        b: *b,
-                        slope,
-                    });
-                }
-            }
+    let pts = corner_values(p, c);
+    for (j, &(a, fa)) in pts.iter().enumerate() {
+        for &(b, fb) in &pts[j + 1..] {
+            keep_steeper(&mut best, pair_witness(a, fa, b, fb, dim));
         }
     }
     for u in dirs {
         for h in [size * 0.5, size * 0.05, size * 0.005] {
             let a = [0, 1, 2].map(|k| centre[k] - h * u[k]);
             let b = [0, 1, 2].map(|k| centre[k] + h * u[k]);
-            let i = p.tape_for(c);
-            let fa = p.nodes[i]
-                .tape
-                .eval_grad(&mut p.region, [0, 1, 2].map(|k| [a[k], a[k]]));
-            let fb = p.nodes[i]
-                .tape
-                .eval_grad(&mut p.region, [0, 1, 2].map(|k| [b[k], b[k]]));
-            if fa.nan || fb.nan {
-                continue;
-            }
-            let diff = fb.value.sub(fa.value).mig();
-            let dist = {
-                let s: f64 = (0..dim).map(|k| (b[k] - a[k]) * (b[k] - a[k])).sum();
-                s.next_up().sqrt().next_up()
-            };
-            if dist > 0.0 && diff > dist {
-                let slope = (diff / dist).next_down();
-                if best.is_none_or(|w| slope > w.slope) {
-                    best = Some(Witness { a, b, slope });
-                }
+            if let (Some(fa), Some(fb)) = (point_value(p, c, a), point_value(p, c, b)) {
+                keep_steeper(&mut best, pair_witness(a, fa, b, fb, dim));
             }
         }
     }
     best
 }
 
-/// The field at the point `q` of the cell `c` (a point interval of the exact value).
 /// How many boxes that may jump [`hunt_jump`] searches when the Lipschitz proof fails.
 const HUNTS: usize = 16;
 
+/// The field at the point `q` of the cell `c` (a point interval of the exact value), where
+/// it is defined.
 fn point_value(p: &mut Prover, c: &Cell, q: [f64; 3]) -> Option<Iv> {
     let i = p.tape_for(c);
     p.evals += 1;
@@ -802,17 +747,10 @@ fn point_value(p: &mut Prover, c: &Cell, q: [f64; 3]) -> Option<Iv> {
     (!d.nan).then_some(d.value)
 }
 
-/// A witness that the field jumps inside the cell `c`, where it may jump: the pairs of the
-/// cell's corners and centre whose values differ most are bisected, each step keeping the
-/// half whose ends differ more, so that a jump of height h stays between them while they
-/// close in. A pair is a witness once its certified difference exceeds its distance; the
-/// steepest one the bisection reaches is kept.
-fn hunt_jump(p: &mut Prover, c: &Cell) -> Option<Witness> {
-    const PAIRS: usize = 3;
-    const STEPS: usize = 64;
+/// The cell's corners and centre with the field's values there (where defined).
+fn corner_values(p: &mut Prover, c: &Cell) -> Vec<([f64; 3], Iv)> {
     let dim = p.dim;
-    p.set_params(c);
-    let mut pts: Vec<([f64; 3], Iv)> = Vec::new();
+    let mut pts = Vec::new();
     for bits in 0..=(1usize << dim) {
         let q = if bits == 1 << dim {
             c.centre()
@@ -827,14 +765,49 @@ fn hunt_jump(p: &mut Prover, c: &Cell) -> Option<Witness> {
             pts.push((q, v));
         }
     }
-    let dist = |a: &[f64; 3], b: &[f64; 3]| {
-        let s: f64 = (0..dim).map(|k| (b[k] - a[k]) * (b[k] - a[k])).sum();
-        s.next_up().sqrt().next_up()
-    };
+    pts
+}
+
+/// `|a - b|` rounded up.
+fn dist_up(a: &[f64; 3], b: &[f64; 3], dim: usize) -> f64 {
+    let s: f64 = (0..dim).map(|k| (b[k] - a[k]) * (b[k] - a[k])).sum();
+    s.next_up().sqrt().next_up()
+}
+
+/// The pair as a witness, where its certified difference exceeds its distance.
+fn pair_witness(a: [f64; 3], fa: Iv, b: [f64; 3], fb: Iv, dim: usize) -> Option<Witness> {
+    let dist = dist_up(&a, &b, dim);
+    let diff = fb.sub(fa).mig();
+    (dist > 0.0 && diff > dist).then(|| Witness {
+        a,
+        b,
+        slope: (diff / dist).next_down(),
+    })
+}
+
+fn keep_steeper(best: &mut Option<Witness>, w: Option<Witness>) {
+    if let Some(w) = w {
+        if best.is_none_or(|b| w.slope > b.slope) {
+            *best = Some(w);
+        }
+    }
+}
+
+/// A witness that the field jumps inside the cell `c`, where it may jump: the pairs of the
+/// cell's corners and centre whose values differ most are bisected, each step keeping the
+/// half whose ends differ more, so that a jump of height h stays between them while they
+/// close in. A pair is a witness once its certified difference exceeds its distance; the
+/// steepest one the bisection reaches is kept.
+fn hunt_jump(p: &mut Prover, c: &Cell) -> Option<Witness> {
+    const PAIRS: usize = 3;
+    const STEPS: usize = 64;
+    let dim = p.dim;
+    p.set_params(c);
+    let pts = corner_values(p, c);
     let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
     for i in 0..pts.len() {
         for j in i + 1..pts.len() {
-            let d = dist(&pts[i].0, &pts[j].0);
+            let d = dist_up(&pts[i].0, &pts[j].0, dim);
             if d > 0.0 {
                 pairs.push(((pts[j].1.mid() - pts[i].1.mid()).abs() / d, i, j));
             }
@@ -845,14 +818,7 @@ fn hunt_jump(p: &mut Prover, c: &Cell) -> Option<Witness> {
     for &(_, i, j) in pairs.iter().take(PAIRS) {
         let ((mut a, mut fa), (mut b, mut fb)) = (pts[i], pts[j]);
         for _ in 0..STEPS {
-            let d = dist(&a, &b);
-            let diff = fb.sub(fa).mig();
-            if d > 0.0 && diff > d {
-                let slope = (diff / d).next_down();
-                if best.is_none_or(|w| slope > w.slope) {
-                    best = Some(Witness { a, b, slope });
-                }
-            }
+            keep_steeper(&mut best, pair_witness(a, fa, b, fb, dim));
             let m = [0, 1, 2].map(|k| 0.5 * (a[k] + b[k]));
             if m == a || m == b {
                 break;
@@ -1235,7 +1201,7 @@ pub fn prove(
     let prog = tape.program64();
     let mut grad = prog.grad_tape();
     let mut node_q: FastMap<u32, (f64, f64)> = FastMap::default();
-    let mut smooth = Vec::new();
+    let mut node_lip = Vec::new();
     let mut blends: FastMap<u32, (u32, u32, bool)> = FastMap::default();
     let vals = prog.field_vals();
     for (fact, &v) in node_facts.iter().zip(vals) {
@@ -1251,14 +1217,14 @@ pub fn prove(
             }
         }
         if let Some(l) = fact.lipschitz {
-            smooth.push((v, l));
+            node_lip.push((v, l));
         }
         if let (Some(a), Some(b)) = (fact.q_out, fact.q_in) {
             let e = node_q.entry(v).or_insert((0.0, 0.0));
             *e = (e.0.max(a), e.1.max(b));
         }
     }
-    grad.set_node_lipschitz(&smooth);
+    grad.set_node_lipschitz(&node_lip);
     let mut region = GradRegion::new();
     for (i, param) in scene.params.iter().enumerate() {
         if let Some((lo, hi)) = param.range {

@@ -837,6 +837,25 @@ impl<R: Real> Parts<'_, R> {
     }
 }
 
+/// The register holding immediate `k` in a simplified program: the one an earlier splat
+/// wrote (`splats`: immediate and register), or a new one `next` with its splat added.
+fn splat(k: u32, splats: &mut Vec<(u32, u32)>, out: &mut Vec<Instr>, next: &mut u32) -> u32 {
+    if let Some(&(_, r)) = splats.iter().find(|(i, _)| *i == k) {
+        return r;
+    }
+    let r = *next;
+    *next += 1;
+    out.push(Instr {
+        op: Opcode::Splat,
+        out: r,
+        a: k,
+        b: 0,
+        c: 0,
+    });
+    splats.push((k, r));
+    r
+}
+
 /// The SSA schedule `ssa` simplified by `choices` (one per instruction, from an evaluation
 /// over a box): every decided `min`, `max` and select replaced by its operand, dead
 /// instructions dropped, values renumbered densely. Returns the instructions, the number of
@@ -928,22 +947,7 @@ pub(super) fn simplify_ssa_traced(
     let mut reg = |s: Src, new_id: &[u32], out: &mut Vec<Instr>, next: &mut u32| -> u32 {
         match resolve(&src, s) {
             Src::Val(v) => new_id.get(v as usize).copied().unwrap_or(0),
-            Src::Imm(k) => {
-                if let Some(&(_, r)) = splats.iter().find(|(i, _)| *i == k) {
-                    return r;
-                }
-                let r = *next;
-                *next += 1;
-                out.push(Instr {
-                    op: Opcode::Splat,
-                    out: r,
-                    a: k,
-                    b: 0,
-                    c: 0,
-                });
-                splats.push((k, r));
-                r
-            }
+            Src::Imm(k) => splat(k, &mut splats, out, next),
         }
     };
     for (k, ins) in ssa.iter().enumerate() {
@@ -1117,21 +1121,7 @@ fn simplify_fast(
         if r & IMM == 0 {
             return r;
         }
-        let k = r & !IMM;
-        if let Some(&(_, s)) = splats.iter().find(|(i, _)| *i == k) {
-            return s;
-        }
-        let s = *next;
-        *next += 1;
-        out.push(Instr {
-            op: Opcode::Splat,
-            out: s,
-            a: k,
-            b: 0,
-            c: 0,
-        });
-        splats.push((k, s));
-        s
+        splat(r & !IMM, splats, out, next)
     };
     for (k, ins) in ssa.iter().enumerate() {
         if !live.get(ins.out as usize).copied().unwrap_or(false) {
