@@ -142,7 +142,13 @@ pub struct Frame {
 impl Frame {
     /// How many rays stopped for each reason, in [`Stop::ALL`] order.
     pub fn stop_counts(&self) -> [(Stop, usize); 5] {
-        Stop::ALL.map(|s| (s, self.rays.iter().filter(|r| r.stop == s).count()))
+        let mut counts = Stop::ALL.map(|s| (s, 0));
+        for r in &self.rays {
+            if let Some(c) = counts.iter_mut().find(|c| c.0 == r.stop) {
+                c.1 += 1;
+            }
+        }
+        counts
     }
 
     pub fn mean_steps(&self) -> f64 {
@@ -287,11 +293,11 @@ pub fn trace_frame_with(
     if scene.dim != 3 {
         return Err(RenderError::ViewNeeds3D { view: "traced" });
     }
-    let (rows, notes) = trace_rows(scene, opts, false, engine, progress);
+    let (traced, notes) = trace_rows(scene, opts, false, engine, progress);
     let frame = Frame {
         width: opts.width,
         height: opts.height,
-        rays: rows.into_iter().flatten().map(|(h, _)| h).collect(),
+        rays: traced.hits,
     };
     Ok((frame, notes))
 }
@@ -366,19 +372,13 @@ pub fn render_with(
     if opts.view == View::Sign {
         return Err(RenderError::ViewNeeds2D);
     }
-    let (rows, notes) = trace_rows(scene, opts, true, engine, progress);
+    let (traced, notes) = trace_rows(scene, opts, true, engine, progress);
     let (w, h) = (opts.width, opts.height);
-    let mut rgb = Vec::with_capacity(w * h * 3);
-    let mut hits = Vec::with_capacity(w * h);
-    for (hit, c) in rows.into_iter().flatten() {
-        rgb.extend_from_slice(&c);
-        hits.push(hit);
-    }
-    let mut image = Image::from_rgb(w, h, rgb).unwrap_or_else(|| Image::new(w, h, [0; 3]));
+    let mut image = Image::from_rgb(w, h, traced.rgb).unwrap_or_else(|| Image::new(w, h, [0; 3]));
     let frame = Frame {
         width: w,
         height: h,
-        rays: hits,
+        rays: traced.hits,
     };
     match opts.view {
         View::Depth => depth_view(&mut image, &frame),
@@ -434,7 +434,37 @@ fn with_params<E: FieldEval>(mut e: E, params: &ParamValues) -> E {
     e
 }
 
-type Row = Vec<(RayHit, [u8; 3])>;
+/// A traced frame: every ray's hit, row by row, and (where shaded) its pixel's colour
+/// (three bytes a pixel; zeros where not shaded).
+struct Traced {
+    hits: Vec<RayHit>,
+    rgb: Vec<u8>,
+}
+
+impl Traced {
+    /// A `w` x `h` frame to be filled in (every hit a placeholder until traced).
+    fn new(w: usize, h: usize) -> Traced {
+        Traced {
+            hits: vec![RayHit::UNSET; w * h],
+            rgb: vec![0; w * h * 3],
+        }
+    }
+
+    /// The frame in bands of `band` rows, each band's hits and colours, in parallel, with
+    /// the index of each band's first row.
+    fn bands(
+        &mut self,
+        w: usize,
+        band: usize,
+    ) -> impl IndexedParallelIterator<Item = (usize, (&mut [RayHit], &mut [u8]))> {
+        let rows = band.max(1) * w.max(1);
+        self.hits
+            .par_chunks_mut(rows)
+            .zip(self.rgb.par_chunks_mut(rows * 3))
+            .enumerate()
+            .map(move |(b, chunk)| (b * band.max(1), chunk))
+    }
+}
 
 /// Every row of a 3D frame from the scene's camera, in the precision `opts` asks for;
 /// `shade` also computes what the shaded views need at hits.
@@ -444,7 +474,7 @@ fn trace_rows(
     shade: bool,
     engine: &Engine,
     progress: Option<&(dyn Fn() + Sync)>,
-) -> (Vec<Row>, Vec<String>) {
+) -> (Traced, Vec<String>) {
     let cam = camera_for(scene);
     let rays = CameraRays::new(&cam);
     let topts = frame_trace_options(scene, &cam, &opts.trace);
@@ -467,7 +497,7 @@ fn rows_3d<E: FieldEval, F: Fn() -> E + Sync>(
     opts: &RenderOptions,
     (shade, engine): (bool, &Engine),
     progress: Option<&(dyn Fn() + Sync)>,
-) -> (Vec<Row>, Vec<String>)
+) -> (Traced, Vec<String>)
 where
     E::R: Real,
 {
@@ -488,7 +518,7 @@ where
         } else {
             None
         };
-        let rows = rows_wavefront(
+        let traced = rows_wavefront(
             scene,
             &make,
             topts,
@@ -500,42 +530,35 @@ where
             skip.as_ref(),
             engine.prune_3d && engine.regions,
         );
-        return (rows, notes);
+        return (traced, notes);
     }
     if engine.skip_bounded {
         notes.push("bounding-box skipping needs the wavefront tracer; the scalar tracer evaluates every operand".into());
     }
     let (w, h) = (opts.width, opts.height);
-    let rows = (0..h)
-        .into_par_iter()
-        .map_init(
-            || Tracer::new(scene, make(), topts),
-            |tracer, y| {
-                let row: Row = (0..w)
-                    .map(|x| {
-                        let ray = rays.ray(x, y, w, h);
-                        let hit = tracer.trace(&ray);
-                        let c = if shade {
-                            let n = if needs_normal(opts.view, &hit) {
-                                tracer.normal_tetra(hit.point)
-                            } else {
-                                None
-                            };
-                            shade_pixel(tracer, &ray, &hit, opts.view, n)
-                        } else {
-                            [0; 3]
-                        };
-                        (hit, c)
-                    })
-                    .collect();
-                if let Some(p) = progress {
-                    p();
+    let mut traced = Traced::new(w, h);
+    traced.bands(w, 1).for_each_init(
+        || Tracer::new(scene, make(), topts),
+        |tracer, (y, (hits, rgb))| {
+            for (x, (slot, c)) in hits.iter_mut().zip(rgb.chunks_exact_mut(3)).enumerate() {
+                let ray = rays.ray(x, y, w, h);
+                let hit = tracer.trace(&ray);
+                if shade {
+                    let n = if needs_normal(opts.view, &hit) {
+                        tracer.normal_tetra(hit.point)
+                    } else {
+                        None
+                    };
+                    c.copy_from_slice(&shade_pixel(tracer, &ray, &hit, opts.view, n));
                 }
-                row
-            },
-        )
-        .collect();
-    (rows, notes)
+                *slot = hit;
+            }
+            if let Some(p) = progress {
+                p();
+            }
+        },
+    );
+    (traced, notes)
 }
 
 /// Whether the f32 tape is bit-for-bit the f32 reference evaluator on this target.
@@ -565,6 +588,9 @@ fn skip_note(skip: Option<&SkipField>) -> String {
 
 /// Rays per band of rows the wavefront tracer marches together.
 const BAND_RAYS: usize = 4096;
+/// The same with region pruning, where a band's rays split into queues by the tape they
+/// run (more rays, fuller tape calls; fewer, the cores' loads evener).
+const PRUNED_BAND_RAYS: usize = 2 * BAND_RAYS;
 
 /// The wavefront path: bands of rows over the cores, each band's rays marched together.
 #[allow(clippy::too_many_arguments)]
@@ -579,7 +605,7 @@ fn rows_wavefront<E: FieldEval, F: Fn() -> E + Sync>(
     tape: &Tape,
     skip: Option<&SkipField>,
     regions: bool,
-) -> Vec<Row>
+) -> Traced
 where
     E::R: Real,
 {
@@ -591,65 +617,68 @@ where
     };
     // Pruned bands are larger: their rays split into groups by the tape they run.
     let per_band = if prune.is_some() {
-        8 * BAND_RAYS
+        PRUNED_BAND_RAYS
     } else {
         BAND_RAYS
     };
     let band = (per_band / w.max(1)).clamp(1, h.max(1));
-    let bands: Vec<Vec<Row>> = (0..h.div_ceil(band))
-        .into_par_iter()
-        .map_init(
-            || {
-                (
-                    Tracer::new(scene, make(), topts),
-                    match &prune {
-                        Some(p) => Wavefront::pruned(tape, p),
-                        None => Wavefront::new(tape, skip),
-                    },
-                )
-            },
-            |(tracer, wave), b| {
-                let (y0, y1) = (b * band, ((b + 1) * band).min(h));
-                let band_rays: Vec<Ray> = (y0..y1)
-                    .flat_map(|y| (0..w).map(move |x| rays.ray(x, y, w, h)))
-                    .collect();
-                let hits = wave.trace(tracer, &band_rays);
-                let mut normals = vec![None; hits.len()];
-                if shade {
-                    let want: Vec<usize> = (0..hits.len())
-                        .filter(|&i| needs_normal(opts.view, &hits[i]))
-                        .collect();
-                    let points: Vec<[f64; 3]> = want.iter().map(|&i| hits[i].point).collect();
-                    for (i, n) in want.into_iter().zip(wave.normals(tracer, &points)) {
-                        normals[i] = n;
-                    }
+    let mut traced = Traced::new(w, h);
+    traced.bands(w, band).for_each_init(
+        || {
+            let wave = match &prune {
+                Some(p) => Wavefront::pruned(tape, p),
+                None => Wavefront::new(tape, skip),
+            };
+            (
+                Tracer::new(scene, make(), topts),
+                wave,
+                BandScratch::default(),
+            )
+        },
+        |(tracer, wave, scratch), (y0, (hits, rgb))| {
+            let y1 = (y0 + band).min(h);
+            let BandScratch {
+                rays: band_rays,
+                want,
+                points,
+            } = scratch;
+            band_rays.clear();
+            band_rays.extend((y0..y1).flat_map(|y| (0..w).map(move |x| rays.ray(x, y, w, h))));
+            wave.trace_into(tracer, band_rays, hits);
+            if shade {
+                want.clear();
+                want.extend((0..hits.len()).filter(|&i| needs_normal(opts.view, &hits[i])));
+                points.clear();
+                points.extend(want.iter().map(|&i| hits[i].point));
+                let normals = wave.normals(tracer, points);
+                let mut normals = want.iter().copied().zip(normals).peekable();
+                for (i, (ray, c)) in band_rays.iter().zip(rgb.chunks_exact_mut(3)).enumerate() {
+                    let n = match normals.peek() {
+                        Some(&(j, n)) if j == i => {
+                            normals.next();
+                            n
+                        }
+                        _ => None,
+                    };
+                    c.copy_from_slice(&shade_pixel(tracer, ray, &hits[i], opts.view, n));
                 }
-                let mut rows: Vec<Row> = Vec::with_capacity(y1 - y0);
-                for (r, chunk) in band_rays.chunks(w.max(1)).enumerate() {
-                    let row = chunk
-                        .iter()
-                        .enumerate()
-                        .map(|(x, ray)| {
-                            let i = r * w + x;
-                            let hit = hits[i];
-                            let c = if shade {
-                                shade_pixel(tracer, ray, &hit, opts.view, normals[i])
-                            } else {
-                                [0; 3]
-                            };
-                            (hit, c)
-                        })
-                        .collect();
-                    rows.push(row);
-                    if let Some(p) = progress {
-                        p();
-                    }
+            }
+            if let Some(p) = progress {
+                for _ in y0..y1 {
+                    p();
                 }
-                rows
-            },
-        )
-        .collect();
-    bands.into_iter().flatten().collect()
+            }
+        },
+    );
+    traced
+}
+
+/// A worker's buffers for one band of the wavefront path, kept between its bands.
+#[derive(Default)]
+struct BandScratch {
+    rays: Vec<Ray>,
+    want: Vec<usize>,
+    points: Vec<[f64; 3]>,
 }
 
 /// The region-pruning tree over the space the frame's rays march through: the scene's

@@ -175,6 +175,18 @@ pub struct RayHit {
     pub point: [f64; 3],
 }
 
+impl RayHit {
+    /// A placeholder for a ray not traced yet (stopped at the origin, no steps).
+    pub const UNSET: RayHit = RayHit {
+        hit: false,
+        t: 0.0,
+        steps: 0,
+        value: 0.0,
+        stop: Stop::NonFinite,
+        point: [0.0; 3],
+    };
+}
+
 /// A ray: origin and direction (normalised by the tracer).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {

@@ -30,7 +30,7 @@ use crate::eval::tape::region::{Region, Simplified};
 use crate::eval::tape::{Program, Tape, Workspace};
 use crate::eval::{BatchEval, Real};
 use crate::render::skip::SkipField;
-use crate::render::trace::{self, tetra_normal, FieldEval, Ray, RayHit, RayState, Tracer};
+use crate::render::trace::{tetra_normal, FieldEval, Ray, RayHit, RayState, Tracer};
 
 /// Counts of one wavefront run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -508,7 +508,20 @@ impl<'a, R: Real> Wavefront<'a, R> {
         tracer: &mut Tracer<E>,
         rays: &[Ray],
     ) -> Vec<RayHit> {
-        let mut out: Vec<Option<RayHit>> = vec![None; rays.len()];
+        let mut out = vec![RayHit::UNSET; rays.len()];
+        self.trace_into(tracer, rays, &mut out);
+        out
+    }
+
+    /// [`Self::trace`] into `out` (as long as `rays`; where it is shorter, the rays
+    /// beyond it are not traced).
+    pub fn trace_into<E: FieldEval<R = R>>(
+        &mut self,
+        tracer: &mut Tracer<E>,
+        rays: &[Ray],
+        out: &mut [RayHit],
+    ) {
+        let rays = &rays[..rays.len().min(out.len())];
         // Kept between calls: a worker's bands reuse the memory.
         let mut states = std::mem::take(&mut self.states);
         let mut owner = std::mem::take(&mut self.owner);
@@ -522,7 +535,7 @@ impl<'a, R: Real> Wavefront<'a, R> {
                     states.push(st);
                     owner.push(i);
                 }
-                Err(miss) => out[i] = Some(miss),
+                Err(miss) => out[i] = miss,
             }
         }
         let dim = tracer.dim();
@@ -532,14 +545,11 @@ impl<'a, R: Real> Wavefront<'a, R> {
             self.march_lockstep(tracer, dim, &mut states, &mut finished);
         }
         for &(k, hit) in &finished {
-            out[owner[k]] = Some(tracer.finish(&states[k], hit));
+            out[owner[k]] = tracer.finish(&states[k], hit);
         }
         self.states = states;
         self.owner = owner;
         self.finished = finished;
-        out.into_iter()
-            .map(|h| h.unwrap_or_else(|| unreachable_miss(rays)))
-            .collect()
     }
 
     /// Plain marching: every live ray's next point in one batch per iteration.
@@ -791,18 +801,5 @@ impl<'a, R: Real> Wavefront<'a, R> {
             // rays stop with a non-finite field rather than use stale values.
             self.fs.fill(<R as Real>::from_f64(f64::NAN));
         }
-    }
-}
-
-/// Every ray gets a result above; this is what a missing one would read as (never used).
-fn unreachable_miss(rays: &[Ray]) -> RayHit {
-    let origin = rays.first().map_or([0.0; 3], |r| r.origin);
-    RayHit {
-        hit: false,
-        t: 0.0,
-        steps: 0,
-        value: 0.0,
-        stop: trace::Stop::NonFinite,
-        point: origin,
     }
 }

@@ -361,6 +361,15 @@ fn unary_in<R: Real>(op: Unary, x: Interval<R>) -> Interval<R> {
     }
 }
 
+/// The kind of tree a value's threshold in [`Parts::decide_trees`] belongs to.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum Tree {
+    #[default]
+    None,
+    Min,
+    Max,
+}
+
 /// Which operand decided a `min`, `max` or select at every point of a box.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Choice {
@@ -509,6 +518,10 @@ pub struct Region<R> {
     choices: Vec<Choice>,
     /// Params taken as a range instead of their value: (index, low, high).
     ranges: Vec<(usize, f64, f64)>,
+    /// Scratch of [`Parts::decide_trees`]: reads of each value (saturating), and each
+    /// value's threshold in the tree of `min`s or `max`s it belongs to.
+    uses: Vec<u8>,
+    bound: Vec<(Tree, R)>,
 }
 
 impl<R: Real> Region<R> {
@@ -518,6 +531,8 @@ impl<R: Real> Region<R> {
             imms: Vec::new(),
             choices: Vec::new(),
             ranges: Vec::new(),
+            uses: Vec::new(),
+            bound: Vec::new(),
         }
     }
 
@@ -728,6 +743,8 @@ impl<R: Real> Parts<'_, R> {
             imms,
             choices,
             ranges,
+            uses,
+            bound,
         } = region;
         imms.clear();
         imms.extend(self.imms.iter().map(|&v| Interval::point(v)));
@@ -776,9 +793,123 @@ impl<R: Real> Parts<'_, R> {
             vals[ins.out as usize] = iv;
             choices.push(choice);
         }
+        self.decide_trees(vals, imms, choices, uses, bound);
         match self.output {
             Output::Reg(v) => vals.get(v as usize).copied().unwrap_or(whole),
             Output::Imm(k) => imms.get(k as usize).copied().unwrap_or(whole),
+        }
+    }
+
+    /// Decides more of the `min`s and `max`s than each one's operands alone can: in a tree
+    /// of `min`s (each inner one read by its parent only), the value is the least of the
+    /// tree's leaves, so a leaf whose low end lies above the high end of another leaf
+    /// never gives it, wherever it sits in the tree (`max` trees likewise). Walking down
+    /// from each tree's root, every operand of an undecided `min` gets a threshold: the
+    /// least of the high ends of its sibling and of the thresholds above; an operand whose
+    /// low end is above its threshold is never the tree's value, and its `min` keeps the
+    /// other operand.
+    ///
+    /// The bits are the full program's: over values that are not NaN a `min` tree returns
+    /// the first leaf (operands in order) holding the least value (a tie keeps the first
+    /// operand), and a dropped leaf is strictly above some other leaf everywhere in the box,
+    /// so it never holds the least value and dropping it moves no leaf ahead of that one.
+    /// A `min` with an operand that may be NaN passes no threshold down (NaN as the first
+    /// operand wins, as the second loses), and a decided one is its kept operand.
+    fn decide_trees(
+        &self,
+        vals: &[Interval<R>],
+        imms: &[Interval<R>],
+        choices: &mut [Choice],
+        uses: &mut Vec<u8>,
+        bound: &mut Vec<(Tree, R)>,
+    ) {
+        let open = self
+            .ssa
+            .iter()
+            .zip(choices.iter())
+            .filter(|(ins, c)| {
+                **c == Choice::Both
+                    && matches!(ins.op, Opcode::Binary(Binary::Min | Binary::Max, _))
+            })
+            .count();
+        if open < 2 {
+            return;
+        }
+        uses.clear();
+        uses.resize(self.n_vals, 0);
+        for ins in self.ssa {
+            for v in reg_operands(ins) {
+                if let Some(u) = uses.get_mut(v as usize) {
+                    *u = u.saturating_add(1);
+                }
+            }
+        }
+        if let Output::Reg(v) = self.output {
+            if let Some(u) = uses.get_mut(v as usize) {
+                *u = u.saturating_add(1);
+            }
+        }
+        bound.clear();
+        bound.resize(self.n_vals, (Tree::None, R::ZERO));
+        let whole = Interval::whole(true);
+        for (k, ins) in self.ssa.iter().enumerate().rev() {
+            let (tree, mode) = match ins.op {
+                Opcode::Binary(Binary::Min, mode) => (Tree::Min, mode),
+                Opcode::Binary(Binary::Max, mode) => (Tree::Max, mode),
+                _ => continue,
+            };
+            let above = match bound.get(ins.out as usize) {
+                Some(&(t, b)) if t == tree => Some(b),
+                _ => None,
+            };
+            let val = |v: u32| vals.get(v as usize).copied().unwrap_or(whole);
+            let imm = |v: u32| imms.get(v as usize).copied().unwrap_or(whole);
+            // The operands' ranges, and their values where they are tree nodes.
+            let (x, xr, y, yr) = match mode {
+                Mode::RegReg => (val(ins.a), Some(ins.a), val(ins.b), Some(ins.b)),
+                Mode::RegImm => (val(ins.a), Some(ins.a), imm(ins.b), None),
+                Mode::ImmReg => (imm(ins.a), None, val(ins.b), Some(ins.b)),
+            };
+            let mut pass = |r: Option<u32>, b: Option<R>| {
+                if let (Some(r), Some(b)) = (r, b) {
+                    if uses.get(r as usize) == Some(&1) {
+                        if let Some(slot) = bound.get_mut(r as usize) {
+                            *slot = (tree, b);
+                        }
+                    }
+                }
+            };
+            match choices[k] {
+                // A decided one is its kept operand, bit for bit.
+                Choice::First => pass(xr, above),
+                Choice::Second => pass(yr, above),
+                Choice::Both => {
+                    if x.nan || y.nan {
+                        continue;
+                    }
+                    let (bx, by) = match tree {
+                        Tree::Min => (
+                            above.map_or(y.hi, |b| min2(b, y.hi)),
+                            above.map_or(x.hi, |b| min2(b, x.hi)),
+                        ),
+                        _ => (
+                            above.map_or(y.lo, |b| max2(b, y.lo)),
+                            above.map_or(x.lo, |b| max2(b, x.lo)),
+                        ),
+                    };
+                    let never = |v: Interval<R>, b: R| match tree {
+                        Tree::Min => v.lo > b,
+                        _ => v.hi < b,
+                    };
+                    if never(x, bx) {
+                        choices[k] = Choice::Second;
+                    } else if never(y, by) {
+                        choices[k] = Choice::First;
+                    }
+                    pass(xr, Some(bx));
+                    pass(yr, Some(by));
+                }
+            }
         }
     }
 
