@@ -277,10 +277,12 @@ impl Tape {
     /// (`crate::ir::verify`: every scene the front end makes does); a malformed one gives
     /// unspecified values. [`Self::try_new`] checks first.
     pub fn new(scene: &Scene) -> Tape {
+        // The two precisions compile independently: on two workers where there are two.
+        let (prog64, prog32) = rayon::join(|| compile::compile(scene), || compile::compile(scene));
         Tape {
             dim: scene.dim,
-            prog64: compile::compile(scene),
-            prog32: compile::compile(scene),
+            prog64,
+            prog32,
         }
     }
 

@@ -186,6 +186,54 @@ pub fn to_u8(c: [f64; 3]) -> [u8; 3] {
     })
 }
 
+/// `to_u8(look::gamma(c))`, the same bytes for less: a linear colour channel in (0, 1) is
+/// looked up among the 255 values where the encoded byte steps up (found once, by
+/// bisection on the encoding itself), and encoded directly where it lies within a
+/// relative 1e-9 of one of them (or outside (0, 1)). Away from a step, `x^(1 / GAMMA)`
+/// at `x` and at the step differ by far more than the library's sub-ulp error, so the
+/// byte is the one between the two steps around `x`.
+pub fn gamma_u8(c: [f64; 3]) -> [u8; 3] {
+    let steps = gamma_steps();
+    c.map(|x| {
+        if !(x > 0.0 && x < 1.0) {
+            return gamma_byte(x);
+        }
+        let b = steps.partition_point(|&t| t <= x);
+        let near = |t: f64| (x - t).abs() <= 1e-9 * x;
+        if (b > 0 && near(steps[b - 1])) || (b < steps.len() && near(steps[b])) {
+            return gamma_byte(x);
+        }
+        b as u8
+    })
+}
+
+/// One channel, encoded directly.
+fn gamma_byte(x: f64) -> u8 {
+    to_u8(crate::look::gamma([x; 3]))[0]
+}
+
+/// The least value in (0, 1) encoding to each byte from 1 to 255 (ascending).
+fn gamma_steps() -> &'static [f64] {
+    static STEPS: std::sync::OnceLock<Vec<f64>> = std::sync::OnceLock::new();
+    STEPS.get_or_init(|| {
+        // Positive floats order as their bits do: bisect the bits.
+        (1..=255u8)
+            .map(|b| {
+                let (mut lo, mut hi) = (0u64, 1.0f64.to_bits());
+                while hi - lo > 1 {
+                    let mid = lo + (hi - lo) / 2;
+                    if gamma_byte(f64::from_bits(mid)) >= b {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                f64::from_bits(hi)
+            })
+            .collect()
+    })
+}
+
 /// A heat map from dark blue (0) through red to pale yellow (1); `s` is clamped.
 pub fn heat(s: f64) -> [u8; 3] {
     const STOPS: [[f64; 3]; 5] = [
@@ -205,4 +253,45 @@ pub fn heat(s: f64) -> [u8; 3] {
     let f = x - i as f64;
     let (a, b) = (STOPS[i], STOPS[i + 1]);
     to_u8(std::array::from_fn(|k| a[k] + (b[k] - a[k]) * f))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gamma_table_gives_the_direct_encodings_bytes() {
+        let direct = |x: f64| to_u8(crate::look::gamma([x; 3]))[0];
+        let mut xs: Vec<f64> = vec![0.0, -0.0, 1.0, -1.0, 2.0, f64::NAN, f64::INFINITY, 1e-300];
+        // Around every step, a few units in the last place and a few 1e-9s either side.
+        for &t in gamma_steps() {
+            let mut a = t;
+            let mut b = t;
+            for _ in 0..4 {
+                a = a.next_down();
+                b = b.next_up();
+                xs.extend([a, b]);
+            }
+            xs.extend([
+                t,
+                t * (1.0 - 1.1e-9),
+                t * (1.0 + 1.1e-9),
+                t * (1.0 - 3e-9),
+                t * (1.0 + 3e-9),
+            ]);
+        }
+        let mut s = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..200_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            xs.push((s >> 11) as f64 / (1u64 << 53) as f64);
+        }
+        let steps = gamma_steps();
+        assert_eq!(steps.len(), 255);
+        assert!(steps.windows(2).all(|w| w[0] < w[1]));
+        for x in xs {
+            assert_eq!(gamma_u8([x; 3])[0], direct(x), "at {x:e}");
+        }
+    }
 }

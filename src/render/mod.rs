@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use crate::eval::{Evaluator32, Evaluator64, Tape};
 use crate::ir::{Camera, FloatWidth, ParamValues, Scene};
 use crate::look;
-use crate::render::image::{heat, to_u8, Image};
+use crate::render::image::{gamma_u8, heat, to_u8, Image};
 use crate::render::skip::SkipField;
 use crate::render::trace::{normalize3, FieldEval, Ray, RayHit, Real, Stop, TraceOptions, Tracer};
 use crate::render::wavefront::{Prune, Wavefront};
@@ -740,7 +740,7 @@ fn shade_pixel<E: FieldEval>(
         View::Steps | View::Depth | View::Sign => [0; 3],
         View::Normals | View::Shaded if !hit.hit => {
             if view == View::Shaded {
-                to_u8(look::gamma(look::background(dir)))
+                gamma_u8(look::background(dir))
             } else {
                 [0; 3]
             }
@@ -751,7 +751,7 @@ fn shade_pixel<E: FieldEval>(
                 return to_u8(n.map(|x| 0.5 + 0.5 * x));
             }
             let base = material(tracer, hit.point, n).unwrap_or(look::NEUTRAL);
-            to_u8(look::gamma(look::shade(base, n)))
+            gamma_u8(look::shade(base, n))
         }
     }
 }
