@@ -261,7 +261,6 @@ mod tests {
 
     #[test]
     fn the_gamma_table_gives_the_direct_encodings_bytes() {
-        let direct = |x: f64| to_u8(crate::look::gamma([x; 3]))[0];
         let mut xs: Vec<f64> = vec![0.0, -0.0, 1.0, -1.0, 2.0, f64::NAN, f64::INFINITY, 1e-300];
         // Around every step, a few units in the last place and a few 1e-9s either side.
         for &t in gamma_steps() {
@@ -291,7 +290,7 @@ mod tests {
         assert_eq!(steps.len(), 255);
         assert!(steps.windows(2).all(|w| w[0] < w[1]));
         for x in xs {
-            assert_eq!(gamma_u8([x; 3])[0], direct(x), "at {x:e}");
+            assert_eq!(gamma_u8([x; 3])[0], gamma_byte(x), "at {x:e}");
         }
     }
 }

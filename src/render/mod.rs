@@ -457,12 +457,13 @@ impl Traced {
         w: usize,
         band: usize,
     ) -> impl IndexedParallelIterator<Item = (usize, (&mut [RayHit], &mut [u8]))> {
-        let rows = band.max(1) * w.max(1);
+        let band = band.max(1);
+        let rays = band * w.max(1);
         self.hits
-            .par_chunks_mut(rows)
-            .zip(self.rgb.par_chunks_mut(rows * 3))
+            .par_chunks_mut(rays)
+            .zip(self.rgb.par_chunks_mut(rays * 3))
             .enumerate()
-            .map(move |(b, chunk)| (b * band.max(1), chunk))
+            .map(move |(b, chunk)| (b * band, chunk))
     }
 }
 
@@ -644,7 +645,7 @@ where
             } = scratch;
             band_rays.clear();
             band_rays.extend((y0..y1).flat_map(|y| (0..w).map(move |x| rays.ray(x, y, w, h))));
-            wave.trace_into(tracer, band_rays, hits);
+            wave.trace(tracer, band_rays, hits);
             if shade {
                 want.clear();
                 want.extend((0..hits.len()).filter(|&i| needs_normal(opts.view, &hits[i])));

@@ -501,21 +501,10 @@ impl<'a, R: Real> Wavefront<'a, R> {
         self.stats
     }
 
-    /// Traces `rays` together; the result is in `rays` order and equals
-    /// `rays.iter().map(|r| tracer.trace(r))` (with the whole tape as the field).
+    /// Traces `rays` together into `out`, in `rays` order: `out[i]` becomes
+    /// `tracer.trace(&rays[i])` (with the whole tape as the field). Where `out` is shorter
+    /// than `rays`, the rays beyond it are not traced.
     pub fn trace<E: FieldEval<R = R>>(
-        &mut self,
-        tracer: &mut Tracer<E>,
-        rays: &[Ray],
-    ) -> Vec<RayHit> {
-        let mut out = vec![RayHit::UNSET; rays.len()];
-        self.trace_into(tracer, rays, &mut out);
-        out
-    }
-
-    /// [`Self::trace`] into `out` (as long as `rays`; where it is shorter, the rays
-    /// beyond it are not traced).
-    pub fn trace_into<E: FieldEval<R = R>>(
         &mut self,
         tracer: &mut Tracer<E>,
         rays: &[Ray],

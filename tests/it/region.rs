@@ -504,13 +504,32 @@ fn the_pruning_tree_cuts_a_large_scene_into_small_shared_tapes_and_leaves_small_
     let tree = Prune::<f64>::build(tape.program64(), lo, hi, 3).expect("a tree for crowd");
     let st = tree.stats();
     assert!(st.leaves > 1 && st.boxes == 2 * st.leaves - 1, "{st:?}");
-    // Leaves with equal tapes share one; every leaf runs a tape far smaller than the whole.
+    // Every leaf runs a tape far smaller than the whole (on crowd, all of them differ).
     assert!(st.tapes <= st.leaves, "{st:?}");
     assert!(st.max_leaf_steps * 4 < whole, "{st:?}, whole tape {whole}");
     // The unions are decided as trees (a far object goes wherever it sits in the rows of
     // `min`s), so boxes reach a leaf's size sooner: 711 boxes; deciding each `min` by its
     // own two operands alone took 1,713.
     assert!(st.boxes < 1000, "{st:?}");
+    // Leaves with equal tapes share one: along a ground plane far from a cluster of balls,
+    // every leaf keeps the plane alone.
+    let balls: Vec<String> = (0..80)
+        .map(|i| {
+            let (x, z) = (0.05 * (i % 9) as f64, 0.05 * (i / 9) as f64);
+            format!("length(p - vec3({x:.2}, 0.0, {z:.2})) - 0.1")
+        })
+        .collect();
+    let fold = balls
+        .iter()
+        .skip(1)
+        .fold(balls[0].clone(), |acc, b| format!("min({acc}, {b})"));
+    let src = format!("scene(p: vec3) -> f32 {{ return min({fold}, p.y + 5.0); }}");
+    let ground = sdfc::load("ground.sdf", &src).expect("loads");
+    let tape = Tape::new(&ground);
+    let tree = Prune::<f64>::build(tape.program64(), [-20.0, -5.5, -20.0], [20.0, 0.5, 20.0], 3)
+        .expect("a tree for the balls");
+    let st = tree.stats();
+    assert!(st.tapes * 2 < st.leaves, "{st:?}");
     // A scene whose whole tape is already a leaf's size gets no tree (it marches plain).
     let small = sdfc::load(
         "small.sdf",
