@@ -649,6 +649,22 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
                 }
                 f.affine = Some(Affine { m, b: c });
             }
+            if ty.is_vector() && a.ty == b.ty {
+                // rule P1: a warp moved by an offset constant in the point (`q - c` for a
+                // rotation q whose angle is a param) is the same warp followed by a
+                // translation, or for `c - q` by a point reflection: isometries, so the
+                // stretch bounds, bijectivity and projection form all carry.
+                let moved = |w: &Facts, c: &Facts| {
+                    (c.is_constant() && finite_in_f32(c))
+                        .then_some(w.warp)
+                        .flatten()
+                        .map(|w| Warp {
+                            rule: Rule::P1,
+                            ..w
+                        })
+                };
+                f.warp = moved(a, b).or_else(|| moved(b, a));
+            }
             if ty == Ty::F32 {
                 offset_rules(&mut f, a, b, sub);
             }

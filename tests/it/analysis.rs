@@ -523,6 +523,58 @@ fn exact_primitives_are_certified() {
 }
 
 #[test]
+fn a_shape_turned_by_a_param_and_moved_stays_exact() {
+    // rule P1 through an offset: `rotate_y(p, a) - c` for an angle param a is a rotation
+    // and a translation for every allowed a, so the box stays exact; `c - rotate(p, a)` is
+    // a point reflection after it. Each is sampled against the reference distance at the
+    // ends of the range and inside it.
+    let turned = [
+        (
+            "turned_moved",
+            "param a: f32 = 0.3 in [0.0, 6.3];\nbounds box(vec3(-2.0), vec3(2.0));\nscene(p: vec3) -> f32 { return sd_box(rotate_y(p, a) - vec3(0.5, 0.2, 0.0), vec3(0.4, 0.3, 0.2)); }",
+        ),
+        (
+            "turned_reflected",
+            "param a: f32 = 0.3 in [-3.0, 3.0];\nbounds box(vec2(-2.0), vec2(2.0));\nscene(p: vec2) -> f32 { return sd_box(vec2(0.3, -0.4) - rotate(p, 2.0 * a), vec2(0.6, 0.25)); }",
+        ),
+    ];
+    for (name, src) in turned {
+        let scene = load_text(name, src).unwrap();
+        let a = analysis::analyze(&scene, &analysis::Options::default());
+        assert_eq!(
+            a.scene().exactness(),
+            sdfc::stdlib::Exactness::Exact,
+            "{name}: {:?}",
+            a.scene()
+        );
+        let (lo, hi) = scene.params[0].range.unwrap();
+        for v in [lo, hi, 0.37 * lo + 0.63 * hi] {
+            let t = check_with(
+                name,
+                src,
+                &analysis::Options::default(),
+                &[[v, 0.0, 0.0, 0.0]],
+            );
+            assert!(
+                t.precision_nodes > 0 && t.distance_points > 0,
+                "{name}: {t:?}"
+            );
+        }
+    }
+    // An offset that moves with the point is no translation: nothing exact is claimed.
+    let src = "param a: f32 = 0.3 in [0.0, 6.3];\nbounds box(vec3(-2.0), vec3(2.0));\nscene(p: vec3) -> f32 { return sd_sphere(rotate_y(p, a) - vec3(0.5 * p.y), 0.5); }";
+    let scene = load_text("moving_offset", src).unwrap();
+    let a = analysis::analyze(&scene, &analysis::Options::default());
+    assert_ne!(a.scene().exactness(), sdfc::stdlib::Exactness::Exact);
+    check_with(
+        "moving_offset",
+        src,
+        &analysis::Options::default(),
+        &[[2.0, 0.0, 0.0, 0.0]],
+    );
+}
+
+#[test]
 fn disjoint_union_is_exact_and_overlap_is_exact_outside() {
     let disjoint = scene2(
         "return min(sd_circle(p - vec2(-1.0, 0.0), 0.5), sd_circle(p - vec2(1.0, 0.0), 0.5));",
