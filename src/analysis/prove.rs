@@ -270,6 +270,9 @@ struct Prover {
     continuous: bool,
     root: Cell,
     region: GradRegion,
+    /// Scratch for the value at a cell's middle (the centred form), so that `region` keeps
+    /// the choices of the cell's own evaluation.
+    at_middle: GradRegion,
     evals: usize,
     deepest: u32,
     budget: Budget,
@@ -286,10 +289,12 @@ impl Prover {
         // D0 holds where the rules' Lipschitz bound does: on the domain.
         let inside =
             (0..self.dim).all(|k| self.root.lo[k] <= c.lo[k] && c.hi[k] <= self.root.hi[k]);
-        self.region.continuous = self.continuous && inside;
-        self.region.node_facts = inside;
-        for (k, &i) in self.params.iter().enumerate() {
-            self.region.set_param_range(i, c.lo[3 + k], c.hi[3 + k]);
+        for r in [&mut self.region, &mut self.at_middle] {
+            r.continuous = self.continuous && inside;
+            r.node_facts = inside;
+            for (k, &i) in self.params.iter().enumerate() {
+                r.set_param_range(i, c.lo[3 + k], c.hi[3 + k]);
+            }
         }
     }
 
@@ -344,8 +349,25 @@ impl Prover {
         self.budget.evals.saturating_sub(self.evals).min(by_work)
     }
 
+    /// The cell's enclosure, narrowed where it holds 0 by the centred form
+    /// ([`Dual::centred`], rule D7): what decides whether the surface may cross the cell,
+    /// and how far D2 must grow it.
     fn eval(&mut self, c: &mut Cell) -> Dual {
-        self.eval_cell(c, true)
+        let mut d = self.eval_cell(c, true);
+        if d.is_smooth() && d.value.has_zero() {
+            let centre = c.centre();
+            let tape = &self.nodes[c.node as usize].tape;
+            let at = tape.eval_grad(
+                &mut self.at_middle,
+                [0, 1, 2].map(|k| [centre[k], centre[k]]),
+            );
+            self.evals += 1;
+            self.work += tape.len() as u64;
+            if !at.nan {
+                d.value = d.centred(c.bx(), centre, at.value, self.dim);
+            }
+        }
+        d
     }
 
     /// Evaluates the cell; with `keep`, simplifies the tape for it when that pays, for its
@@ -843,7 +865,7 @@ fn lipschitz_phase(p: &mut Prover, root: Cell, share: usize) -> (Claim, Option<W
     let stop_at = p.evals + share;
     let mut heap = BinaryHeap::new();
     let mut root = root;
-    let d = p.eval(&mut root);
+    let d = p.eval_cell(&mut root, true);
     heap.push(Entry {
         key: d.lipschitz(),
         cell: root,
@@ -916,7 +938,7 @@ fn lipschitz_phase(p: &mut Prover, root: Cell, share: usize) -> (Claim, Option<W
         }
         for c in p.split(&e.cell, false) {
             let mut c = c;
-            let d = p.eval(&mut c);
+            let d = p.eval_cell(&mut c, true);
             if d.is_smooth() {
                 lower = lower.max(box_mignorm(&d.grad));
             }
@@ -975,6 +997,9 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
         BoxQ::Fail(_) => near.push((qentry(0.0, root, d), None)),
     }
     let mut near = heap_refine_near(p, near, &mut far, &mut fails, &mut zeros, half);
+    // Where stage 1 was cut short, a box with no surface point near enough to measure from
+    // is one the budget left undecided: more of it might have certified one.
+    let cut = fails.iter().any(|f| f.2 == Why::Budget);
     for (e, _) in near.drain() {
         let (o, i) = sides(&e.dual);
         leaves.push(Leaf {
@@ -1022,10 +1047,10 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
         let (o, i) = sides(&e.dual);
         Leaf {
             q,
-            why: if q > 0.0 {
-                None
-            } else {
-                why.or(Some(Why::Budget))
+            why: match why {
+                _ if q > 0.0 => None,
+                Some(Why::NoSurface) if cut => Some(Why::Budget),
+                w => w.or(Some(Why::Budget)),
             },
             cell: e.cell,
             outside: o,
@@ -1269,6 +1294,7 @@ pub fn prove(
         work: 0,
         continuous,
         root,
+        at_middle: region.clone(),
         region,
         evals: 0,
         deepest: 0,

@@ -293,7 +293,7 @@ fn gradient_enclosures_hold_between_sampled_points() {
     };
     let mut files = sdf_files(&crate::support::examples_dir());
     files.extend(sdf_files(&data_dir().join("prove")));
-    let (mut smooth_boxes, mut pairs) = (0usize, 0usize);
+    let (mut smooth_boxes, mut pairs, mut narrower) = (0usize, 0usize, 0usize);
     for path in files {
         let name = display_name(&path);
         let scene = load_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -372,6 +372,26 @@ fn gradient_enclosures_hold_between_sampled_points() {
                     continue;
                 }
                 smooth_boxes += 1;
+                // The centred form (rule D7) from the value at the box's middle.
+                let m = [0, 1, 2].map(|k| 0.5 * bx[k][0] + 0.5 * bx[k][1]);
+                let at = grad.eval_grad(&mut region, m.map(|x| [x, x]));
+                if !at.nan {
+                    let c = d.centred(bx, m, at.value, dim);
+                    assert!(
+                        c.lo >= d.value.lo && c.hi <= d.value.hi,
+                        "{name}: {c:?} wider than {:?}",
+                        d.value
+                    );
+                    narrower += usize::from(c.hi - c.lo < 0.5 * (d.value.hi - d.value.lo));
+                    for (p, &v) in pts.iter().zip(&vals) {
+                        assert!(
+                            !v.is_finite() || c.lo - tol(v) <= v && v <= c.hi + tol(v),
+                            "{name} (D0 {continuous}, nodes {nodes}): f({p:?}) = {v} outside the centred \
+                             form {c:?} over {bx:?} (f at the middle in {:?})",
+                            at.value
+                        );
+                    }
+                }
                 for i in 0..pts.len() {
                     for j in i + 1..pts.len() {
                         let (a, b) = (pts[i], pts[j]);
@@ -410,5 +430,11 @@ fn gradient_enclosures_hold_between_sampled_points() {
     assert!(
         smooth_boxes > 2000 && pairs > 20_000,
         "{smooth_boxes} boxes, {pairs} pairs"
+    );
+    // The centred form pays: it halves the range on a share of the boxes (small ones, in
+    // fields whose values are used many times).
+    assert!(
+        narrower * 50 > smooth_boxes,
+        "{narrower} of {smooth_boxes} narrower"
     );
 }

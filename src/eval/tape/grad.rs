@@ -273,6 +273,35 @@ impl Dual {
     pub fn is_smooth(&self) -> bool {
         !self.jump && !self.nan
     }
+
+    /// The value's range over the box `bx` narrowed by the centred form, given `at`, an
+    /// enclosure of the value at the point `m` of the box. Where nothing may jump or be NaN
+    /// (else the range is returned as it is), Lebourg's mean value theorem gives, for x in
+    /// the box, `f(x) - f(m) = <xi, x - m>` for a generalized gradient xi at a point of the
+    /// segment, which lies in the gradient box and within the length bound: so f(x) lies in
+    /// `f(m) + sum_k G_k (x_k - m_k)` and in `f(m) +- norm |x - m|`. For a small box this is
+    /// far narrower than the enclosure itself, whose width grows with every use of a
+    /// value, where this one's grows only with the box.
+    pub fn centred(&self, bx: [[f64; 2]; 3], m: [f64; 3], at: Iv, dim: usize) -> Iv {
+        if !self.is_smooth() {
+            return self.value;
+        }
+        let mut sum = at;
+        let mut r2 = 0.0f64;
+        for k in 0..dim.min(3) {
+            let dx = Iv::new(
+                (bx[k][0] - m[k]).next_down().min(0.0),
+                (bx[k][1] - m[k]).next_up().max(0.0),
+            );
+            sum = sum + self.grad[k] * dx;
+            r2 = (r2 + up(dx.mag() * dx.mag())).next_up();
+        }
+        let reach = up(self.norm * up(r2.sqrt()));
+        if reach.is_finite() {
+            sum = sum.meet(Iv::out(at.lo - reach, at.hi + reach));
+        }
+        sum.meet(self.value)
+    }
 }
 
 /// Scratch space for [`GradTape::eval_grad`].
