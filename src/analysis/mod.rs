@@ -399,7 +399,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 }
 
 /// Runs the prover for what the rules left open on the scene's field and takes what it
-/// proves where it is better (rules D1-D6).
+/// proves where it is better (rules D1-D7).
 fn prove_scene(
     scene: &Scene,
     domain: &Aabb,

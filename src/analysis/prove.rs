@@ -1,4 +1,4 @@
-//! Proofs over the scene's bounds by subdivision (rules D0-D6 of `docs/prover.md`).
+//! Proofs over the scene's bounds by subdivision (rules D0-D7 of `docs/prover.md`).
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and
@@ -20,6 +20,8 @@
 //! * **D3, precision away from it.** Where f's range on X excludes 0 with `|f| >= lo`, and z
 //!   is within r of a certified surface point, `d(p) <= |p - z| + r`, so
 //!   `|f(p)| >= lo / max_X (|p - z| + r) d(p)`.
+//! * **D7.** Where a box's enclosure holds 0 and nothing may jump or be NaN, the value
+//!   at its middle and the gradient box narrow it (the centred form, [`Dual::centred`]).
 //! * **D4.** The precision on a side is the minimum over the boxes holding points of that
 //!   side. A budget ends the proof; a box it leaves undecided makes the claim unknown with
 //!   that box as the reason, never a guess.
@@ -1369,7 +1371,7 @@ pub fn describe(p: &Proof) -> String {
         }
     }
     let mut out = format!(
-        "    proof over the bounds (rules D1-D6): {} evaluations, {:.2} s",
+        "    proof over the bounds (rules D1-D7): {} evaluations, {:.2} s",
         p.evals, p.seconds
     );
     for t in parts {

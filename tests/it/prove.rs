@@ -1,4 +1,4 @@
-//! The prover (rules D0-D6, `sdfc::analysis::prove`) on scenes built to defeat it: every
+//! The prover (rules D0-D7, `sdfc::analysis::prove`) on scenes built to defeat it: every
 //! proven claim is hunted by pairs and steepest-pair climbs and checked against the
 //! brute-force reference distance with the params at their defaults and range ends; the
 //! claims themselves are a reviewed snapshot.
