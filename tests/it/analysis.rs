@@ -511,67 +511,49 @@ fn exact_primitives_are_certified() {
             scene3("return op_extrude(p, sd_circle(p.xy, 0.8), 0.5);"),
         ),
     ] {
-        let scene = load_text(name, &src).unwrap();
-        let a = analysis::analyze(&scene, &analysis::Options::default());
         assert_eq!(
-            a.scene().exactness(),
+            exactness_of(name, &src),
             sdfc::stdlib::Exactness::Exact,
-            "{name}: {:?}",
-            a.scene()
+            "{name}"
         );
     }
+}
+
+fn exactness_of(name: &str, src: &str) -> sdfc::stdlib::Exactness {
+    let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
+    analysis::analyze(&scene, &analysis::Options::default())
+        .scene()
+        .exactness()
 }
 
 #[test]
 fn a_shape_turned_by_a_param_and_moved_stays_exact() {
     // rule P1 through an offset: `rotate_y(p, a) - c` for an angle param a is a rotation
-    // and a translation for every allowed a, so the box stays exact; `c - rotate(p, a)` is
-    // a point reflection after it. Each is sampled against the reference distance at the
-    // ends of the range and inside it.
-    let turned = [
-        (
-            "turned_moved",
-            "param a: f32 = 0.3 in [0.0, 6.3];\nbounds box(vec3(-2.0), vec3(2.0));\nscene(p: vec3) -> f32 { return sd_box(rotate_y(p, a) - vec3(0.5, 0.2, 0.0), vec3(0.4, 0.3, 0.2)); }",
-        ),
-        (
-            "turned_reflected",
-            "param a: f32 = 0.3 in [-3.0, 3.0];\nbounds box(vec2(-2.0), vec2(2.0));\nscene(p: vec2) -> f32 { return sd_box(vec2(0.3, -0.4) - rotate(p, 2.0 * a), vec2(0.6, 0.25)); }",
-        ),
-    ];
-    for (name, src) in turned {
-        let scene = load_text(name, src).unwrap();
-        let a = analysis::analyze(&scene, &analysis::Options::default());
-        assert_eq!(
-            a.scene().exactness(),
-            sdfc::stdlib::Exactness::Exact,
-            "{name}: {:?}",
-            a.scene()
-        );
-        let (lo, hi) = scene.params[0].range.unwrap();
+    // and a translation for every allowed a; `c - rotate(p, a)` a point reflection after
+    // it. Each claim is sampled against the reference distance at the ends of the range
+    // and inside it.
+    let dir = crate::support::data_dir().join("analysis");
+    for (file, exact) in [
+        ("turned_moved.sdf", true),
+        ("turned_reflected.sdf", true),
+        ("turned_moving_offset.sdf", false),
+    ] {
+        let src = std::fs::read_to_string(dir.join(file)).expect(file);
+        let e = exactness_of(file, &src);
+        assert_eq!(e == sdfc::stdlib::Exactness::Exact, exact, "{file}: {e:?}");
+        let scene = load_text(file, &src).unwrap();
+        let (lo, hi) = scene.params[0].range.expect("a ranged param");
         for v in [lo, hi, 0.37 * lo + 0.63 * hi] {
             let t = check_with(
-                name,
-                src,
+                file,
+                &src,
                 &analysis::Options::default(),
                 &[[v, 0.0, 0.0, 0.0]],
             );
-            assert!(
-                t.precision_nodes > 0 && t.distance_points > 0,
-                "{name}: {t:?}"
-            );
+            assert!(t.distance_points > 0, "{file}: {t:?}");
+            assert!(!exact || t.precision_nodes > 0, "{file}: {t:?}");
         }
     }
-    // An offset that moves with the point is no translation: nothing exact is claimed.
-    let src = "param a: f32 = 0.3 in [0.0, 6.3];\nbounds box(vec3(-2.0), vec3(2.0));\nscene(p: vec3) -> f32 { return sd_sphere(rotate_y(p, a) - vec3(0.5 * p.y), 0.5); }";
-    let scene = load_text("moving_offset", src).unwrap();
-    let a = analysis::analyze(&scene, &analysis::Options::default());
-    assert_ne!(a.scene().exactness(), sdfc::stdlib::Exactness::Exact);
-    check_with(
-        "moving_offset",
-        src,
-        &analysis::Options::default(),
-        &[[2.0, 0.0, 0.0, 0.0]],
-    );
 }
 
 #[test]
@@ -582,12 +564,7 @@ fn disjoint_union_is_exact_and_overlap_is_exact_outside() {
     let overlap = scene2(
         "return min(sd_circle(p - vec2(-0.3, 0.0), 0.5), sd_circle(p - vec2(0.3, 0.0), 0.5));",
     );
-    let e = |src: &str| {
-        let s = load_text("u", src).unwrap();
-        analysis::analyze(&s, &analysis::Options::default())
-            .scene()
-            .exactness()
-    };
+    let e = |src: &str| exactness_of("u", src);
     assert_eq!(e(&disjoint), sdfc::stdlib::Exactness::Exact); // rule M2
     assert_eq!(e(&overlap), sdfc::stdlib::Exactness::ExactOutside); // rule U1
 }
