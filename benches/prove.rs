@@ -1,4 +1,4 @@
-//! The prover over the bounds (rules D0-D7) on every example, at its default budget.
+//! The prover over the bounds (rules D0-D9) on every example, at its default budget.
 //!
 //! `cargo bench --bench prove` prints, per example with `bounds`: the symbolic facts' L and
 //! precision, the prover's claims, its box evaluations and depth, and its time (the best of

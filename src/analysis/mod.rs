@@ -17,6 +17,7 @@
 // Index loops over lanes and coordinates read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod axial;
 mod boxes;
 mod cells;
 pub use cells::symmetric_axes;
@@ -399,7 +400,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 }
 
 /// Runs the prover for what the rules left open on the scene's field and takes what it
-/// proves where it is better (rules D1-D7).
+/// proves where it is better (rules D1-D9).
 fn prove_scene(
     scene: &Scene,
     domain: &Aabb,

@@ -1,4 +1,4 @@
-//! Proofs over the scene's bounds by subdivision (rules D0-D7 of `docs/prover.md`).
+//! Proofs over the scene's bounds by subdivision (rules D0-D9 of `docs/prover.md`).
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and
@@ -22,6 +22,10 @@
 //!   `|f(p)| >= lo / max_X (|p - z| + r) d(p)`.
 //! * **D7.** Where a box's enclosure holds 0 and nothing may jump or be NaN, the value
 //!   at its middle and the gradient box narrow it (the centred form, [`Dual::centred`]).
+//! * **D8.** A field symmetric about the y axis is proven on a half-plane of
+//!   `(distance from the axis, y)` points: every point of the bounds is a rotation of one.
+//! * **D9.** Outside, where the decided choices on a grown box make f a `min` of nodes
+//!   whose precision the rules prove, the least of those precisions holds.
 //! * **D4.** The precision on a side is the minimum over the boxes holding points of that
 //!   side. A budget ends the proof; a box it leaves undecided makes the claim unknown with
 //!   that box as the reason, never a guess.
@@ -143,6 +147,9 @@ pub struct Proof {
     pub seconds: f64,
     /// Rule D0 was used: steps inside boxes counted as flat, the field being continuous.
     pub continuous: bool,
+    /// Rule D8 was used: the field is symmetric about the y axis, so its precision was
+    /// proven on this half-plane of `(distance from the axis, y, 0)` points.
+    pub slice: Option<Aabb>,
 }
 
 /// What to prove.
@@ -521,6 +528,51 @@ impl Prover {
                 cell: *c,
             },
         })
+    }
+
+    /// Rule D9, precision outside a union: where on the box X grown by `M / q` (M the
+    /// largest value of f over X) the decided choices make the field the `min` of `±h_i`
+    /// for nodes whose precision the rules prove, `q` the least of theirs on the side each
+    /// enters, every p of X where f > 0 has precision q. `None` where that does not hold.
+    /// (One leaf is D5's case, but the grown box may hold two where D5 needs one.)
+    fn union_outside(&mut self, c: &Cell) -> Option<f64> {
+        if self.node_q.is_empty() || !self.region_inside(c) {
+            return None;
+        }
+        let mut own = *c;
+        let d = self.eval_cell(&mut own, false);
+        let m = d.value.hi;
+        if d.nan || d.jump || m <= 0.0 || !m.is_finite() {
+            return None;
+        }
+        let side_q = |nq: &FastMap<u32, (f64, f64)>, leaves: &[(u32, bool)]| -> Option<f64> {
+            let mut q = f64::INFINITY;
+            for &(v, negated) in leaves {
+                let &(qp, qn) = nq.get(&v)?;
+                // `-h > 0` where h < 0: h's precision inside.
+                q = q.min(if negated { qn } else { qp });
+            }
+            (q > 0.0 && q.is_finite()).then_some(q)
+        };
+        let leaves = self.nodes[own.node as usize]
+            .tape
+            .decided_union(&self.region, 16)?;
+        let q = side_q(&self.node_q, &leaves)?;
+        let reach = (m / q).next_up();
+        let mut wide = *c;
+        for k in 0..self.dim {
+            wide.lo[k] = (wide.lo[k] - reach).next_down();
+            wide.hi[k] = (wide.hi[k] + reach).next_up();
+        }
+        // The claim rests on the grown box's own evaluation: its choices hold on all of it.
+        let dw = self.eval_cell(&mut wide, false);
+        if dw.nan || dw.jump {
+            return None;
+        }
+        let over = self.nodes[wide.node as usize]
+            .tape
+            .decided_union(&self.region, 16)?;
+        (side_q(&self.node_q, &over)? >= q).then_some(q)
     }
 
     /// Whether the choices decided over `c`, or over each box of a cover of it found by
@@ -998,7 +1050,7 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
         }
         BoxQ::Fail(_) => near.push((qentry(0.0, root, d), None)),
     }
-    let mut near = heap_refine_near(p, near, &mut far, &mut fails, &mut zeros, half);
+    let mut near = heap_refine_near(p, near, &mut far, &mut fails, &mut leaves, &mut zeros, half);
     // Where stage 1 was cut short, a box with no surface point near enough to measure from
     // is one the budget left undecided: more of it might have certified one.
     let cut = fails.iter().any(|f| f.2 == Why::Budget);
@@ -1130,6 +1182,7 @@ fn heap_refine_near(
     mut near: BinaryHeap<(Entry, Option<Zero>)>,
     far: &mut Vec<(Cell, Dual)>,
     fails: &mut Vec<(Cell, Dual, Why)>,
+    halves: &mut Vec<Leaf>,
     zeros: &mut Vec<Zero>,
     stop_at: usize,
 ) -> BinaryHeap<(Entry, Option<Zero>)> {
@@ -1154,7 +1207,28 @@ fn heap_refine_near(
                 }
                 BoxQ::Fail(why) => {
                     if c.depth >= p.budget.max_depth {
-                        fails.push((c, d, why));
+                        match p.union_outside(&c) {
+                            // Outside from D9; inside the box stays undecided.
+                            Some(q) => {
+                                halves.push(Leaf {
+                                    q,
+                                    why: None,
+                                    cell: c,
+                                    outside: true,
+                                    inside: false,
+                                });
+                                if sides(&d).1 {
+                                    halves.push(Leaf {
+                                        q: 0.0,
+                                        why: Some(why),
+                                        cell: c,
+                                        outside: false,
+                                        inside: true,
+                                    });
+                                }
+                            }
+                            None => fails.push((c, d, why)),
+                        }
                     } else {
                         near.push((qentry(0.0, c, d), None));
                     }
@@ -1314,8 +1388,23 @@ pub fn prove(
     } else {
         (Claim::NotAsked, None)
     };
+    let slice = (wanted.precision && dim == 3 && crate::analysis::axial::is_axisymmetric(scene))
+        .then(|| axial_slice(domain));
     let (outside, inside) = if wanted.precision {
-        precision_phase(&mut p, root, domain)
+        match slice {
+            // Rule D8: the half-plane's proof holds at every rotation of its points.
+            Some(half) => {
+                let mut r = root;
+                r.lo[..3].copy_from_slice(&half.min);
+                r.hi[..3].copy_from_slice(&half.max);
+                p.root = r;
+                for k in 0..3 {
+                    p.root_w[k] = r.hi[k] - r.lo[k];
+                }
+                precision_phase(&mut p, r, &half)
+            }
+            None => precision_phase(&mut p, root, domain),
+        }
     } else {
         (Claim::NotAsked, Claim::NotAsked)
     };
@@ -1329,6 +1418,40 @@ pub fn prove(
         depth: p.deepest,
         seconds: started.elapsed().as_secs_f64(),
         continuous,
+        slice,
+    }
+}
+
+/// Rule D8's half-plane: the points `(r, y, 0)` with r the distances from the y axis of the
+/// domain's points (an interval, the image of the connected xz rectangle: from its nearest
+/// point to the axis to its farthest corner, rounded outward) and y the domain's.
+fn axial_slice(domain: &Aabb) -> Aabb {
+    let (x, z) = (
+        [domain.min[0], domain.max[0]],
+        [domain.min[2], domain.max[2]],
+    );
+    let near = |v: [f64; 2]| {
+        if v[0] > 0.0 {
+            v[0]
+        } else if v[1] < 0.0 {
+            -v[1]
+        } else {
+            0.0
+        }
+    };
+    let far = |v: [f64; 2]| v[0].abs().max(v[1].abs());
+    let (nx, nz) = (near(x), near(z));
+    let (fx, fz) = (far(x), far(z));
+    let r_min = (nx * nx + nz * nz)
+        .next_down()
+        .max(0.0)
+        .sqrt()
+        .next_down()
+        .max(0.0);
+    let r_max = (fx * fx + fz * fz).next_up().sqrt().next_up();
+    Aabb {
+        min: [r_min, domain.min[1], 0.0],
+        max: [r_max, domain.max[1], 0.0],
     }
 }
 
@@ -1371,9 +1494,16 @@ pub fn describe(p: &Proof) -> String {
         }
     }
     let mut out = format!(
-        "    proof over the bounds (rules D1-D7): {} evaluations, {:.2} s",
+        "    proof over the bounds (rules D1-D9): {} evaluations, {:.2} s",
         p.evals, p.seconds
     );
+    if let Some(h) = &p.slice {
+        out.push_str(&format!(
+            "\n      the field is symmetric about the y axis: precision proven on the half-plane of (distance from the axis {} .. {}, y), z = 0 (rule D8)",
+            num(h.min[0]),
+            num(h.max[0])
+        ));
+    }
     for t in parts {
         out.push_str("\n      ");
         out.push_str(&t);

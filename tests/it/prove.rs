@@ -1,4 +1,4 @@
-//! The prover (rules D0-D7, `sdfc::analysis::prove`) on scenes built to defeat it: every
+//! The prover (rules D0-D9, `sdfc::analysis::prove`) on scenes built to defeat it: every
 //! proven claim is hunted by pairs and steepest-pair climbs and checked against the
 //! brute-force reference distance with the params at their defaults and range ends; the
 //! claims themselves are a reviewed snapshot.
@@ -437,4 +437,57 @@ fn gradient_enclosures_hold_between_sampled_points() {
         narrower * 50 > smooth_boxes,
         "{narrower} of {smooth_boxes} narrower"
     );
+}
+
+/// Rule D8's hypothesis is read off the expression: shapes around the y axis, turns about
+/// it and shifts along it keep the symmetry; anything off the axis loses it.
+#[test]
+fn symmetry_about_the_y_axis_is_recognised_and_nothing_else() {
+    use sdfc::analysis::axial::is_axisymmetric;
+    let b = "bounds box(vec3(-2.0), vec3(2.0));\nparam t: f32 = 0.0 in [0.0, 6.0];\n";
+    let cases = [
+        ("return sd_sphere(p, 1.0);", true),
+        ("return sd_torus(rotate_y(p, t) - vec3(0.0, t, 0.0), vec2(1.0, 0.2));", true),
+        ("return min(sd_box(revolve(p, 0.8), vec2(0.2, 0.3)), sd_plane(p, vec3(0.0, 1.0, 0.0), 1.0));", true),
+        ("return op_subtract(sd_capped_cylinder(-p, 0.5, 0.7), sd_infinite_cylinder(p, vec2(0.0), 0.2));", true),
+        ("return sd_sphere(2.0 * p, 1.0) + p.y;", true),
+        ("return sd_sphere(p - vec3(0.3, 0.0, 0.0), 1.0);", false),
+        ("return sd_infinite_cylinder(p, vec2(0.1, 0.0), 0.2);", false),
+        ("return sd_plane(p, vec3(0.0, 0.8, 0.6), 1.0);", false),
+        ("return sd_box(p, vec3(1.0));", false),
+        ("return sd_sphere(rotate_x(p, 0.3) - vec3(0.0, 0.5, 0.0), 1.0);", false),
+        ("return sd_sphere(p * vec3(1.0, 1.0, 2.0), 1.0);", false),
+        ("return length(p.xy) - 1.0;", false),
+        ("return sd_torus(mirror_x(p), vec2(1.0, 0.2));", false),
+    ];
+    for (body, want) in cases {
+        let src = format!("{b}scene(p: vec3) -> f32 {{ {body} }}");
+        let scene = sdfc::load("axial", &src).unwrap_or_else(|e| panic!("{body}: {e:?}"));
+        assert_eq!(is_axisymmetric(&scene), want, "{body}");
+    }
+    let wheel = load_file(&crate::support::examples_dir().join("wheel.sdf")).expect("wheel");
+    assert!(is_axisymmetric(&wheel));
+    // At the default budget the half-plane's proof succeeds, and every claim holds at the
+    // 3D points of the bounds against the reference.
+    let path = data_dir().join("prove/revolved.sdf");
+    let src = std::fs::read_to_string(&path).expect("revolved");
+    let scene = load_file(&path).expect("revolved");
+    let full = analysis::Options {
+        prove: Some(Budget::for_dim(3)),
+        ..analysis::Options::default()
+    };
+    let a = analysis::analyze(&scene, &full);
+    let p = a.proof.as_ref().expect("proof");
+    assert!(
+        p.slice.is_some() && p.outside.value().is_some() && p.inside.value().is_some(),
+        "{}",
+        proof_line(p)
+    );
+    match crate::hunt::hunt_with("revolved.sdf", &src, 0xa71a1, true, &full) {
+        Ok(h) => assert!(
+            h.precision_checked,
+            "revolved.sdf: no precision claim was checked"
+        ),
+        Err(r) => panic!("revolved.sdf: {}", r.what),
+    }
 }

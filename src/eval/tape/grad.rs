@@ -470,10 +470,68 @@ impl GradTape {
     /// evaluation with `region` followed: a value of the program's own tape and whether it
     /// is negated (`None`: an immediate or an added splat).
     pub fn decided_output(&self, region: &GradRegion) -> Option<(u32, bool)> {
-        let Output::Reg(mut v) = self.output else {
+        let Output::Reg(v) = self.output else {
             return None;
         };
-        let mut negated = false;
+        let (v, negated) = self.follow(region, v, false)?;
+        let o = self.origin.get(v as usize).copied()?;
+        (o != u32::MAX).then_some((o, negated))
+    }
+
+    /// The leaves of the union the output is, with the choices decided by the last
+    /// evaluation with `region` followed: the output is the `min` of `±h` over them, each
+    /// a value of the program's own tape and whether it is negated (a `min` left undecided
+    /// has both operands among them, a negated `max` both negated). `None` where a leaf is
+    /// an immediate or no value of the program's, or there are more than `most`.
+    pub fn decided_union(&self, region: &GradRegion, most: usize) -> Option<Vec<(u32, bool)>> {
+        let Output::Reg(v) = self.output else {
+            return None;
+        };
+        let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
+        let mut stack = vec![(v, false)];
+        let mut leaves = Vec::new();
+        let mut fuel = 4 * most + 4;
+        while let Some((v, negated)) = stack.pop() {
+            fuel = fuel.checked_sub(1)?;
+            let (v, negated) = self.follow(region, v, negated)?;
+            let ins = v
+                .checked_sub(n_in)
+                .and_then(|k| self.ssa.get(k as usize).map(|ins| (k, ins)));
+            if let Some((k, ins)) = ins.filter(|(_, ins)| ins.out == v) {
+                let choice = region
+                    .choices
+                    .get(k as usize)
+                    .copied()
+                    .unwrap_or(Choice::Both);
+                let union = match ins.op {
+                    Opcode::Binary(Binary::Min, mode) if !negated => Some(mode),
+                    Opcode::Binary(Binary::Max, mode) if negated => Some(mode),
+                    _ => None,
+                };
+                if let (Some(mode), Choice::Both) = (union, choice) {
+                    let (a, b) = operands(ins, mode);
+                    for a in [a, b] {
+                        match a {
+                            Arg::Reg(x) => stack.push((x, negated)),
+                            Arg::Imm(_) => return None,
+                        }
+                    }
+                    continue;
+                }
+            }
+            let o = self.origin.get(v as usize).copied()?;
+            if o == u32::MAX || leaves.len() == most {
+                return None;
+            }
+            leaves.push((o, negated));
+        }
+        Some(leaves)
+    }
+
+    /// Follows `v` through the choices decided by the last evaluation with `region` (a
+    /// decided `min`, `max` or select, `x + 0`, `x - 0`, `0 - x`, a negation) to the value
+    /// it equals on the box and whether that is negated.
+    fn follow(&self, region: &GradRegion, mut v: u32, mut negated: bool) -> Option<(u32, bool)> {
         let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
         for _ in 0..self.ssa.len() + 1 {
             let Some(k) = v.checked_sub(n_in) else { break };
@@ -524,8 +582,7 @@ impl GradTape {
                 _ => break,
             }
         }
-        let o = self.origin.get(v as usize).copied()?;
-        (o != u32::MAX).then_some((o, negated))
+        Some((v, negated))
     }
 
     /// The operand is exactly 0 on the box of the last evaluation with `region`, in exact
