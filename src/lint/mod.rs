@@ -340,10 +340,15 @@ fn proof_text(
     use analysis::prove::Claim;
     match analysis.proof.as_ref().map(|p| (p, claim(p))) {
         Some((p, Claim::Unknown { why, at })) => format!(
-            "; the proof over the bounds ({} box evaluations) stopped at the box {} .. {}: {}",
+            "; the proof over the bounds ({} box evaluations) stopped at the box {} .. {}{}: {}",
             p.evals,
             point_text(&at.min, 3),
             point_text(&at.max, 3),
+            if p.slice.is_some() {
+                " (of the half-plane z = 0, x >= 0 that the field's symmetry about the y axis reduces the bounds to)"
+            } else {
+                ""
+            },
             why.describe()
         ),
         _ => String::new(),
