@@ -771,3 +771,107 @@ fn random_expressions_proven_by_subdivision_claim_nothing_false() {
         "only {proven} claims proven: the hunt must have claims to hunt"
     );
 }
+
+/// Rules D8 (symmetry about the y axis) and D9 (outside a union) attacked: random scenes of
+/// shapes around the y axis, turned about it by a ranged param, shifted along it, some
+/// resting on one another (a ball on a plane: a tangent contact), combined by unions,
+/// subtractions and blends. Every claim the prover adds is hunted by steepest-pair climbs
+/// and checked against the 3D reference distance with the param at both ends of its range.
+#[test]
+fn random_scenes_symmetric_about_the_y_axis_claim_nothing_false() {
+    use sdfc::analysis::prove::Budget;
+    let opts = analysis::Options {
+        prove: Some(Budget {
+            evals: 20_000,
+            max_depth: 30,
+            work: 4_000_000,
+        }),
+        ..analysis::Options::default()
+    };
+    let mut rng = Rng::new(0xa710_5eed);
+    let num = |rng: &mut Rng, lo: f64, hi: f64| format!("{:.3}", rng.range(lo, hi));
+    let (mut sliced, mut proven) = (0, 0);
+    for n in 0..8 {
+        let mut parts: Vec<String> = Vec::new();
+        for _ in 0..2 + rng.pick(2) {
+            // The point, or turned about y by the param; shifted by a constant or the param.
+            let pt = if rng.pick(3) == 0 { "q" } else { "p" };
+            let c = num(&mut rng, -0.8, 0.8);
+            let shifted = if rng.pick(3) == 0 {
+                format!("{pt} - vec3(0.0, {c} + t, 0.0)")
+            } else {
+                format!("{pt} - vec3(0.0, {c}, 0.0)")
+            };
+            parts.push(match rng.pick(5) {
+                0 => format!("sd_sphere({shifted}, {})", num(&mut rng, 0.2, 0.8)),
+                1 => format!(
+                    "sd_torus({shifted}, vec2({}, {}))",
+                    num(&mut rng, 0.5, 1.0),
+                    num(&mut rng, 0.1, 0.3)
+                ),
+                2 => format!(
+                    "sd_capped_cylinder({shifted}, {}, {})",
+                    num(&mut rng, 0.1, 0.6),
+                    num(&mut rng, 0.2, 0.9)
+                ),
+                3 => format!(
+                    "sd_box(revolve({shifted}, {}), vec2({}, {}))",
+                    num(&mut rng, 0.0, 1.0),
+                    num(&mut rng, 0.1, 0.4),
+                    num(&mut rng, 0.1, 0.4)
+                ),
+                _ => {
+                    // A ball sunk 0.005 into a ground plane: nearly a tangent contact, where
+                    // the two gradients nearly oppose. (At an exact contact the 3D reference
+                    // misses the plane beside the contact point: see the closing note of stop 25.)
+                    let r: f64 = rng.range(0.3, 0.7);
+                    let y: f64 = rng.range(-0.5, 0.5);
+                    format!(
+                        "min(sd_sphere({pt} - vec3(0.0, {y:.3}, 0.0), {r:.3}), sd_plane({pt}, vec3(0.0, 1.0, 0.0), {:.3}))",
+                        r - y - 0.005
+                    )
+                }
+            });
+        }
+        let mut body = parts[0].clone();
+        for part in &parts[1..] {
+            body = match rng.pick(4) {
+                0 | 1 => format!("min({body}, {part})"),
+                2 => format!(
+                    "op_smooth_union({body}, {part}, {})",
+                    num(&mut rng, 0.05, 0.3)
+                ),
+                _ => format!("op_subtract({body}, {part})"),
+            };
+        }
+        let src = format!(
+            "param t: f32 = 0.0 in [-0.2, 0.2];\nbounds box(vec3(-1.5), vec3(1.5));\nscene(p: vec3) -> f32 {{\n    let q = rotate_y(p, 3.0 * t);\n    return {body};\n}}\n"
+        );
+        let name = format!("axial_{n}.sdf");
+        let scene = load_text(&name, &src).unwrap_or_else(|e| panic!("{name}: {e}\n{src}"));
+        assert!(
+            analysis::axial::is_axisymmetric(&scene),
+            "{name}: not recognised\n{src}"
+        );
+        let a = analysis::analyze(&scene, &opts);
+        if let Some(p) = &a.proof {
+            sliced += usize::from(p.slice.is_some());
+            proven += [p.outside, p.inside]
+                .iter()
+                .filter(|c| c.value().is_some())
+                .count();
+        }
+        if let Err(r) = hunt_with(&name, &src, 0xa7 ^ n as u64, true, &opts) {
+            panic!("{name}: {}\nscene:\n{src}", r.what);
+        }
+    }
+    eprintln!("axial hunt: 8 scenes, {sliced} proofs on the half-plane, {proven} sides proven");
+    // Every proof ran on the half-plane. (At this budget the random scenes' proofs mostly
+    // run out before deciding a side, so the claims hunted are the rules' and whichever the
+    // prover decides; `prove::symmetry_about_the_y_axis_is_recognised_and_nothing_else`
+    // checks a decided D8 proof against the reference.)
+    assert_eq!(
+        sliced, 8,
+        "only {sliced} proofs used rule D8 ({proven} sides proven)"
+    );
+}
