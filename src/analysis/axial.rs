@@ -36,8 +36,14 @@ enum Class {
 
 /// Whether the scene's field is a function of `(|p.xz|, p.y)` (rule D8's hypothesis).
 pub fn is_axisymmetric(scene: &Scene) -> bool {
+    classes(scene).is_some()
+}
+
+/// Each node's class, where the field is symmetric about the y axis (`None`: it is not
+/// known to be).
+fn classes(scene: &Scene) -> Option<Vec<Class>> {
     if scene.dim != 3 {
-        return false;
+        return None;
     }
     let g = &scene.field.graph;
     let mut class: Vec<Class> = Vec::new();
@@ -52,6 +58,75 @@ pub fn is_axisymmetric(scene: &Scene) -> bool {
         class.get(scene.field.result.index()),
         Some(Class::Axial | Class::Constant)
     )
+    .then_some(class)
+}
+
+/// The params (indices into `scene.params`) that a field symmetric about the y axis does
+/// not depend on (rule D8): each one used, and entering only through values constant in the point
+/// that are used as nothing but the angle of a `rotate_y` of a point. Such a turn leaves
+/// every axial value as it is (`|R p.xz| = |p.xz|`), so the field is the same at every
+/// value of the param, and a proof at one value holds for all. Empty where the field is
+/// not known to be symmetric.
+pub fn turn_only_params(scene: &Scene) -> Vec<usize> {
+    let Some(class) = classes(scene) else {
+        return Vec::new();
+    };
+    let g = &scene.field.graph;
+    let n = class.len();
+    let c = |id: NodeId| class.get(id.index()).copied().unwrap_or(Class::Other);
+    let mut free = Vec::new();
+    for k in 0..scene.params.len() {
+        // Which nodes the param reaches other than through a turn's angle.
+        let mut dep = vec![false; n];
+        let mut ok = true;
+        let mut used = false;
+        for (id, node) in g.nodes() {
+            let args = node.op.args();
+            let from: Vec<usize> = (0..args.len())
+                .filter(|&j| match &node.op {
+                    Op::Param(i) => *i as usize == k,
+                    _ => dep.get(args[j].index()).copied().unwrap_or(false),
+                })
+                .collect();
+            let this = matches!(&node.op, Op::Param(i) if *i as usize == k);
+            used |= this;
+            let reached = this || !from.is_empty();
+            if !reached {
+                continue;
+            }
+            let turn_angle = match &node.op {
+                Op::Call(f, xs) => {
+                    scene.function(*f).name == "rotate_y"
+                        && xs.len() == 2
+                        && c(xs[0]) == Class::Point
+                        && from == [1]
+                }
+                _ => false,
+            };
+            if turn_angle {
+                continue;
+            }
+            // A value the param reaches must stay constant in the point, its own uses
+            // checked in turn.
+            if c(id) != Class::Constant {
+                ok = false;
+                break;
+            }
+            if let Some(d) = dep.get_mut(id.index()) {
+                *d = true;
+            }
+        }
+        if used
+            && ok
+            && !dep
+                .get(scene.field.result.index())
+                .copied()
+                .unwrap_or(false)
+        {
+            free.push(k);
+        }
+    }
+    free
 }
 
 /// The lanes of a node constant in the point: each its exact value where the node is built

@@ -2,6 +2,7 @@
 
 use super::interval::Interval;
 use super::rule::Rule;
+use crate::eval::tape::grad::BlendKind;
 use crate::ir::{Aabb, NodeId, Ty};
 use crate::stdlib::Exactness;
 
@@ -149,9 +150,9 @@ pub struct Facts {
     /// For a repetition warp, the range of its cell size per lane (rule L10).
     pub repeat: Option<[Interval; 4]>,
     /// For a smooth union, intersection or subtraction with a radius constant in the point:
-    /// its operand nodes and whether the second enters negated (`smax(a, -b)`). Its
-    /// partials in them are >= 0 and sum to 1 (rule L9), which rule D6 of the prover uses.
-    pub blend: Option<(NodeId, NodeId, bool)>,
+    /// its operand nodes, which blend it is and the radius' range. Its partials in them
+    /// are >= 0 and sum to 1 (rule L9), which rules D6 and D10 of the prover use.
+    pub blend: Option<(NodeId, NodeId, BlendKind, [f64; 2])>,
     /// For `revolve(p, o)` of the scene point (or an isometry of it) with a constant o:
     /// o (rule M5).
     pub revolve: Option<f64>,

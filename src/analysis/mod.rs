@@ -351,7 +351,7 @@ pub fn node_facts(facts: &[Facts]) -> Vec<prove::NodeFact> {
             blend: f
                 .blend
                 .filter(|_| !f.may_nan)
-                .map(|(a, b, neg)| (a.index(), b.index(), neg)),
+                .map(|(a, b, kind, k)| (a.index(), b.index(), kind, k)),
         })
         .collect()
 }
@@ -400,7 +400,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 }
 
 /// Runs the prover for what the rules left open on the scene's field and takes what it
-/// proves where it is better (rules D1-D9).
+/// proves where it is better (rules D1-D10).
 fn prove_scene(
     scene: &Scene,
     domain: &Aabb,

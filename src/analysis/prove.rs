@@ -1,4 +1,4 @@
-//! Proofs over the scene's bounds by subdivision (rules D0-D9 of `docs/prover.md`).
+//! Proofs over the scene's bounds by subdivision (rules D0-D10 of `docs/prover.md`).
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and
@@ -38,7 +38,7 @@ use std::collections::BinaryHeap;
 use std::ops::Sub;
 use std::time::Instant;
 
-use crate::eval::tape::grad::{box_mignorm, Dual, GradRegion, GradTape, Iv};
+use crate::eval::tape::grad::{box_mignorm, Blend, BlendKind, Dual, GradRegion, GradTape, Iv};
 use crate::eval::tape::Tape;
 use crate::ir::hash::FastMap;
 use crate::ir::{Aabb, Scene};
@@ -59,8 +59,8 @@ impl Budget {
     /// The default for a scene of dimension `dim`.
     pub fn for_dim(dim: usize) -> Budget {
         Budget {
-            evals: if dim == 2 { 60_000 } else { 100_000 },
-            max_depth: if dim == 2 { 28 } else { 36 },
+            evals: 100_000,
+            max_depth: if dim == 2 { 34 } else { 36 },
             work: 15_000_000,
         }
     }
@@ -150,6 +150,9 @@ pub struct Proof {
     /// Rule D8 was used: the field is symmetric about the y axis, so its precision was
     /// proven on this half-plane of `(distance from the axis, y, 0)` points.
     pub slice: Option<Aabb>,
+    /// Params the field symmetric about the y axis depends on only through turns about
+    /// it (so not at all): the precision was proven with each at its default (rule D8).
+    pub turned_by: Vec<String>,
 }
 
 /// What to prove.
@@ -172,6 +175,9 @@ struct Cell {
     /// The tape valid on this cell, and the one its children use (simplified for it).
     node: u32,
     kids: u32,
+    /// Its points where f > 0 already have a proven precision (rule D9 on the cell or one
+    /// it was split from): only its inside is still refined.
+    outside_done: bool,
 }
 
 /// A tape simplified for a box (every sub-box may use it), and the one it came from.
@@ -311,10 +317,12 @@ impl Prover {
     /// param's only, with `params_first`, when there is one).
     fn split(&self, c: &Cell, params_first: bool) -> [Cell; 2] {
         let np = self.params.len();
-        let dims: Vec<usize> = if params_first && np > 0 {
-            (3..3 + np).collect()
+        // A param held at one value (rule D8's turn) has width 0 and is never split.
+        let open: Vec<usize> = (3..3 + np).filter(|&k| c.hi[k] > c.lo[k]).collect();
+        let dims: Vec<usize> = if params_first && !open.is_empty() {
+            open
         } else {
-            (0..self.dim).chain(3..3 + np).collect()
+            (0..self.dim).chain(open).collect()
         };
         let rel = |k: usize| (c.hi[k] - c.lo[k]) / self.root_w[k].max(f64::MIN_POSITIVE);
         let mut axis = dims[0];
@@ -1014,6 +1022,12 @@ struct Leaf {
     inside: bool,
 }
 
+/// [`sides`] still to decide in the cell.
+fn open_sides(c: &Cell, d: &Dual) -> (bool, bool) {
+    let (o, i) = sides(d);
+    (o && !c.outside_done, i)
+}
+
 fn sides(d: &Dual) -> (bool, bool) {
     (d.value.hi > 0.0 || d.nan, d.value.lo < 0.0 || d.nan)
 }
@@ -1055,7 +1069,7 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
     // is one the budget left undecided: more of it might have certified one.
     let cut = fails.iter().any(|f| f.2 == Why::Budget);
     for (e, _) in near.drain() {
-        let (o, i) = sides(&e.dual);
+        let (o, i) = open_sides(&e.cell, &e.dual);
         leaves.push(Leaf {
             q: -e.key,
             why: None,
@@ -1065,7 +1079,7 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
         });
     }
     for (c, d, why) in fails {
-        let (o, i) = sides(&d);
+        let (o, i) = open_sides(&c, &d);
         leaves.push(Leaf {
             q: 0.0,
             why: Some(why),
@@ -1098,7 +1112,7 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
         heap.push((qentry(q, c, d), why));
     }
     let leaf = |q: f64, why: Option<Why>, e: &Entry| -> Leaf {
-        let (o, i) = sides(&e.dual);
+        let (o, i) = open_sides(&e.cell, &e.dual);
         Leaf {
             q,
             why: match why {
@@ -1128,7 +1142,7 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
         for c in p.split(&e.cell, why == Some(Why::NoSurface)) {
             let mut c = c;
             let d = p.eval(&mut c);
-            let (o, i) = sides(&d);
+            let (o, i) = open_sides(&c, &d);
             if !(o || i) {
                 continue;
             }
@@ -1175,6 +1189,9 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
     (claim(true), claim(false))
 }
 
+/// How many halvings above the depth limit rule D9 is first tried on a box D2 fails on.
+const D9_EARLY: u32 = 8;
+
 /// Stage 1's refinement: split the near box with the lowest bound until all reach
 /// [`Q_ENOUGH`], the depth limit or the stage's share of the budget.
 fn heap_refine_near(
@@ -1195,7 +1212,7 @@ fn heap_refine_near(
         for c in p.split(&e.cell, false) {
             let mut c = c;
             let d = p.eval(&mut c);
-            let (o, i) = sides(&d);
+            let (o, i) = open_sides(&c, &d);
             if !(o || i) {
                 continue;
             }
@@ -1206,28 +1223,30 @@ fn heap_refine_near(
                     near.push((qentry(q, c, d), Some(zero)));
                 }
                 BoxQ::Fail(why) => {
-                    if c.depth >= p.budget.max_depth {
-                        match p.union_outside(&c) {
-                            // Outside from D9; inside the box stays undecided.
-                            Some(q) => {
-                                halves.push(Leaf {
-                                    q,
-                                    why: None,
-                                    cell: c,
-                                    outside: true,
-                                    inside: false,
-                                });
-                                if sides(&d).1 {
-                                    halves.push(Leaf {
-                                        q: 0.0,
-                                        why: Some(why),
-                                        cell: c,
-                                        outside: false,
-                                        inside: true,
-                                    });
-                                }
-                            }
-                            None => fails.push((c, d, why)),
+                    // Rule D9 for the outside of a box D2 leaves undecided near the depth
+                    // limit (a contact of shapes the rules know); its inside is refined on.
+                    let outside = sides(&d).0 && !c.outside_done;
+                    let early = c.depth + D9_EARLY >= p.budget.max_depth;
+                    if outside && early {
+                        if let Some(q) = p.union_outside(&c) {
+                            halves.push(Leaf {
+                                q,
+                                why: None,
+                                cell: c,
+                                outside: true,
+                                inside: false,
+                            });
+                            c.outside_done = true;
+                        }
+                    }
+                    let (_, inside) = open_sides(&c, &d);
+                    // Where D9 decided the outside, D2 failing inside is what a contact
+                    // does there too (the gradients of the shapes that touch point both
+                    // ways): the inside is left undecided rather than halved on to the
+                    // depth limit, which would spend the budget along the contact.
+                    if c.depth >= p.budget.max_depth || c.outside_done {
+                        if inside || !c.outside_done {
+                            fails.push((c, d, why));
                         }
                     } else {
                         near.push((qentry(0.0, c, d), None));
@@ -1286,7 +1305,7 @@ pub struct NodeFact {
     pub q_in: Option<f64>,
     /// A smooth union, intersection or subtraction of the nodes at these indices, the
     /// second negated with the flag (rule D6).
-    pub blend: Option<(usize, usize, bool)>,
+    pub blend: Option<(usize, usize, BlendKind, [f64; 2])>,
 }
 
 pub fn prove(
@@ -1305,17 +1324,13 @@ pub fn prove(
     let mut node_lip = Vec::new();
     let mut blends: FastMap<u32, (u32, u32, bool)> = FastMap::default();
     let vals = prog.field_vals();
+    let blend_list = tape_blends(node_facts, vals);
+    for b in &blend_list {
+        blends.insert(b.v, (b.a, b.b, b.kind == BlendKind::Subtract));
+    }
     for (fact, &v) in node_facts.iter().zip(vals) {
         if v == u32::MAX {
             continue;
-        }
-        if let Some((a, b, neg)) = fact.blend {
-            let (va, vb) = (vals.get(a).copied(), vals.get(b).copied());
-            if let (Some(va), Some(vb)) = (va, vb) {
-                if va != u32::MAX && vb != u32::MAX {
-                    blends.insert(v, (va, vb, neg));
-                }
-            }
         }
         if let Some(l) = fact.lipschitz {
             node_lip.push((v, l));
@@ -1326,6 +1341,7 @@ pub fn prove(
         }
     }
     grad.set_node_lipschitz(&node_lip);
+    grad.set_blends(&blend_list);
     let mut region = GradRegion::new();
     for (i, param) in scene.params.iter().enumerate() {
         if let Some((lo, hi)) = param.range {
@@ -1354,6 +1370,7 @@ pub fn prove(
         depth: 0,
         node: 0,
         kids: 0,
+        outside_done: false,
     };
     let root_w: [f64; NDIM] = [0, 1, 2, 3, 4, 5, 6].map(|k| hi[k] - lo[k]);
     let mut p = Prover {
@@ -1390,6 +1407,7 @@ pub fn prove(
     };
     let slice = (wanted.precision && dim == 3 && crate::analysis::axial::is_axisymmetric(scene))
         .then(|| axial_slice(domain));
+    let mut turned_by = Vec::new();
     let (outside, inside) = if wanted.precision {
         match slice {
             // Rule D8: the half-plane's proof holds at every rotation of its points.
@@ -1397,6 +1415,17 @@ pub fn prove(
                 let mut r = root;
                 r.lo[..3].copy_from_slice(&half.min);
                 r.hi[..3].copy_from_slice(&half.max);
+                // A param that only turns the field about the axis changes nothing: one
+                // value stands for all (never split: its width is 0).
+                let free = crate::analysis::axial::turn_only_params(scene);
+                for (j, &i) in p.params.iter().enumerate() {
+                    if free.contains(&i) {
+                        let v = scene.params[i].default[0];
+                        r.lo[3 + j] = v;
+                        r.hi[3 + j] = v;
+                        turned_by.push(scene.params[i].name.clone());
+                    }
+                }
                 p.root = r;
                 for k in 0..3 {
                     p.root_w[k] = r.hi[k] - r.lo[k];
@@ -1419,12 +1448,34 @@ pub fn prove(
         seconds: started.elapsed().as_secs_f64(),
         continuous,
         slice,
+        turned_by,
     }
 }
 
 /// Rule D8's half-plane: the points `(r, y, 0)` with r the distances from the y axis of the
 /// domain's points (an interval, the image of the connected xz rectangle: from its nearest
 /// point to the axis to its farthest corner, rounded outward) and y the domain's.
+/// The smooth blends among the scene's nodes (`node_facts`, in the order of `vals`, the
+/// values of the program's gradient tape that hold them), for
+/// [`GradTape::set_blends`] (rule D10).
+pub fn tape_blends(node_facts: &[NodeFact], vals: &[u32]) -> Vec<Blend> {
+    let at = |i: usize| vals.get(i).copied().filter(|&v| v != u32::MAX);
+    node_facts
+        .iter()
+        .enumerate()
+        .filter_map(|(i, fact)| {
+            let (a, b, kind, k) = fact.blend?;
+            Some(Blend {
+                v: at(i)?,
+                a: at(a)?,
+                b: at(b)?,
+                kind,
+                k,
+            })
+        })
+        .collect()
+}
+
 fn axial_slice(domain: &Aabb) -> Aabb {
     let (x, z) = (
         [domain.min[0], domain.max[0]],
@@ -1494,7 +1545,7 @@ pub fn describe(p: &Proof) -> String {
         }
     }
     let mut out = format!(
-        "    proof over the bounds (rules D1-D9): {} evaluations, {:.2} s",
+        "    proof over the bounds (rules D1-D10): {} evaluations, {:.2} s",
         p.evals, p.seconds
     );
     if let Some(h) = &p.slice {
@@ -1503,6 +1554,27 @@ pub fn describe(p: &Proof) -> String {
             num(h.min[0]),
             num(h.max[0])
         ));
+        if !p.turned_by.is_empty() {
+            out.push_str(&format!(
+                "; {} only turn{} it about the axis, so {} taken at {} default",
+                p.turned_by
+                    .iter()
+                    .map(|n| format!("`{n}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                if p.turned_by.len() == 1 { "s" } else { "" },
+                if p.turned_by.len() == 1 {
+                    "it is"
+                } else {
+                    "they are"
+                },
+                if p.turned_by.len() == 1 {
+                    "its"
+                } else {
+                    "their"
+                },
+            ));
+        }
     }
     for t in parts {
         out.push_str("\n      ");

@@ -10,6 +10,7 @@ use super::facts::{Affine, BoxFact, Facts, Form, Hazard, Precision, SumSq, Warp}
 use super::interval::Interval;
 use super::rule::Rule;
 use super::{boxes, t1, Ctx};
+use crate::eval::tape::grad::BlendKind;
 use crate::ir::{Aabb, BinaryOp, Body, MathFn, NodeId, Op, Ty};
 use crate::stdlib::{EntryFacts, OpRule, WarpRule};
 
@@ -1419,7 +1420,13 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
             let (a, b, k) = (&ops[0], &ops[1], &ops[2]);
             if k.is_constant() && k.range[0].lo() >= 0.0 {
                 if let [ia, ib, ..] = ids {
-                    f.blend = Some((*ia, *ib, rule == OpRule::SmoothSubtract));
+                    let kind = match rule {
+                        OpRule::SmoothUnion => BlendKind::Union,
+                        OpRule::SmoothIntersect => BlendKind::Intersect,
+                        _ => BlendKind::Subtract,
+                    };
+                    let kr = k.range[0];
+                    f.blend = Some((*ia, *ib, kind, [kr.lo(), kr.hi()]));
                 }
                 // rule L9: the partials in a and b are >= 0 and sum to 1 (k = 0 is min/max).
                 if let (Some(la), Some(lb)) = (lip(a), lip(b)) {

@@ -1,4 +1,4 @@
-//! The prover (rules D0-D9, `sdfc::analysis::prove`) on scenes built to defeat it: every
+//! The prover (rules D0-D10, `sdfc::analysis::prove`) on scenes built to defeat it: every
 //! proven claim is hunted by pairs and steepest-pair climbs and checked against the
 //! brute-force reference distance with the params at their defaults and range ends; the
 //! claims themselves are a reviewed snapshot.
@@ -309,12 +309,14 @@ fn gradient_enclosures_hold_between_sampled_points() {
         let prog = tape.program64();
         let plain = prog.grad_tape();
         let mut with_nodes = prog.grad_tape();
-        let node_lip: Vec<(u32, f64)> = analysis::node_facts(&facts.facts)
+        let nf = analysis::node_facts(&facts.facts);
+        let node_lip: Vec<(u32, f64)> = nf
             .iter()
             .zip(prog.field_vals())
             .filter_map(|(f, &v)| Some((v, f.lipschitz?)).filter(|_| v != u32::MAX))
             .collect();
         with_nodes.set_node_lipschitz(&node_lip);
+        with_nodes.set_blends(&sdfc::analysis::prove::tape_blends(&nf, prog.field_vals()));
         let dim = scene.dim;
         let (lo, hi) = match scene.bounds {
             Some(b) => (b.min, b.max),
@@ -437,6 +439,256 @@ fn gradient_enclosures_hold_between_sampled_points() {
         narrower * 50 > smooth_boxes,
         "{narrower} of {smooth_boxes} narrower"
     );
+}
+
+/// Rule D10 attacked: random nested smooth unions, intersections and subtractions of
+/// random discs, boxes, hexagons and thick segments, with radii constant, a ranged param
+/// (reaching 0 in some scenes: the rule then keeps only the hull), or a multiple of it.
+/// Over boxes placed near the surface, where the blends are active, every pair of sampled
+/// points' difference quotient must lie in the gradient box the rule narrows (the mean
+/// value theorem), on the full tape and on one simplified over a wider box; and the rule
+/// must narrow the box on a share of them (it is not idle). Each scene is then proven at a
+/// small budget and every claim hunted against the reference distance.
+#[test]
+fn blend_gradients_hold_between_sampled_points() {
+    use sdfc::eval::tape::grad::GradRegion;
+    fn next(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn num(seed: &mut u64, lo: f64, hi: f64) -> String {
+        format!("{:.3}", lo + (hi - lo) * next(seed))
+    }
+    fn shape(seed: &mut u64) -> String {
+        let c = format!("vec2({}, {})", num(seed, -0.8, 0.8), num(seed, -0.8, 0.8));
+        match (next(seed) * 4.0) as u32 {
+            0 => format!("sd_circle(p - {c}, {})", num(seed, 0.2, 0.7)),
+            1 => format!(
+                "sd_box(p - {c}, vec2({}, {}))",
+                num(seed, 0.1, 0.6),
+                num(seed, 0.1, 0.6)
+            ),
+            2 => format!("sd_hexagon(p - {c}, {})", num(seed, 0.15, 0.5)),
+            _ => format!(
+                "sd_segment(p, {c}, vec2({}, {})) - {}",
+                num(seed, -0.8, 0.8),
+                num(seed, -0.8, 0.8),
+                num(seed, 0.05, 0.3)
+            ),
+        }
+    }
+    let mut seed = 0xb1e_0d5_u64;
+    let hunt_opts = analysis::Options {
+        prove: Some(Budget {
+            evals: 8_000,
+            max_depth: 26,
+            work: 2_000_000,
+        }),
+        ..analysis::Options::default()
+    };
+    let (mut boxes, mut pairs, mut narrowed, mut blends_seen) = (0usize, 0usize, 0usize, 0usize);
+    for n in 0..16 {
+        let pick = |x: f64, n: usize| ((x * n as f64) as usize).min(n - 1);
+        let ops = [
+            "op_smooth_union",
+            "op_smooth_intersect",
+            "op_smooth_subtract",
+        ];
+        let radius = |x: f64, c: String| match pick(x, 3) {
+            0 => c,
+            1 => "k".to_string(),
+            _ => "0.5 * k".to_string(),
+        };
+        let k_lo = if n % 3 == 0 { 0.0 } else { 0.1 };
+        let (r1, r2) = (next(&mut seed), next(&mut seed));
+        let (s1, s2, s3) = (shape(&mut seed), shape(&mut seed), shape(&mut seed));
+        let (k1, k2) = (num(&mut seed, 0.05, 0.6), num(&mut seed, 0.05, 0.6));
+        let inner = format!(
+            "{}({s2}, {s3}, {})",
+            ops[pick(next(&mut seed), 3)],
+            radius(r2, k2)
+        );
+        let body = format!(
+            "{}({s1}, {inner}, {})",
+            ops[pick(next(&mut seed), 3)],
+            radius(r1, k1)
+        );
+        let src = format!(
+            "bounds box(vec2(-2.0), vec2(2.0));\nparam k: f32 = 0.3 in [{k_lo:.1}, 0.6];\n\
+             scene(p: vec2) -> f32 {{ return {body}; }}\n"
+        );
+        let name = format!("blend{n}.sdf");
+        let scene =
+            crate::support::load_text(&name, &src).unwrap_or_else(|e| panic!("{name}: {e}\n{src}"));
+        let facts = analysis::analyze(
+            &scene,
+            &analysis::Options {
+                prove: None,
+                ..analysis::Options::default()
+            },
+        );
+        let tape = sdfc::eval::Tape::new(&scene);
+        let prog = tape.program64();
+        let nf = analysis::node_facts(&facts.facts);
+        let blends = sdfc::analysis::prove::tape_blends(&nf, prog.field_vals());
+        blends_seen += blends.len();
+        let plain = prog.grad_tape();
+        let mut with = prog.grad_tape();
+        with.set_blends(&blends);
+        let mut region = GradRegion::new();
+        region.node_facts = true;
+        let mut tries = 0;
+        let mut placed = 0;
+        while placed < 150 && tries < 5000 {
+            tries += 1;
+            let c = [-2.0 + 4.0 * next(&mut seed), -2.0 + 4.0 * next(&mut seed)];
+            let fc = sdfc::eval::eval_f64(&scene, &c).expect("eval");
+            if fc.abs() > 0.2 {
+                continue;
+            }
+            placed += 1;
+            let w = 10f64.powf(-4.0 + 3.0 * next(&mut seed));
+            let bx = [[c[0] - w, c[0] + w], [c[1] - w, c[1] + w], [0.0, 0.0]];
+            let d = if placed % 2 == 1 {
+                let wide = [
+                    [c[0] - 2.0 * w, c[0] + 3.0 * w],
+                    [c[1] - 3.0 * w, c[1] + 2.0 * w],
+                    [0.0, 0.0],
+                ];
+                with.eval_grad(&mut region, wide);
+                with.simplify(&region).eval_grad(&mut region, bx)
+            } else {
+                with.eval_grad(&mut region, bx)
+            };
+            let loose = plain.eval_grad(&mut region, bx);
+            if !d.is_smooth() {
+                continue;
+            }
+            boxes += 1;
+            let width = |g: &sdfc::eval::tape::grad::Iv| g.hi - g.lo;
+            if (0..2).any(|k| width(&d.grad[k]) < 0.5 * width(&loose.grad[k])) {
+                narrowed += 1;
+            }
+            let pts: Vec<[f64; 2]> = (0..6)
+                .map(|_| {
+                    [
+                        bx[0][0] + 2.0 * w * next(&mut seed),
+                        bx[1][0] + 2.0 * w * next(&mut seed),
+                    ]
+                })
+                .collect();
+            let vals: Vec<f64> = pts
+                .iter()
+                .map(|p| sdfc::eval::eval_f64(&scene, p).expect("eval"))
+                .collect();
+            for i in 0..pts.len() {
+                for j in i + 1..pts.len() {
+                    let (a, b) = (pts[i], pts[j]);
+                    let dist = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+                    if dist < 1e-12 {
+                        continue;
+                    }
+                    pairs += 1;
+                    let (mut slo, mut shi) = (0.0, 0.0);
+                    for k in 0..2 {
+                        let s = b[k] - a[k];
+                        let (x, y) = (d.grad[k].lo * s, d.grad[k].hi * s);
+                        slo += x.min(y);
+                        shi += x.max(y);
+                    }
+                    let diff = vals[j] - vals[i];
+                    let slack = 1e-7 * dist + 1e-9 * (2.0 + vals[i].abs() + vals[j].abs());
+                    assert!(
+                        slo - slack <= diff && diff <= shi + slack,
+                        "{name}: f({b:?}) - f({a:?}) = {diff} outside [{slo}, {shi}] from the \
+                         blend gradient box {:?} over {bx:?}\n{src}",
+                        d.grad
+                    );
+                    assert!(
+                        diff.abs() <= d.norm * dist + slack,
+                        "{name}: slope {} above the length bound {}\n{src}",
+                        diff.abs() / dist,
+                        d.norm
+                    );
+                }
+            }
+        }
+        if let Err(r) = crate::hunt::hunt_with(&name, &src, 0xb1e ^ n as u64, true, &hunt_opts) {
+            panic!("{name}: {}\n{src}", r.what);
+        }
+    }
+    eprintln!("blends: {blends_seen} blends, {boxes} boxes, {pairs} pairs, {narrowed} narrowed");
+    assert!(blends_seen >= 16, "only {blends_seen} blends recognised");
+    assert!(
+        boxes > 1500 && pairs > 20_000,
+        "{boxes} boxes, {pairs} pairs"
+    );
+    assert!(
+        narrowed * 20 > boxes,
+        "the rule narrowed only {narrowed} of {boxes} boxes"
+    );
+}
+
+/// Rule D8's turn: a param that enters a field symmetric about the y axis only as the
+/// angle of a turn about it changes nothing, so the proof holds it at its default instead
+/// of splitting it; a param used anywhere else (a shift, a radius, a field off the axis)
+/// is still split. The snowman (its `time` turns it) is then proven outside at the default
+/// budget, and its claims hold against the 3D reference with `time` at both range ends.
+#[test]
+fn a_param_that_only_turns_a_symmetric_field_is_held_at_one_value() {
+    use sdfc::analysis::axial::turn_only_params;
+    let b = "bounds box(vec3(-2.0), vec3(2.0));\nparam t: f32 = 0.0 in [0.0, 6.0];\n\
+             param s: f32 = 0.5 in [0.2, 0.8];\n";
+    let cases: [(&str, &[usize]); 8] = [
+        (
+            "return sd_sphere(rotate_y(p, t) - vec3(0.0, 1.0, 0.0), 0.5);",
+            &[0],
+        ),
+        ("return sd_sphere(rotate_y(p, 2.0 * t + 1.0), s);", &[0]),
+        (
+            "return min(sd_torus(rotate_y(rotate_y(p, t), s), vec2(1.0, 0.2)), p.y + 1.0);",
+            &[0, 1],
+        ),
+        (
+            "return sd_torus(rotate_y(p, t) - vec3(0.0, t, 0.0), vec2(1.0, 0.2));",
+            &[],
+        ),
+        ("return sd_sphere(rotate_y(p, t), 0.5 + 0.1 * t);", &[]),
+        ("return sd_sphere(rotate_y(p, t), 1.0) + 0.0 * t;", &[]),
+        (
+            "return sd_sphere(rotate_y(p, t) - vec3(0.3, 0.0, 0.0), 1.0);",
+            &[],
+        ),
+        ("return sd_box(rotate_y(p, t), vec3(1.0));", &[]),
+    ];
+    for (body, want) in cases {
+        let src = format!("{b}scene(p: vec3) -> f32 {{ {body} }}");
+        let scene = sdfc::load("turn", &src).unwrap_or_else(|e| panic!("{body}: {e:?}"));
+        assert_eq!(turn_only_params(&scene), want.to_vec(), "{body}");
+    }
+    let path = crate::support::examples_dir().join("snowman.sdf");
+    let src = std::fs::read_to_string(&path).expect("snowman");
+    let scene = load_file(&path).expect("snowman");
+    let full = analysis::Options {
+        prove: Some(Budget::for_dim(3)),
+        ..analysis::Options::default()
+    };
+    let a = analysis::analyze(&scene, &full);
+    let p = a.proof.as_ref().expect("proof");
+    assert!(
+        p.slice.is_some() && p.turned_by == ["time"] && p.outside.value().is_some(),
+        "{}",
+        proof_line(p)
+    );
+    match crate::hunt::hunt_with("snowman.sdf", &src, 0x5e0a, true, &full) {
+        Ok(h) => assert!(
+            h.precision_checked,
+            "snowman.sdf: no precision claim was checked"
+        ),
+        Err(r) => panic!("snowman.sdf: {}", r.what),
+    }
 }
 
 /// Rule D8's hypothesis is read off the expression: shapes around the y axis, turns about

@@ -358,6 +358,64 @@ fn hull_dual(a: Dual, b: Dual) -> Dual {
     }
 }
 
+/// Rule D10: `out` is the blend `S(a, b')` of `bl` (b' = b, or -b for a subtraction),
+/// whose partials are `w` in a and `1 - w` in b' with `w = clamp(1/2 -+ (a - b') / (2k), 0,
+/// 1)` (- for a union, + for an intersection; where `|a - b'| < k`, S is the polynomial
+/// `(a + b') / 2 -+ (a - b')^2 / (4k) -+ k / 4`, elsewhere `min` or `max`, and the two meet
+/// with equal derivatives). By the chain rule for generalized gradients (S is C1 in its
+/// operands for k > 0), each of out's is `w ga + (1 - w) gb'` for gradients ga of a and
+/// gb' of b' at the same point and w in the range above over the box; with k's range
+/// reaching 0, w is only known to lie in [0, 1] (the hull). Out's enclosure is met with
+/// the hull of those combinations, its norm bound with the larger of a's and b's. Unlike
+/// the enclosure's own, this keeps the weights' dependence: where `a = b'` on the box, a
+/// kink of `|a - b'|` and of `min` is not one of S. Nothing changes where an operand may
+/// jump or be undefined.
+pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
+    if out.nan || out.jump || a.nan || a.jump || b.nan || b.jump {
+        return;
+    }
+    let (bv, gb) = if bl.kind == BlendKind::Subtract {
+        (-b.value, g_map(b.grad, Iv::neg))
+    } else {
+        (b.value, b.grad)
+    };
+    let [k_lo, k_hi] = bl.k;
+    let w = if k_lo > 0.0 && k_hi.is_finite() && k_lo <= k_hi {
+        // (a - b') / (2k), outward-rounded, then 1/2 -+ it, clamped to [0, 1].
+        let t = (a.value - bv) / Iv::new(2.0 * k_lo, 2.0 * k_hi);
+        let half = Iv::point(0.5);
+        let w = if bl.kind == BlendKind::Union {
+            half - t
+        } else {
+            half + t
+        };
+        Iv::new(w.lo.clamp(0.0, 1.0), w.hi.clamp(0.0, 1.0))
+    } else {
+        Iv::new(0.0, 1.0)
+    };
+    if w.lo.is_nan() || w.hi.is_nan() {
+        return;
+    }
+    // For fixed operand gradients the combination is linear in w, and for fixed w linear
+    // in them: its extremes lie at w's ends and the gradients' box corners.
+    let comb = |ga: Iv, gb: Iv| {
+        let at = |w: f64, x: f64, y: f64| {
+            Iv::point(w) * Iv::point(x) + (Iv::point(1.0) - Iv::point(w)) * Iv::point(y)
+        };
+        let ends = [
+            at(w.lo, ga.lo, gb.lo),
+            at(w.hi, ga.lo, gb.lo),
+            at(w.lo, ga.hi, gb.hi),
+            at(w.hi, ga.hi, gb.hi),
+        ];
+        ends.iter().skip(1).fold(ends[0], |acc, e| acc.hull(*e))
+    };
+    for ((g, ga), gb) in out.grad.iter_mut().zip(a.grad).zip(gb) {
+        *g = g.meet(comb(ga, gb));
+    }
+    out.norm = out.norm.min(a.norm.max(b.norm));
+}
+
 /// A value that is `max(x, c)` or `min(x, c)` of the value `x` and the constant `c` on the
 /// box, with the choice undecided: `max(x, c) + min(x, c)` is `x + c` exactly, whose
 /// gradient is `x`'s, where the hulls of the two kinks added would lose that the one is
@@ -414,6 +472,7 @@ impl Program<f64> {
             params: self.params.clone(),
             origin: (0..self.n_vals as u32).collect(),
             node_lip: Vec::new(),
+            blends: Vec::new(),
         }
     }
 
@@ -441,6 +500,30 @@ pub struct GradTape {
     /// change value does not make it jump, and its generalized gradients are no longer
     /// than the bound (rule D0 per node).
     node_lip: Vec<f64>,
+    /// Smooth blends the symbolic rules know (rule D10), sorted by value.
+    blends: Vec<Blend>,
+}
+
+/// Which of the library's quadratic blends a value is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BlendKind {
+    /// `op_smooth_union(a, b, k)`: `min(a, b) - h^2 k / 4`, `h = max(k - |a - b|, 0) / k`.
+    Union,
+    /// `op_smooth_intersect(a, b, k)`: `max(a, b) + h^2 k / 4`.
+    Intersect,
+    /// `op_smooth_subtract(a, b, k)`: the smooth intersection of a and -b.
+    Subtract,
+}
+
+/// A value `v` that is the blend `kind` of the values `a` and `b` with a radius constant in
+/// the point, within `k`: see [`GradTape::set_blends`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Blend {
+    pub v: u32,
+    pub a: u32,
+    pub b: u32,
+    pub kind: BlendKind,
+    pub k: [f64; 2],
 }
 
 impl GradTape {
@@ -452,7 +535,23 @@ impl GradTape {
             imms: &self.imms,
             params: &self.params,
             node_lip: &self.node_lip,
+            blends: &self.blends,
         }
+    }
+
+    /// Gives the values of the program's own tape that are smooth blends of two others
+    /// (rule D10, per node: the symbolic rules know each one, rule L9). Where the region
+    /// uses node facts, a blend's gradient enclosure is met with the one of
+    /// [`blend_gradient`].
+    pub fn set_blends(&mut self, blends: &[Blend]) {
+        let mut b: Vec<Blend> = blends
+            .iter()
+            .copied()
+            .filter(|b| b.v.max(b.a).max(b.b) < self.n_vals as u32 && b.a < b.v && b.b < b.v)
+            .collect();
+        b.sort_by_key(|b| b.v);
+        b.dedup_by_key(|b| b.v);
+        self.blends = b;
     }
 
     /// Gives the values of the program's own tape in `vals` their Lipschitz bounds (rule
@@ -714,7 +813,7 @@ impl GradTape {
         // A node known continuous that a decided choice passes on stays so on the box:
         // the value that replaces it equals it there (rule D0 per node).
         let mut carried = self.node_lip.clone();
-        let (ssa, n_vals, output, map) = super::region::simplify_ssa_traced(
+        let (ssa, n_vals, output, map, resolved) = super::region::simplify_ssa_traced(
             &self.ssa,
             self.n_vals,
             self.output,
@@ -732,6 +831,23 @@ impl GradTape {
                 .map(|&o| carried.get(o as usize).copied().unwrap_or(f64::INFINITY))
                 .collect()
         };
+        // A blend kept keeps its rule, with its operands where they now are (a value a
+        // decided choice passed on equals the operand on the box).
+        let new = |v: u32| resolved.get(v as usize).copied().filter(|&n| n != u32::MAX);
+        let blends = self
+            .blends
+            .iter()
+            .filter_map(|b| {
+                let v = map.iter().position(|&o| o == b.v)? as u32;
+                Some(Blend {
+                    v,
+                    a: new(b.a)?,
+                    b: new(b.b)?,
+                    ..*b
+                })
+            })
+            .filter(|b| b.a < b.v && b.b < b.v)
+            .collect();
         GradTape {
             ssa,
             n_vals,
@@ -740,6 +856,7 @@ impl GradTape {
             params: self.params.clone(),
             origin,
             node_lip,
+            blends,
         }
     }
 }
@@ -766,6 +883,7 @@ struct SsaRef<'a> {
     imms: &'a [f64],
     params: &'a [[Option<u32>; 4]],
     node_lip: &'a [f64],
+    blends: &'a [Blend],
 }
 
 impl SsaRef<'_> {
@@ -894,6 +1012,7 @@ impl SsaRef<'_> {
         } else {
             seed_len.iter().map(|l| l * l).sum::<f64>().sqrt() * up
         };
+        let mut next_blend = 0;
         for (k, ins) in self.ssa.iter().enumerate() {
             let val = |k: u32| vals.get(k as usize).copied().unwrap_or(unknown);
             let imm = |k: u32| {
@@ -1008,6 +1127,14 @@ impl SsaRef<'_> {
                     *g = g.meet(Iv::new(-c, c));
                 }
                 out.norm = out.norm.min(node_lip * seed_norm);
+            }
+            if node_facts && !self.blends.is_empty() {
+                while self.blends.get(next_blend).is_some_and(|b| b.v < ins.out) {
+                    next_blend += 1;
+                }
+                if let Some(b) = self.blends.get(next_blend).filter(|b| b.v == ins.out) {
+                    blend_gradient(&mut out, val(b.a), val(b.b), b);
+                }
             }
             // Operands never negative in exact arithmetic (their intervals were met with
             // [0, inf) when they were computed, so outward rounding does not hide it).

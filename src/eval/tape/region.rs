@@ -991,7 +991,9 @@ fn splat(k: u32, splats: &mut Vec<(u32, u32)>, out: &mut Vec<Instr>, next: &mut 
 /// over a box): every decided `min`, `max` and select replaced by its operand, dead
 /// instructions dropped, values renumbered densely. Returns the instructions, the number of
 /// values they may name, where the result is, and for each value of the result the value
-/// of `ssa` it is (`u32::MAX` for a splat it adds). `carry` (per value of `ssa`, or empty)
+/// of `ssa` it is (`u32::MAX` for a splat it adds), and for each value of `ssa` the value
+/// of the result that equals it on the box (`u32::MAX`: none, being dead or an immediate).
+/// `carry` (per value of `ssa`, or empty)
 /// is a bound that a decided instruction's output passes on to the value that replaces it
 /// (the smaller of the two is kept).
 pub(super) fn simplify_ssa_traced(
@@ -1000,7 +1002,7 @@ pub(super) fn simplify_ssa_traced(
     ssa_output: Output,
     choices: &[Choice],
     carry: &mut [f64],
-) -> (Vec<Instr>, usize, Output, Vec<u32>) {
+) -> (Vec<Instr>, usize, Output, Vec<u32>, Vec<u32>) {
     let n_in = 3usize;
     let mut src: Vec<Src> = (0..n_vals as u32).map(Src::Val).collect();
     let resolve = |src: &[Src], s: Src| match s {
@@ -1124,7 +1126,14 @@ pub(super) fn simplify_ssa_traced(
             }
         }
     }
-    (out, next as usize, output, origin)
+    // Where each old value now is (`u32::MAX`: nowhere, or an immediate).
+    let resolved = (0..n_vals as u32)
+        .map(|v| match resolve(&src, Src::Val(v)) {
+            Src::Val(w) => new_id.get(w as usize).copied().unwrap_or(u32::MAX),
+            Src::Imm(_) => u32::MAX,
+        })
+        .collect();
+    (out, next as usize, output, origin, resolved)
 }
 
 /// Reusable buffers of [`simplify_fast`] (one set per thread).
