@@ -416,6 +416,8 @@ fn prove_scene(
     let wanted = prove::Wanted {
         lipschitz: !bound,
         precision: !(exact(f.q_out) && exact(f.q_in)),
+        exact_outside: exact(f.q_out),
+        exact_inside: exact(f.q_in),
     };
     if !wanted.lipschitz && !wanted.precision {
         return None;

@@ -160,6 +160,10 @@ pub struct Proof {
 pub struct Wanted {
     pub lipschitz: bool,
     pub precision: bool,
+    /// The rules already prove precision 1 on that side (`f > 0`, `f < 0`): the proof
+    /// leaves it out (its claim is "not asked"), and spends its budget on the other.
+    pub exact_outside: bool,
+    pub exact_inside: bool,
 }
 
 /// Scalar params with a range that the prover splits like coordinates (others stay whole).
@@ -178,6 +182,10 @@ struct Cell {
     /// Its points where f > 0 already have a proven precision (rule D9 on the cell or one
     /// it was split from): only its inside is still refined.
     outside_done: bool,
+    /// Its points where f < 0 need no proof (the rules give them precision 1).
+    inside_done: bool,
+    /// Rule D9 decided its outside (on it or a cell it was split from).
+    contact: bool,
 }
 
 /// A tape simplified for a box (every sub-box may use it), and the one it came from.
@@ -1025,7 +1033,7 @@ struct Leaf {
 /// [`sides`] still to decide in the cell.
 fn open_sides(c: &Cell, d: &Dual) -> (bool, bool) {
     let (o, i) = sides(d);
-    (o && !c.outside_done, i)
+    (o && !c.outside_done, i && !c.inside_done)
 }
 
 fn sides(d: &Dual) -> (bool, bool) {
@@ -1237,6 +1245,7 @@ fn heap_refine_near(
                                 inside: false,
                             });
                             c.outside_done = true;
+                            c.contact = true;
                         }
                     }
                     let (_, inside) = open_sides(&c, &d);
@@ -1244,7 +1253,7 @@ fn heap_refine_near(
                     // does there too (the gradients of the shapes that touch point both
                     // ways): the inside is left undecided rather than halved on to the
                     // depth limit, which would spend the budget along the contact.
-                    if c.depth >= p.budget.max_depth || c.outside_done {
+                    if c.depth >= p.budget.max_depth || c.contact {
                         if inside || !c.outside_done {
                             fails.push((c, d, why));
                         }
@@ -1370,7 +1379,9 @@ pub fn prove(
         depth: 0,
         node: 0,
         kids: 0,
-        outside_done: false,
+        outside_done: wanted.exact_outside,
+        inside_done: wanted.exact_inside,
+        contact: false,
     };
     let root_w: [f64; NDIM] = [0, 1, 2, 3, 4, 5, 6].map(|k| hi[k] - lo[k]);
     let mut p = Prover {
