@@ -136,11 +136,15 @@ pub(super) const ENTRIES: &[Entry] = &[
         doc: "A rhombus centred at the origin with corners (+-b.x, 0) and (0, +-b.y).",
         exactness: Exactness::Exact,
         facts: EntryFacts::Primitive(Shape::Rhombus),
+        // In the quadrant of abs(p), the distance to the edge from (b.x, 0) to (0, b.y) in
+        // that edge's frame: t along it, s across it (outward), so that where the nearest
+        // point is inside the edge the value is exactly s (`t - clamp(t)` is 0 there).
         source: r#"fn sd_rhombus(p: vec2, b: vec2) -> f32 {
-    let q = abs(p);
-    let h = clamp(ndot(b - 2.0 * q, b) / max(dot(b, b), 1e-30), -1.0, 1.0);
-    let d = length(q - 0.5 * b * vec2(1.0 - h, 1.0 + h));
-    return d * sign(q.x * b.y + q.y * b.x - b.x * b.y);
+    let len = max(length(b), 1e-30);
+    let q = abs(p) - vec2(b.x, 0.0);
+    let t = dot(q, vec2(-b.x, b.y)) / len;
+    let s = dot(q, vec2(b.y, b.x)) / len;
+    return length(vec2(t - clamp(t, 0.0, len), s)) * sign(s);
 }"#,
     },
     Entry {
