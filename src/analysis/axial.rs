@@ -131,7 +131,7 @@ pub fn turn_only_params(scene: &Scene) -> Vec<usize> {
 
 /// The lanes of a node constant in the point: each its exact value where the node is built
 /// from constants that show it (`None`: a param's, or computed).
-fn lanes_of(scene: &Scene, id: NodeId) -> Vec<Option<f64>> {
+pub(crate) fn lanes_of(scene: &Scene, id: NodeId) -> Vec<Option<f64>> {
     let g = &scene.field.graph;
     let node = g.node(id);
     let w = node.ty.width();

@@ -36,6 +36,7 @@ pub mod sigma;
 pub mod skip;
 /// The old path of [`crate::eval::nodes`], kept for one release.
 pub use crate::eval::nodes as eval;
+pub mod periodic;
 mod t1;
 
 use std::cell::OnceCell;
@@ -400,7 +401,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 }
 
 /// Runs the prover for what the rules left open on the scene's field and takes what it
-/// proves where it is better (rules D1-D10).
+/// proves where it is better (rules D1-D11).
 fn prove_scene(
     scene: &Scene,
     domain: &Aabb,

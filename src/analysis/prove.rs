@@ -1,4 +1,4 @@
-//! Proofs over the scene's bounds by subdivision (rules D0-D10 of `docs/prover.md`).
+//! Proofs over the scene's bounds by subdivision (rules D0-D11 of `docs/prover.md`).
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and
@@ -153,6 +153,8 @@ pub struct Proof {
     /// Params the field symmetric about the y axis depends on only through turns about
     /// it (so not at all): the precision was proven with each at its default (rule D8).
     pub turned_by: Vec<String>,
+    /// Rule D11 was used: the field repeats, so its precision was proven on this cell.
+    pub cell: Option<Aabb>,
 }
 
 /// What to prove.
@@ -1419,6 +1421,11 @@ pub fn prove(
     let slice = (wanted.precision && dim == 3 && crate::analysis::axial::is_axisymmetric(scene))
         .then(|| axial_slice(domain));
     let mut turned_by = Vec::new();
+    let periodic = if wanted.precision && slice.is_none() {
+        crate::analysis::periodic::cell(scene, domain)
+    } else {
+        None
+    };
     let (outside, inside) = if wanted.precision {
         match slice {
             // Rule D8: the half-plane's proof holds at every rotation of its points.
@@ -1443,7 +1450,21 @@ pub fn prove(
                 }
                 precision_phase(&mut p, r, &half)
             }
-            None => precision_phase(&mut p, root, domain),
+            // Rule D11: a field that repeats has at every point the precision it has at
+            // the point of one cell the point is a translate of.
+            None => match periodic.as_ref() {
+                Some(c) => {
+                    let mut r = root;
+                    r.lo[..3].copy_from_slice(&c.min);
+                    r.hi[..3].copy_from_slice(&c.max);
+                    p.root = r;
+                    for k in 0..3 {
+                        p.root_w[k] = r.hi[k] - r.lo[k];
+                    }
+                    precision_phase(&mut p, r, c)
+                }
+                None => precision_phase(&mut p, root, domain),
+            },
         }
     } else {
         (Claim::NotAsked, Claim::NotAsked)
@@ -1460,6 +1481,7 @@ pub fn prove(
         continuous,
         slice,
         turned_by,
+        cell: periodic,
     }
 }
 
@@ -1556,7 +1578,7 @@ pub fn describe(p: &Proof) -> String {
         }
     }
     let mut out = format!(
-        "    proof over the bounds (rules D1-D10): {} evaluations, {:.2} s",
+        "    proof over the bounds (rules D1-D11): {} evaluations, {:.2} s",
         p.evals, p.seconds
     );
     if let Some(h) = &p.slice {
@@ -1586,6 +1608,15 @@ pub fn describe(p: &Proof) -> String {
                 },
             ));
         }
+    }
+    if let Some(c) = &p.cell {
+        out.push_str(&format!(
+            "\n      the field repeats: its precision is taken on the cell ({}, {}) .. ({}, {}), whose translates cover the bounds (rule D11)",
+            num(c.min[0]),
+            num(c.min[1]),
+            num(c.max[0]),
+            num(c.max[1])
+        ));
     }
     for t in parts {
         out.push_str("\n      ");

@@ -724,7 +724,7 @@ fn random_expressions_stay_inside_their_region_intervals() {
     assert!(decided > 100, "only {decided} choices decided");
 }
 
-/// The prover (rules D0-D10) attacked with the same random expressions: every claim it
+/// The prover (rules D0-D11) attacked with the same random expressions: every claim it
 /// adds to a scene's facts is hunted by pairs and steepest-pair climbs (Lipschitz) and
 /// checked against the reference distance with the params at their defaults and at both
 /// ends of their ranges (precision).

@@ -1,4 +1,4 @@
-//! The prover (rules D0-D10, `sdfc::analysis::prove`) on scenes built to defeat it: every
+//! The prover (rules D0-D11, `sdfc::analysis::prove`) on scenes built to defeat it: every
 //! proven claim is hunted by pairs and steepest-pair climbs and checked against the
 //! brute-force reference distance with the params at their defaults and range ends; the
 //! claims themselves are a reviewed snapshot.
@@ -689,6 +689,86 @@ fn a_param_that_only_turns_a_symmetric_field_is_held_at_one_value() {
         ),
         Err(r) => panic!("snowman.sdf: {}", r.what),
     }
+}
+
+/// Rule D11: a field whose point enters only through `rep(p, c)` with one exact c
+/// repeats, so its precision is proven on one cell `[-c/2, c/2]`; anything else (the point
+/// used outside the repetition, two periods, a param's period, `rep_limited`, a cell wider
+/// than the bounds) keeps the bounds. The tiles example is then proven outside at the
+/// default budget and hunted against the reference over all of its bounds; a disc off
+/// the middle of its cell (the field jumps on the cell's faces) gets no claim.
+#[test]
+fn a_field_that_repeats_is_proven_on_one_cell() {
+    use sdfc::analysis::periodic::cell;
+    let b = "bounds box(vec2(-2.0), vec2(2.0));\nparam s: f32 = 1.0 in [0.5, 1.5];\n";
+    let cases: [(&str, Option<[f64; 4]>); 7] = [
+        (
+            "return sd_circle(rep(p, vec2(1.0)), 0.3);",
+            Some([-0.5, -0.5, 0.5, 0.5]),
+        ),
+        (
+            "return sd_box(rep(p, vec2(1.0, 0.0)), vec2(0.2));",
+            Some([-0.5, -2.0, 0.5, 2.0]),
+        ),
+        (
+            "return sd_circle(rep(p, vec2(1.0)), 0.3) + 0.01 * p.x;",
+            None,
+        ),
+        (
+            "return min(sd_circle(rep(p, vec2(1.0)), 0.3), sd_circle(rep(p, vec2(2.0)), 0.3));",
+            None,
+        ),
+        ("return sd_circle(rep(p, vec2(s)), 0.3);", None),
+        (
+            "return sd_circle(rep_limited(p, 1.0, vec2(1.0)), 0.3);",
+            None,
+        ),
+        ("return sd_circle(rep(p, vec2(8.0)), 0.3);", None),
+    ];
+    for (body, want) in cases {
+        let src = format!("{b}scene(p: vec2) -> f32 {{ {body} }}");
+        let scene = sdfc::load("rep", &src).unwrap_or_else(|e| panic!("{body}: {e:?}"));
+        let domain = scene.bounds.expect("bounds");
+        let got = cell(&scene, &domain).map(|c| [c.min[0], c.min[1], c.max[0], c.max[1]]);
+        match (got, want) {
+            (None, None) => {}
+            (Some(g), Some(w)) => assert!(
+                g.iter()
+                    .zip(w)
+                    .all(|(a, b)| (a - b).abs() < 1e-12 && a.abs() >= b.abs()),
+                "{body}: {g:?}"
+            ),
+            _ => panic!("{body}: {got:?}, expected {want:?}"),
+        }
+    }
+    let full = analysis::Options {
+        prove: Some(Budget::for_dim(2)),
+        ..analysis::Options::default()
+    };
+    let path = crate::support::examples_dir().join("tiles.sdf");
+    let src = std::fs::read_to_string(&path).expect("tiles");
+    let scene = load_file(&path).expect("tiles");
+    let a = analysis::analyze(&scene, &full);
+    let p = a.proof.as_ref().expect("proof");
+    assert!(
+        p.cell.is_some() && p.outside.value().is_some(),
+        "{}",
+        proof_line(p)
+    );
+    match crate::hunt::hunt_with("tiles.sdf", &src, 0x711e5, true, &full) {
+        Ok(h) => assert!(
+            h.precision_checked,
+            "tiles.sdf: no precision claim was checked"
+        ),
+        Err(r) => panic!("tiles.sdf: {}", r.what),
+    }
+    let (_, a) = analyse("repeated_jump.sdf");
+    let p = a.proof.as_ref().expect("proof");
+    assert!(
+        p.cell.is_some() && p.outside.value().is_none() && p.inside.value().is_none(),
+        "repeated_jump.sdf: {}",
+        proof_line(p)
+    );
 }
 
 /// Rule D8's hypothesis is read off the expression: shapes around the y axis, turns about
