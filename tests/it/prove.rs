@@ -270,6 +270,55 @@ fn selects_are_decided_at_a_point() {
     }
 }
 
+/// The mean value theorem for a Lipschitz field over a box, checked on every pair of
+/// sampled points with finite values: the difference lies in the gradient box dotted with
+/// their offset, and within the length bound times their distance. Returns how many pairs
+/// it checked; `what` names the case in a failure.
+fn mean_value_holds(
+    d: &sdfc::eval::tape::grad::Dual,
+    pts: &[[f64; 3]],
+    vals: &[f64],
+    dim: usize,
+    what: impl Fn() -> String,
+) -> usize {
+    let tol = |x: f64| 1e-9 * (1.0 + x.abs());
+    let mut pairs = 0;
+    for i in 0..pts.len() {
+        for j in i + 1..pts.len() {
+            let (a, b) = (pts[i], pts[j]);
+            let (fa, fb) = (vals[i], vals[j]);
+            let dist = (0..dim).map(|k| (b[k] - a[k]).powi(2)).sum::<f64>().sqrt();
+            if !(fa.is_finite() && fb.is_finite()) || dist < 1e-12 {
+                continue;
+            }
+            pairs += 1;
+            let (mut slo, mut shi) = (0.0, 0.0);
+            for k in 0..dim {
+                let s = b[k] - a[k];
+                let (x, y) = (d.grad[k].lo * s, d.grad[k].hi * s);
+                slo += x.min(y);
+                shi += x.max(y);
+            }
+            let diff = fb - fa;
+            let slack = 1e-7 * dist + tol(fa) + tol(fb);
+            assert!(
+                slo - slack <= diff && diff <= shi + slack,
+                "{}: f({b:?}) - f({a:?}) = {diff} outside [{slo}, {shi}] from the gradient box {:?}",
+                what(),
+                d.grad
+            );
+            assert!(
+                diff.abs() <= d.norm * dist + slack,
+                "{}: slope {} above the length bound {}",
+                what(),
+                diff.abs() / dist,
+                d.norm
+            );
+        }
+    }
+    pairs
+}
+
 /// The gradient evaluator's enclosures, checked on sampled points: over random boxes of
 /// every example and prover scene, every point's value lies in the box's interval, and
 /// where the box may not jump, every pair's difference quotient lies in the gradient box
@@ -394,38 +443,9 @@ fn gradient_enclosures_hold_between_sampled_points() {
                         );
                     }
                 }
-                for i in 0..pts.len() {
-                    for j in i + 1..pts.len() {
-                        let (a, b) = (pts[i], pts[j]);
-                        let (fa, fb) = (vals[i], vals[j]);
-                        let dist = (0..dim).map(|k| (b[k] - a[k]).powi(2)).sum::<f64>().sqrt();
-                        if !(fa.is_finite() && fb.is_finite()) || dist < 1e-12 {
-                            continue;
-                        }
-                        pairs += 1;
-                        let (mut slo, mut shi) = (0.0, 0.0);
-                        for k in 0..dim {
-                            let s = b[k] - a[k];
-                            let (x, y) = (d.grad[k].lo * s, d.grad[k].hi * s);
-                            slo += x.min(y);
-                            shi += x.max(y);
-                        }
-                        let diff = fb - fa;
-                        let slack = 1e-7 * dist + tol(fa) + tol(fb);
-                        assert!(
-                            slo - slack <= diff && diff <= shi + slack,
-                            "{name} (D0 {continuous}, nodes {nodes}): f({b:?}) - f({a:?}) = {diff} outside \
-                             [{slo}, {shi}] from the gradient box {:?} over {bx:?}",
-                            d.grad
-                        );
-                        assert!(
-                            diff.abs() <= d.norm * dist + slack,
-                            "{name} (D0 {continuous}, nodes {nodes}): slope {} above the length bound {}",
-                            diff.abs() / dist,
-                            d.norm
-                        );
-                    }
-                }
+                pairs += mean_value_holds(&d, &pts, &vals, dim, || {
+                    format!("{name} (D0 {continuous}, nodes {nodes}) over {bx:?}")
+                });
             }
         }
     }
@@ -583,37 +603,10 @@ fn blend_gradients_hold_between_sampled_points() {
                 .iter()
                 .map(|p| sdfc::eval::eval_f64(&scene, p).expect("eval"))
                 .collect();
-            for i in 0..pts.len() {
-                for j in i + 1..pts.len() {
-                    let (a, b) = (pts[i], pts[j]);
-                    let dist = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
-                    if dist < 1e-12 {
-                        continue;
-                    }
-                    pairs += 1;
-                    let (mut slo, mut shi) = (0.0, 0.0);
-                    for k in 0..2 {
-                        let s = b[k] - a[k];
-                        let (x, y) = (d.grad[k].lo * s, d.grad[k].hi * s);
-                        slo += x.min(y);
-                        shi += x.max(y);
-                    }
-                    let diff = vals[j] - vals[i];
-                    let slack = 1e-7 * dist + 1e-9 * (2.0 + vals[i].abs() + vals[j].abs());
-                    assert!(
-                        slo - slack <= diff && diff <= shi + slack,
-                        "{name}: f({b:?}) - f({a:?}) = {diff} outside [{slo}, {shi}] from the \
-                         blend gradient box {:?} over {bx:?}\n{src}",
-                        d.grad
-                    );
-                    assert!(
-                        diff.abs() <= d.norm * dist + slack,
-                        "{name}: slope {} above the length bound {}\n{src}",
-                        diff.abs() / dist,
-                        d.norm
-                    );
-                }
-            }
+            let pts3: Vec<[f64; 3]> = pts.iter().map(|p| [p[0], p[1], 0.0]).collect();
+            pairs += mean_value_holds(&d, &pts3, &vals, 2, || {
+                format!("{name}: the blend gradient box over {bx:?}\n{src}")
+            });
         }
         if let Err(r) = crate::hunt::hunt_with(&name, &src, 0xb1e ^ n as u64, true, &hunt_opts) {
             panic!("{name}: {}\n{src}", r.what);
