@@ -128,6 +128,10 @@ fn finite_in_f32(f: &Facts) -> bool {
 fn not_finite(ty: Ty, hazard: Option<(Hazard, Option<&'static str>)>) -> Facts {
     let mut f = Facts::unknown(ty);
     f.hazard = Some(hazard.unwrap_or((Hazard::NonFinite, None)));
+    // NaN, or an infinity that makes NaN downstream (`inf - inf`, `0 * inf`): what uses
+    // it may be NaN, which `min`, `max` and `clamp` pass over in favour of the other
+    // operand, so no range of a number holds there.
+    f.may_nan = true;
     f
 }
 

@@ -665,6 +665,17 @@ fn claims_the_issue_found_false_are_refuted() {
         ),
         // |dot(c, p)| never changes sign: its precision is checked by pairs, not the grid.
         (2, "abs(dot(vec2(-1.02, -0.64), p))"),
+        // Found by a longer hunt: with k at 0, `sqrt(k - 0.5)` is a constant NaN, whose
+        // facts did not say it may be NaN, so `min(NaN, c)`'s range was c's, and the clamp
+        // that NaN upper bound passes over was claimed below it.
+        (
+            2,
+            "clamp(smoothstep(0.0, 1.0, sin(clamp(0.64, -1.0, 1.0))), 1e19 * 1e19 * 1e-20, op_union(((p.x - k) + sqrt(k - 0.5)), length(vec3(-0.68, -0.89, 0.23))))",
+        ),
+        (
+            3,
+            "clamp(min(max(select(k > p.y, p.z, k), (-p.y)), (0.0 * (0.29 + sqrt(k - 0.5)))), (p.z - dot((p.zz * vec2(0.96, -0.73)), p.xx)), sqrt(((0.74 * p.x) / (abs(length(vec2(k))) + 0.5))))",
+        ),
     ];
     let mut refuted = Vec::new();
     for (i, (dim, body)) in cases.iter().enumerate() {
