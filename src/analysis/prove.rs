@@ -304,12 +304,24 @@ struct Prover {
     /// Per value of the program's tape that holds a node with proven precision: that
     /// precision where the node is positive and where it is negative (rule D5).
     node_q: FastMap<u32, (f64, f64)>,
-    /// Per value of the program's tape that holds a smooth blend `S(a, ±b)`: the values of
-    /// a and b, and whether b enters negated (rule D6).
-    blends: FastMap<u32, (u32, u32, bool)>,
+    /// The smooth blends of the program's tape by the value that holds each (rule D6).
+    blends: FastMap<u32, Blend>,
 }
 
 impl Prover {
+    /// The root cell with its points restricted to `to` (rule D8's half-plane, rule D11's
+    /// cell), made the prover's root: what node facts and splits are measured against.
+    fn restrict(&mut self, root: Cell, to: &Aabb) -> Cell {
+        let mut r = root;
+        r.lo[..3].copy_from_slice(&to.min);
+        r.hi[..3].copy_from_slice(&to.max);
+        self.root = r;
+        for k in 0..3 {
+            self.root_w[k] = r.hi[k] - r.lo[k];
+        }
+        r
+    }
+
     fn set_params(&mut self, c: &Cell) {
         // D0 holds where the rules' Lipschitz bound does: on the domain.
         let inside =
@@ -453,13 +465,13 @@ impl Prover {
         let tape = &self.nodes.get(i)?.tape;
         let dec = tape.decided_output(&self.region);
         let (v, negated) = dec?;
-        let &(va, vb, neg_b) = self.blends.get(&v)?;
-        let a = tape.dual_of(&self.region, va)?;
-        let mut b = tape.dual_of(&self.region, vb)?;
+        let bl = self.blends.get(&v)?;
+        let a = tape.dual_of(&self.region, bl.a)?;
+        let mut b = tape.dual_of(&self.region, bl.b)?;
         if !a.is_smooth() || !b.is_smooth() {
             return None;
         }
-        if neg_b {
+        if bl.kind == BlendKind::Subtract {
             b.grad = b.grad.map(|g| -g);
         }
         Some((a, b, negated))
@@ -1333,12 +1345,9 @@ pub fn prove(
     let mut grad = prog.grad_tape();
     let mut node_q: FastMap<u32, (f64, f64)> = FastMap::default();
     let mut node_lip = Vec::new();
-    let mut blends: FastMap<u32, (u32, u32, bool)> = FastMap::default();
     let vals = prog.field_vals();
     let blend_list = tape_blends(node_facts, vals);
-    for b in &blend_list {
-        blends.insert(b.v, (b.a, b.b, b.kind == BlendKind::Subtract));
-    }
+    let blends: FastMap<u32, Blend> = blend_list.iter().map(|b| (b.v, *b)).collect();
     for (fact, &v) in node_facts.iter().zip(vals) {
         if v == u32::MAX {
             continue;
@@ -1430,9 +1439,7 @@ pub fn prove(
         match slice {
             // Rule D8: the half-plane's proof holds at every rotation of its points.
             Some(half) => {
-                let mut r = root;
-                r.lo[..3].copy_from_slice(&half.min);
-                r.hi[..3].copy_from_slice(&half.max);
+                let mut r = p.restrict(root, &half);
                 // A param that only turns the field about the axis changes nothing: one
                 // value stands for all (never split: its width is 0).
                 let free = crate::analysis::axial::turn_only_params(scene);
@@ -1445,22 +1452,13 @@ pub fn prove(
                     }
                 }
                 p.root = r;
-                for k in 0..3 {
-                    p.root_w[k] = r.hi[k] - r.lo[k];
-                }
                 precision_phase(&mut p, r, &half)
             }
             // Rule D11: a field that repeats has at every point the precision it has at
             // the point of one cell the point is a translate of.
             None => match periodic.as_ref() {
                 Some(c) => {
-                    let mut r = root;
-                    r.lo[..3].copy_from_slice(&c.min);
-                    r.hi[..3].copy_from_slice(&c.max);
-                    p.root = r;
-                    for k in 0..3 {
-                        p.root_w[k] = r.hi[k] - r.lo[k];
-                    }
+                    let r = p.restrict(root, c);
                     precision_phase(&mut p, r, c)
                 }
                 None => precision_phase(&mut p, root, domain),
@@ -1485,9 +1483,6 @@ pub fn prove(
     }
 }
 
-/// Rule D8's half-plane: the points `(r, y, 0)` with r the distances from the y axis of the
-/// domain's points (an interval, the image of the connected xz rectangle: from its nearest
-/// point to the axis to its farthest corner, rounded outward) and y the domain's.
 /// The smooth blends among the scene's nodes (`node_facts`, in the order of `vals`, the
 /// values of the program's gradient tape that hold them), for
 /// [`GradTape::set_blends`] (rule D10).
@@ -1509,6 +1504,9 @@ pub fn tape_blends(node_facts: &[NodeFact], vals: &[u32]) -> Vec<Blend> {
         .collect()
 }
 
+/// Rule D8's half-plane: the points `(r, y, 0)` with r the distances from the y axis of the
+/// domain's points (an interval, the image of the connected xz rectangle: from its nearest
+/// point to the axis to its farthest corner, rounded outward) and y the domain's.
 fn axial_slice(domain: &Aabb) -> Aabb {
     let (x, z) = (
         [domain.min[0], domain.max[0]],

@@ -886,3 +886,83 @@ fn random_scenes_symmetric_about_the_y_axis_claim_nothing_false() {
         "only {sliced} proofs used rule D8 ({proven} sides proven)"
     );
 }
+
+/// Rule D11 (a field that repeats, proven on one cell) attacked: random 2D scenes of shapes
+/// in every cell of `rep(p, c)`, centred (the field continuous on the cell faces) or off the
+/// middle (it jumps there), fitting their cell or reaching across its faces, joined by
+/// unions, smooth unions and subtractions, the cell's sides drawn at random. Every proof
+/// must run on the cell, and every claim is hunted by steepest-pair climbs and checked
+/// against the reference distance over the whole bounds.
+#[test]
+fn random_repeated_scenes_claim_nothing_false() {
+    use sdfc::analysis::prove::{Budget, Claim};
+    let opts = analysis::Options {
+        prove: Some(Budget {
+            evals: 20_000,
+            max_depth: 28,
+            work: 4_000_000,
+        }),
+        ..analysis::Options::default()
+    };
+    let mut rng = Rng::new(0xce11_5eed);
+    let num = |rng: &mut Rng, lo: f64, hi: f64| format!("{:.3}", rng.range(lo, hi));
+    let (mut asked, mut on_cell, mut proven) = (0, 0, 0);
+    for n in 0..10 {
+        let (cx, cy) = (num(&mut rng, 0.8, 1.6), num(&mut rng, 0.8, 1.6));
+        let mut parts: Vec<String> = Vec::new();
+        for _ in 0..2 {
+            // Centred mostly; off the middle now and then (a field that jumps on the faces).
+            let at = if rng.pick(4) == 0 {
+                format!("q - vec2({}, 0.0)", num(&mut rng, 0.1, 0.3))
+            } else {
+                "q".to_string()
+            };
+            parts.push(match rng.pick(3) {
+                0 => format!("sd_circle({at}, {})", num(&mut rng, 0.15, 0.7)),
+                1 => format!(
+                    "sd_box({at}, vec2({}, {}))",
+                    num(&mut rng, 0.1, 0.9),
+                    num(&mut rng, 0.05, 0.4)
+                ),
+                _ => format!("sd_hexagon({at}, {})", num(&mut rng, 0.1, 0.4)),
+            });
+        }
+        let body = match rng.pick(3) {
+            0 => format!("min({}, {})", parts[0], parts[1]),
+            1 => format!(
+                "op_smooth_union({}, {}, {})",
+                parts[0],
+                parts[1],
+                num(&mut rng, 0.05, 0.3)
+            ),
+            _ => format!("op_subtract({}, {})", parts[0], parts[1]),
+        };
+        let src = format!(
+            "bounds box(vec2(-2.5), vec2(2.5));\nscene(p: vec2) -> f32 {{\n    let q = rep(p, vec2({cx}, {cy}));\n    return {body};\n}}\n"
+        );
+        let name = format!("repeated_{n}.sdf");
+        let scene = load_text(&name, &src).unwrap_or_else(|e| panic!("{name}: {e}\n{src}"));
+        let a = analysis::analyze(&scene, &opts);
+        if let Some(p) = a
+            .proof
+            .as_ref()
+            .filter(|p| p.outside != Claim::NotAsked || p.inside != Claim::NotAsked)
+        {
+            asked += 1;
+            on_cell += usize::from(p.cell.is_some());
+            proven += [p.outside, p.inside]
+                .iter()
+                .filter(|c| c.value().is_some())
+                .count();
+        }
+        if let Err(r) = hunt_with(&name, &src, 0xce ^ n as u64, true, &opts) {
+            panic!("{name}: {}\nscene:\n{src}", r.what);
+        }
+    }
+    eprintln!("repeated hunt: 10 scenes, {asked} precision proofs, {on_cell} on the cell, {proven} sides proven");
+    assert_eq!(on_cell, asked, "a precision proof did not use rule D11");
+    assert!(
+        asked >= 5 && proven >= 3,
+        "{asked} proofs, {proven} sides proven: too little to hunt"
+    );
+}
