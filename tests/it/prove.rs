@@ -624,6 +624,177 @@ fn blend_gradients_hold_between_sampled_points() {
     );
 }
 
+/// Rule D10 where the blend radius's range reaches 0: on a box where one operand is the
+/// nearer by a margin, the blend's gradient is that operand's for every k in the range
+/// (the quotient `(a - b') / 2k` runs off to one side's infinity as k goes to 0, and at
+/// k = 0 the blend is `min` or `max`). The narrowed box must hold every sampled pair's
+/// difference quotient with k at 0, near 0, inside and at the top of its range, and the
+/// value enclosure must stay within a quarter of k's top of the operands' `min` or `max`
+/// (the formula's own enclosure divides by `max(k, eps)` over k's range and blows up).
+#[test]
+fn a_blend_whose_radius_reaches_zero_keeps_the_nearer_operands_gradient() {
+    use sdfc::eval::tape::grad::GradRegion;
+    let mut seed = 0x000b_1ed0_u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut boxes, mut narrowed, mut pairs, mut separated) = (0usize, 0usize, 0usize, 0usize);
+    for op in [
+        "op_smooth_union",
+        "op_smooth_intersect",
+        "op_smooth_subtract",
+    ] {
+        let body = format!(
+            "{op}(sd_circle(p - vec2(-0.5, 0.1), 0.45), sd_box(p - vec2(0.45, -0.1), vec2(0.35, 0.3)), k)"
+        );
+        let src = |k: f64| {
+            format!(
+                "bounds box(vec2(-2.0), vec2(2.0));\nparam k: f32 = {k} in [0.0, 0.6];\n\
+                 scene(p: vec2) -> f32 {{ return {body}; }}\n"
+            )
+        };
+        let at = [0.0, 1e-4, 0.05, 0.3, 0.6];
+        let scenes: Vec<sdfc::Scene> = at
+            .iter()
+            .map(|&k| crate::support::load_text("blend0.sdf", &src(k)).expect("scene"))
+            .collect();
+        let facts = analysis::analyze(
+            &scenes[3],
+            &analysis::Options {
+                prove: None,
+                ..analysis::Options::default()
+            },
+        );
+        let tape = sdfc::eval::Tape::new(&scenes[3]);
+        let prog = tape.program64();
+        let nf = analysis::node_facts(&facts.facts);
+        let blends = sdfc::analysis::prove::tape_blends(&nf, prog.field_vals());
+        assert_eq!(blends.len(), 1, "{op}: the blend is not recognised");
+        let [k_lo, k_hi] = blends[0].k;
+        assert!(
+            k_lo == 0.0 && (0.6..0.6001).contains(&k_hi),
+            "{op}: k's range"
+        );
+        let plain = prog.grad_tape();
+        let mut with = prog.grad_tape();
+        with.set_blends(&blends);
+        let mut region = GradRegion::new();
+        region.node_facts = true;
+        region.set_param_range(0, k_lo, k_hi);
+        let mut placed = 0;
+        let mut tries = 0;
+        while placed < 200 && tries < 20_000 {
+            tries += 1;
+            let c = [-1.2 + 2.4 * next(), -0.8 + 1.6 * next()];
+            let near = scenes
+                .iter()
+                .any(|s| sdfc::eval::eval_f64(s, &c).expect("eval").abs() < 0.15);
+            if !near {
+                continue;
+            }
+            placed += 1;
+            let w = 10f64.powf(-4.0 + 2.5 * next());
+            let bx = [[c[0] - w, c[0] + w], [c[1] - w, c[1] + w], [0.0, 0.0]];
+            let d = with.eval_grad(&mut region, bx);
+            let loose = plain.eval_grad(&mut region, bx);
+            if !d.is_smooth() {
+                continue;
+            }
+            boxes += 1;
+            let width = |g: &sdfc::eval::tape::grad::Iv| g.hi - g.lo;
+            if (0..2).any(|k| width(&d.grad[k]) < 0.5 * width(&loose.grad[k])) {
+                narrowed += 1;
+            }
+            // Where the operands are apart on all of the box, the weight of a in the
+            // blend's gradient lies between 0 or 1 and `1/2 -+ gap / 2 k_hi` for every k
+            // in the range (0 included), so the gradient box is within those
+            // combinations of the operands' (which [0, 1] alone does not give).
+            let (a, b) = (
+                with.dual_of(&region, blends[0].a).expect("a"),
+                with.dual_of(&region, blends[0].b).expect("b"),
+            );
+            let sub = op.ends_with("subtract");
+            let gb = if sub { b.grad.map(|x| -x) } else { b.grad };
+            let gap = a.value - if sub { -b.value } else { b.value };
+            if a.is_smooth() && b.is_smooth() && (gap.lo > 0.0 || gap.hi < 0.0) {
+                let sign = if op.ends_with("union") { -1.0 } else { 1.0 };
+                let edge = |x: f64| (0.5 + sign * x / (2.0 * k_hi)).clamp(0.0, 1.0);
+                let (w_lo, w_hi) = match (gap.lo > 0.0, sign < 0.0) {
+                    (true, true) => (0.0, edge(gap.lo)),
+                    (false, true) => (edge(gap.hi), 1.0),
+                    (true, false) => (edge(gap.lo), 1.0),
+                    (false, false) => (0.0, edge(gap.hi)),
+                };
+                separated += 1;
+                for (k, gb) in gb.iter().enumerate().take(2) {
+                    let mut lo = f64::INFINITY;
+                    let mut hi = f64::NEG_INFINITY;
+                    for w in [w_lo, w_hi] {
+                        for (x, y) in [(a.grad[k].lo, gb.lo), (a.grad[k].hi, gb.hi)] {
+                            let v = w * x + (1.0 - w) * y;
+                            lo = lo.min(v);
+                            hi = hi.max(v);
+                        }
+                    }
+                    let slack = 1e-9 * (1.0 + lo.abs().max(hi.abs()));
+                    assert!(
+                        lo - slack <= d.grad[k].lo && d.grad[k].hi <= hi + slack,
+                        "{op}: over {bx:?}, with the operands apart by {gap:?}, the gradient {:?} is wider than w in [{w_lo}, {w_hi}] gives: [{lo}, {hi}]",
+                        d.grad[k]
+                    );
+                }
+            }
+            // The value: within k/4 of min or max of the operands (here, of the plain
+            // enclosure's ends less the blend's largest dent).
+            assert!(
+                d.value.hi - d.value.lo < 0.3 + 8.0 * w,
+                "{op}: the value enclosure {:?} over {bx:?} is wider than the blend allows",
+                d.value
+            );
+            let pts: Vec<[f64; 3]> = (0..6)
+                .map(|_| {
+                    [
+                        bx[0][0] + 2.0 * w * next(),
+                        bx[1][0] + 2.0 * w * next(),
+                        0.0,
+                    ]
+                })
+                .collect();
+            for (s, k) in scenes.iter().zip(at) {
+                let vals: Vec<f64> = pts
+                    .iter()
+                    .map(|p| sdfc::eval::eval_f64(s, &p[..2]).expect("eval"))
+                    .collect();
+                assert!(
+                    vals.iter()
+                        .all(|v| d.value.lo - 1e-9 <= *v && *v <= d.value.hi + 1e-9),
+                    "{op}: a value at k = {k} outside {:?} over {bx:?}",
+                    d.value
+                );
+                pairs += mean_value_holds(&d, &pts, &vals, 2, || {
+                    format!("{op}, k = {k}: the blend gradient box over {bx:?}")
+                });
+            }
+        }
+    }
+    eprintln!("k from 0: {boxes} boxes, {narrowed} narrowed, {separated} apart, {pairs} pairs");
+    assert!(
+        boxes > 400 && pairs > 30_000,
+        "{boxes} boxes, {pairs} pairs"
+    );
+    assert!(
+        separated * 4 > boxes,
+        "only {separated} of {boxes} boxes had the operands apart"
+    );
+    assert!(
+        narrowed * 10 > boxes,
+        "the rule narrowed only {narrowed} of {boxes} boxes"
+    );
+}
+
 /// Rule D8's turn: a param that enters a field symmetric about the y axis only as the
 /// angle of a turn about it changes nothing, so the proof holds it at its default instead
 /// of splitting it; a param used anywhere else (a shift, a radius, a field off the axis)

@@ -364,8 +364,12 @@ fn hull_dual(a: Dual, b: Dual) -> Dual {
 /// `(a + b') / 2 -+ (a - b')^2 / (4k) -+ k / 4`, elsewhere `min` or `max`, and the two meet
 /// with equal derivatives). By the chain rule for generalized gradients (S is C1 in its
 /// operands for k > 0), each of out's is `w ga + (1 - w) gb'` for gradients ga of a and
-/// gb' of b' at the same point and w in the range above over the box; with k's range
-/// reaching 0, w is only known to lie in [0, 1] (the hull). Out's enclosure is met with
+/// gb' of b' at the same point and w in the range above over the box. With k's range
+/// `[0, k1]`, where `a - b' >= x0 > 0` on the box, `(a - b') / 2k` lies in
+/// `[x0 / 2k1, inf)` for every k > 0, and at k = 0 S is `min` or `max`, whose gradient
+/// there is the end of w's range that t's infinity gives (likewise for `a - b' < 0`);
+/// where `a - b'` may be 0, w is only known to lie in [0, 1] (the hull). Out's enclosure
+/// is met with
 /// the hull of those combinations, its norm bound with the larger of a's and b's. Unlike
 /// the enclosure's own, this keeps the weights' dependence: where `a = b'` on the box, a
 /// kink of `|a - b'|` and of `min` is not one of S. Nothing changes where an operand may
@@ -380,9 +384,46 @@ pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
         (b.value, b.grad)
     };
     let [k_lo, k_hi] = bl.k;
-    let w = if k_lo > 0.0 && k_hi.is_finite() && k_lo <= k_hi {
-        // (a - b') / (2k), outward-rounded, then 1/2 -+ it, clamped to [0, 1].
-        let t = (a.value - bv) / Iv::new(2.0 * k_lo, 2.0 * k_hi);
+    if k_lo >= 0.0 && k_hi.is_finite() && k_lo <= k_hi {
+        // The value: S lies between min(a, b') and k/4 below it (max and above, for an
+        // intersection), h being in [0, 1]; the formula's own enclosure loses that where
+        // k's range is wide (`max(k - |a - b'|, 0) / max(k, eps)` over it).
+        let dent = (0.25 * k_hi).next_up();
+        let v = if bl.kind == BlendKind::Union {
+            Iv::new(
+                (a.value.lo.min(bv.lo) - dent).next_down(),
+                a.value.hi.min(bv.hi),
+            )
+        } else {
+            Iv::new(
+                a.value.lo.max(bv.lo),
+                (a.value.hi.max(bv.hi) + dent).next_up(),
+            )
+        };
+        if !(v.lo.is_nan() || v.hi.is_nan()) {
+            out.value = out.value.meet(v);
+        }
+    }
+    let x = a.value - bv;
+    // (a - b') / (2k) over the box and k's range, outward-rounded; where k reaches 0, only
+    // where a - b' keeps one sign (t runs off to that side's infinity as k goes to 0; at
+    // k = 0, S is min or max, whose gradient there is the end w reaches).
+    let t = if k_lo > 0.0 && k_hi.is_finite() && k_lo <= k_hi {
+        Some(x / Iv::new(2.0 * k_lo, 2.0 * k_hi))
+    } else if k_lo == 0.0 && k_hi.is_finite() && k_hi >= 0.0 {
+        let by = 2.0 * k_hi;
+        if x.lo > 0.0 {
+            Some(Iv::new((x.lo / by).next_down().max(0.0), f64::INFINITY))
+        } else if x.hi < 0.0 {
+            Some(Iv::new(f64::NEG_INFINITY, (x.hi / by).next_up().min(0.0)))
+        } else {
+            None
+        }
+    } else {
+        None
+    };
+    let w = if let Some(t) = t {
+        // 1/2 -+ t, clamped to [0, 1].
         let half = Iv::point(0.5);
         let w = if bl.kind == BlendKind::Union {
             half - t
