@@ -161,8 +161,11 @@ pub fn check_with(name: &str, src: &str, opts: &analysis::Options, values: &[[f6
             for k in 0..w {
                 let r = f.range[k];
                 let s = slack(lanes[k]);
+                // (Compared directly first: an infinite value's slack is infinite, and
+                // `inf - inf` would put inf outside [inf, inf].)
+                let inside = r.lo() <= lanes[k] && lanes[k] <= r.hi();
                 assert!(
-                    lanes[k] >= r.lo() - s && lanes[k] <= r.hi() + s || lanes[k].is_nan(),
+                    inside || lanes[k] >= r.lo() - s && lanes[k] <= r.hi() + s || lanes[k].is_nan(),
                     "{name}: node {id:?} ({:?}) lane {k} = {} outside its range {r} at {x:?}",
                     node.op,
                     lanes[k]
