@@ -60,8 +60,15 @@ fn len2_lo(a: &Facts, b: &Facts, dim: usize) -> f64 {
 /// `rb`: valid when the offset is within the arc's reach (ra for t <= π/2, ra sin t beyond),
 /// where `d - rb` is exact inside too. Returns the box half-width in x and the y range.
 fn arc_facts(sc: &Facts, ra: Interval, rb: Interval) -> Option<(f64, f64, f64)> {
-    let (sx, sy) = (iv(sc, 0), iv(sc, 1));
-    if !unit(sc, 2) || sx.lo() < 0.0 || ra.lo() < 0.0 || rb.lo() < 0.0 || rb.hi() > ra.lo() {
+    // The primitives use sc's direction (normalised, guarded by max(length, 1e-30), which
+    // must not bite).
+    let (sx0, sy0) = (iv(sc, 0), iv(sc, 1));
+    let len = sx0.sqr().add(sy0.sqr()).sqrt();
+    if len.lo() <= 1e-15 || len.lo().is_nan() || !len.is_bounded() {
+        return None;
+    }
+    let (sx, sy) = (sx0.div(len), sy0.div(len));
+    if sx.lo() < 0.0 || ra.lo() < 0.0 || rb.lo() < 0.0 || rb.hi() > ra.lo() {
         return None;
     }
     if sy.lo() < 0.0 && rb.hi() > ra.mul(sx).lo() {

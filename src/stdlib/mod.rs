@@ -120,7 +120,8 @@ pub enum Shape {
     Hexagon,
     /// Outer radius r > 0, inner corners at rf * r with 0 < rf <= 1.
     Star5,
-    /// `sc` a unit vector with sc.x >= 0 (half-aperture t in [0, π]), 0 <= rb <= the
+    /// `sc` a nonzero vector with sc.x >= 0 whose direction is (sin t, cos t)
+    /// (half-aperture t in [0, π]; the primitive normalises it), 0 <= rb <= the
     /// reach of the arc (ra, or ra sin t when t > π/2), so the inside is exact too.
     Arc,
     /// Half-diagonals b > 0.

@@ -122,12 +122,18 @@ pub(super) const ENTRIES: &[Entry] = &[
     Entry {
         name: "sd_arc",
         kind: Kind::Primitive2,
-        doc: "A circular arc of radius `ra` symmetric about +y with half-aperture angle t, `sc` = (sin t, cos t), thickened by `rb` (round ends). Exact while `rb` is within the arc's reach (rb <= ra, and rb <= ra * sc.x when t > 90 degrees); beyond it, exact outside only.",
+        doc: "A circular arc of radius `ra` symmetric about +y with half-aperture angle t, `sc` = (sin t, cos t) (its direction is what counts: it is normalised), thickened by `rb` (round ends); continuous everywhere (the nearest arc point is found without a branch on the point, as in sd_capped_torus). Exact while `rb` is within the arc's reach (rb <= ra, and rb <= ra * sc.x when t > 90 degrees); beyond it, exact outside only.",
         exactness: Exactness::Exact,
         facts: EntryFacts::Primitive(Shape::Arc),
         source: r#"fn sd_arc(p: vec2, sc: vec2, ra: f32, rb: f32) -> f32 {
     let q = vec2(abs(p.x), p.y);
-    return select(sc.y * q.x > sc.x * q.y, length(q - sc * ra), abs(length(q) - ra)) - rb;
+    let e = sc / max(length(sc), 1e-30);
+    let r = length(q);
+    let u = dot(q, e);
+    let v = e.x * q.y - e.y * q.x;
+    let w = max(r + u, 1e-30);
+    let k = select(e.y >= 0.0, u + max(v, 0.0) * max(v, 0.0) / w, r - min(v, 0.0) * min(v, 0.0) / w);
+    return sqrt(max(dot(q, q) + ra * ra - 2.0 * ra * k, 0.0)) - rb;
 }"#,
     },
     Entry {

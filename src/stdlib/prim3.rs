@@ -66,12 +66,17 @@ pub(super) const ENTRIES: &[Entry] = &[
     Entry {
         name: "sd_capped_torus",
         kind: Kind::Primitive3,
-        doc: "A piece of torus in the xy plane (around the z axis), major radius `ra`, tube radius `rb`, cut to the arc of half-aperture angle t around +y, `sc` = (sin t, cos t); the tube ends are round. Exact while `rb` is within the arc's reach (rb <= ra, and rb <= ra * sc.x when t > 90 degrees); beyond it, exact outside only.",
+        doc: "A piece of torus in the xy plane (around the z axis), major radius `ra`, tube radius `rb`, cut to the arc of half-aperture angle t around +y, `sc` = (sin t, cos t) (its direction is what counts: it is normalised); the tube ends are round. Continuous everywhere: the largest `dot(q.xy, a)` over the arc's unit directions a is written without a branch on the point (`r` inside the arc's wedge, the end's `dot` beyond it, joined through `v^2 / (r + u)`, which is `r - u` there). Exact while `rb` is within the arc's reach (rb <= ra, and rb <= ra * sc.x when t > 90 degrees); beyond it, exact outside only.",
         exactness: Exactness::Exact,
         facts: EntryFacts::Primitive(Shape::CappedTorus),
         source: r#"fn sd_capped_torus(p: vec3, sc: vec2, ra: f32, rb: f32) -> f32 {
     let q = vec3(abs(p.x), p.y, p.z);
-    let k = select(sc.y * q.x > sc.x * q.y, dot(q.xy, sc), length(q.xy));
+    let e = sc / max(length(sc), 1e-30);
+    let r = length(q.xy);
+    let u = dot(q.xy, e);
+    let v = e.x * q.y - e.y * q.x;
+    let w = max(r + u, 1e-30);
+    let k = select(e.y >= 0.0, u + max(v, 0.0) * max(v, 0.0) / w, r - min(v, 0.0) * min(v, 0.0) / w);
     return sqrt(max(dot(q, q) + ra * ra - 2.0 * ra * k, 0.0)) - rb;
 }"#,
     },

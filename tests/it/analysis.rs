@@ -688,6 +688,10 @@ fn edge_scenes() -> Vec<(&'static str, String)> {
         ("hex_prism_long", scene3("return sd_hex_prism(rotate_y(p, 0.8), vec2(0.5, 1.2));")),
         ("tri_prism_turned", scene3("return sd_tri_prism(rotate_x(p, 0.4) - vec3(0.1, 0.0, 0.0), vec2(1.2, 0.4));")),
         ("ellipsoid_flat", scene3("return sd_ellipsoid(rotate_y(p, 0.4), vec3(1.4, 0.3, 0.7));")),
+        // `sc` that is not a unit vector: its direction counts (a seam used to jump here).
+        ("capped_torus_rounded_sc", scene3("return sd_capped_torus(rotate_x(p, 0.3), vec2(0.866, -0.5), 0.9, 0.25);")),
+        ("arc_long_sc", scene2("return sd_arc(p - vec2(0.1, 0.0), vec2(1.2, 1.6), 0.8, 0.2);")),
+        ("arc_short_sc", scene2("return sd_arc(p, vec2(0.3, -0.15), 0.7, 0.3);")),
     ]
 }
 
