@@ -270,6 +270,12 @@ fn selects_are_decided_at_a_point() {
     }
 }
 
+/// Whether `d`'s gradient box is less than half as wide as `loose`'s in x or y.
+fn halves_a_width(d: &sdfc::eval::tape::grad::Dual, loose: &sdfc::eval::tape::grad::Dual) -> bool {
+    let width = |g: &sdfc::eval::tape::grad::Iv| g.hi - g.lo;
+    (0..2).any(|k| width(&d.grad[k]) < 0.5 * width(&loose.grad[k]))
+}
+
 /// The mean value theorem for a Lipschitz field over a box, checked on every pair of
 /// sampled points with finite values: the difference lies in the gradient box dotted with
 /// their offset, and within the length bound times their distance. Returns how many pairs
@@ -587,8 +593,7 @@ fn blend_gradients_hold_between_sampled_points() {
                 continue;
             }
             boxes += 1;
-            let width = |g: &sdfc::eval::tape::grad::Iv| g.hi - g.lo;
-            if (0..2).any(|k| width(&d.grad[k]) < 0.5 * width(&loose.grad[k])) {
+            if halves_a_width(&d, &loose) {
                 narrowed += 1;
             }
             let pts: Vec<[f64; 2]> = (0..6)
@@ -704,8 +709,7 @@ fn a_blend_whose_radius_reaches_zero_keeps_the_nearer_operands_gradient() {
                 continue;
             }
             boxes += 1;
-            let width = |g: &sdfc::eval::tape::grad::Iv| g.hi - g.lo;
-            if (0..2).any(|k| width(&d.grad[k]) < 0.5 * width(&loose.grad[k])) {
+            if halves_a_width(&d, &loose) {
                 narrowed += 1;
             }
             // Where the operands are apart on all of the box, the weight of a in the
