@@ -270,6 +270,31 @@ fn selects_are_decided_at_a_point() {
     }
 }
 
+/// The scene's gradient tape without and with the blends the analysis knows (rule D10),
+/// and those blends.
+fn blend_tapes(
+    scene: &sdfc::Scene,
+) -> (
+    sdfc::eval::tape::grad::GradTape,
+    sdfc::eval::tape::grad::GradTape,
+    Vec<sdfc::eval::tape::grad::Blend>,
+) {
+    let facts = analysis::analyze(
+        scene,
+        &analysis::Options {
+            prove: None,
+            ..analysis::Options::default()
+        },
+    );
+    let tape = sdfc::eval::Tape::new(scene);
+    let prog = tape.program64();
+    let nf = analysis::node_facts(&facts.facts);
+    let blends = sdfc::analysis::prove::tape_blends(&nf, prog.field_vals());
+    let mut with = prog.grad_tape();
+    with.set_blends(&blends);
+    (prog.grad_tape(), with, blends)
+}
+
 /// Whether `d`'s gradient box is less than half as wide as `loose`'s in x or y.
 fn halves_a_width(d: &sdfc::eval::tape::grad::Dual, loose: &sdfc::eval::tape::grad::Dual) -> bool {
     let width = |g: &sdfc::eval::tape::grad::Iv| g.hi - g.lo;
@@ -469,7 +494,8 @@ fn gradient_enclosures_hold_between_sampled_points() {
 
 /// Rule D10 attacked: random nested smooth unions, intersections and subtractions of
 /// random discs, boxes, hexagons and thick segments, with radii constant, a ranged param
-/// (reaching 0 in some scenes: the rule then keeps only the hull), or a multiple of it.
+/// (reaching 0 in some scenes: the weights are then bounded only where the operands keep
+/// apart), or a multiple of it.
 /// Over boxes placed near the surface, where the blends are active, every pair of sampled
 /// points' difference quotient must lie in the gradient box the rule narrows (the mean
 /// value theorem), on the full tape and on one simplified over a wider box; and the rule
@@ -548,21 +574,8 @@ fn blend_gradients_hold_between_sampled_points() {
         let name = format!("blend{n}.sdf");
         let scene =
             crate::support::load_text(&name, &src).unwrap_or_else(|e| panic!("{name}: {e}\n{src}"));
-        let facts = analysis::analyze(
-            &scene,
-            &analysis::Options {
-                prove: None,
-                ..analysis::Options::default()
-            },
-        );
-        let tape = sdfc::eval::Tape::new(&scene);
-        let prog = tape.program64();
-        let nf = analysis::node_facts(&facts.facts);
-        let blends = sdfc::analysis::prove::tape_blends(&nf, prog.field_vals());
+        let (plain, with, blends) = blend_tapes(&scene);
         blends_seen += blends.len();
-        let plain = prog.grad_tape();
-        let mut with = prog.grad_tape();
-        with.set_blends(&blends);
         let mut region = GradRegion::new();
         region.node_facts = true;
         let mut tries = 0;
@@ -629,15 +642,16 @@ fn blend_gradients_hold_between_sampled_points() {
     );
 }
 
-/// Rule D10 where the blend radius's range reaches 0: on a box where one operand is the
-/// nearer by a margin, the blend's gradient is that operand's for every k in the range
-/// (the quotient `(a - b') / 2k` runs off to one side's infinity as k goes to 0, and at
-/// k = 0 the blend is `min` or `max`). The narrowed box must hold every sampled pair's
+/// Rule D10 where the blend radius's range reaches 0: on a box where `a - b'` keeps a sign,
+/// the weight of a is bounded away from one end for every k in the range (the quotient
+/// `(a - b') / 2k` runs off to one side's infinity as k goes to 0, and at k = 0 the blend
+/// is `min` or `max`), so the gradient box lies within the combinations that bound gives,
+/// not only their hull over [0, 1]. The narrowed box must hold every sampled pair's
 /// difference quotient with k at 0, near 0, inside and at the top of its range, and the
 /// value enclosure must stay within a quarter of k's top of the operands' `min` or `max`
 /// (the formula's own enclosure divides by `max(k, eps)` over k's range and blows up).
 #[test]
-fn a_blend_whose_radius_reaches_zero_keeps_the_nearer_operands_gradient() {
+fn a_blend_whose_radius_reaches_zero_bounds_its_weights_where_the_operands_keep_apart() {
     use sdfc::eval::tape::grad::GradRegion;
     let mut seed = 0x000b_1ed0_u64;
     let mut next = || {
@@ -666,26 +680,13 @@ fn a_blend_whose_radius_reaches_zero_keeps_the_nearer_operands_gradient() {
             .iter()
             .map(|&k| crate::support::load_text("blend0.sdf", &src(k)).expect("scene"))
             .collect();
-        let facts = analysis::analyze(
-            &scenes[3],
-            &analysis::Options {
-                prove: None,
-                ..analysis::Options::default()
-            },
-        );
-        let tape = sdfc::eval::Tape::new(&scenes[3]);
-        let prog = tape.program64();
-        let nf = analysis::node_facts(&facts.facts);
-        let blends = sdfc::analysis::prove::tape_blends(&nf, prog.field_vals());
+        let (plain, with, blends) = blend_tapes(&scenes[3]);
         assert_eq!(blends.len(), 1, "{op}: the blend is not recognised");
         let [k_lo, k_hi] = blends[0].k;
         assert!(
             k_lo == 0.0 && (0.6..0.6001).contains(&k_hi),
             "{op}: k's range"
         );
-        let plain = prog.grad_tape();
-        let mut with = prog.grad_tape();
-        with.set_blends(&blends);
         let mut region = GradRegion::new();
         region.node_facts = true;
         region.set_param_range(0, k_lo, k_hi);

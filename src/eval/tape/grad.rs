@@ -369,8 +369,9 @@ fn hull_dual(a: Dual, b: Dual) -> Dual {
 /// `[x0 / 2k1, inf)` for every k > 0, and at k = 0 S is `min` or `max`, whose gradient
 /// there is the end of w's range that t's infinity gives (likewise for `a - b' < 0`);
 /// where `a - b'` may be 0, w is only known to lie in [0, 1] (the hull). Out's enclosure
-/// is met with
-/// the hull of those combinations, its norm bound with the larger of a's and b's. Unlike
+/// is met with the hull of those combinations, its norm bound with the larger of a's and
+/// b's, and its value with `[min(a, b') - k1 / 4, min(a, b')]` (`max` and above for an
+/// intersection): h is in [0, 1], so the dent is at most k / 4. Unlike
 /// the enclosure's own, this keeps the weights' dependence: where `a = b'` on the box, a
 /// kink of `|a - b'|` and of `min` is not one of S. Nothing changes where an operand may
 /// jump or be undefined.
@@ -384,10 +385,10 @@ pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
         (b.value, b.grad)
     };
     let [k_lo, k_hi] = bl.k;
-    if k_lo >= 0.0 && k_hi.is_finite() && k_lo <= k_hi {
-        // The value: S lies between min(a, b') and k/4 below it (max and above, for an
-        // intersection), h being in [0, 1]; the formula's own enclosure loses that where
-        // k's range is wide (`max(k - |a - b'|, 0) / max(k, eps)` over it).
+    let valid = k_lo >= 0.0 && k_hi.is_finite() && k_lo <= k_hi;
+    if valid {
+        // The value: the formula's own enclosure loses the dent's bound where k's range is
+        // wide (`max(k - |a - b'|, 0) / max(k, eps)` over it).
         let dent = (0.25 * k_hi).next_up();
         let v = if bl.kind == BlendKind::Union {
             Iv::new(
@@ -408,9 +409,11 @@ pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
     // (a - b') / (2k) over the box and k's range, outward-rounded; where k reaches 0, only
     // where a - b' keeps one sign (t runs off to that side's infinity as k goes to 0; at
     // k = 0, S is min or max, whose gradient there is the end w reaches).
-    let t = if k_lo > 0.0 && k_hi.is_finite() && k_lo <= k_hi {
+    let t = if !valid {
+        None
+    } else if k_lo > 0.0 {
         Some(x / Iv::new(2.0 * k_lo, 2.0 * k_hi))
-    } else if k_lo == 0.0 && k_hi.is_finite() && k_hi >= 0.0 {
+    } else {
         let by = 2.0 * k_hi;
         if x.lo > 0.0 {
             Some(Iv::new((x.lo / by).next_down().max(0.0), f64::INFINITY))
@@ -419,8 +422,6 @@ pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
         } else {
             None
         }
-    } else {
-        None
     };
     let w = if let Some(t) = t {
         // 1/2 -+ t, clamped to [0, 1].
