@@ -298,6 +298,9 @@ struct Prover {
     /// Scratch for the value at a cell's middle (the centred form), so that `region` keeps
     /// the choices of the cell's own evaluation.
     at_middle: GradRegion,
+    /// The value at the middle of the cell last evaluated with the centred form (its box
+    /// and that value), which D2 and D5 measure their surface points from.
+    mid: Option<([f64; NDIM], [f64; NDIM], Iv)>,
     evals: usize,
     deepest: u32,
     budget: Budget,
@@ -401,9 +404,10 @@ impl Prover {
                 [0, 1, 2].map(|k| [centre[k], centre[k]]),
             );
             self.evals += 1;
-            self.work += tape.len() as u64;
+            self.work += tape.len() as u64 * self.at_middle.passes.max(1) as u64;
             if !at.nan {
                 d.value = d.centred(c.bx(), centre, at.value, self.dim);
+                self.mid = Some((c.lo, c.hi, at.value));
             }
         }
         d
@@ -418,7 +422,7 @@ impl Prover {
         let i = self.tape_for(c);
         let tape = &self.nodes[i].tape;
         let d = tape.eval_grad(&mut self.region, c.bx());
-        self.work += tape.len() as u64;
+        self.work += tape.len() as u64 * self.region.passes.max(1) as u64;
         c.node = i as u32;
         c.kids = i as u32;
         if keep && tape.len() >= 48 && GradTape::decided(&self.region) > 0 {
@@ -444,8 +448,8 @@ impl Prover {
         self.evals += 1;
         let i = self.tape_for(c);
         let tape = &self.nodes[i].tape;
-        self.work += tape.len() as u64;
         let d = tape.eval_directional(&mut self.region, c.bx(), u);
+        self.work += tape.len() as u64 * self.region.passes.max(1) as u64;
         let blend = self.blend_slope(i);
         match (d.is_smooth(), blend) {
             (true, Some(g)) => Ok(d.grad[0].lo.max(g)),
@@ -554,7 +558,7 @@ impl Prover {
             q,
             zero: Zero {
                 c: c.centre(),
-                r: reach,
+                r: self.zero_radius(c, q, reach),
                 cell: *c,
             },
         })
@@ -649,30 +653,53 @@ impl Prover {
             Ok(g) => 0.9 * g,
             Err(w) => return BoxQ::Fail(w),
         };
+        // The first slope that holds, and whether a turn has been tried to better it.
+        let mut held: Option<BoxQ> = None;
         for _ in 0..4 {
             if target.is_nan() || target <= 0.0 {
-                return BoxQ::Fail(Why::Flat);
+                break;
             }
             let reach = (m / target).next_up();
-            let mut wide = *c;
-            for k in 0..self.dim {
-                let by = (reach * u[k].abs()).next_up();
-                wide.lo[k] = (wide.lo[k] - by).next_down();
-                wide.hi[k] = (wide.hi[k] + by).next_up();
-            }
+            let mut wide = grown_along(c, u, d.value, target, self.dim);
             let g = match self.slope(&wide, u) {
                 Ok(g) => g,
-                Err(w) => return BoxQ::Fail(w),
+                Err(w) => return held.unwrap_or(BoxQ::Fail(w)),
             };
             if g >= target {
-                return BoxQ::Near {
-                    q: g,
-                    zero: Zero {
-                        c: c.centre(),
-                        r: reach,
-                        cell: *c,
-                    },
+                let better = match held {
+                    Some(BoxQ::Near { q, .. }) => g > q,
+                    _ => true,
                 };
+                if better {
+                    held = Some(BoxQ::Near {
+                        q: g,
+                        zero: Zero {
+                            c: c.centre(),
+                            r: self.zero_radius(c, target, reach),
+                            cell: *c,
+                        },
+                    });
+                }
+                if g >= Q_ENOUGH || !better {
+                    break;
+                }
+                // A low slope held on the first direction (the middle of the box's own
+                // gradients, which a kink near one face tilts): try once to better it along
+                // the middle of the gradients over the grown box.
+                let dw = self.eval_cell(&mut wide, false);
+                let between = self.blend_direction(wide.node as usize);
+                let Some(v) = between.or_else(|| self.direction(&dw)) else {
+                    break;
+                };
+                u = v;
+                target = match self.slope(c, u) {
+                    Ok(s) if 0.9 * s > g => 0.9 * s,
+                    _ => break,
+                };
+                continue;
+            }
+            if held.is_some() {
+                break;
             }
             // Turn to the middle of the gradients over the grown box, and ask for less.
             let dw = self.eval_cell(&mut wide, false);
@@ -690,7 +717,17 @@ impl Prover {
                 0.5 * target
             };
         }
-        BoxQ::Fail(Why::Flat)
+        held.unwrap_or(BoxQ::Fail(Why::Flat))
+    }
+
+    /// How far from the middle of `c` a zero lies when f changes at rate at least `g` along
+    /// the paths from it (D2's and D5's): `|f(middle)| / g` where the centred form gave the
+    /// middle's value, else `reach` (the bound for every point of the box).
+    fn zero_radius(&self, c: &Cell, g: f64, reach: f64) -> f64 {
+        match self.mid {
+            Some((lo, hi, v)) if lo == c.lo && hi == c.hi => (v.mag() / g).next_up().min(reach),
+            _ => reach,
+        }
     }
 
     fn classify(&mut self, c: &Cell, d: &Dual) -> BoxQ {
@@ -704,6 +741,27 @@ impl Prover {
     }
 }
 
+/// Rule D2's grown box: `c` extended along `-u` by `max(f, 0) / g` (the paths from its
+/// points where f > 0) and along `+u` by `max(-f, 0) / g` (where f < 0), each axis k by
+/// `|u_k|` times that, with f's range `v` over `c`.
+fn grown_along(c: &Cell, u: [f64; 3], v: Iv, g: f64, dim: usize) -> Cell {
+    let down = (v.hi.max(0.0) / g).next_up();
+    let up = ((-v.lo).max(0.0) / g).next_up();
+    let mut wide = *c;
+    for k in 0..dim {
+        // Along +u, coordinate k moves by `t u_k`.
+        let (back, ahead) = ((down * u[k]).abs().next_up(), (up * u[k]).abs().next_up());
+        let (below, above) = if u[k] >= 0.0 {
+            (back, ahead)
+        } else {
+            (ahead, back)
+        };
+        wide.lo[k] = (wide.lo[k] - below).next_down();
+        wide.hi[k] = (wide.hi[k] + above).next_up();
+    }
+    wide
+}
+
 /// Nearest certified surface points, by a uniform grid of buckets.
 struct Zeros {
     zs: Vec<Zero>,
@@ -715,6 +773,20 @@ struct Zeros {
 
 impl Zeros {
     fn new(zs: Vec<Zero>, domain: &Aabb, dim: usize) -> Zeros {
+        // A surface point whose radius exceeds its box's diagonal came from a shallow slope
+        // (D2 on a box that was then split, whose halves certify nearer points): left out,
+        // as it would end the search below at a poor bound, unless there is no other.
+        let within = |z: &Zero| {
+            let diag = (0..dim)
+                .map(|k| (z.cell.hi[k] - z.cell.lo[k]).powi(2))
+                .sum::<f64>();
+            z.r * z.r <= diag
+        };
+        let zs = if zs.iter().any(within) {
+            zs.into_iter().filter(within).collect()
+        } else {
+            zs
+        };
         let per = if dim == 2 { 128 } else { 32 };
         let mut n = [1; 3];
         let mut cell = [1.0; 3];
@@ -1410,6 +1482,7 @@ pub fn prove(
         continuous,
         root,
         at_middle: region.clone(),
+        mid: None,
         region,
         evals: 0,
         deepest: 0,

@@ -331,6 +331,9 @@ pub struct GradRegion {
     /// The box lies where the per-node facts of [`GradTape::set_continuous`] hold (the
     /// analysis domain): they are used only then.
     pub node_facts: bool,
+    /// Passes over the tape the last evaluation made (one, and one per combination of the
+    /// steps it split on): what its cost is in instructions, per instruction of the tape.
+    pub passes: u32,
 }
 
 impl GradRegion {
@@ -937,6 +940,7 @@ impl SsaRef<'_> {
     /// repetition's seam then costs its cell coordinate a sliver on each side, not the
     /// whole cell.
     fn eval(&self, region: &mut GradRegion, bx: [[f64; 2]; 3], seeds: [[f64; 3]; 3]) -> Dual {
+        region.passes = 0;
         let first = self.pass(region, bx, seeds, &[]);
         if !region.continuous || region.straddles.is_empty() {
             return first;
@@ -989,6 +993,7 @@ impl SsaRef<'_> {
         seeds: [[f64; 3]; 3],
         fixed: &[(u32, f64, f64)],
     ) -> Dual {
+        region.passes += 1;
         let continuous = region.continuous;
         let node_facts = region.node_facts;
         let GradRegion {
@@ -1077,7 +1082,7 @@ impl SsaRef<'_> {
                         sq = ([ins.a, 0, 0, 0], 1);
                     }
                     let sx = sumsq.get(ins.a as usize).copied().unwrap_or(([0; 4], 0));
-                    (unary(u, x, interval(&x), sx, vals), Choice::Both)
+                    (unary(u, x, interval(&x), sx, vals, alias), Choice::Both)
                 }
                 Opcode::Binary(b, mode) => {
                     let (x, y) = match mode {
@@ -1441,7 +1446,14 @@ fn stepped(v: Interval<f64>, x: &Dual) -> Dual {
     }
 }
 
-fn unary(op: Unary, x: Dual, xi: Interval<f64>, sx: ([u32; 4], u8), vals: &[Dual]) -> Dual {
+fn unary(
+    op: Unary,
+    x: Dual,
+    xi: Interval<f64>,
+    sx: ([u32; 4], u8),
+    vals: &[Dual],
+    alias: &[(u32, Tag)],
+) -> Dual {
     let v = region::unary(op, xi);
     let value = Iv::from_interval(widen(v));
     let nan = v.nan || x.nan;
@@ -1489,7 +1501,7 @@ fn unary(op: Unary, x: Dual, xi: Interval<f64>, sx: ([u32; 4], u8), vals: &[Dual
         }
         Unary::Sqrt => {
             if sx.1 > 0 {
-                return sqrt_sumsq(value, &sx.0[..sx.1 as usize], xv, vals, jump, nan);
+                return sqrt_sumsq(value, &sx.0[..sx.1 as usize], xv, vals, alias, jump, nan);
             }
             if xv.lo <= 0.0 {
                 return Dual {
@@ -1536,7 +1548,15 @@ fn unary(op: Unary, x: Dual, xi: Interval<f64>, sx: ([u32; 4], u8), vals: &[Dual
 /// (any vector of length at most 1 where w may be 0), so its length is at most the largest
 /// singular value of the Jacobian with rows `∇w_i`, whose square is at most the largest
 /// absolute row sum of the Gram matrix `G_ij = ∇w_i · ∇w_j` (Gershgorin).
-fn sqrt_sumsq(value: Iv, terms: &[u32], s: Iv, vals: &[Dual], jump: bool, nan: bool) -> Dual {
+fn sqrt_sumsq(
+    value: Iv,
+    terms: &[u32],
+    s: Iv,
+    vals: &[Dual],
+    alias: &[(u32, Tag)],
+    jump: bool,
+    nan: bool,
+) -> Dual {
     let unknown = Dual {
         value,
         grad: WHOLE_GRAD,
@@ -1556,6 +1576,10 @@ fn sqrt_sumsq(value: Iv, terms: &[u32], s: Iv, vals: &[Dual], jump: bool, nan: b
     // Σ w_i ∇w_i / |w|, divided once (tighter than dividing each w_i when the terms
     // have mixed signs), met with Σ u_i ∇w_i, u_i = w_i / |w| in [-1, 1].
     let mut num = ZERO_GRAD;
+    // Where the lanes' ranges are narrow against |w| (a small box away from w = 0: most
+    // boxes), the quotients are already tight and the finer bound below gains nothing.
+    let spread: f64 = rows.iter().map(|w| w.value.hi - w.value.lo).sum();
+    let loose = root.lo > 0.0 && (spread > 0.02 * root.lo || spread.is_nan());
     for w in rows {
         let u = if root.lo > 0.0 {
             w.value.div(root).meet(Iv::UNIT)
@@ -1570,6 +1594,12 @@ fn sqrt_sumsq(value: Iv, terms: &[u32], s: Iv, vals: &[Dual], jump: bool, nan: b
     if root.lo > 0.0 {
         for k in 0..3 {
             grad[k] = num[k].div(root).meet(grad[k]);
+            if let Some(b) = loose
+                .then(|| same_sign_slope(terms, vals, alias, k))
+                .flatten()
+            {
+                grad[k] = grad[k].meet(b);
+            }
         }
     }
     let mut lam = 0.0f64;
@@ -1590,6 +1620,44 @@ fn sqrt_sumsq(value: Iv, terms: &[u32], s: Iv, vals: &[Dual], jump: bool, nan: b
         norm: up(up(lam).sqrt()),
         jump,
         nan,
+    }
+}
+
+/// Where `|w|` does not vanish on the box, a bound on its derivative (gradient component k)
+/// from the lanes' own: it is `Σ u_i s_i` with `u = w / |w|` and `s_i` lane i's derivative.
+/// Where each lane keeps one sign, `u_i s_i = |u_i| t_i` with `t_i = ±s_i`, and a lane
+/// `max(x, 0)` (`min(x, 0)`) is `x` (`-x`) where it is not 0 and has `u_i = 0` where it is;
+/// so if every `t_i >= m > 0` the derivative is at least `m Σ |u_i| >= m` (the `|u_i|` are at
+/// most 1 with squares summing to 1), and at most `M < 0` if every `t_i <= M`. The box of the
+/// lanes' gradients loses this: at a box's rounded edge, `u_y` and `u_z` each reach 0 where
+/// the other is 1, and their hulls multiplied admit a derivative of 0.
+fn same_sign_slope(terms: &[u32], vals: &[Dual], alias: &[(u32, Tag)], k: usize) -> Option<Iv> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &t in terms {
+        let w = vals.get(t as usize)?;
+        if !w.nan && w.value.lo == 0.0 && w.value.hi == 0.0 {
+            // 0 on the whole box: u_i = 0.
+            continue;
+        }
+        let (x, neg) = match alias.get(t as usize).map(|a| a.1) {
+            Some(Tag::Kink(Kink { x, c: 0.0, max })) => (vals.get(x as usize)?, !max),
+            _ if w.value.lo >= 0.0 => (w, false),
+            _ if w.value.hi <= 0.0 => (w, true),
+            _ => return None,
+        };
+        if x.nan || w.nan {
+            return None;
+        }
+        let g = if neg { x.grad[k].neg() } else { x.grad[k] };
+        lo = lo.min(g.lo);
+        hi = hi.max(g.hi);
+    }
+    if lo > 0.0 {
+        Some(Iv::new(lo, f64::INFINITY))
+    } else if hi < 0.0 {
+        Some(Iv::new(f64::NEG_INFINITY, hi))
+    } else {
+        None
     }
 }
 
