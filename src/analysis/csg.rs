@@ -1,4 +1,4 @@
-//! Union and intersection of fields: rules U1, U2, M1, M2 and the boundedness table.
+//! Union and intersection of fields: rules U1, U2, M1, M2, M12 and the boundedness table.
 
 use super::boxes;
 use super::facts::{BoxFact, Facts};
@@ -34,6 +34,24 @@ pub(crate) fn min_max(f: &mut Facts, a: &Facts, b: &Facts, is_min: bool) {
         }
         f.inside = boxes::meet_facts(a.inside, b.inside, Rule::BoxMax);
         f.outside = boxes::hull_facts(a.outside, b.outside, Rule::BoxMax);
+    }
+    // rule M12: operands of disjoint coordinates (a cylinder cut by a slab across its axis)
+    // meet in the product of their solids, whose distance is the root of the sum of the
+    // two squared: max(a, b) outside, and -min(a, b) inside, keep min(q_a, q_b) / sqrt 2.
+    let (da, db) = (a.deps[0], b.deps[0]);
+    if da != 0 && db != 0 && da & db == 0 {
+        let (qa, qb) = if is_min {
+            (a.q_in, b.q_in)
+        } else {
+            (a.q_out, b.q_out)
+        };
+        if let (Some((qa, _)), Some((qb, _))) = (qa, qb) {
+            let q = qa.min(qb) * std::f64::consts::FRAC_1_SQRT_2 * (1.0 - 1e-12);
+            let side = if is_min { &mut f.q_in } else { &mut f.q_out };
+            if q > 0.0 && side.is_none_or(|(o, _)| q > o) {
+                *side = Some((q, Rule::M12));
+            }
+        }
     }
     // rule C3: where no Lipschitz bound is known, the larger closer factor (the operands
     // change sign only through zeros, so Z_h separates the sides as Z_a and Z_b do).

@@ -387,11 +387,39 @@ pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) -> boo
         return false;
     };
     apply_shape(cx, f, shape, w, local_box, diam_lo);
+    if shape == Shape::Ellipsoid {
+        ellipsoid_outside(f, w, &rest[0]);
+    }
     if shape == Shape::Box && w.ty.width() == cx.dim {
         // rule F0's box: the zero set in closed form, for Theorem 1's σ (rule S3).
         f.form = super::sigma::box_form(w, &rest[0], cx.dim);
     }
     true
+}
+
+/// Rule P6: outside, the ellipsoid's field `k0 (k0 - 1) / k1` (`k0 = |p / r|`,
+/// `k1 = |p / r^2|`) has precision at least `(min r / max r)^2`. The radial projection
+/// `p / k0` lies on the surface, so `d(p) <= |p| (k0 - 1) / k0`, and
+/// `f / d >= k0^2 / (k1 |p|) >= (|p| / max r)^2 / ((|p| / min r^2) |p|)`. Outside
+/// (`k0 > 1`, so `|p| > min r`) `k1 > min r / max r^2`, which the rule requires to exceed the
+/// formula's floor on `k1` (1e-30) with room. Through a bijective warp of lower stretch c,
+/// times c (rule M3). Inside, the floor makes the precision vanish in a tiny ball about the
+/// centre, so nothing is claimed there.
+fn ellipsoid_outside(f: &mut Facts, w: &Facts, r: &Facts) {
+    let lanes = &r.range[..3];
+    let lo = lanes.iter().map(|x| x.lo()).fold(f64::INFINITY, f64::min);
+    let hi = lanes.iter().map(|x| x.hi()).fold(0.0, f64::max);
+    if !(lo > 0.0 && hi.is_finite() && lo / (hi * hi) > 1e-20) || r.may_nan {
+        return;
+    }
+    let Some(warp) = w.warp.filter(|x| x.bijective || x.projection) else {
+        return;
+    };
+    // Rounded down: the ratio squared, less a relative 1e-12.
+    let q = (lo / hi).powi(2) * (1.0 - 1e-12) * warp.lower;
+    if q > 0.0 && f.q_out.is_none_or(|(o, _)| q > o) {
+        f.q_out = Some((q, Rule::P6));
+    }
 }
 
 fn apply_shape(

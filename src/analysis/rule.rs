@@ -48,6 +48,8 @@ pub enum Rule {
     M11,
     /// Twist.
     M8,
+    /// The max (min) of fields of disjoint coordinates: the product of their solids.
+    M12,
     /// Bend.
     M8b,
     /// An exact primitive.
@@ -58,6 +60,8 @@ pub enum Rule {
     P2,
     /// A positive constant factor.
     P4,
+    /// The ellipsoid's precision from its radial projection: `(min r / max r)^2` outside.
+    P6,
     /// `--normalize` dividing by a closer factor, not a Lipschitz bound.
     P4Closer,
     /// A positive varying factor.
@@ -132,11 +136,13 @@ impl Rule {
             M10 => "M10",
             M11 => "M11",
             M8 => "M8",
+            M12 => "M12",
             M8b => "M8b",
             P0 => "P0",
             P1 => "P1",
             P2 => "P2",
             P4 => "P4",
+            P6 => "P6",
             P4Closer => "P4 with a closer factor (C2)",
             P4b => "P4b",
             P5 => "P5",
@@ -194,9 +200,9 @@ mod tests {
     fn names_are_distinct() {
         use Rule::*;
         let all = [
-            L0, L1, L2, L3, L4, L5, L6, L7, L8, L8b, L9, L10, M10, M11, M3, M4, M5, M6, M7, M8,
-            M8b, P0, P1, P2, P4, P4Closer, P4b, P5, B1, B2, F0, C0, C2, C3, U1, U2, M1, M2, T1S1,
-            T1S2, T1S3, S2, S3, BoxMin, BoxMax, Boxes, D1, D2D4,
+            L0, L1, L2, L3, L4, L5, L6, L7, L8, L8b, L9, L10, M10, M11, M12, M3, M4, M5, M6, M7,
+            M8, M8b, P0, P1, P2, P4, P6, P4Closer, P4b, P5, B1, B2, F0, C0, C2, C3, U1, U2, M1, M2,
+            T1S1, T1S2, T1S3, S2, S3, BoxMin, BoxMax, Boxes, D1, D2D4,
         ];
         let names: std::collections::HashSet<&str> = all.iter().map(|r| r.name()).collect();
         assert_eq!(names.len(), all.len());

@@ -688,6 +688,14 @@ fn edge_scenes() -> Vec<(&'static str, String)> {
         ("hex_prism_long", scene3("return sd_hex_prism(rotate_y(p, 0.8), vec2(0.5, 1.2));")),
         ("tri_prism_turned", scene3("return sd_tri_prism(rotate_x(p, 0.4) - vec3(0.1, 0.0, 0.0), vec2(1.2, 0.4));")),
         ("ellipsoid_flat", scene3("return sd_ellipsoid(rotate_y(p, 0.4), vec3(1.4, 0.3, 0.7));")),
+        // rule M12: fields of disjoint coordinates, where 1 / sqrt 2 is reached (the corners
+        // of a box cut from two slabs, outside; the arms of a cross, inside).
+        ("slabs_box", scene2("return max(abs(p.x) - 0.5, abs(p.y - 0.1) - 0.3);")),
+        ("slabs_cross", scene2("return min(abs(p.x + 0.2) - 0.4, abs(p.y) - 0.25);")),
+        ("can_cut", scene3("return max(sd_infinite_cylinder(p - vec3(0.2, 0.0, 0.0), vec2(0.0), 0.5), abs(p.y) - 0.6);")),
+        ("disc_cut", scene3("return max(length(p.xz) - 0.7, p.y - 0.5);")),
+        // rule P6 where (min r / max r)^2 is small: 1/64 (a needle, moved and turned).
+        ("ellipsoid_needle", scene3("return sd_ellipsoid(rotate_x(p - vec3(0.3, 0.0, -0.2), 1.1), vec3(2.0, 0.25, 0.5));")),
         // `sc` that is not a unit vector: its direction counts (a seam used to jump here).
         ("capped_torus_rounded_sc", scene3("return sd_capped_torus(rotate_x(p, 0.3), vec2(0.866, -0.5), 0.9, 0.25);")),
         ("arc_long_sc", scene2("return sd_arc(p - vec2(0.1, 0.0), vec2(1.2, 1.6), 0.8, 0.2);")),
@@ -769,7 +777,12 @@ fn declared_primitives_claim_what_their_shape_says() {
                 "{name}: no lower bound on the surface's size"
             );
             if shape.claim() == ShapeClaim::SignOnly {
-                assert!(f.precision().is_none() && f.lipschitz().is_none_or(|l| l > 1.0));
+                assert!(f.lipschitz().is_none_or(|l| l > 1.0), "{name}");
+                // Only the ellipsoid's radial bound outside (rule P6).
+                let p6 = shape == Shape::Ellipsoid
+                    && f.q_in.is_none()
+                    && f.q_out.is_some_and(|(_, r)| r == sdfc::analysis::Rule::P6);
+                assert!(f.precision().is_none() || p6, "{name}: {:?}", f.precision());
             }
             seen += 1;
         }
