@@ -34,13 +34,14 @@ fn main() {
     files.sort();
     let (mut with_l, mut with_q, mut total) = (0, 0, 0);
     println!(
-        "{:<14} {:>9} {:>9} | {:>22} {:>22} {:>22} | {:>7} {:>5} {:>8}",
+        "{:<14} {:>9} {:>9} | {:>22} {:>22} {:>22} | {:>13} | {:>7} {:>5} {:>8}",
         "example",
         "rules L",
         "rules q+",
         "proof L",
         "proof q outside",
         "proof q inside",
+        "q+ (rule)",
         "evals",
         "depth",
         "seconds"
@@ -79,9 +80,14 @@ fn main() {
             with_q += 1;
         }
         let num = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.4}"));
+        // What the scene ends with outside: the rules over the proofs of its nodes (rule
+        // D12) and of itself.
+        let fin = f
+            .q_out
+            .map_or("-".to_string(), |(q, r)| format!("{q:.4} {r}"));
         match &a.proof {
             Some(p) => println!(
-                "{name:<14} {:>9} {:>9} | {:>22} {:>22} {:>22} | {:>7} {:>5} {:>8.3}",
+                "{name:<14} {:>9} {:>9} | {:>22} {:>22} {:>22} | {:>13} | {:>7} {:>5} {:>8.3}",
                 num(rf.lipschitz),
                 num(rf.q_out.map(|q| q.0)),
                 match &p.witness {
@@ -90,12 +96,13 @@ fn main() {
                 },
                 claim(&p.outside),
                 claim(&p.inside),
+                fin,
                 p.evals,
                 p.depth,
                 best
             ),
             None => println!(
-                "{name:<14} {:>9} {:>9} | {:>22} {:>22} {:>22} |",
+                "{name:<14} {:>9} {:>9} | {:>22} {:>22} {:>22} | {:>13} |",
                 num(rf.lipschitz),
                 num(rf.q_out.map(|q| q.0)),
                 if scene.bounds.is_none() {
@@ -104,7 +111,8 @@ fn main() {
                     "not needed"
                 },
                 "",
-                ""
+                "",
+                fin
             ),
         }
     }

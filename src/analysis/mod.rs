@@ -205,6 +205,9 @@ pub(crate) struct Ctx<'s> {
     pub opts: &'s Options,
     pub eval: NodeEval<'s>,
     witness_points: OnceCell<Vec<[f64; 3]>>,
+    /// Precision outside that the prover proved of nodes of the scene's field on their own,
+    /// which the rules above them then use (rule D12).
+    proven: Vec<(NodeId, f64)>,
 }
 
 impl Ctx<'_> {
@@ -363,7 +366,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
         (0..scene.dim).all(|k| b.min[k].is_finite() && b.max[k].is_finite() && b.min[k] < b.max[k])
     });
     let delta = opts.delta.unwrap_or(DEFAULT_DELTA);
-    let cx = Ctx {
+    let mut cx = Ctx {
         scene,
         dim: scene.dim,
         domain,
@@ -371,12 +374,34 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
         opts,
         eval: NodeEval::new(scene),
         witness_points: OnceCell::new(),
+        proven: Vec::new(),
     };
     let p = rules::point_facts(scene.dim, domain.as_ref());
-    let mut facts = rules::body_facts(&cx, &scene.field, &[p], true);
+    let mut facts = rules::body_facts(&cx, &scene.field, std::slice::from_ref(&p), true);
     let result = scene.field.result;
     let mut proof = None;
-    if let (Some(budget), Some(dom)) = (opts.prove, domain) {
+    if let (Some(mut budget), Some(dom)) = (opts.prove, domain) {
+        let wanted = d12_nodes(scene, &facts);
+        // Only where the rules would then prove the scene's precision outside.
+        let open = facts.get(result.index()).is_some_and(|f| f.q_out.is_none());
+        let helps = open && !wanted.is_empty() && {
+            cx.proven = wanted.iter().map(|&id| (id, 1e-9)).collect();
+            let trial = rules::body_facts(&cx, &scene.field, std::slice::from_ref(&p), true);
+            cx.proven.clear();
+            trial.get(result.index()).is_some_and(|f| f.q_out.is_some())
+        };
+        let (proven, used) = if helps {
+            prove_nodes(scene, &dom, budget, &facts, &wanted)
+        } else {
+            (Vec::new(), None)
+        };
+        if !proven.is_empty() {
+            cx.proven = proven;
+            facts = rules::body_facts(&cx, &scene.field, &[p], true);
+        }
+        if let Some(share) = used {
+            budget.work = budget.work.saturating_sub(share.work).max(1);
+        }
         let nodes = node_facts(&facts);
         if let Some(f) = facts.get_mut(result.index()) {
             proof = prove_scene(scene, &dom, budget, f, &nodes);
@@ -398,6 +423,95 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
         normalize: plan,
         proof,
     }
+}
+
+/// The most nodes rule D12 proves on their own, and the share of the budget they take.
+const D12_NODES: usize = 4;
+const D12_SHARE: usize = 4;
+
+/// Rule D12: the prover on single nodes of the field. A node the rules leave without a
+/// precision outside, whose operands have theirs and which is an operand of a `min`, is
+/// proven on its own over the domain (every node is a function of the scene point, so
+/// its precision on the domain is what the rules above it combine: `min` takes the least
+/// outside, rule U1). Returns the proven precisions, and the budget they were given
+/// (`None` when no node was tried).
+fn prove_nodes(
+    scene: &Scene,
+    domain: &Aabb,
+    budget: prove::Budget,
+    facts: &[Facts],
+    wanted: &[NodeId],
+) -> (Vec<(NodeId, f64)>, Option<prove::Budget>) {
+    // An eighth of the work; a node's tape is short, so as many box evaluations as the
+    // scene's proof may make (they are not taken from it).
+    let share = prove::Budget {
+        evals: budget.evals,
+        work: budget.work / D12_SHARE as u64,
+        ..budget
+    };
+    let each = prove::Budget {
+        evals: share.evals / wanted.len(),
+        work: share.work / wanted.len() as u64,
+        ..budget
+    };
+    let nodes = node_facts(facts);
+    let mut proven = Vec::new();
+    for &id in wanted {
+        let f = &facts[id.index()];
+        let mut sub = scene.clone();
+        sub.field.result = id;
+        // Only the outside: what `min` combines (the inside is left out, as if known).
+        let want = prove::Wanted {
+            lipschitz: false,
+            precision: true,
+            exact_outside: false,
+            exact_inside: true,
+        };
+        let proof = prove::prove(&sub, domain, want, each, f.lipschitz.is_some(), &nodes);
+        if let Some(o) = proof.outside.value() {
+            proven.push((id, o));
+        }
+    }
+    (proven, Some(share))
+}
+
+/// The nodes rule D12 would prove: those the rules leave without a precision outside whose
+/// operands have theirs and which are operands of a `min` (at most [`D12_NODES`]).
+fn d12_nodes(scene: &Scene, facts: &[Facts]) -> Vec<NodeId> {
+    let g = &scene.field.graph;
+    let result = scene.field.result;
+    let field = |f: &Facts| f.ty == Ty::F32 && !f.is_constant() && !f.may_nan;
+    let mut under_min = vec![false; facts.len()];
+    for (_, node) in g.nodes() {
+        if let Op::Math(crate::ir::MathFn::Min, args) = &node.op {
+            for a in args.iter() {
+                if let Some(u) = under_min.get_mut(a.index()) {
+                    *u = true;
+                }
+            }
+        }
+    }
+    let mut wanted = Vec::new();
+    for (id, node) in g.nodes() {
+        let Some(f) = facts.get(id.index()) else {
+            continue;
+        };
+        if id == result || !field(f) || f.q_out.is_some() || !under_min[id.index()] {
+            continue;
+        }
+        let lowest = node.op.args().iter().all(|a| {
+            facts
+                .get(a.index())
+                .is_some_and(|o| !field(o) || o.q_out.is_some())
+        });
+        if lowest {
+            wanted.push(id);
+        }
+    }
+    if wanted.len() > D12_NODES {
+        wanted.clear();
+    }
+    wanted
 }
 
 /// Runs the prover for what the rules left open on the scene's field and takes what it

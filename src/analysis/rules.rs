@@ -54,6 +54,14 @@ pub(crate) fn body_facts(cx: &Ctx, body: &Body, args: &[Facts], top: bool) -> Ve
         {
             f = not_finite(f.ty, f.hazard);
         }
+        if top && !f.may_nan {
+            // rule D12: what the prover proved of this node on its own.
+            if let Some(&(_, q)) = cx.proven.iter().find(|x| x.0 == id) {
+                if f.q_out.is_none_or(|(o, _)| q > o) {
+                    f.q_out = Some((q, Rule::D2D4));
+                }
+            }
+        }
         form_facts(&mut f, cx.dim);
         out.push(f);
     }

@@ -5,7 +5,7 @@
 
 use sdfc::analysis::prove::{Budget, Claim, Proof};
 use sdfc::analysis::reference::ZeroSet;
-use sdfc::analysis::{self, Analysis};
+use sdfc::analysis::{self, Analysis, Rule};
 use sdfc::eval::nodes::NodeEval;
 
 use crate::support::{data_dir, display_name, load_file, sdf_files};
@@ -73,7 +73,16 @@ fn figure2_gets_a_proven_precision_on_both_sides() {
     let f = a.scene();
     let (q_out, q_in) = (f.q_out.expect("q outside"), f.q_in.expect("q inside"));
     assert!(q_out.0 >= 0.2 && q_in.0 >= 0.2, "{q_out:?} {q_in:?}");
-    assert_eq!(q_out.1, sdfc::analysis::Rule::D2D4);
+    // Outside, the rules combine the prover's figure for `max(right, lower)` with the
+    // circle's (rule D12, then M1) where that beats the scene's own proof.
+    assert!(matches!(q_out.1, Rule::D2D4 | Rule::M1), "{q_out:?}");
+    assert_eq!(q_in.1, Rule::D2D4);
+    let proof = a.proof.as_ref().expect("a proof");
+    assert!(
+        proof.outside.value().is_some_and(|q| q >= 0.2),
+        "{:?}",
+        proof.outside
+    );
 }
 
 /// The reference's smallest `|f| / (d - h)` on one side: what a claimed q may not exceed.
@@ -991,4 +1000,74 @@ fn symmetry_about_the_y_axis_is_recognised_and_nothing_else() {
         ),
         Err(r) => panic!("revolved.sdf: {}", r.what),
     }
+}
+
+/// The derivative of `length(w)` where every lane keeps one sign (or is `max(x, 0)`) is at
+/// least the least lane's: across a rounded edge, where `max(q.y, 0)` reaches 0 on part of
+/// the box, the slope along the edge's bisector holds at 0.7, where the lanes' boxes
+/// multiplied gave 0.1. Every pair of points along u keeps to the bound.
+#[test]
+fn a_length_of_one_signed_lanes_keeps_the_least_lane_slope() {
+    use sdfc::eval::tape::grad::GradRegion;
+    let src = "scene(p: vec3) -> f32 { return sd_round_box(p, vec3(1.0, 0.5, 0.5), 0.1); }";
+    let scene = crate::support::load_text("edge", src).expect("loads");
+    let tape = sdfc::eval::Tape::new(&scene);
+    let grad = tape.program64().grad_tape();
+    let mut region = GradRegion::new();
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    let u = [0.0, s, s];
+    let mut seed = 0x1e46_7e5d_u64;
+    let mut rnd = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut pairs = 0;
+    for i in 0..40 {
+        // Boxes over the edge at (y, z) = (0.4, 0.4): y from below it, z above it.
+        let y0 = 0.36 + 0.001 * i as f64;
+        let bx = [[0.0, 0.02], [y0, 0.5], [0.42, 0.5]];
+        let d = grad.eval_directional(&mut region, bx, u);
+        assert!(d.is_smooth(), "{bx:?}");
+        let lo = d.grad[0].lo;
+        assert!(lo >= 0.7, "slope along the bisector {lo} over {bx:?}");
+        for _ in 0..200 {
+            let a: [f64; 3] = std::array::from_fn(|k| bx[k][0] + (bx[k][1] - bx[k][0]) * rnd());
+            let t = 0.05 * rnd();
+            let b = [a[0], a[1] + t * u[1], a[2] + t * u[2]];
+            if (1..3).any(|k| b[k] > bx[k][1]) || t < 1e-6 {
+                continue;
+            }
+            let f = |p: [f64; 3]| sdfc::eval::eval_f64(&scene, &p).expect("eval");
+            let slope = (f(b) - f(a)) / t;
+            assert!(slope >= lo - 1e-9, "{slope} below {lo} from {a:?} to {b:?}");
+            pairs += 1;
+        }
+    }
+    assert!(pairs > 2000, "{pairs} pairs");
+}
+
+/// Rule D12: Figure 2's lens `max(right, lower)`, which the rules leave without a precision
+/// outside (its operands share coordinates, so M12 does not apply), is proven on its own;
+/// `min` then takes the least of its and the disc's (rule M1). The reference checks both
+/// claims in `proofs_over_the_bounds_hold_against_the_reference`.
+#[test]
+fn a_node_proven_on_its_own_lends_its_precision_to_the_rules_d12() {
+    let (scene, a) = analyse("figure2.sdf");
+    let rules_only = analysis::analyze(&scene, &analysis::Options::default());
+    let g = &scene.field.graph;
+    let max_node = g
+        .nodes()
+        .find(|(_, n)| matches!(n.op, sdfc::ir::Op::Math(sdfc::ir::MathFn::Max, _)))
+        .map(|(id, _)| id)
+        .expect("the lens");
+    assert!(rules_only.node(max_node).q_out.is_none());
+    let (q, rule) = a.node(max_node).q_out.expect("proven on its own");
+    assert!(q > 0.1 && rule == Rule::D2D4, "{q} {rule}");
+    // Without the node's figure, the rules do not prove the scene's.
+    assert!(rules_only.scene().q_out.is_none());
+    let (qs, rs) = a.scene().q_out.expect("the scene's precision outside");
+    assert!(qs >= q - 1e-12, "{qs} {rs}");
+    assert!(matches!(rs, Rule::M1 | Rule::D2D4), "{rs}");
 }
