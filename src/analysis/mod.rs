@@ -427,7 +427,7 @@ pub fn analyze(scene: &Scene, opts: &Options) -> Analysis {
 
 /// The most nodes rule D12 proves on their own, and the share of the budget they take.
 const D12_NODES: usize = 4;
-const D12_SHARE: usize = 4;
+const D12_SHARE: usize = 8;
 
 /// Rule D12: the prover on single nodes of the field. A node the rules leave without a
 /// precision outside, whose operands have theirs and which is an operand of a `min`, is

@@ -43,6 +43,10 @@ use crate::eval::tape::Tape;
 use crate::ir::hash::FastMap;
 use crate::ir::{Aabb, Scene};
 
+/// What one pass of an evaluation costs beyond its instructions, in instructions (setting
+/// up its values, the box's bookkeeping): on a short tape it is most of the time.
+const EVAL_OVERHEAD: u64 = 64;
+
 /// How much work a proof may do.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Budget {
@@ -50,8 +54,9 @@ pub struct Budget {
     pub evals: usize,
     /// The most times a box may be halved.
     pub max_depth: u32,
-    /// Instructions evaluated in all (box evaluations times the program's length): what
-    /// keeps a large scene's proof as short as a small one's.
+    /// Instructions evaluated in all (each pass of a box evaluation counts the program's
+    /// length and a fixed overhead of 64): what keeps a large scene's proof as short as a
+    /// small one's.
     pub work: u64,
 }
 
@@ -387,7 +392,8 @@ impl Prover {
 
     /// The evaluations left before the budget (of either kind) is spent.
     fn left(&self) -> usize {
-        let by_work = (self.budget.work.saturating_sub(self.work) / self.ssa_len.max(1)) as usize;
+        let per = self.ssa_len + EVAL_OVERHEAD;
+        let by_work = (self.budget.work.saturating_sub(self.work) / per) as usize;
         self.budget.evals.saturating_sub(self.evals).min(by_work)
     }
 
@@ -404,7 +410,7 @@ impl Prover {
                 [0, 1, 2].map(|k| [centre[k], centre[k]]),
             );
             self.evals += 1;
-            self.work += tape.len() as u64 * self.at_middle.passes.max(1) as u64;
+            self.work += (tape.len() as u64 + EVAL_OVERHEAD) * self.at_middle.passes.max(1) as u64;
             if !at.nan {
                 d.value = d.centred(c.bx(), centre, at.value, self.dim);
                 self.mid = Some((c.lo, c.hi, at.value));
@@ -422,7 +428,7 @@ impl Prover {
         let i = self.tape_for(c);
         let tape = &self.nodes[i].tape;
         let d = tape.eval_grad(&mut self.region, c.bx());
-        self.work += tape.len() as u64 * self.region.passes.max(1) as u64;
+        self.work += (tape.len() as u64 + EVAL_OVERHEAD) * self.region.passes.max(1) as u64;
         c.node = i as u32;
         c.kids = i as u32;
         if keep && tape.len() >= 48 && GradTape::decided(&self.region) > 0 {
@@ -449,7 +455,7 @@ impl Prover {
         let i = self.tape_for(c);
         let tape = &self.nodes[i].tape;
         let d = tape.eval_directional(&mut self.region, c.bx(), u);
-        self.work += tape.len() as u64 * self.region.passes.max(1) as u64;
+        self.work += (tape.len() as u64 + EVAL_OVERHEAD) * self.region.passes.max(1) as u64;
         let blend = self.blend_slope(i);
         match (d.is_smooth(), blend) {
             (true, Some(g)) => Ok(d.grad[0].lo.max(g)),
