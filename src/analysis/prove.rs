@@ -1,4 +1,5 @@
-//! Proofs over the scene's bounds by subdivision (rules D0-D11 of `docs/prover.md`).
+//! Proofs over the scene's bounds by subdivision (rules D0-D11 of `docs/prover.md`; rule D12,
+//! the prover on single nodes, is `super::analyze`'s).
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and

@@ -25,7 +25,7 @@ pub struct Config {
     pub allow: Vec<Code>,
     /// Analyse the normalised field (`--normalize`).
     pub normalize: bool,
-    /// Prove what the rules leave open over the scene's bounds (`--prove`, rules D0-D11).
+    /// Prove what the rules leave open over the scene's bounds (`--prove`, rules D0-D12).
     pub prove: bool,
     /// Theorem 1's δ: the tracer's tolerance ε (default `analysis::DEFAULT_DELTA`).
     pub delta: f64,

@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long)]
     pub normalize: bool,
     /// Prove what the rules leave open over each scene's bounds by subdivision (rules
-    /// D0-D11; up to a few seconds a scene): SDF002 and SDF003 then fire only where the proof
+    /// D0-D12; up to a few seconds a scene): SDF002 and SDF003 then fire only where the proof
     /// fails too, naming the box where it stopped.
     #[arg(long)]
     pub prove: bool,
