@@ -40,6 +40,17 @@ fn proof_line(p: &Proof) -> String {
     )
 }
 
+/// Uniform numbers in [0, 1) from a seed (a linear congruential generator).
+fn uniform(seed: u64) -> impl FnMut() -> f64 {
+    let mut seed = seed;
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 fn analyse(name: &str) -> (sdfc::Scene, Analysis) {
     let path = data_dir().join("prove").join(name);
     let scene = load_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -373,13 +384,7 @@ fn mean_value_holds(
 #[test]
 fn gradient_enclosures_hold_between_sampled_points() {
     use sdfc::eval::tape::grad::GradRegion;
-    let mut seed = 0x5eed_1234_u64;
-    let mut rnd = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = uniform(0x5eed_1234_u64);
     let mut files = sdf_files(&crate::support::examples_dir());
     files.extend(sdf_files(&data_dir().join("prove")));
     let (mut smooth_boxes, mut pairs, mut narrower) = (0usize, 0usize, 0usize);
@@ -662,13 +667,7 @@ fn blend_gradients_hold_between_sampled_points() {
 #[test]
 fn a_blend_whose_radius_reaches_zero_bounds_its_weights_where_the_operands_keep_apart() {
     use sdfc::eval::tape::grad::GradRegion;
-    let mut seed = 0x000b_1ed0_u64;
-    let mut next = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = uniform(0x000b_1ed0_u64);
     let (mut boxes, mut narrowed, mut pairs, mut separated) = (0usize, 0usize, 0usize, 0usize);
     for op in [
         "op_smooth_union",
@@ -1016,13 +1015,7 @@ fn a_length_of_one_signed_lanes_keeps_the_least_lane_slope() {
     let mut region = GradRegion::new();
     let s = std::f64::consts::FRAC_1_SQRT_2;
     let u = [0.0, s, s];
-    let mut seed = 0x1e46_7e5d_u64;
-    let mut rnd = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rnd = uniform(0x1e46_7e5d_u64);
     let mut pairs = 0;
     for i in 0..40 {
         // Boxes over the edge at (y, z) = (0.4, 0.4): y from below it, z above it.
