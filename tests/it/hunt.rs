@@ -124,7 +124,7 @@ impl Gen<'_> {
 
     fn scalar(&mut self, d: usize) -> String {
         let s = T::S;
-        match self.rng.pick(30) {
+        match self.rng.pick(32) {
             0 => format!("({} + {})", self.expr(s, d), self.expr(s, d)),
             1 => format!("({} - {})", self.expr(s, d), self.expr(s, d)),
             2 => format!("({} * {})", self.expr(s, d), self.expr(s, d)),
@@ -210,6 +210,35 @@ impl Gen<'_> {
                 "3.4028235e38 * 0.5",
             ][self.rng.pick(4)]
             .into(),
+            // Rule P6, with a radius that moves with the param.
+            29 => format!(
+                "sd_ellipsoid({}, vec3({}, {} + 0.4 * k, {}))",
+                self.expr(T::V3, d),
+                self.pos(),
+                self.pos(),
+                self.pos()
+            ),
+            // Rule M12: fields of disjoint coordinates (slabs, and cylinders over the others).
+            30 => {
+                let f = ["min", "max"][self.rng.pick(2)];
+                let a = self.rng.pick(self.dim);
+                let lanes = ["x", "y", "z"];
+                let rest: String = (0..self.dim)
+                    .filter(|&l| l != a)
+                    .map(|l| lanes[l])
+                    .collect();
+                let slab = format!("(abs(p.{} - {}) - {})", lanes[a], self.konst(), self.pos());
+                let other = if rest.len() == 1 {
+                    format!("(abs(p.{rest} - {}) - {})", self.konst(), self.pos())
+                } else {
+                    format!(
+                        "(length(p.{rest} - {}) - {})",
+                        self.vconst(T::V2),
+                        self.pos()
+                    )
+                };
+                format!("{f}({slab}, {other})")
+            }
             _ => format!("(-{})", self.expr(s, d)),
         }
     }
