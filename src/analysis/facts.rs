@@ -118,6 +118,25 @@ pub struct Warp {
     pub rule: Rule,
 }
 
+/// A twist about the y axis by `k y` of a bijective warp `w` (rule M13): the largest |k|, a
+/// bound on the radius `|(w.x, w.z)|` over the domain, and w's lower stretch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Twist {
+    pub k: f64,
+    pub radius: f64,
+    pub lower: f64,
+}
+
+impl Twist {
+    /// The twist's largest stretch on the cylinder of radius `r` about its axis, rounded up:
+    /// the larger singular value of `I + k v e_y^T` with `|v| <= r`, `(k r + sqrt((k r)^2 +
+    /// 4)) / 2`. Its inverse (the twist by -k) has the same.
+    pub fn stretch(k: f64, r: f64) -> f64 {
+        let kr = k * r;
+        (kr + (kr * kr + 4.0).sqrt()) / 2.0 * (1.0 + 1e-12)
+    }
+}
+
 /// Everything known about one node.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Facts {
@@ -156,6 +175,9 @@ pub struct Facts {
     /// For `revolve(p, o)` of the scene point (or an isometry of it) with a constant o:
     /// o (rule M5).
     pub revolve: Option<f64>,
+    /// For `twist(w, k)` of a bijective warp w with a constant k: what rule M13 needs to pass
+    /// a shape's precision through it.
+    pub twist: Option<Twist>,
     /// An undefined operation this node (or, for a call, the library body) may perform,
     /// with the library function it is in.
     pub hazard: Option<(Hazard, Option<&'static str>)>,
@@ -357,6 +379,7 @@ impl Facts {
             normalized_by: None,
             repeat: None,
             revolve: None,
+            twist: None,
             blend: None,
             hazard: None,
             t1_unmet: None,

@@ -3,7 +3,7 @@
 //! point argument (rules L7, P1, M3), and the exact extrusion (rule M6).
 
 use super::boxes;
-use super::facts::{BoxFact, Facts};
+use super::facts::{BoxFact, Facts, Twist};
 use super::interval::Interval;
 use super::rule::Rule;
 use super::Ctx;
@@ -422,6 +422,37 @@ fn ellipsoid_outside(f: &mut Facts, w: &Facts, r: &Facts) {
     }
 }
 
+/// Rule M13: a shape through a twist `T` of a bijective warp `w` of lower stretch c keeps
+/// `c / C` of its precision, `C` the twist's stretch at radius `R = max(R_w, R_Z)`: `R_w`
+/// bounds `|(w.x, w.z)|` over the domain and `R_Z` the radius of the shape's box `b` (which
+/// holds its zero set Z). *Proof.* For p in the domain let s be the point of Z nearest to
+/// `T w p`. The segment from `T w p` to s stays within radius R of the axis (the radius is
+/// convex, the twist keeps it, and both ends are within R), so `T^-1`, the twist by -k, maps
+/// it to a curve from `w p` to a point of `T^-1 Z` of length at most `C |T w p - s|`, and
+/// `w^-1` at most `1 / c` times that to a zero of the field. So `d(p) <= C d(T w p, Z) / c`,
+/// and `|g(T w p)| >= q d(T w p, Z) >= q c d(p) / C`.
+fn twisted_shape(f: &mut Facts, shape: Shape, claim: ShapeClaim, t: Twist, b: &Aabb) {
+    let e = |k: usize| b.min[k].abs().max(b.max[k].abs());
+    let rz = (e(0) * e(0) + e(2) * e(2)).sqrt();
+    let c = Twist::stretch(t.k, t.radius.max(rz));
+    let q = t.lower / c * (1.0 - 1e-12);
+    if !(q > 0.0 && q.is_finite()) {
+        return;
+    }
+    match claim {
+        ShapeClaim::Exact => {
+            f.q_out = Some((q, Rule::M13));
+            f.q_in = Some((q, Rule::M13));
+            f.regional = None;
+        }
+        ShapeClaim::ExactOutside => f.q_out = Some((q, Rule::M13)),
+        ShapeClaim::SignOnly => {}
+    }
+    if shape == Shape::Segment {
+        f.q_in = Some((1.0, Rule::M13));
+    }
+}
+
 fn apply_shape(
     cx: &Ctx,
     f: &mut Facts,
@@ -463,6 +494,10 @@ fn apply_shape(
             f.q_in = Some((1.0, Rule::M5));
             f.regional = None;
         }
+        return;
+    }
+    if let (Some(t), Some(b)) = (w.twist, local_box) {
+        twisted_shape(f, shape, claim, t, &b);
         return;
     }
     // Precision passes only through a bijection (rules P1, M3); a fold loses it.

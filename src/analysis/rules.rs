@@ -6,7 +6,7 @@
 //! Every claim cites its rule (`// rule L2`); a node without an applicable rule keeps the
 //! honest answer: unknown, unbounded.
 
-use super::facts::{Affine, BoxFact, Facts, Form, Hazard, Precision, SumSq, Warp};
+use super::facts::{Affine, BoxFact, Facts, Form, Hazard, Precision, SumSq, Twist, Warp};
 use super::interval::Interval;
 use super::rule::Rule;
 use super::{boxes, t1, Ctx};
@@ -604,6 +604,7 @@ fn fold_constant(_cx: &Ctx, fs: &[Facts], op: &Op, ty: Ty) -> Option<Facts> {
 fn neg(a: &Facts) -> Facts {
     let mut f = a.clone();
     f.revolve = None;
+    f.twist = None;
     f.blend = None;
     f.range = map_range(a, Interval::neg);
     if let Some(aa) = &mut f.affine {
@@ -1280,6 +1281,7 @@ fn compose(parts: Vec<&Facts>, ty: Ty) -> Facts {
             g.surface = BoxFact::UNBOUNDED;
             g.warp = None;
             g.revolve = None;
+            g.twist = None;
             g.blend = None;
             g.form = None;
             g.sumsq = None;
@@ -1543,7 +1545,7 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts], dim: usize) {
                 };
                 let r = (p.range[a].mag().powi(2) + p.range[b].mag().powi(2)).sqrt();
                 let c = if rule == WarpRule::Twist {
-                    (kk * r + (kk * kk * r * r + 4.0).sqrt()) / 2.0
+                    Twist::stretch(kk, r)
                 } else {
                     1.0 + kk * r
                 };
@@ -1557,6 +1559,17 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts], dim: usize) {
                             Rule::M8b
                         },
                     );
+                }
+                // rule M13's hypothesis: a bijective warp twisted by a k constant in the point.
+                if rule == WarpRule::Twist && dim == 3 && c.is_finite() {
+                    f.twist = p
+                        .warp
+                        .filter(|w| w.bijective && w.lower > 0.0)
+                        .map(|w| Twist {
+                            k: kk,
+                            radius: r,
+                            lower: w.lower,
+                        });
                 }
             }
             f.warp = None;

@@ -717,6 +717,68 @@ fn declared_primitives_are_sound_at_their_edges() {
     );
 }
 
+/// Rule M13: shapes through a twist keep `c / C(k R)` of their precision, with R the larger
+/// of the domain's radius about the twist's axis and the shape's own. Turned and moved
+/// points, fast twists, a param rate sampled at its range's ends, and a shape that reaches
+/// farther from the axis than the domain does.
+#[test]
+fn twisted_shapes_keep_the_twists_share_of_precision() {
+    let rate = "bounds box(vec3(-2.0), vec3(2.0));\nparam k: f32 = 1.0 in [-2.5, 2.5];\n";
+    let cases: Vec<(&str, String, Vec<[f64; 4]>)> = vec![
+        ("twist_fast", scene3("return sd_box(twist(p - vec3(0.3, 0.0, -0.2), 3.0), vec3(0.9, 1.2, 0.15));"), vec![]),
+        ("twist_turned", scene3("return sd_round_box(twist(rotate_x(p, 0.5), 1.7), vec3(0.5, 0.8, 0.3), 0.1);"), vec![]),
+        ("twist_torus", scene3("return sd_torus(twist(rotate_z(p, 1.57) - vec3(0.0, 0.2, 0.0), 1.2), vec2(0.9, 0.25));"), vec![]),
+        // The shape reaches radius 1.9 about the axis; the domain only 0.71 (R is the shape's).
+        ("twist_wide", "bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 { return sd_box(twist(p, 2.0), vec3(1.8, 0.3, 0.6)); }".to_string(), vec![]),
+        ("twist_rate_hi", format!("{rate}scene(p: vec3) -> f32 {{ return sd_box(twist(p - vec3(0.2, 0.0, 0.1), k), vec3(0.8, 1.0, 0.25)); }}"), vec![[2.5, 0.0, 0.0, 0.0]]),
+        ("twist_rate_lo", format!("{rate}scene(p: vec3) -> f32 {{ return sd_box(twist(p - vec3(0.2, 0.0, 0.1), k), vec3(0.8, 1.0, 0.25)); }}"), vec![[-2.5, 0.0, 0.0, 0.0]]),
+    ];
+    for (name, src, values) in cases {
+        let scene = load_text(name, &src).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let a = analysis::analyze(&scene, &analysis::Options::default());
+        let f = a.scene();
+        let q = f.q_out.expect("a precision outside");
+        assert_eq!(q.1, Rule::M13, "{name}: {f:?}");
+        assert!(
+            f.q_in.is_some_and(|(v, r)| r == Rule::M13 && v == q.0),
+            "{name}"
+        );
+        assert!(q.0 > 0.0 && q.0 < 1.0, "{name}: {}", q.0);
+        let t = check_with(name, &src, &analysis::Options::default(), &values);
+        assert!(t.precision_nodes > 0, "{name}: nothing sampled");
+    }
+    // The figure itself: R = max(R_w, R_Z) = 1.9 in `twist_wide`, C = (kR + sqrt((kR)^2 +
+    // 4)) / 2 with k = 2; the domain's radius alone would claim 1 / C(2 * 0.71) = 0.43.
+    let wide = load_text(
+        "w",
+        "bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 { return sd_box(twist(p, 2.0), vec3(1.8, 0.3, 0.6)); }",
+    )
+    .unwrap();
+    let q = analysis::analyze(&wide, &analysis::Options::default())
+        .scene()
+        .q_out
+        .unwrap()
+        .0;
+    // The sizes as the scene holds them, in f32.
+    let (x, z) = (1.8f32 as f64, 0.6f32 as f64);
+    let kr = 2.0 * (x * x + z * z).sqrt();
+    let c = (kr + (kr * kr + 4.0).sqrt()) / 2.0;
+    assert!(
+        q <= 1.0 / c && q >= (1.0 - 1e-9) / c,
+        "{q} against {}",
+        1.0 / c
+    );
+    // A fold under the twist (a mirror is not a bijection) and a bend claim nothing.
+    for body in [
+        "return sd_box(twist(mirror_x(p) - vec3(0.5, 0.0, 0.0), 1.0), vec3(0.3, 1.0, 0.3));",
+        "return sd_box(bend(p, 0.8), vec3(1.0, 0.2, 0.3));",
+    ] {
+        let s = load_text("fold", &scene3(body)).unwrap();
+        let a = analysis::analyze(&s, &analysis::Options::default());
+        assert!(a.scene().q_out.is_none(), "{body}: {:?}", a.scene().q_out);
+    }
+}
+
 /// The facts of the first call of library entry `entry` in `src`.
 fn call_facts(src: &str, entry: usize) -> Option<Facts> {
     let scene = load_text("call", src).ok()?;

@@ -124,7 +124,7 @@ impl Gen<'_> {
 
     fn scalar(&mut self, d: usize) -> String {
         let s = T::S;
-        match self.rng.pick(32) {
+        match self.rng.pick(33) {
             0 => format!("({} + {})", self.expr(s, d), self.expr(s, d)),
             1 => format!("({} - {})", self.expr(s, d), self.expr(s, d)),
             2 => format!("({} * {})", self.expr(s, d), self.expr(s, d)),
@@ -238,6 +238,27 @@ impl Gen<'_> {
                     )
                 };
                 format!("{f}({slab}, {other})")
+            }
+            // Rule M13: a shape through a twist of a moved and turned point, by a rate
+            // that moves with the param.
+            31 if self.dim == 3 => {
+                let turn = ["rotate_x", "rotate_z", "rotate_y"][self.rng.pick(3)];
+                let w = format!("{turn}(p, {}) - {}", self.konst(), self.vconst(T::V3));
+                let k = format!("{} + {} * k", self.konst(), self.konst());
+                match self.rng.pick(3) {
+                    0 => format!(
+                        "sd_box(twist({w}, {k}), vec3({}, {}, {}))",
+                        self.pos(),
+                        self.pos(),
+                        self.pos()
+                    ),
+                    1 => format!(
+                        "sd_sphere(twist({w}, {k}) - {}, {})",
+                        self.vconst(T::V3),
+                        self.pos()
+                    ),
+                    _ => format!("sd_torus(twist({w}, {k}), vec2({}, 0.2))", self.pos()),
+                }
             }
             _ => format!("(-{})", self.expr(s, d)),
         }
