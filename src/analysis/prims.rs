@@ -398,13 +398,17 @@ pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) -> boo
 }
 
 /// Rule P6: outside, the ellipsoid's field `k0 (k0 - 1) / k1` (`k0 = |p / r|`,
-/// `k1 = |p / r^2|`) has precision at least `(min r / max r)^2`. The radial projection
-/// `p / k0` lies on the surface, so `d(p) <= |p| (k0 - 1) / k0`, and
-/// `f / d >= k0^2 / (k1 |p|) >= (|p| / max r)^2 / ((|p| / min r^2) |p|)`. Outside
-/// (`k0 > 1`, so `|p| > min r`) `k1 > min r / max r^2`, which the rule requires to exceed the
-/// formula's floor on `k1` (1e-30) with room. Through a bijective warp of lower stretch c,
-/// times c (rule M3). Inside, the floor makes the precision vanish in a tiny ball about the
-/// centre, so nothing is claimed there.
+/// `k1 = |p / r^2|`) has precision at least `2 ρ / (1 + ρ^2)`, `ρ = min r / max r`. The
+/// radial projection `p / k0` lies on the surface, so `d(p) <= |p| (k0 - 1) / k0`, and
+/// `f / d >= k0^2 / (k1 |p|) = E / sqrt(E2)` with `E = Σ w_i a_i`, `E2 = Σ w_i a_i^2`,
+/// `a_i = 1 / r_i^2` in `[m, M]` and weights `w_i = (p_i / |p|)^2` summing to 1. From
+/// `(a - m) (M - a) >= 0`, that is `a^2 <= (m + M) a - m M`, so `E2 <= (m + M) E - m M`,
+/// and `E^2 / E2 >= 4 m M / (m + M)^2` (the least over E at `E = 2 m M / (m + M)`): the
+/// square root is `2 ρ / (1 + ρ^2)`. Outside (`k0 > 1`, so `|p| > min r`)
+/// `k1 > min r / max r^2`, which the rule requires to exceed the formula's floor on `k1`
+/// (1e-30) with room. Through a bijective warp of lower stretch c, times c (rule M3).
+/// Inside, the floor makes the precision vanish in a tiny ball about the centre, so nothing
+/// is claimed there.
 fn ellipsoid_outside(f: &mut Facts, w: &Facts, r: &Facts) {
     let lanes = &r.range[..3];
     let lo = lanes.iter().map(|x| x.lo()).fold(f64::INFINITY, f64::min);
@@ -415,8 +419,9 @@ fn ellipsoid_outside(f: &mut Facts, w: &Facts, r: &Facts) {
     let Some(warp) = w.warp.filter(|x| x.bijective || x.projection) else {
         return;
     };
-    // Rounded down: the ratio squared, less a relative 1e-12.
-    let q = (lo / hi).powi(2) * (1.0 - 1e-12) * warp.lower;
+    // Rounded down: less a relative 1e-12.
+    let rho = lo / hi;
+    let q = 2.0 * rho / (1.0 + rho * rho) * (1.0 - 1e-12) * warp.lower;
     if q > 0.0 && f.q_out.is_none_or(|(o, _)| q > o) {
         f.q_out = Some((q, Rule::P6));
     }

@@ -63,7 +63,8 @@ pub enum Rule {
     P2,
     /// A positive constant factor.
     P4,
-    /// The ellipsoid's precision from its radial projection: `(min r / max r)^2` outside.
+    /// The ellipsoid's precision from its radial projection: `2 ρ / (1 + ρ^2)` outside,
+    /// `ρ = min r / max r`.
     P6,
     /// `--normalize` dividing by a closer factor, not a Lipschitz bound.
     P4Closer,

@@ -694,7 +694,8 @@ fn edge_scenes() -> Vec<(&'static str, String)> {
         ("slabs_cross", scene2("return min(abs(p.x + 0.2) - 0.4, abs(p.y) - 0.25);")),
         ("can_cut", scene3("return max(sd_infinite_cylinder(p - vec3(0.2, 0.0, 0.0), vec2(0.0), 0.5), abs(p.y) - 0.6);")),
         ("disc_cut", scene3("return max(length(p.xz) - 0.7, p.y - 0.5);")),
-        // rule P6 where (min r / max r)^2 is small: 1/64 (a needle, moved and turned).
+        // rule P6 where ρ = min r / max r is small: 1/8, bound 2ρ / (1 + ρ²) = 0.246 (a needle,
+        // moved and turned).
         ("ellipsoid_needle", scene3("return sd_ellipsoid(rotate_x(p - vec3(0.3, 0.0, -0.2), 1.1), vec3(2.0, 0.25, 0.5));")),
         // `sc` that is not a unit vector: its direction counts (a seam used to jump here).
         ("capped_torus_rounded_sc", scene3("return sd_capped_torus(rotate_x(p, 0.3), vec2(0.866, -0.5), 0.9, 0.25);")),
