@@ -125,6 +125,11 @@ pub struct Twist {
     pub k: f64,
     pub radius: f64,
     pub lower: f64,
+    /// For the twist moved by a constant, `twist(w, k) + o` or `o - twist(w, k)` (`-o` for
+    /// `twist(w, k) - o`): o's range in x and z, what the shape's zero set is measured from.
+    pub offset: [[f64; 2]; 2],
+    /// Whether the offset was already taken (a second one is not followed).
+    pub moved: bool,
 }
 
 impl Twist {

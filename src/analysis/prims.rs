@@ -437,8 +437,18 @@ fn ellipsoid_outside(f: &mut Facts, w: &Facts, r: &Facts) {
 /// `w^-1` at most `1 / c` times that to a zero of the field. So `d(p) <= C d(T w p, Z) / c`,
 /// and `|g(T w p)| >= q d(T w p, Z) >= q c d(p) / C`.
 fn twisted_shape(f: &mut Facts, shape: Shape, claim: ShapeClaim, t: Twist, b: &Aabb) {
-    let e = |k: usize| b.min[k].abs().max(b.max[k].abs());
-    let rz = (e(0) * e(0) + e(2) * e(2)).sqrt();
+    // The zero set measured from the twist's offset o (its points in the twist's own
+    // coordinates are `z - o`, or `o - z`, of the same radius).
+    let e = |k: usize, o: [f64; 2]| {
+        [b.min[k] - o[1], b.max[k] - o[0]]
+            .map(|v| v.abs())
+            .into_iter()
+            .fold(0.0, f64::max)
+            .max((b.min[k] - o[0]).abs())
+            .max((b.max[k] - o[1]).abs())
+    };
+    let (ex, ez) = (e(0, t.offset[0]), e(2, t.offset[1]));
+    let rz = (ex * ex + ez * ez).sqrt() * (1.0 + 1e-12);
     let c = Twist::stretch(t.k, t.radius.max(rz));
     let q = t.lower / c * (1.0 - 1e-12);
     if !(q > 0.0 && q.is_finite()) {

@@ -678,6 +678,7 @@ fn binary(op: BinaryOp, a: &Facts, b: &Facts, ty: Ty) -> Facts {
                         })
                 };
                 f.warp = moved(a, b).or_else(|| moved(b, a));
+                f.twist = moved_twist(a, b, sub);
             }
             if ty == Ty::F32 {
                 offset_rules(&mut f, a, b, sub);
@@ -795,6 +796,33 @@ fn binary_form(op: BinaryOp, a: &Facts, b: &Facts) -> Option<Form> {
         (BinaryOp::Div, Some(x), _) => x.scaled(1.0 / vb.filter(|k| *k != 0.0)?),
         _ => None,
     }
+}
+
+/// Rule M13 through `a ± b` where one side is a twist and the other a constant in the
+/// point: the twist with the constant's range as its offset (negated for `twist - c`).
+fn moved_twist(a: &Facts, b: &Facts, sub: bool) -> Option<Twist> {
+    let constant = |c: &Facts| c.is_constant() && finite_in_f32(c) && lanes(c.ty) == 3;
+    let (t, c, negate) = match (a.twist, b.twist) {
+        (Some(t), None) if constant(b) => (t, b, sub),
+        (None, Some(t)) if constant(a) => (t, a, false),
+        _ => return None,
+    };
+    if t.moved {
+        return None;
+    }
+    let lane = |k: usize| {
+        let r = c.range[k];
+        if negate {
+            [-r.hi(), -r.lo()]
+        } else {
+            [r.lo(), r.hi()]
+        }
+    };
+    Some(Twist {
+        offset: [lane(0), lane(2)],
+        moved: true,
+        ..t
+    })
 }
 
 /// The value of an interval known up to the outward rounding of exact arithmetic on
@@ -1569,6 +1597,8 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts], dim: usize) {
                             k: kk,
                             radius: r,
                             lower: w.lower,
+                            offset: [[0.0; 2]; 2],
+                            moved: false,
                         });
                 }
             }

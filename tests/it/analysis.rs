@@ -733,6 +733,13 @@ fn twisted_shapes_keep_the_twists_share_of_precision() {
         ("twist_wide", "bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 { return sd_box(twist(p, 2.0), vec3(1.8, 0.3, 0.6)); }".to_string(), vec![]),
         ("twist_rate_hi", format!("{rate}scene(p: vec3) -> f32 {{ return sd_box(twist(p - vec3(0.2, 0.0, 0.1), k), vec3(0.8, 1.0, 0.25)); }}"), vec![[2.5, 0.0, 0.0, 0.0]]),
         ("twist_rate_lo", format!("{rate}scene(p: vec3) -> f32 {{ return sd_box(twist(p - vec3(0.2, 0.0, 0.1), k), vec3(0.8, 1.0, 0.25)); }}"), vec![[-2.5, 0.0, 0.0, 0.0]]),
+        // Moved after the twist: the zero set is measured from the offset (a ball off the
+        // axis, a point reflection, an offset that moves with the param).
+        ("twist_moved", scene3("return sd_sphere(twist(p, 1.5) - vec3(0.9, 0.3, -0.4), 0.5);"), vec![]),
+        ("twist_reflected", scene3("return sd_torus(vec3(0.2, 0.1, 0.6) - twist(rotate_x(p, 0.3), 1.1), vec2(0.7, 0.2));"), vec![]),
+        // A small domain, the ball far off the axis: R is the ball's reach from the axis.
+        ("twist_moved_far", "bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 { return sd_sphere(twist(p, 2.5) - vec3(1.2, 0.0, 0.0), 0.9); }".to_string(), vec![]),
+        ("twist_moved_by_k", format!("{rate}scene(p: vec3) -> f32 {{ return sd_sphere(twist(p, 0.8) + vec3(0.4 * k, 0.0, 0.3), 0.4); }}"), vec![[2.5, 0.0, 0.0, 0.0]]),
     ];
     for (name, src, values) in cases {
         let scene = load_text(name, &src).unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -748,31 +755,45 @@ fn twisted_shapes_keep_the_twists_share_of_precision() {
         let t = check_with(name, &src, &analysis::Options::default(), &values);
         assert!(t.precision_nodes > 0, "{name}: nothing sampled");
     }
-    // The figure itself: R = max(R_w, R_Z) = 1.9 in `twist_wide`, C = (kR + sqrt((kR)^2 +
-    // 4)) / 2 with k = 2; the domain's radius alone would claim 1 / C(2 * 0.71) = 0.43.
-    let wide = load_text(
-        "w",
-        "bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 { return sd_box(twist(p, 2.0), vec3(1.8, 0.3, 0.6)); }",
-    )
-    .unwrap();
-    let q = analysis::analyze(&wide, &analysis::Options::default())
-        .scene()
-        .q_out
-        .unwrap()
-        .0;
-    // The sizes as the scene holds them, in f32.
-    let (x, z) = (1.8f32 as f64, 0.6f32 as f64);
-    let kr = 2.0 * (x * x + z * z).sqrt();
-    let c = (kr + (kr * kr + 4.0).sqrt()) / 2.0;
-    assert!(
-        q <= 1.0 / c && q >= (1.0 - 1e-9) / c,
-        "{q} against {}",
-        1.0 / c
-    );
+    // The figure itself, `1 / C(k R)` with `C(x) = (x + sqrt(x^2 + 4)) / 2`, R = max(R_w,
+    // R_Z) (the sizes as the scene holds them, in f32). In `twist_wide` R_Z = |(1.8, 0.6)|
+    // (the domain's radius alone would claim 1 / C(2 * 0.71) = 0.52); in `twist_moved_far`
+    // the ball's box measured from the offset, |(1.2 + 0.9, 0.9)| (from the axis alone it
+    // would be |(0.9, 0.9)|).
+    let f = |x: f32| x as f64;
+    for (body, k, r) in [
+        (
+            "return sd_box(twist(p, 2.0), vec3(1.8, 0.3, 0.6));",
+            2.0,
+            f(1.8).hypot(f(0.6)),
+        ),
+        (
+            "return sd_sphere(twist(p, 2.5) - vec3(1.2, 0.0, 0.0), 0.9);",
+            2.5,
+            (f(1.2) + f(0.9)).hypot(f(0.9)),
+        ),
+    ] {
+        let src = format!("bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 {{ {body} }}");
+        let scene = load_text("w", &src).unwrap();
+        let q = analysis::analyze(&scene, &analysis::Options::default())
+            .scene()
+            .q_out
+            .unwrap()
+            .0;
+        let kr: f64 = k * r;
+        let c = (kr + (kr * kr + 4.0).sqrt()) / 2.0;
+        assert!(
+            q <= 1.0 / c && q >= (1.0 - 1e-9) / c,
+            "{body}: {q} against {}",
+            1.0 / c
+        );
+    }
     // A fold under the twist (a mirror is not a bijection) and a bend claim nothing.
     for body in [
         "return sd_box(twist(mirror_x(p) - vec3(0.5, 0.0, 0.0), 1.0), vec3(0.3, 1.0, 0.3));",
         "return sd_box(bend(p, 0.8), vec3(1.0, 0.2, 0.3));",
+        // Two offsets: only the first is followed.
+        "return sd_sphere(twist(p, 1.0) - vec3(0.5, 0.0, 0.0) + vec3(0.0, 0.0, 0.2), 0.4);",
     ] {
         let s = load_text("fold", &scene3(body)).unwrap();
         let a = analysis::analyze(&s, &analysis::Options::default());
