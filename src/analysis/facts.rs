@@ -183,6 +183,9 @@ pub struct Facts {
     /// For `twist(w, k)` of a bijective warp w with a constant k: what rule M13 needs to pass
     /// a shape's precision through it.
     pub twist: Option<Twist>,
+    /// For `elongate(w, h)` of a bijective warp w with h constant in the point and >= 0:
+    /// the lanes h may be nonzero in and w's lower stretch (rule M14).
+    pub elongated: Option<(u8, f64)>,
     /// An undefined operation this node (or, for a call, the library body) may perform,
     /// with the library function it is in.
     pub hazard: Option<(Hazard, Option<&'static str>)>,
@@ -385,6 +388,7 @@ impl Facts {
             repeat: None,
             revolve: None,
             twist: None,
+            elongated: None,
             blend: None,
             hazard: None,
             t1_unmet: None,

@@ -427,6 +427,25 @@ fn ellipsoid_outside(f: &mut Facts, w: &Facts, r: &Facts) {
     }
 }
 
+/// Whether the shape's solid is convex (rule M14's hypothesis, with its symmetry).
+fn convex(shape: Shape) -> bool {
+    matches!(
+        shape,
+        Shape::Ball
+            | Shape::Box
+            | Shape::RoundBox
+            | Shape::CappedCylinder
+            | Shape::VerticalCapsule
+            | Shape::HexPrism
+            | Shape::Octahedron
+            | Shape::Rhombus
+            | Shape::Hexagon
+            | Shape::EquilateralTriangle
+            | Shape::Cone
+            | Shape::RoundCone
+    )
+}
+
 /// Rule M13: a shape through a twist `T` of a bijective warp `w` of lower stretch c keeps
 /// `c / C` of its precision, `C` the twist's stretch at radius `R = max(R_w, R_Z)`: `R_w`
 /// bounds `|(w.x, w.z)|` over the domain and `R_Z` the radius of the shape's box `b` (which
@@ -508,6 +527,14 @@ fn apply_shape(
             f.q_out = Some((1.0, Rule::M5));
             f.q_in = Some((1.0, Rule::M5));
             f.regional = None;
+        }
+        return;
+    }
+    if let Some((mask, lower)) = w.elongated {
+        // rule M14
+        let symmetric = super::cells::symmetric_axes(shape) & mask == mask;
+        if symmetric && convex(shape) && claim != ShapeClaim::SignOnly {
+            f.q_out = Some((lower * (1.0 - 1e-12), Rule::M14));
         }
         return;
     }

@@ -55,6 +55,8 @@ pub enum Rule {
     /// A shape's precision through a twist: its lower stretch over the domain and the
     /// shape's box.
     M13,
+    /// A convex shape symmetric in the lanes it is elongated along stays exact outside.
+    M14,
     /// An exact primitive.
     P0,
     /// An isometry.
@@ -143,6 +145,7 @@ impl Rule {
             M12 => "M12",
             M8b => "M8b",
             M13 => "M13",
+            M14 => "M14",
             P0 => "P0",
             P1 => "P1",
             P2 => "P2",
@@ -206,8 +209,8 @@ mod tests {
         use Rule::*;
         let all = [
             L0, L1, L2, L3, L4, L5, L6, L7, L8, L8b, L9, L10, M10, M11, M12, M3, M4, M5, M6, M7,
-            M8, M8b, M13, P0, P1, P2, P4, P6, P4Closer, P4b, P5, B1, B2, F0, C0, C2, C3, U1, U2,
-            M1, M2, T1S1, T1S2, T1S3, S2, S3, BoxMin, BoxMax, Boxes, D1, D2D4,
+            M8, M8b, M13, M14, P0, P1, P2, P4, P6, P4Closer, P4b, P5, B1, B2, F0, C0, C2, C3, U1,
+            U2, M1, M2, T1S1, T1S2, T1S3, S2, S3, BoxMin, BoxMax, Boxes, D1, D2D4,
         ];
         let names: std::collections::HashSet<&str> = all.iter().map(|r| r.name()).collect();
         assert_eq!(names.len(), all.len());

@@ -605,6 +605,7 @@ fn neg(a: &Facts) -> Facts {
     let mut f = a.clone();
     f.revolve = None;
     f.twist = None;
+    f.elongated = None;
     f.blend = None;
     f.range = map_range(a, Interval::neg);
     if let Some(aa) = &mut f.affine {
@@ -1310,6 +1311,7 @@ fn compose(parts: Vec<&Facts>, ty: Ty) -> Facts {
             g.warp = None;
             g.revolve = None;
             g.twist = None;
+            g.elongated = None;
             g.blend = None;
             g.form = None;
             g.sumsq = None;
@@ -1555,8 +1557,20 @@ fn transform(f: &mut Facts, rule: WarpRule, ops: &[Facts], dim: usize) {
             // rule M7: stretch 1 (a projection onto a box is 1-Lipschitz, and p minus it is
             // the residual of a projection onto a convex set, also 1-Lipschitz); not
             // injective, so no warp facts.
-            if ops[1].is_constant() {
+            let h = &ops[1];
+            if h.is_constant() {
                 refine_lip(f, lp, Rule::M7);
+                // rule M14's hypothesis: h >= 0, constant in the point, of a bijective warp.
+                let w = lanes(h.ty).min(3);
+                if h.range[..w].iter().all(|r| r.lo() >= 0.0) && !h.may_nan {
+                    let mask = (0..w)
+                        .filter(|&k| h.range[k].hi() > 0.0)
+                        .fold(0u8, |m, k| m | 1 << k);
+                    f.elongated = p
+                        .warp
+                        .filter(|x| x.bijective && x.lower > 0.0)
+                        .map(|x| (mask, x.lower));
+                }
             }
             f.warp = None;
             f.affine = None;

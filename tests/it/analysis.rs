@@ -718,6 +718,51 @@ fn declared_primitives_are_sound_at_their_edges() {
     );
 }
 
+/// Rule M14: a convex shape, symmetric in each lane it is elongated along, stays exact
+/// outside (turned and moved first, in 2D and 3D, h moved by a param); shapes that are not
+/// convex, or not symmetric along h, claim nothing.
+#[test]
+fn elongated_convex_shapes_stay_exact_outside() {
+    let b2 = "bounds box(vec2(-2.0), vec2(2.0));\n";
+    let cases: Vec<(&str, String)> = vec![
+        ("elongate_box", scene3("return sd_box(elongate(rotate_y(p, 0.6) - vec3(0.2, 0.0, -0.1), vec3(0.5, 0.0, 0.3)), vec3(0.4, 0.6, 0.2));")),
+        ("elongate_ball", scene3("return sd_sphere(elongate(p, vec3(0.7, 0.4, 0.0)), 0.5);")),
+        ("elongate_cylinder", scene3("return sd_capped_cylinder(elongate(rotate_x(p, 0.4), vec3(0.6, 0.3, 0.2)), 0.5, 0.4);")),
+        ("elongate_cone", scene3("return sd_cone(elongate(p - vec3(0.0, 0.6, 0.0), vec3(0.5, 0.0, 0.4)), vec2(0.6, 0.8), 1.0);")),
+        ("elongate_octahedron", scene3("return sd_octahedron(elongate(p, vec3(0.3, 0.5, 0.2)), 0.8);")),
+        ("elongate_hexagon", format!("{b2}scene(p: vec2) -> f32 {{ return sd_hexagon(elongate(rotate(p, 0.3), vec2(0.6, 0.2)), 0.6); }}")),
+        ("elongate_triangle_x", format!("{b2}scene(p: vec2) -> f32 {{ return sd_equilateral_triangle(elongate(p, vec2(0.5, 0.0)), 0.8); }}")),
+        ("elongate_by_k", "bounds box(vec3(-2.0), vec3(2.0));\nparam k: f32 = 0.5 in [0.0, 1.0];\nscene(p: vec3) -> f32 { return sd_round_box(elongate(p, vec3(k, 0.2, 0.5 * k)), vec3(0.5, 0.3, 0.4), 0.1); }".to_string()),
+    ];
+    for (name, src) in &cases {
+        let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let a = analysis::analyze(&scene, &analysis::Options::default());
+        let f = a.scene();
+        assert_eq!(f.q_out.map(|q| q.1), Some(Rule::M14), "{name}: {f:?}");
+        assert!(f.q_out.is_some_and(|q| q.0 > 1.0 - 1e-9), "{name}");
+        // Inside, elongation leaves only a bound (the middle of an elongated box is farther
+        // from its surface than the field says).
+        assert!(f.q_in.is_none(), "{name}: {:?}", f.q_in);
+        let t = check(name, src);
+        assert!(t.precision_nodes > 0, "{name}: nothing sampled");
+    }
+    for (name, src) in [
+        ("elongate_torus", scene3("return sd_torus(elongate(p, vec3(0.5, 0.0, 0.0)), vec2(0.8, 0.25));")),
+        ("elongate_triangle_y", format!("{b2}scene(p: vec2) -> f32 {{ return sd_equilateral_triangle(elongate(p, vec2(0.0, 0.5)), 0.8); }}")),
+        ("elongate_moved_after", scene3("return sd_sphere(elongate(p, vec3(0.5, 0.0, 0.0)) - vec3(0.3, 0.0, 0.0), 0.5);")),
+        ("elongate_mirrored", scene3("return sd_sphere(elongate(mirror_x(p) - vec3(0.4, 0.0, 0.0), vec3(0.3, 0.0, 0.0)), 0.5);")),
+    ] {
+        let scene = load_text(name, &src).unwrap();
+        let a = analysis::analyze(&scene, &analysis::Options::default());
+        assert!(
+            a.scene().q_out.is_none_or(|q| q.1 != Rule::M14),
+            "{name}: {:?}",
+            a.scene().q_out
+        );
+        check(name, &src);
+    }
+}
+
 /// Rule M13: shapes through a twist keep `c / C(k R)` of their precision, with R the larger
 /// of the domain's radius about the twist's axis and the shape's own. Turned and moved
 /// points, fast twists, a param rate sampled at its range's ends, and a shape that reaches

@@ -124,7 +124,7 @@ impl Gen<'_> {
 
     fn scalar(&mut self, d: usize) -> String {
         let s = T::S;
-        match self.rng.pick(33) {
+        match self.rng.pick(34) {
             0 => format!("({} + {})", self.expr(s, d), self.expr(s, d)),
             1 => format!("({} - {})", self.expr(s, d), self.expr(s, d)),
             2 => format!("({} * {})", self.expr(s, d), self.expr(s, d)),
@@ -258,6 +258,36 @@ impl Gen<'_> {
                         self.pos()
                     ),
                     _ => format!("sd_torus(twist({w}, {k}), vec2({}, 0.2))", self.pos()),
+                }
+            }
+            // Rule M14: convex shapes (and a torus, which it leaves alone) through an
+            // elongation of a moved and turned point, h in some lanes, moved by the param.
+            32 => {
+                let h = |g: &mut Self| match g.rng.pick(4) {
+                    0 => "0.0".to_string(),
+                    1 => "0.5 * k".to_string(),
+                    _ => g.pos(),
+                };
+                if self.dim == 3 {
+                    let w = format!("rotate_y(p, {}) - {}", self.konst(), self.vconst(T::V3));
+                    let e = format!("elongate({w}, vec3({}, {}, {}))", h(self), h(self), h(self));
+                    match self.rng.pick(3) {
+                        0 => format!(
+                            "sd_box({e}, vec3({}, {}, {}))",
+                            self.pos(),
+                            self.pos(),
+                            self.pos()
+                        ),
+                        1 => format!("sd_capped_cylinder({e}, {}, {})", self.pos(), self.pos()),
+                        _ => format!("sd_torus({e}, vec2({}, 0.2))", self.pos()),
+                    }
+                } else {
+                    let w = format!("rotate(p, {}) - {}", self.konst(), self.vconst(T::V2));
+                    let e = format!("elongate({w}, vec2({}, {}))", h(self), h(self));
+                    match self.rng.pick(2) {
+                        0 => format!("sd_hexagon({e}, {})", self.pos()),
+                        _ => format!("sd_equilateral_triangle({e}, {})", self.pos()),
+                    }
                 }
             }
             _ => format!("(-{})", self.expr(s, d)),
