@@ -388,7 +388,7 @@ pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) -> boo
     };
     apply_shape(cx, f, shape, w, local_box, diam_lo);
     if shape == Shape::Ellipsoid {
-        ellipsoid_outside(f, w, &rest[0]);
+        ellipsoid_outside(f, w, &rest[0], local_box);
     }
     if shape == Shape::Box && w.ty.width() == cx.dim {
         // rule F0's box: the zero set in closed form, for Theorem 1's σ (rule S3).
@@ -409,21 +409,28 @@ pub(crate) fn apply(cx: &Ctx, f: &mut Facts, shape: Shape, ops: &[Facts]) -> boo
 /// (1e-30) with room. Through a bijective warp of lower stretch c, times c (rule M3).
 /// Inside, the floor makes the precision vanish in a tiny ball about the centre, so nothing
 /// is claimed there.
-fn ellipsoid_outside(f: &mut Facts, w: &Facts, r: &Facts) {
+fn ellipsoid_outside(f: &mut Facts, w: &Facts, r: &Facts, local_box: Option<Aabb>) {
     let lanes = &r.range[..3];
     let lo = lanes.iter().map(|x| x.lo()).fold(f64::INFINITY, f64::min);
     let hi = lanes.iter().map(|x| x.hi()).fold(0.0, f64::max);
     if !(lo > 0.0 && hi.is_finite() && lo / (hi * hi) > 1e-20) || r.may_nan {
         return;
     }
-    let Some(warp) = w.warp.filter(|x| x.bijective || x.projection) else {
-        return;
+    // Through a bijective warp, times its lower stretch (rule M3); through a twist, times
+    // rule M13's factor (its proof holds for any precision of the shape).
+    let (factor, rule) = match (w.warp, w.twist, local_box) {
+        (Some(x), _, _) if x.bijective || x.projection => (x.lower, Rule::P6),
+        (None, Some(t), Some(b)) => match twist_share(t, &b) {
+            Some(s) => (s, Rule::M13),
+            None => return,
+        },
+        _ => return,
     };
     // Rounded down: less a relative 1e-12.
     let rho = lo / hi;
-    let q = 2.0 * rho / (1.0 + rho * rho) * (1.0 - 1e-12) * warp.lower;
+    let q = 2.0 * rho / (1.0 + rho * rho) * (1.0 - 1e-12) * factor;
     if q > 0.0 && f.q_out.is_none_or(|(o, _)| q > o) {
-        f.q_out = Some((q, Rule::P6));
+        f.q_out = Some((q, rule));
     }
 }
 
@@ -456,6 +463,26 @@ fn convex(shape: Shape) -> bool {
 /// `w^-1` at most `1 / c` times that to a zero of the field. So `d(p) <= C d(T w p, Z) / c`,
 /// and `|g(T w p)| >= q d(T w p, Z) >= q c d(p) / C`.
 fn twisted_shape(f: &mut Facts, shape: Shape, claim: ShapeClaim, t: Twist, b: &Aabb) {
+    let Some(q) = twist_share(t, b) else {
+        return;
+    };
+    match claim {
+        ShapeClaim::Exact => {
+            f.q_out = Some((q, Rule::M13));
+            f.q_in = Some((q, Rule::M13));
+            f.regional = None;
+        }
+        ShapeClaim::ExactOutside => f.q_out = Some((q, Rule::M13)),
+        ShapeClaim::SignOnly => {}
+    }
+    if shape == Shape::Segment {
+        f.q_in = Some((1.0, Rule::M13));
+    }
+}
+
+/// Rule M13's factor `c / C(k R)` for a shape whose box is `b`, rounded down; `None` where
+/// it is not a positive number.
+fn twist_share(t: Twist, b: &Aabb) -> Option<f64> {
     // The zero set measured from the twist's offset o (its points in the twist's own
     // coordinates are `z - o`, or `o - z`, of the same radius).
     let e = |k: usize, o: [f64; 2]| {
@@ -470,21 +497,7 @@ fn twisted_shape(f: &mut Facts, shape: Shape, claim: ShapeClaim, t: Twist, b: &A
     let rz = (ex * ex + ez * ez).sqrt() * (1.0 + 1e-12);
     let c = Twist::stretch(t.k, t.radius.max(rz));
     let q = t.lower / c * (1.0 - 1e-12);
-    if !(q > 0.0 && q.is_finite()) {
-        return;
-    }
-    match claim {
-        ShapeClaim::Exact => {
-            f.q_out = Some((q, Rule::M13));
-            f.q_in = Some((q, Rule::M13));
-            f.regional = None;
-        }
-        ShapeClaim::ExactOutside => f.q_out = Some((q, Rule::M13)),
-        ShapeClaim::SignOnly => {}
-    }
-    if shape == Shape::Segment {
-        f.q_in = Some((1.0, Rule::M13));
-    }
+    (q > 0.0 && q.is_finite()).then_some(q)
 }
 
 fn apply_shape(

@@ -800,6 +800,14 @@ fn twisted_shapes_keep_the_twists_share_of_precision() {
         let t = check_with(name, &src, &analysis::Options::default(), &values);
         assert!(t.precision_nodes > 0, "{name}: nothing sampled");
     }
+    // The ellipsoid's radial bound (rule P6) through a twist: its share too, outside only.
+    let ell =
+        scene3("return sd_ellipsoid(twist(p - vec3(0.2, 0.0, 0.1), 1.2), vec3(0.9, 0.4, 0.5));");
+    let scene = load_text("ellipsoid_twisted", &ell).unwrap();
+    let a = analysis::analyze(&scene, &analysis::Options::default());
+    assert_eq!(a.scene().q_out.map(|q| q.1), Some(Rule::M13));
+    assert!(a.scene().q_in.is_none());
+    assert!(check("ellipsoid_twisted", &ell).precision_nodes > 0);
     // The figure itself, `1 / C(k R)` with `C(x) = (x + sqrt(x^2 + 4)) / 2`, R = max(R_w,
     // R_Z) (the sizes as the scene holds them, in f32). In `twist_wide` R_Z = |(1.8, 0.6)|
     // (the domain's radius alone would claim 1 / C(2 * 0.71) = 0.52); in `twist_moved_far`
