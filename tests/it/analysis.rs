@@ -718,139 +718,74 @@ fn declared_primitives_are_sound_at_their_edges() {
     );
 }
 
-/// Rule M14: a convex shape, symmetric in each lane it is elongated along, stays exact
-/// outside (turned and moved first, in 2D and 3D, h moved by a param); shapes that are not
-/// convex, or not symmetric along h, claim nothing.
+/// Rules M13 (a shape through a twist keeps `c / C(k R)` of its precision) and M14 (a
+/// convex shape symmetric in the lanes it is elongated along stays exact outside) on the
+/// scenes of `tests/data/analysis/warps/`, and the forms they leave alone: every claim
+/// sampled against the reference, a param at its range's ends and inside; the figures and
+/// rules in the snapshot.
 #[test]
-fn elongated_convex_shapes_stay_exact_outside() {
-    let b2 = "bounds box(vec2(-2.0), vec2(2.0));\n";
-    let cases: Vec<(&str, String)> = vec![
-        ("elongate_box", scene3("return sd_box(elongate(rotate_y(p, 0.6) - vec3(0.2, 0.0, -0.1), vec3(0.5, 0.0, 0.3)), vec3(0.4, 0.6, 0.2));")),
-        ("elongate_ball", scene3("return sd_sphere(elongate(p, vec3(0.7, 0.4, 0.0)), 0.5);")),
-        ("elongate_cylinder", scene3("return sd_capped_cylinder(elongate(rotate_x(p, 0.4), vec3(0.6, 0.3, 0.2)), 0.5, 0.4);")),
-        ("elongate_cone", scene3("return sd_cone(elongate(p - vec3(0.0, 0.6, 0.0), vec3(0.5, 0.0, 0.4)), vec2(0.6, 0.8), 1.0);")),
-        ("elongate_octahedron", scene3("return sd_octahedron(elongate(p, vec3(0.3, 0.5, 0.2)), 0.8);")),
-        ("elongate_hexagon", format!("{b2}scene(p: vec2) -> f32 {{ return sd_hexagon(elongate(rotate(p, 0.3), vec2(0.6, 0.2)), 0.6); }}")),
-        ("elongate_triangle_x", format!("{b2}scene(p: vec2) -> f32 {{ return sd_equilateral_triangle(elongate(p, vec2(0.5, 0.0)), 0.8); }}")),
-        ("elongate_by_k", "bounds box(vec3(-2.0), vec3(2.0));\nparam k: f32 = 0.5 in [0.0, 1.0];\nscene(p: vec3) -> f32 { return sd_round_box(elongate(p, vec3(k, 0.2, 0.5 * k)), vec3(0.5, 0.3, 0.4), 0.1); }".to_string()),
-    ];
-    for (name, src) in &cases {
-        let scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
+fn warped_shapes_keep_their_share_of_precision() {
+    let dir = crate::support::data_dir().join("analysis").join("warps");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .expect("the warps folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "sdf"))
+        .collect();
+    files.sort();
+    let side = |q: Option<(f64, Rule)>| q.map_or("-".to_string(), |(v, r)| format!("{v:.6} ({r})"));
+    let mut lines = Vec::new();
+    let mut figure = std::collections::HashMap::new();
+    for path in &files {
+        let name = path
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .to_string();
+        let src = std::fs::read_to_string(path).expect("a scene");
+        let scene = load_text(&name, &src).unwrap_or_else(|e| panic!("{name}: {e}"));
         let a = analysis::analyze(&scene, &analysis::Options::default());
         let f = a.scene();
-        assert_eq!(f.q_out.map(|q| q.1), Some(Rule::M14), "{name}: {f:?}");
-        assert!(f.q_out.is_some_and(|q| q.0 > 1.0 - 1e-9), "{name}");
-        // Inside, elongation leaves only a bound (the middle of an elongated box is farther
-        // from its surface than the field says).
-        assert!(f.q_in.is_none(), "{name}: {:?}", f.q_in);
-        let t = check(name, src);
-        assert!(t.precision_nodes > 0, "{name}: nothing sampled");
+        lines.push(format!(
+            "{name}: outside {}; inside {}",
+            side(f.q_out),
+            side(f.q_in)
+        ));
+        figure.insert(name.clone(), f.q_out.map(|q| q.0));
+        let values: Vec<Vec<[f64; 4]>> = match scene.params.first().and_then(|p| p.range) {
+            Some((lo, hi)) => [lo, hi, 0.37 * lo + 0.63 * hi]
+                .map(|v| vec![[v, 0.0, 0.0, 0.0]])
+                .to_vec(),
+            None => vec![vec![]],
+        };
+        for v in values {
+            let t = check_with(&name, &src, &analysis::Options::default(), &v);
+            assert!(
+                f.q_out.is_none() || t.precision_nodes > 0,
+                "{name}: nothing sampled"
+            );
+        }
     }
-    for (name, src) in [
-        ("elongate_torus", scene3("return sd_torus(elongate(p, vec3(0.5, 0.0, 0.0)), vec2(0.8, 0.25));")),
-        ("elongate_triangle_y", format!("{b2}scene(p: vec2) -> f32 {{ return sd_equilateral_triangle(elongate(p, vec2(0.0, 0.5)), 0.8); }}")),
-        ("elongate_moved_after", scene3("return sd_sphere(elongate(p, vec3(0.5, 0.0, 0.0)) - vec3(0.3, 0.0, 0.0), 0.5);")),
-        ("elongate_mirrored", scene3("return sd_sphere(elongate(mirror_x(p) - vec3(0.4, 0.0, 0.0), vec3(0.3, 0.0, 0.0)), 0.5);")),
-    ] {
-        let scene = load_text(name, &src).unwrap();
-        let a = analysis::analyze(&scene, &analysis::Options::default());
-        assert!(
-            a.scene().q_out.is_none_or(|q| q.1 != Rule::M14),
-            "{name}: {:?}",
-            a.scene().q_out
-        );
-        check(name, &src);
-    }
-}
-
-/// Rule M13: shapes through a twist keep `c / C(k R)` of their precision, with R the larger
-/// of the domain's radius about the twist's axis and the shape's own. Turned and moved
-/// points, fast twists, a param rate sampled at its range's ends, and a shape that reaches
-/// farther from the axis than the domain does.
-#[test]
-fn twisted_shapes_keep_the_twists_share_of_precision() {
-    let rate = "bounds box(vec3(-2.0), vec3(2.0));\nparam k: f32 = 1.0 in [-2.5, 2.5];\n";
-    let cases: Vec<(&str, String, Vec<[f64; 4]>)> = vec![
-        ("twist_fast", scene3("return sd_box(twist(p - vec3(0.3, 0.0, -0.2), 3.0), vec3(0.9, 1.2, 0.15));"), vec![]),
-        ("twist_turned", scene3("return sd_round_box(twist(rotate_x(p, 0.5), 1.7), vec3(0.5, 0.8, 0.3), 0.1);"), vec![]),
-        ("twist_torus", scene3("return sd_torus(twist(rotate_z(p, 1.57) - vec3(0.0, 0.2, 0.0), 1.2), vec2(0.9, 0.25));"), vec![]),
-        // The shape reaches radius 1.9 about the axis; the domain only 0.71 (R is the shape's).
-        ("twist_wide", "bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 { return sd_box(twist(p, 2.0), vec3(1.8, 0.3, 0.6)); }".to_string(), vec![]),
-        ("twist_rate_hi", format!("{rate}scene(p: vec3) -> f32 {{ return sd_box(twist(p - vec3(0.2, 0.0, 0.1), k), vec3(0.8, 1.0, 0.25)); }}"), vec![[2.5, 0.0, 0.0, 0.0]]),
-        ("twist_rate_lo", format!("{rate}scene(p: vec3) -> f32 {{ return sd_box(twist(p - vec3(0.2, 0.0, 0.1), k), vec3(0.8, 1.0, 0.25)); }}"), vec![[-2.5, 0.0, 0.0, 0.0]]),
-        // Moved after the twist: the zero set is measured from the offset (a ball off the
-        // axis, a point reflection, an offset that moves with the param).
-        ("twist_moved", scene3("return sd_sphere(twist(p, 1.5) - vec3(0.9, 0.3, -0.4), 0.5);"), vec![]),
-        ("twist_reflected", scene3("return sd_torus(vec3(0.2, 0.1, 0.6) - twist(rotate_x(p, 0.3), 1.1), vec2(0.7, 0.2));"), vec![]),
-        // A small domain, the ball far off the axis: R is the ball's reach from the axis.
-        ("twist_moved_far", "bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 { return sd_sphere(twist(p, 2.5) - vec3(1.2, 0.0, 0.0), 0.9); }".to_string(), vec![]),
-        ("twist_moved_by_k", format!("{rate}scene(p: vec3) -> f32 {{ return sd_sphere(twist(p, 0.8) + vec3(0.4 * k, 0.0, 0.3), 0.4); }}"), vec![[2.5, 0.0, 0.0, 0.0]]),
-    ];
-    for (name, src, values) in cases {
-        let scene = load_text(name, &src).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let a = analysis::analyze(&scene, &analysis::Options::default());
-        let f = a.scene();
-        let q = f.q_out.expect("a precision outside");
-        assert_eq!(q.1, Rule::M13, "{name}: {f:?}");
-        assert!(
-            f.q_in.is_some_and(|(v, r)| r == Rule::M13 && v == q.0),
-            "{name}"
-        );
-        assert!(q.0 > 0.0 && q.0 < 1.0, "{name}: {}", q.0);
-        let t = check_with(name, &src, &analysis::Options::default(), &values);
-        assert!(t.precision_nodes > 0, "{name}: nothing sampled");
-    }
-    // The ellipsoid's radial bound (rule P6) through a twist: its share too, outside only.
-    let ell =
-        scene3("return sd_ellipsoid(twist(p - vec3(0.2, 0.0, 0.1), 1.2), vec3(0.9, 0.4, 0.5));");
-    let scene = load_text("ellipsoid_twisted", &ell).unwrap();
-    let a = analysis::analyze(&scene, &analysis::Options::default());
-    assert_eq!(a.scene().q_out.map(|q| q.1), Some(Rule::M13));
-    assert!(a.scene().q_in.is_none());
-    assert!(check("ellipsoid_twisted", &ell).precision_nodes > 0);
-    // The figure itself, `1 / C(k R)` with `C(x) = (x + sqrt(x^2 + 4)) / 2`, R = max(R_w,
-    // R_Z) (the sizes as the scene holds them, in f32). In `twist_wide` R_Z = |(1.8, 0.6)|
-    // (the domain's radius alone would claim 1 / C(2 * 0.71) = 0.52); in `twist_moved_far`
-    // the ball's box measured from the offset, |(1.2 + 0.9, 0.9)| (from the axis alone it
-    // would be |(0.9, 0.9)|).
-    let f = |x: f32| x as f64;
-    for (body, k, r) in [
+    insta::assert_snapshot!(lines.join("\n"));
+    // M13's figure, `1 / C(k R)` with `C(x) = (x + sqrt(x^2 + 4)) / 2`, where the shape's R
+    // decides it (sizes as the scene holds them, in f32): sampling alone does not refute
+    // the larger figures that leaving out R_Z (0.52) or the offset (0.29) would claim.
+    let f32v = |x: f32| x as f64;
+    for (name, k, r) in [
+        ("twist_wide.sdf", 2.0, f32v(1.8).hypot(f32v(0.6))),
         (
-            "return sd_box(twist(p, 2.0), vec3(1.8, 0.3, 0.6));",
-            2.0,
-            f(1.8).hypot(f(0.6)),
-        ),
-        (
-            "return sd_sphere(twist(p, 2.5) - vec3(1.2, 0.0, 0.0), 0.9);",
+            "twist_moved_far.sdf",
             2.5,
-            (f(1.2) + f(0.9)).hypot(f(0.9)),
+            (f32v(1.2) + f32v(0.9)).hypot(f32v(0.9)),
         ),
     ] {
-        let src = format!("bounds box(vec3(-0.5), vec3(0.5));\nscene(p: vec3) -> f32 {{ {body} }}");
-        let scene = load_text("w", &src).unwrap();
-        let q = analysis::analyze(&scene, &analysis::Options::default())
-            .scene()
-            .q_out
-            .unwrap()
-            .0;
+        let q = figure[name].expect("a precision");
         let kr: f64 = k * r;
         let c = (kr + (kr * kr + 4.0).sqrt()) / 2.0;
         assert!(
             q <= 1.0 / c && q >= (1.0 - 1e-9) / c,
-            "{body}: {q} against {}",
+            "{name}: {q} against {}",
             1.0 / c
         );
-    }
-    // A fold under the twist (a mirror is not a bijection) and a bend claim nothing.
-    for body in [
-        "return sd_box(twist(mirror_x(p) - vec3(0.5, 0.0, 0.0), 1.0), vec3(0.3, 1.0, 0.3));",
-        "return sd_box(bend(p, 0.8), vec3(1.0, 0.2, 0.3));",
-        // Two offsets: only the first is followed.
-        "return sd_sphere(twist(p, 1.0) - vec3(0.5, 0.0, 0.0) + vec3(0.0, 0.0, 0.2), 0.4);",
-    ] {
-        let s = load_text("fold", &scene3(body)).unwrap();
-        let a = analysis::analyze(&s, &analysis::Options::default());
-        assert!(a.scene().q_out.is_none(), "{body}: {:?}", a.scene().q_out);
     }
 }
 
