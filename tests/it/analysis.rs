@@ -726,12 +726,7 @@ fn declared_primitives_are_sound_at_their_edges() {
 #[test]
 fn warped_shapes_keep_their_share_of_precision() {
     let dir = crate::support::data_dir().join("analysis").join("warps");
-    let mut files: Vec<_> = std::fs::read_dir(&dir)
-        .expect("the warps folder")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "sdf"))
-        .collect();
-    files.sort();
+    let files = crate::support::sdf_files(&dir);
     let side = |q: Option<(f64, Rule)>| q.map_or("-".to_string(), |(v, r)| format!("{v:.6} ({r})"));
     let mut lines = Vec::new();
     let mut figure = std::collections::HashMap::new();
