@@ -484,15 +484,9 @@ fn twisted_shape(f: &mut Facts, shape: Shape, claim: ShapeClaim, t: Twist, b: &A
 /// it is not a positive number.
 fn twist_share(t: Twist, b: &Aabb) -> Option<f64> {
     // The zero set measured from the twist's offset o (its points in the twist's own
-    // coordinates are `z - o`, or `o - z`, of the same radius).
-    let e = |k: usize, o: [f64; 2]| {
-        [b.min[k] - o[1], b.max[k] - o[0]]
-            .map(|v| v.abs())
-            .into_iter()
-            .fold(0.0, f64::max)
-            .max((b.min[k] - o[0]).abs())
-            .max((b.max[k] - o[1]).abs())
-    };
+    // coordinates are `z - o`, or `o - z`, of the same radius): `z_k - o_k` ranges over
+    // `[min - o.hi, max - o.lo]`.
+    let e = |k: usize, o: [f64; 2]| (b.min[k] - o[1]).abs().max((b.max[k] - o[0]).abs());
     let (ex, ez) = (e(0, t.offset[0]), e(2, t.offset[1]));
     let rz = (ex * ex + ez * ez).sqrt() * (1.0 + 1e-12);
     let c = Twist::stretch(t.k, t.radius.max(rz));
