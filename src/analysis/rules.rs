@@ -1519,6 +1519,20 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
                 f.surface = boxes::surface_from(f.inside, f.outside, BoxFact::UNBOUNDED);
             }
         }
+        OpRule::ChamferUnion | OpRule::ChamferIntersect | OpRule::ChamferSubtract => {
+            // The body (min and max of a, b and their mean) carries the rules' facts; rule
+            // D10 takes the chamfer's shape for the prover where k is constant and >= 0.
+            let k = &ops[2];
+            if let ([ia, ib, ..], true) = (ids, k.is_constant() && k.range[0].lo() >= 0.0) {
+                let kind = match rule {
+                    OpRule::ChamferUnion => BlendKind::ChamferUnion,
+                    OpRule::ChamferIntersect => BlendKind::ChamferIntersect,
+                    _ => BlendKind::ChamferSubtract,
+                };
+                let kr = k.range[0];
+                f.blend = Some((*ia, *ib, kind, [kr.lo(), kr.hi()]));
+            }
+        }
         OpRule::Extrude => super::prims::extrude(cx, f, ops),
     }
 }

@@ -187,6 +187,13 @@ pub enum OpRule {
     SmoothIntersect,
     /// Quadratic smooth max of a and -b (rule L9, B1).
     SmoothSubtract,
+    /// `min(min(a, b), (a + b - k) / 2)`: the body's rules, and rule D10's chamfer for
+    /// constant k >= 0.
+    ChamferUnion,
+    /// `max(max(a, b), (a + b + k) / 2)` (the body's rules, D10).
+    ChamferIntersect,
+    /// `max(max(a, -b), (a - b + k) / 2)` (the body's rules, D10).
+    ChamferSubtract,
     /// The exact extrusion of an exact 2D field of `p.xy` (rule M6, exact form).
     Extrude,
 }

@@ -90,7 +90,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Union with a 45-degree chamfer where a + b < k: min(min(a, b), (a + b - k) / 2); k = 0 is min(a, b).",
         exactness: Exactness::Bound,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Operator(OpRule::ChamferUnion),
         source: "fn op_chamfer_union(a: f32, b: f32, k: f32) -> f32 { return min(min(a, b), (a + b - k) * 0.5); }",
     },
     Entry {
@@ -98,7 +98,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Intersection with a 45-degree chamfer: max(max(a, b), (a + b + k) / 2); k = 0 is max(a, b).",
         exactness: Exactness::Bound,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Operator(OpRule::ChamferIntersect),
         source: "fn op_chamfer_intersect(a: f32, b: f32, k: f32) -> f32 { return max(max(a, b), (a + b + k) * 0.5); }",
     },
     Entry {
@@ -106,7 +106,7 @@ pub(super) const ENTRIES: &[Entry] = &[
         kind: Kind::Operator,
         doc: "Subtraction of `b` from `a` with a 45-degree chamfer: max(max(a, -b), (a - b + k) / 2); k = 0 is max(a, -b).",
         exactness: Exactness::Bound,
-        facts: EntryFacts::Generic,
+        facts: EntryFacts::Operator(OpRule::ChamferSubtract),
         source: "fn op_chamfer_subtract(a: f32, b: f32, k: f32) -> f32 { return max(max(a, -b), (a - b + k) * 0.5); }",
     },
     Entry {

@@ -378,22 +378,28 @@ fn hull_dual(a: Dual, b: Dual) -> Dual {
 /// the enclosure's own, this keeps the weights' dependence: where `a = b'` on the box, a
 /// kink of `|a - b'|` and of `min` is not one of S. Nothing changes where an operand may
 /// jump or be undefined.
-pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
+pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) -> Option<Piece> {
     if out.nan || out.jump || a.nan || a.jump || b.nan || b.jump {
-        return;
+        return None;
     }
-    let (bv, gb) = if bl.kind == BlendKind::Subtract {
+    let (bv, gb) = if bl.kind.negates_b() {
         (-b.value, g_map(b.grad, Iv::neg))
     } else {
         (b.value, b.grad)
     };
     let [k_lo, k_hi] = bl.k;
     let valid = k_lo >= 0.0 && k_hi.is_finite() && k_lo <= k_hi;
+    if bl.kind.is_chamfer() {
+        if !valid {
+            return None;
+        }
+        return chamfer_gradient(out, a, bv, gb, b.norm, bl);
+    }
     if valid {
         // The value: the formula's own enclosure loses the dent's bound where k's range is
         // wide (`max(k - |a - b'|, 0) / max(k, eps)` over it).
         let dent = (0.25 * k_hi).next_up();
-        let v = if bl.kind == BlendKind::Union {
+        let v = if bl.kind.is_union() {
             Iv::new(
                 (a.value.lo.min(bv.lo) - dent).next_down(),
                 a.value.hi.min(bv.hi),
@@ -429,7 +435,7 @@ pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
     let w = if let Some(t) = t {
         // 1/2 -+ t, clamped to [0, 1].
         let half = Iv::point(0.5);
-        let w = if bl.kind == BlendKind::Union {
+        let w = if bl.kind.is_union() {
             half - t
         } else {
             half + t
@@ -439,8 +445,15 @@ pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
         Iv::new(0.0, 1.0)
     };
     if w.lo.is_nan() || w.hi.is_nan() {
-        return;
+        return None;
     }
+    combine(out, a.grad, gb, w, a.norm.max(b.norm));
+    None
+}
+
+/// Meets `out`'s gradient enclosure with the combinations `w ga + (1 - w) gb` for w in
+/// `w`'s range (in [0, 1]) and the gradients in the boxes, and its norm bound with `norm`.
+fn combine(out: &mut Dual, ga: Grad, gb: Grad, w: Iv, norm: f64) {
     // For fixed operand gradients the combination is linear in w, and for fixed w linear
     // in them: its extremes lie at w's ends and the gradients' box corners.
     let comb = |ga: Iv, gb: Iv| {
@@ -455,10 +468,90 @@ pub fn blend_gradient(out: &mut Dual, a: Dual, b: Dual, bl: &Blend) {
         ];
         ends.iter().skip(1).fold(ends[0], |acc, e| acc.hull(*e))
     };
-    for ((g, ga), gb) in out.grad.iter_mut().zip(a.grad).zip(gb) {
+    for ((g, ga), gb) in out.grad.iter_mut().zip(ga).zip(gb) {
         *g = g.meet(comb(ga, gb));
     }
-    out.norm = out.norm.min(a.norm.max(b.norm));
+    out.norm = out.norm.min(norm);
+}
+
+/// Rule D10 for a chamfer (`bl.kind` one of the chamfers, k's range `[k0, k1]` with
+/// `k0 >= 0`): with `x = a - b'`, a chamfered union is `a` where `x <= -k`, `(a + b' - k) /
+/// 2` where `|x| <= k` and `b'` where `x >= k` (an intersection: `a` where `x >= k`, `b'`
+/// where `x <= -k`), so it is `min(a, b') - max(k - |x|, 0) / 2` (an intersection `max(a,
+/// b') + max(k - |x|, 0) / 2`), and each generalized gradient is `w ga + (1 - w) gb'` with w
+/// in the hull of the pieces' weights (1, 1/2, 0) that x's range over the box reaches for
+/// some k of its range (the chain rule for generalized gradients: the chamfer is piecewise
+/// linear in its operands, with partials >= 0 summing to 1 on every piece). What this
+/// keeps that the formula's own enclosure loses is that the middle piece and the operands
+/// share x: where `|a - b'| > k` on the box, the middle piece is not in play at all.
+fn chamfer_gradient(
+    out: &mut Dual,
+    a: Dual,
+    bv: Iv,
+    gb: Grad,
+    b_norm: f64,
+    bl: &Blend,
+) -> Option<Piece> {
+    let [k0, k1] = bl.k;
+    let x = a.value - bv;
+    if x.lo.is_nan() || x.hi.is_nan() {
+        return None;
+    }
+    // |x| over the box, and the dent max(k - |x|, 0) over it and k's range.
+    let ax = Iv::new(x.mig(), x.mag());
+    let dent = Iv::new(k0, k1) - ax;
+    let dent = Iv::new(dent.lo.max(0.0), dent.hi.max(0.0)).scale(0.5);
+    let v = if bl.kind.is_union() {
+        Iv::new(a.value.lo.min(bv.lo), a.value.hi.min(bv.hi)) - dent
+    } else {
+        Iv::new(a.value.lo.max(bv.lo), a.value.hi.max(bv.hi)) + dent
+    };
+    if !(v.lo.is_nan() || v.hi.is_nan()) {
+        out.value = out.value.meet(v);
+    }
+    // Which pieces x reaches: below -k, within k, above k (for some k of the range).
+    let below = x.lo <= -k0;
+    let middle = x.lo <= k1 && x.hi >= -k1;
+    let above = x.hi >= k0;
+    // The weight on a of each piece.
+    let (w_below, w_above) = if bl.kind.is_union() {
+        (1.0, 0.0)
+    } else {
+        (0.0, 1.0)
+    };
+    let mut w: Option<Iv> = None;
+    for (reached, wt) in [(below, w_below), (middle, 0.5), (above, w_above)] {
+        if reached {
+            let p = Iv::point(wt);
+            w = Some(w.map_or(p, |w| w.hull(p)));
+        }
+    }
+    let w = w?;
+    combine(out, a.grad, gb, w, a.norm.max(b_norm));
+    // One piece in play on the whole box: the chamfer is that piece there.
+    match (below, middle, above) {
+        (true, false, false) => Some(if bl.kind.is_union() {
+            Piece::A
+        } else {
+            Piece::B
+        }),
+        (false, true, false) => Some(Piece::Middle),
+        (false, false, true) => Some(if bl.kind.is_union() {
+            Piece::B
+        } else {
+            Piece::A
+        }),
+        _ => None,
+    }
+}
+
+/// The piece of a chamfer in play on a whole box: its operand a, b' (b, or -b for a
+/// subtraction), or the mean between them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Piece {
+    A,
+    B,
+    Middle,
 }
 
 /// A value that is `max(x, c)` or `min(x, c)` of the value `x` and the constant `c` on the
@@ -558,6 +651,34 @@ pub enum BlendKind {
     Intersect,
     /// `op_smooth_subtract(a, b, k)`: the smooth intersection of a and -b.
     Subtract,
+    /// `op_chamfer_union(a, b, k)`: `min(min(a, b), (a + b - k) / 2)`, which is
+    /// `min(a, b) - max(k - |a - b|, 0) / 2`.
+    ChamferUnion,
+    /// `op_chamfer_intersect(a, b, k)`: `max(max(a, b), (a + b + k) / 2)`, which is
+    /// `max(a, b) + max(k - |a - b|, 0) / 2`.
+    ChamferIntersect,
+    /// `op_chamfer_subtract(a, b, k)`: the chamfered intersection of a and -b.
+    ChamferSubtract,
+}
+
+impl BlendKind {
+    /// The blend is of a and -b (a subtraction).
+    pub fn negates_b(self) -> bool {
+        matches!(self, BlendKind::Subtract | BlendKind::ChamferSubtract)
+    }
+
+    /// The blend lies below `min(a, b')` (a union), not above `max(a, b')`.
+    pub fn is_union(self) -> bool {
+        matches!(self, BlendKind::Union | BlendKind::ChamferUnion)
+    }
+
+    /// A chamfer: piecewise linear in its operands, not a polynomial blend.
+    pub fn is_chamfer(self) -> bool {
+        matches!(
+            self,
+            BlendKind::ChamferUnion | BlendKind::ChamferIntersect | BlendKind::ChamferSubtract
+        )
+    }
 }
 
 /// A value `v` that is the blend `kind` of the values `a` and `b` with a radius constant in
@@ -932,6 +1053,70 @@ struct SsaRef<'a> {
 }
 
 impl SsaRef<'_> {
+    /// The instruction that computes `v`, and its index.
+    fn instr_of(&self, v: u32) -> Option<(usize, &super::isa::Instr)> {
+        let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
+        let k = v.checked_sub(n_in)? as usize;
+        self.ssa
+            .get(k)
+            .filter(|ins| ins.out == v)
+            .map(|ins| (k, ins))
+    }
+
+    /// Where a chamfer (`ins`, the outer `min` or `max` of `bl`) is one piece on the whole
+    /// box: the choices that say so, of the outer instruction and (for a or b') of the
+    /// inner `min(a, b')` or `max(a, b')` with its index. `None` where the instructions do
+    /// not have the library's shape.
+    fn chamfer_choices(
+        &self,
+        ins: &super::isa::Instr,
+        bl: &Blend,
+        piece: Piece,
+    ) -> Option<(Choice, Option<(usize, Choice)>)> {
+        let op = if bl.kind.is_union() {
+            Binary::Min
+        } else {
+            Binary::Max
+        };
+        if ins.op != Opcode::Binary(op, Mode::RegReg) {
+            return None;
+        }
+        // b' is b, or for a subtraction the negation of b.
+        let is_b = |v: u32| {
+            if bl.kind.negates_b() {
+                self.instr_of(v)
+                    .is_some_and(|(_, i)| i.op == Opcode::Unary(Unary::Neg) && i.a == bl.b)
+            } else {
+                v == bl.b
+            }
+        };
+        // The inner instruction of a and b', and which operand of it a is.
+        let inner = |v: u32| -> Option<(usize, bool)> {
+            let (k, i) = self.instr_of(v)?;
+            if i.op != Opcode::Binary(op, Mode::RegReg) {
+                return None;
+            }
+            if i.a == bl.a && is_b(i.b) {
+                Some((k, true))
+            } else if i.b == bl.a && is_b(i.a) {
+                Some((k, false))
+            } else {
+                None
+            }
+        };
+        let side = |first: bool| if first { Choice::First } else { Choice::Second };
+        let ((k, a_first), inner_first) = match (inner(ins.a), inner(ins.b)) {
+            (Some(i), _) => (i, true),
+            (None, Some(i)) => (i, false),
+            (None, None) => return None,
+        };
+        Some(match piece {
+            Piece::Middle => (side(!inner_first), None),
+            Piece::A => (side(inner_first), Some((k, side(a_first)))),
+            Piece::B => (side(inner_first), Some((k, side(!a_first)))),
+        })
+    }
+
     /// One pass, then, where the field is known continuous and a step (`floor`, `ceil`,
     /// `round`, `trunc`) takes two values n - 1 and n on the box, one pass per choice of
     /// the value of each such step (at most [`MAX_SPLIT`] of them), hulled: at every
@@ -1075,7 +1260,7 @@ impl SsaRef<'_> {
                 nan: d.nan,
             };
             let mut sq: ([u32; 4], u8) = ([0; 4], 0);
-            let (out, choice) = match ins.op {
+            let (out, mut choice) = match ins.op {
                 Opcode::Unary(u) => {
                     let x = val(ins.a);
                     if u == Unary::Square {
@@ -1180,7 +1365,16 @@ impl SsaRef<'_> {
                     next_blend += 1;
                 }
                 if let Some(b) = self.blends.get(next_blend).filter(|b| b.v == ins.out) {
-                    blend_gradient(&mut out, val(b.a), val(b.b), b);
+                    if let Some(piece) = blend_gradient(&mut out, val(b.a), val(b.b), b) {
+                        if let Some((outer, inner)) = self.chamfer_choices(ins, b, piece) {
+                            choice = outer;
+                            if let Some((ki, c)) = inner {
+                                if let Some(slot) = choices.get_mut(ki) {
+                                    *slot = c;
+                                }
+                            }
+                        }
+                    }
                 }
             }
             // Operands never negative in exact arithmetic (their intervals were met with
