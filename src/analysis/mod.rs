@@ -27,6 +27,7 @@ mod empty;
 mod facts;
 pub mod interval;
 mod map;
+pub mod mirror;
 mod prims;
 pub mod prove;
 pub mod reference;
@@ -515,7 +516,7 @@ fn d12_nodes(scene: &Scene, facts: &[Facts]) -> Vec<NodeId> {
 }
 
 /// Runs the prover for what the rules left open on the scene's field and takes what it
-/// proves where it is better (rules D1-D11).
+/// proves where it is better (rules D1-D13).
 fn prove_scene(
     scene: &Scene,
     domain: &Aabb,

@@ -785,6 +785,32 @@ fn warped_shapes_keep_their_share_of_precision() {
 }
 
 /// The facts of the first call of library entry `entry` in `src`.
+/// Rule D13's hypothesis, read off the expression: the coordinates each scene of
+/// `tests/data/analysis/mirror` is even in, in a snapshot, and every one sampled
+/// (`f(.., -x_k, ..) = f(.., x_k, ..)` at points of the bounds and param values of their
+/// range).
+#[test]
+fn mirror_symmetries_read_off_the_expression_hold_when_sampled() {
+    let dir = crate::support::data_dir().join("analysis").join("mirror");
+    let mut rng = Rng::new(0x5e_a11);
+    let mut lines = Vec::new();
+    let mut sampled = 0;
+    for path in crate::support::sdf_files(&dir) {
+        let name = crate::support::display_name(&path);
+        let src = std::fs::read_to_string(&path).expect("a scene");
+        let scene = load_text(&name, &src).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let even = sdfc::analysis::mirror::even_axes(&scene);
+        let axes: Vec<&str> = (0..scene.dim)
+            .filter(|&k| even & (1 << k) != 0)
+            .map(|k| ["x", "y", "z"][k])
+            .collect();
+        lines.push(format!("{name}: even in [{}]", axes.join(", ")));
+        sampled += crate::hunt::check_mirrors(&name, &src, &mut rng);
+    }
+    assert!(sampled > 0);
+    insta::assert_snapshot!(lines.join("\n"));
+}
+
 fn call_facts(src: &str, entry: usize) -> Option<Facts> {
     let scene = load_text("call", src).ok()?;
     let a = analysis::analyze(&scene, &analysis::Options::default());

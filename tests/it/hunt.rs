@@ -669,6 +669,7 @@ fn hunt_random(dim: usize, count: usize, seed: u64) {
     let mut rng = Rng::new(seed);
     let (mut loaded, mut refused, mut claims, mut climbs, mut evals, mut precise) =
         (0, 0, 0, 0, 0, 0);
+    let mut mirrors = 0;
     let mut tries = 0;
     while loaded < count {
         tries += 1;
@@ -682,6 +683,7 @@ fn hunt_random(dim: usize, count: usize, seed: u64) {
             continue;
         }
         loaded += 1;
+        mirrors += check_mirrors(&name, &src, &mut rng);
         // The reference-distance check costs a fine grid per node: the first 40 scenes that
         // claim a precision get it, every scene gets the Lipschitz hunt.
         match hunt(&name, &src, seed ^ tries as u64, precise < 40 * scale) {
@@ -695,10 +697,53 @@ fn hunt_random(dim: usize, count: usize, seed: u64) {
         }
     }
     eprintln!(
-        "hunt {dim}D: {loaded} scenes ({refused} refused), {claims} Lipschitz claims, {climbs} steepest-pair climbs, {evals} evaluations, {precise} precision checks"
+        "hunt {dim}D: {loaded} scenes ({refused} refused), {claims} Lipschitz claims, {climbs} steepest-pair climbs, {evals} evaluations, {precise} precision checks, {mirrors} mirror symmetries sampled"
+    );
+    assert!(
+        mirrors > 0,
+        "the generator must produce scenes even in a coordinate"
     );
     assert!(claims > count, "the generator must produce claims to hunt");
     assert!(climbs > count / 2);
+}
+
+/// Rule D13's hypothesis on a scene: for each coordinate the scene is said to be even in,
+/// `f(.., -x_k, ..) = f(.., x_k, ..)` at sampled points of its bounds, at random param
+/// values of their ranges (up to rounding, NaN matching NaN). The number of axes sampled.
+pub fn check_mirrors(name: &str, src: &str, rng: &mut Rng) -> usize {
+    let mut scene = load_text(name, src).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let even = sdfc::analysis::mirror::even_axes(&scene);
+    let dim = scene.dim;
+    let dom = scene.bounds.expect("hunted scenes have bounds");
+    let mut sampled = 0;
+    for k in (0..dim).filter(|&k| even & (1 << k) != 0) {
+        sampled += 1;
+        for _ in 0..4 {
+            for p in scene.params.iter_mut() {
+                if let Some((lo, hi)) = p.range {
+                    p.default[0] = rng.range(lo, hi);
+                }
+            }
+            let ev = NodeEval::new(&scene);
+            let f = |x: &[f64]| ev.field_nodes(x)[scene.field.result.index()].x;
+            for _ in 0..32 {
+                let a: Vec<f64> = (0..dim)
+                    .map(|j| rng.range(dom.min[j], dom.max[j]))
+                    .collect();
+                let mut b = a.clone();
+                b[k] = -b[k];
+                let (fa, fb) = (f(&a), f(&b));
+                let same = (fa.is_nan() && fb.is_nan())
+                    || fa == fb
+                    || (fa - fb).abs() <= 1e-9 * (1.0 + fa.abs().max(fb.abs()));
+                assert!(
+                    same,
+                    "{name}: said to be even in coordinate {k}, but f({a:?}) = {fa} and f({b:?}) = {fb}\nscene:\n{src}"
+                );
+            }
+        }
+    }
+    sampled
 }
 
 #[test]
@@ -815,7 +860,7 @@ fn random_expressions_stay_inside_their_region_intervals() {
     assert!(decided > 100, "only {decided} choices decided");
 }
 
-/// The prover (rules D0-D11) attacked with the same random expressions: every claim it
+/// The prover (rules D0-D13) attacked with the same random expressions: every claim it
 /// adds to a scene's facts is hunted by pairs and steepest-pair climbs (Lipschitz) and
 /// checked against the reference distance with the params at their defaults and at both
 /// ends of their ranges (precision).
