@@ -1,5 +1,5 @@
-//! Proofs over the scene's bounds by subdivision (rules D0-D11 of `docs/prover.md`; rule D12,
-//! the prover on single nodes, is `super::analyze`'s).
+//! Proofs over the scene's bounds by subdivision (rules D0-D11 and D13 of `docs/prover.md`; rule
+//! D12, the prover on single nodes, is `super::analyze`'s).
 //!
 //! The symbolic rules decide what the scene's expression shows at a glance; the prover
 //! decides what the field does on its bounded domain. It splits the domain into boxes and
@@ -27,6 +27,11 @@
 //!   `(distance from the axis, y)` points: every point of the bounds is a rotation of one.
 //! * **D9.** Outside, where the decided choices on a grown box make f a `min` of nodes
 //!   whose precision the rules prove, the least of those precisions holds.
+//! * **D13.** A field even in a coordinate (`super::mirror`) on a domain symmetric in it is
+//!   proven on the half where the coordinate is >= 0: the flip maps the zero set to itself.
+//! * **Two halves.** At the default budget the precision phase works in two halves of the
+//!   domain, on two threads where there are two cores; stage 2 measures from the surface
+//!   points of both, and the claims are taken over the leaves of both.
 //! * **D4.** The precision on a side is the minimum over the boxes holding points of that
 //!   side. A budget ends the proof; a box it leaves undecided makes the claim unknown with
 //!   that box as the reason, never a guess.
@@ -48,6 +53,16 @@ use crate::ir::{Aabb, Scene};
 /// up its values, the box's bookkeeping): on a short tape it is most of the time.
 const EVAL_OVERHEAD: u64 = 64;
 
+/// The length past which a tape's values no longer stay in the cache: each instruction of
+/// a tape of length n costs `1 + n / CACHED` (a tape of 5,700 instructions is 1.7 times
+/// as slow per instruction as a short one).
+const CACHED: u64 = 8192;
+
+/// What one pass of an evaluation of a tape of length `n` costs, in instructions.
+fn pass_cost(n: u64) -> u64 {
+    n + n * n / CACHED + EVAL_OVERHEAD
+}
+
 /// How much work a proof may do.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Budget {
@@ -56,8 +71,8 @@ pub struct Budget {
     /// The most times a box may be halved.
     pub max_depth: u32,
     /// Instructions evaluated in all (each pass of a box evaluation counts the program's
-    /// length and a fixed overhead of 64): what keeps a large scene's proof as short as a
-    /// small one's.
+    /// length, more per instruction for a tape too long for the cache, and a fixed overhead
+    /// of 64: [`pass_cost`]): what keeps a large scene's proof as short as a small one's.
     pub work: u64,
 }
 
@@ -65,9 +80,9 @@ impl Budget {
     /// The default for a scene of dimension `dim`.
     pub fn for_dim(dim: usize) -> Budget {
         Budget {
-            evals: 100_000,
+            evals: 250_000,
             max_depth: if dim == 2 { 34 } else { 36 },
-            work: 15_000_000,
+            work: 36_000_000,
         }
     }
 }
@@ -161,6 +176,9 @@ pub struct Proof {
     pub turned_by: Vec<String>,
     /// Rule D11 was used: the field repeats, so its precision was proven on this cell.
     pub cell: Option<Aabb>,
+    /// Rule D13 was used: the field is even in these coordinates and the domain symmetric
+    /// in them, so its precision was proven where each is >= 0.
+    pub mirrored: Vec<usize>,
 }
 
 /// What to prove.
@@ -197,6 +215,7 @@ struct Cell {
 }
 
 /// A tape simplified for a box (every sub-box may use it), and the one it came from.
+#[derive(Clone)]
 struct Node {
     tape: GradTape,
     lo: [f64; NDIM],
@@ -288,6 +307,7 @@ enum BoxQ {
     Fail(Why),
 }
 
+#[derive(Clone)]
 struct Prover {
     nodes: Vec<Node>,
     dim: usize,
@@ -393,7 +413,7 @@ impl Prover {
 
     /// The evaluations left before the budget (of either kind) is spent.
     fn left(&self) -> usize {
-        let per = self.ssa_len + EVAL_OVERHEAD;
+        let per = pass_cost(self.ssa_len);
         let by_work = (self.budget.work.saturating_sub(self.work) / per) as usize;
         self.budget.evals.saturating_sub(self.evals).min(by_work)
     }
@@ -411,7 +431,7 @@ impl Prover {
                 [0, 1, 2].map(|k| [centre[k], centre[k]]),
             );
             self.evals += 1;
-            self.work += (tape.len() as u64 + EVAL_OVERHEAD) * self.at_middle.passes.max(1) as u64;
+            self.work += pass_cost(tape.len() as u64) * self.at_middle.passes.max(1) as u64;
             if !at.nan {
                 d.value = d.centred(c.bx(), centre, at.value, self.dim);
                 self.mid = Some((c.lo, c.hi, at.value));
@@ -429,7 +449,7 @@ impl Prover {
         let i = self.tape_for(c);
         let tape = &self.nodes[i].tape;
         let d = tape.eval_grad(&mut self.region, c.bx());
-        self.work += (tape.len() as u64 + EVAL_OVERHEAD) * self.region.passes.max(1) as u64;
+        self.work += pass_cost(tape.len() as u64) * self.region.passes.max(1) as u64;
         c.node = i as u32;
         c.kids = i as u32;
         if keep && tape.len() >= 48 && GradTape::decided(&self.region) > 0 {
@@ -456,7 +476,7 @@ impl Prover {
         let i = self.tape_for(c);
         let tape = &self.nodes[i].tape;
         let d = tape.eval_directional(&mut self.region, c.bx(), u);
-        self.work += (tape.len() as u64 + EVAL_OVERHEAD) * self.region.passes.max(1) as u64;
+        self.work += pass_cost(tape.len() as u64) * self.region.passes.max(1) as u64;
         let blend = self.blend_slope(i);
         match (d.is_smooth(), blend) {
             (true, Some(g)) => Ok(d.grad[0].lo.max(g)),
@@ -482,7 +502,7 @@ impl Prover {
         if !a.is_smooth() || !b.is_smooth() {
             return None;
         }
-        if bl.kind == BlendKind::Subtract {
+        if bl.kind.negates_b() {
             b.grad = b.grad.map(|g| -g);
         }
         Some((a, b, negated))
@@ -714,11 +734,22 @@ impl Prover {
             if !dw.is_smooth() && between.is_none() {
                 return BoxQ::Fail(why_not(&dw));
             }
+            let old = u;
             match between.or_else(|| self.direction(&dw)) {
                 Some(v) => u = v,
                 None => return BoxQ::Fail(Why::Flat),
             }
-            target = if g > 0.0 {
+            // Turned well away: ask for what the box itself shows along the new direction
+            // (a grown box on a low target reaches far, where it may show less); else for
+            // less than before.
+            let turned = old.iter().zip(&u).map(|(a, b)| a * b).sum::<f64>() < TURNED;
+            let fresh = match turned.then(|| self.slope(c, u)) {
+                Some(Ok(s)) if s > 0.0 => 0.9 * s,
+                _ => 0.0,
+            };
+            target = if fresh > 0.0 {
+                fresh
+            } else if g > 0.0 {
                 0.9 * g.min(target)
             } else {
                 0.5 * target
@@ -1144,17 +1175,42 @@ fn qentry(q: f64, cell: Cell, dual: Dual) -> Entry {
 
 const Q_ENOUGH: f64 = 0.98;
 
+/// Rule D2 turns to a direction this far from the last (the cosine between them below
+/// it) asks for the slope the box shows along the new one.
+const TURNED: f64 = 0.99;
+
 /// The most evaluations rule D5 spends on covering the grown box of one box.
 const D5_FUEL: usize = 15;
 
+/// What stage 1 of the precision phase leaves: the boxes the surface does not cross, the
+/// leaves it decided (or left undecided), the surface points it certified, and whether the
+/// budget cut it short.
+struct Near {
+    far: Vec<(Cell, Dual)>,
+    leaves: Vec<Leaf>,
+    zeros: Vec<Zero>,
+    cut: bool,
+}
+
 fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) {
-    // Stage 1: the boxes the surface may cross, refined until D2 holds on them.
+    let near = near_stage(p, root);
+    let index = Zeros::new(near.zeros.clone(), domain, p.dim);
+    let leaves = far_stage(p, near, &index);
+    claims(&leaves)
+}
+
+/// Stage 1: the boxes the surface may cross, refined until D2 holds on them.
+fn near_stage(p: &mut Prover, root: Cell) -> Near {
     let mut near = BinaryHeap::new();
     let mut far: Vec<(Cell, Dual)> = Vec::new();
     let mut leaves: Vec<Leaf> = Vec::new();
     let mut fails: Vec<(Cell, Dual, Why)> = Vec::new();
     let mut zeros: Vec<Zero> = Vec::new();
+    // Stage 1's share; while a box the surface may cross is still undecided (the lowest
+    // bound is 0), it goes on to a larger one: with such a box left the claim is unknown
+    // whatever stage 2 does.
     let half = p.evals + p.left() * 2 / 3;
+    let most = p.evals + p.left() * 9 / 10;
     let mut root = root;
     let d = p.eval(&mut root);
     match p.classify(&root, &d) {
@@ -1165,7 +1221,15 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
         }
         BoxQ::Fail(_) => near.push((qentry(0.0, root, d), None)),
     }
-    let mut near = heap_refine_near(p, near, &mut far, &mut fails, &mut leaves, &mut zeros, half);
+    let mut near = heap_refine_near(
+        p,
+        near,
+        &mut far,
+        &mut fails,
+        &mut leaves,
+        &mut zeros,
+        [half, most],
+    );
     // Where stage 1 was cut short, a box with no surface point near enough to measure from
     // is one the budget left undecided: more of it might have certified one.
     let cut = fails.iter().any(|f| f.2 == Why::Budget);
@@ -1189,8 +1253,22 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
             inside: i,
         });
     }
-    // Stage 2: the boxes the surface does not cross, by D3 from the surface points.
-    let index = Zeros::new(zeros, domain, p.dim);
+    Near {
+        far,
+        leaves,
+        zeros,
+        cut,
+    }
+}
+
+/// Stage 2: the boxes the surface does not cross, by D3 from the surface points of `index`.
+fn far_stage(p: &mut Prover, near: Near, index: &Zeros) -> Vec<Leaf> {
+    let Near {
+        far,
+        mut leaves,
+        cut,
+        ..
+    } = near;
     let mut heap = BinaryHeap::new();
     let empty = index.zs.is_empty();
     // D3, and D2 where D3 is weak (a box close to the surface that does not cross it).
@@ -1257,6 +1335,11 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
             }
         }
     }
+    leaves
+}
+
+/// The claims on each side from the leaves of both stages (rule D4).
+fn claims(leaves: &[Leaf]) -> (Claim, Claim) {
     let claim = |outside: bool| -> Claim {
         let mut worst: Option<&Leaf> = None;
         let mut boxes = 0;
@@ -1290,6 +1373,79 @@ fn precision_phase(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) 
     (claim(true), claim(false))
 }
 
+/// The least budget of evaluations, or of instructions, that the precision phase splits in
+/// two halves (a smaller one keeps one heap: at a fixed budget one heap spends it where the
+/// claim is weakest, two halves each on its own half).
+const SPLIT_AT: usize = 60_000;
+const SPLIT_WORK: u64 = 12_000_000;
+
+/// The precision phase on `root` (its points lying in `domain`), in two halves, on two
+/// threads where the machine has two cores: each refines one half of the root cell (split as refinement
+/// would split it) with half of the budget left, stage 2 measuring from the surface points
+/// both halves certified, and the claims are taken over the leaves of both (every point of
+/// the root lies in one half).
+fn precision_both(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) {
+    if p.left() < SPLIT_AT && p.budget.work.saturating_sub(p.work) < SPLIT_WORK {
+        return precision_phase(p, root, domain);
+    }
+    // The halves are the same on any machine (so is the proof); a second core runs one.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let halves = p.split(&root, false);
+    let mut provers = [p.clone(), p.clone()];
+    for q in provers.iter_mut() {
+        q.budget.evals = p.evals + p.budget.evals.saturating_sub(p.evals) / 2;
+        q.budget.work = p.work + p.budget.work.saturating_sub(p.work) / 2;
+    }
+    // What a thread that panicked (a bug) leaves: its half undecided, never a guess.
+    let lost = |c: &Cell| Leaf {
+        q: 0.0,
+        why: Some(Why::Budget),
+        cell: *c,
+        outside: true,
+        inside: true,
+    };
+    let [a, b] = &mut provers;
+    // Stage 1 on each half; stage 2 on each from the surface points of both.
+    let lost_near = || Near {
+        far: Vec::new(),
+        leaves: vec![lost(&halves[1])],
+        zeros: Vec::new(),
+        cut: true,
+    };
+    let [na, nb] = if cores < 2 {
+        [near_stage(b, halves[0]), near_stage(a, halves[1])]
+    } else {
+        std::thread::scope(|s| {
+            let t = s.spawn(|| near_stage(a, halves[1]));
+            let here = near_stage(b, halves[0]);
+            [here, t.join().unwrap_or_else(|_| lost_near())]
+        })
+    };
+    let zeros: Vec<Zero> = na.zeros.iter().chain(&nb.zeros).copied().collect();
+    let index = Zeros::new(zeros, domain, p.dim);
+    let [a, b] = &mut provers;
+    let leaves = if cores < 2 {
+        let mut here = far_stage(b, na, &index);
+        here.extend(far_stage(a, nb, &index));
+        here
+    } else {
+        std::thread::scope(|s| {
+            let index = &index;
+            let t = s.spawn(move || far_stage(a, nb, index));
+            let mut here = far_stage(b, na, index);
+            here.extend(t.join().unwrap_or_else(|_| vec![lost(&halves[1])]));
+            here
+        })
+    };
+    let (evals, work) = (p.evals, p.work);
+    for q in &provers {
+        p.evals += q.evals.saturating_sub(evals);
+        p.work += q.work.saturating_sub(work);
+        p.deepest = p.deepest.max(q.deepest);
+    }
+    claims(&leaves)
+}
+
 /// How many halvings above the depth limit rule D9 is first tried on a box D2 fails on.
 const D9_EARLY: u32 = 8;
 
@@ -1302,11 +1458,12 @@ fn heap_refine_near(
     fails: &mut Vec<(Cell, Dual, Why)>,
     halves: &mut Vec<Leaf>,
     zeros: &mut Vec<Zero>,
-    stop_at: usize,
+    [stop_at, most]: [usize; 2],
 ) -> BinaryHeap<(Entry, Option<Zero>)> {
     while let Some((e, z)) = near.pop() {
         let q = -e.key;
-        if q >= Q_ENOUGH || p.evals + 6 > stop_at || e.cell.depth >= p.budget.max_depth {
+        let over = p.evals + 6 > if q > 0.0 { stop_at } else { most };
+        if q >= Q_ENOUGH || over || e.cell.depth >= p.budget.max_depth {
             near.push((e, z));
             break;
         }
@@ -1515,6 +1672,17 @@ pub fn prove(
     } else {
         None
     };
+    // Rule D13's axes: the field is even in them and the domain symmetric about 0.
+    let mirrored: Vec<usize> = if wanted.precision && slice.is_none() && periodic.is_none() {
+        let even = crate::analysis::mirror::even_axes(scene);
+        (0..dim)
+            .filter(|&k| {
+                even & (1 << k) != 0 && domain.min[k] == -domain.max[k] && domain.max[k] > 0.0
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
     let (outside, inside) = if wanted.precision {
         match slice {
             // Rule D8: the half-plane's proof holds at every rotation of its points.
@@ -1532,16 +1700,28 @@ pub fn prove(
                     }
                 }
                 p.root = r;
-                precision_phase(&mut p, r, &half)
+                precision_both(&mut p, r, &half)
             }
             // Rule D11: a field that repeats has at every point the precision it has at
             // the point of one cell the point is a translate of.
             None => match periodic.as_ref() {
                 Some(c) => {
                     let r = p.restrict(root, c);
-                    precision_phase(&mut p, r, c)
+                    precision_both(&mut p, r, c)
                 }
-                None => precision_phase(&mut p, root, domain),
+                None if !mirrored.is_empty() => {
+                    // Rule D13: a field even in coordinate k on a domain symmetric in it has
+                    // at `-x_k` what it has at `x_k`; the half `x_k >= 0` is proven. The root
+                    // stays the whole domain, where the node facts hold.
+                    let mut half = *domain;
+                    let mut r = root;
+                    for &k in &mirrored {
+                        half.min[k] = 0.0;
+                        r.lo[k] = 0.0;
+                    }
+                    precision_both(&mut p, r, &half)
+                }
+                None => precision_both(&mut p, root, domain),
             },
         }
     } else {
@@ -1560,6 +1740,7 @@ pub fn prove(
         slice,
         turned_by,
         cell: periodic,
+        mirrored,
     }
 }
 
@@ -1656,7 +1837,7 @@ pub fn describe(p: &Proof) -> String {
         }
     }
     let mut out = format!(
-        "    proof over the bounds (rules D1-D11): {} evaluations, {:.2} s",
+        "    proof over the bounds (rules D1-D13): {} evaluations, {:.2} s",
         p.evals, p.seconds
     );
     if let Some(h) = &p.slice {
@@ -1694,6 +1875,18 @@ pub fn describe(p: &Proof) -> String {
             num(c.min[1]),
             num(c.max[0]),
             num(c.max[1])
+        ));
+    }
+    if !p.mirrored.is_empty() {
+        let axes: Vec<&str> = p
+            .mirrored
+            .iter()
+            .map(|&k| ["x", "y", "z"][k.min(2)])
+            .collect();
+        out.push_str(&format!(
+            "\n      the field is even in {}: precision proven where {} >= 0, the bounds' mirror images covering the rest (rule D13)",
+            axes.join(" and "),
+            axes.join(", ")
         ));
     }
     for t in parts {

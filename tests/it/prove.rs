@@ -1,4 +1,4 @@
-//! The prover (rules D0-D11, `sdfc::analysis::prove`) on scenes built to defeat it: every
+//! The prover (rules D0-D13, `sdfc::analysis::prove`) on scenes built to defeat it: every
 //! proven claim is hunted by pairs and steepest-pair climbs and checked against the
 //! brute-force reference distance with the params at their defaults and range ends; the
 //! claims themselves are a reviewed snapshot.
@@ -72,6 +72,44 @@ fn proofs_over_the_bounds_hold_against_the_reference() {
             .unwrap_or_else(|| panic!("{name}: no proof ran"));
         lines.push(format!("{name}: {}", proof_line(proof)));
         if let Err(r) = crate::hunt::hunt_with(&name, &src, 0x9f00f, true, &opts()) {
+            panic!("{name}: {}", r.what);
+        }
+    }
+    insta::assert_snapshot!(lines.join("\n"));
+}
+
+/// At the default budget the precision phase works in two halves of the domain (on two
+/// threads where there are two cores), stage 2 measuring from the surface points of both:
+/// the scenes of `tests/data/prove_default` are proven there, and every claim holds
+/// against the reference. One has chamfers the prover reads piece by piece (rule D10) and
+/// is even in x and z (rule D13); one has a param range.
+#[test]
+fn proofs_at_the_default_budget_hold_against_the_reference() {
+    let mut lines = Vec::new();
+    for path in sdf_files(&data_dir().join("prove_default")) {
+        let name = display_name(&path);
+        let src = std::fs::read_to_string(&path).expect("read");
+        let scene = load_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let opts = analysis::Options {
+            prove: Some(Budget::for_dim(scene.dim)),
+            ..analysis::Options::default()
+        };
+        let a = analysis::analyze(&scene, &opts);
+        let proof = a
+            .proof
+            .as_ref()
+            .unwrap_or_else(|| panic!("{name}: no proof ran"));
+        assert!(
+            proof.outside.value().is_some_and(|q| q > 0.0),
+            "{name}: {:?}",
+            proof.outside
+        );
+        lines.push(format!(
+            "{name}: {}; mirrored {:?}",
+            proof_line(proof),
+            proof.mirrored
+        ));
+        if let Err(r) = crate::hunt::hunt_with(&name, &src, 0x9f01f, true, &opts) {
             panic!("{name}: {}", r.what);
         }
     }
@@ -506,8 +544,8 @@ fn gradient_enclosures_hold_between_sampled_points() {
     );
 }
 
-/// Rule D10 attacked: random nested smooth unions, intersections and subtractions of
-/// random discs, boxes, hexagons and thick segments, with radii constant, a ranged param
+/// Rule D10 attacked: random nested smooth and chamfered unions, intersections and
+/// subtractions of random discs, boxes, hexagons and thick segments, with radii constant, a ranged param
 /// (reaching 0 in some scenes: the weights are then bounded only where the operands keep
 /// apart), or a multiple of it.
 /// Over boxes placed near the surface, where the blends are active, every pair of sampled
@@ -555,12 +593,15 @@ fn blend_gradients_hold_between_sampled_points() {
         ..analysis::Options::default()
     };
     let (mut boxes, mut pairs, mut narrowed, mut blends_seen) = (0usize, 0usize, 0usize, 0usize);
-    for n in 0..16 {
+    for n in 0..24 {
         let pick = |x: f64, n: usize| ((x * n as f64) as usize).min(n - 1);
         let ops = [
             "op_smooth_union",
             "op_smooth_intersect",
             "op_smooth_subtract",
+            "op_chamfer_union",
+            "op_chamfer_intersect",
+            "op_chamfer_subtract",
         ];
         let radius = |x: f64, c: String| match pick(x, 3) {
             0 => c,
@@ -573,12 +614,12 @@ fn blend_gradients_hold_between_sampled_points() {
         let (k1, k2) = (num(&mut seed, 0.05, 0.6), num(&mut seed, 0.05, 0.6));
         let inner = format!(
             "{}({s2}, {s3}, {})",
-            ops[pick(next(&mut seed), 3)],
+            ops[pick(next(&mut seed), ops.len())],
             radius(r2, k2)
         );
         let body = format!(
             "{}({s1}, {inner}, {})",
-            ops[pick(next(&mut seed), 3)],
+            ops[pick(next(&mut seed), ops.len())],
             radius(r1, k1)
         );
         let src = format!(

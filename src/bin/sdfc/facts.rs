@@ -30,11 +30,11 @@ pub struct Args {
     /// tracer's tolerance ε (hence the alias); default 1e-3.
     #[arg(long, visible_alias = "epsilon", value_name = "D", value_parser = common::positive)]
     pub delta: Option<f64>,
-    /// Do not prove over the bounds by subdivision (rules D1-D11): the rules' facts only.
+    /// Do not prove over the bounds by subdivision (rules D1-D13): the rules' facts only.
     #[arg(long)]
     pub no_prove: bool,
-    /// The prover's budget in box evaluations (default 60000 in 2D, 100000 in 3D); its cap
-    /// on instructions evaluated grows in proportion.
+    /// The prover's budget in box evaluations (default 250000); its cap on instructions
+    /// evaluated (36 million by default) grows in proportion.
     #[arg(long, value_name = "N")]
     pub prove_budget: Option<usize>,
 }
