@@ -1463,15 +1463,12 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
         OpRule::SmoothUnion | OpRule::SmoothIntersect | OpRule::SmoothSubtract => {
             let (a, b, k) = (&ops[0], &ops[1], &ops[2]);
             if k.is_constant() && k.range[0].lo() >= 0.0 {
-                if let [ia, ib, ..] = ids {
-                    let kind = match rule {
-                        OpRule::SmoothUnion => BlendKind::Union,
-                        OpRule::SmoothIntersect => BlendKind::Intersect,
-                        _ => BlendKind::Subtract,
-                    };
-                    let kr = k.range[0];
-                    f.blend = Some((*ia, *ib, kind, [kr.lo(), kr.hi()]));
-                }
+                let kind = match rule {
+                    OpRule::SmoothUnion => BlendKind::Union,
+                    OpRule::SmoothIntersect => BlendKind::Intersect,
+                    _ => BlendKind::Subtract,
+                };
+                set_blend(f, ids, k, kind);
                 // rule L9: the partials in a and b are >= 0 and sum to 1 (k = 0 is min/max).
                 if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
                     f.lipschitz = Some(la.max(lb));
@@ -1523,17 +1520,25 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
             // The body (min and max of a, b and their mean) carries the rules' facts; rule
             // D10 takes the chamfer's shape for the prover where k is constant and >= 0.
             let k = &ops[2];
-            if let ([ia, ib, ..], true) = (ids, k.is_constant() && k.range[0].lo() >= 0.0) {
+            if k.is_constant() && k.range[0].lo() >= 0.0 {
                 let kind = match rule {
                     OpRule::ChamferUnion => BlendKind::ChamferUnion,
                     OpRule::ChamferIntersect => BlendKind::ChamferIntersect,
                     _ => BlendKind::ChamferSubtract,
                 };
-                let kr = k.range[0];
-                f.blend = Some((*ia, *ib, kind, [kr.lo(), kr.hi()]));
+                set_blend(f, ids, k, kind);
             }
         }
         OpRule::Extrude => super::prims::extrude(cx, f, ops),
+    }
+}
+
+/// Records for the prover (rule D10) that the node is the blend `kind` of its first two
+/// operands with radius `k` (constant in the point, >= 0: the caller checks).
+fn set_blend(f: &mut Facts, ids: &[NodeId], k: &Facts, kind: BlendKind) {
+    if let [ia, ib, ..] = ids {
+        let kr = k.range[0];
+        f.blend = Some((*ia, *ib, kind, [kr.lo(), kr.hi()]));
     }
 }
 
