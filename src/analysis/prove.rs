@@ -1391,59 +1391,66 @@ fn precision_both(p: &mut Prover, root: Cell, domain: &Aabb) -> (Claim, Claim) {
     // The halves are the same on any machine (so is the proof); a second core runs one.
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let halves = p.split(&root, false);
-    let mut provers = [p.clone(), p.clone()];
-    for q in provers.iter_mut() {
+    let [mut a, mut b] = [p.clone(), p.clone()];
+    for q in [&mut a, &mut b] {
         q.budget.evals = p.evals + p.budget.evals.saturating_sub(p.evals) / 2;
         q.budget.work = p.work + p.budget.work.saturating_sub(p.work) / 2;
     }
     // What a thread that panicked (a bug) leaves: its half undecided, never a guess.
-    let lost = |c: &Cell| Leaf {
+    let lost = || Leaf {
         q: 0.0,
         why: Some(Why::Budget),
-        cell: *c,
+        cell: halves[1],
         outside: true,
         inside: true,
     };
-    let [a, b] = &mut provers;
+    let two = cores >= 2;
     // Stage 1 on each half; stage 2 on each from the surface points of both.
-    let lost_near = || Near {
-        far: Vec::new(),
-        leaves: vec![lost(&halves[1])],
-        zeros: Vec::new(),
-        cut: true,
-    };
-    let [na, nb] = if cores < 2 {
-        [near_stage(b, halves[0]), near_stage(a, halves[1])]
-    } else {
-        std::thread::scope(|s| {
-            let t = s.spawn(|| near_stage(a, halves[1]));
-            let here = near_stage(b, halves[0]);
-            [here, t.join().unwrap_or_else(|_| lost_near())]
-        })
-    };
+    let [na, nb] = both(
+        two,
+        || near_stage(&mut a, halves[0]),
+        || near_stage(&mut b, halves[1]),
+        || Near {
+            far: Vec::new(),
+            leaves: vec![lost()],
+            zeros: Vec::new(),
+            cut: true,
+        },
+    );
     let zeros: Vec<Zero> = na.zeros.iter().chain(&nb.zeros).copied().collect();
     let index = Zeros::new(zeros, domain, p.dim);
-    let [a, b] = &mut provers;
-    let leaves = if cores < 2 {
-        let mut here = far_stage(b, na, &index);
-        here.extend(far_stage(a, nb, &index));
-        here
-    } else {
-        std::thread::scope(|s| {
-            let index = &index;
-            let t = s.spawn(move || far_stage(a, nb, index));
-            let mut here = far_stage(b, na, index);
-            here.extend(t.join().unwrap_or_else(|_| vec![lost(&halves[1])]));
-            here
-        })
-    };
+    let [mut leaves, other] = both(
+        two,
+        || far_stage(&mut a, na, &index),
+        || far_stage(&mut b, nb, &index),
+        || vec![lost()],
+    );
+    leaves.extend(other);
     let (evals, work) = (p.evals, p.work);
-    for q in &provers {
+    for q in [&a, &b] {
         p.evals += q.evals.saturating_sub(evals);
         p.work += q.work.saturating_sub(work);
         p.deepest = p.deepest.max(q.deepest);
     }
     claims(&leaves)
+}
+
+/// `first()` and `second()`, the second on a thread of its own with `two`; `lost()` stands
+/// for a second that panicked.
+fn both<T: Send>(
+    two: bool,
+    first: impl FnOnce() -> T,
+    second: impl FnOnce() -> T + Send,
+    lost: impl FnOnce() -> T,
+) -> [T; 2] {
+    if !two {
+        return [first(), second()];
+    }
+    std::thread::scope(|s| {
+        let t = s.spawn(second);
+        let here = first();
+        [here, t.join().unwrap_or_else(|_| lost())]
+    })
 }
 
 /// How many halvings above the depth limit rule D9 is first tried on a box D2 fails on.

@@ -1463,12 +1463,7 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
         OpRule::SmoothUnion | OpRule::SmoothIntersect | OpRule::SmoothSubtract => {
             let (a, b, k) = (&ops[0], &ops[1], &ops[2]);
             if k.is_constant() && k.range[0].lo() >= 0.0 {
-                let kind = match rule {
-                    OpRule::SmoothUnion => BlendKind::Union,
-                    OpRule::SmoothIntersect => BlendKind::Intersect,
-                    _ => BlendKind::Subtract,
-                };
-                set_blend(f, ids, k, kind);
+                set_blend(f, ids, k, rule);
                 // rule L9: the partials in a and b are >= 0 and sum to 1 (k = 0 is min/max).
                 if let (Some(la), Some(lb)) = (lip(a), lip(b)) {
                     f.lipschitz = Some(la.max(lb));
@@ -1521,21 +1516,25 @@ fn operator(cx: &Ctx, f: &mut Facts, rule: OpRule, ops: &[Facts], ids: &[NodeId]
             // D10 takes the chamfer's shape for the prover where k is constant and >= 0.
             let k = &ops[2];
             if k.is_constant() && k.range[0].lo() >= 0.0 {
-                let kind = match rule {
-                    OpRule::ChamferUnion => BlendKind::ChamferUnion,
-                    OpRule::ChamferIntersect => BlendKind::ChamferIntersect,
-                    _ => BlendKind::ChamferSubtract,
-                };
-                set_blend(f, ids, k, kind);
+                set_blend(f, ids, k, rule);
             }
         }
         OpRule::Extrude => super::prims::extrude(cx, f, ops),
     }
 }
 
-/// Records for the prover (rule D10) that the node is the blend `kind` of its first two
-/// operands with radius `k` (constant in the point, >= 0: the caller checks).
-fn set_blend(f: &mut Facts, ids: &[NodeId], k: &Facts, kind: BlendKind) {
+/// Records for the prover (rule D10) that the node is the blend or chamfer `rule` of its
+/// first two operands with radius `k` (constant in the point, >= 0: the caller checks).
+fn set_blend(f: &mut Facts, ids: &[NodeId], k: &Facts, rule: OpRule) {
+    let kind = match rule {
+        OpRule::SmoothUnion => BlendKind::Union,
+        OpRule::SmoothIntersect => BlendKind::Intersect,
+        OpRule::SmoothSubtract => BlendKind::Subtract,
+        OpRule::ChamferUnion => BlendKind::ChamferUnion,
+        OpRule::ChamferIntersect => BlendKind::ChamferIntersect,
+        OpRule::ChamferSubtract => BlendKind::ChamferSubtract,
+        _ => return,
+    };
     if let [ia, ib, ..] = ids {
         let kr = k.range[0];
         f.blend = Some((*ia, *ib, kind, [kr.lo(), kr.hi()]));

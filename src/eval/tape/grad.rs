@@ -642,7 +642,7 @@ pub struct GradTape {
     blends: Vec<Blend>,
 }
 
-/// Which of the library's quadratic blends a value is.
+/// Which of the library's blends (quadratic, or chamfered) a value is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BlendKind {
     /// `op_smooth_union(a, b, k)`: `min(a, b) - h^2 k / 4`, `h = max(k - |a - b|, 0) / k`.
@@ -752,22 +752,14 @@ impl GradTape {
         let Output::Reg(v) = self.output else {
             return None;
         };
-        let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
         let mut stack = vec![(v, false)];
         let mut leaves = Vec::new();
         let mut fuel = 4 * most + 4;
         while let Some((v, negated)) = stack.pop() {
             fuel = fuel.checked_sub(1)?;
             let (v, negated) = self.follow(region, v, negated)?;
-            let ins = v
-                .checked_sub(n_in)
-                .and_then(|k| self.ssa.get(k as usize).map(|ins| (k, ins)));
-            if let Some((k, ins)) = ins.filter(|(_, ins)| ins.out == v) {
-                let choice = region
-                    .choices
-                    .get(k as usize)
-                    .copied()
-                    .unwrap_or(Choice::Both);
+            if let Some((k, ins)) = self.view().instr_of(v) {
+                let choice = region.choices.get(k).copied().unwrap_or(Choice::Both);
                 let union = match ins.op {
                     Opcode::Binary(Binary::Min, mode) if !negated => Some(mode),
                     Opcode::Binary(Binary::Max, mode) if negated => Some(mode),
@@ -799,16 +791,11 @@ impl GradTape {
     fn follow(&self, region: &GradRegion, mut v: u32, mut negated: bool) -> Option<(u32, bool)> {
         let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
         for _ in 0..self.ssa.len() + 1 {
-            let Some(k) = v.checked_sub(n_in) else { break };
-            let ins = self.ssa.get(k as usize)?;
-            if ins.out != v {
-                return None;
+            if v < n_in {
+                break;
             }
-            let choice = region
-                .choices
-                .get(k as usize)
-                .copied()
-                .unwrap_or(Choice::Both);
+            let (k, ins) = self.view().instr_of(v)?;
+            let choice = region.choices.get(k).copied().unwrap_or(Choice::Both);
             let zero = |s: Arg| self.is_zero(region, s, 12);
             match ins.op {
                 Opcode::Unary(Unary::Neg) => {
@@ -873,21 +860,13 @@ impl GradTape {
             Arg::Imm(k) => return imm_zero(k),
             Arg::Reg(v) => v,
         };
-        let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
-        let Some(k) = v.checked_sub(n_in) else {
+        let Some((k, ins)) = self.view().instr_of(v) else {
             return false;
         };
-        let Some(ins) = self.ssa.get(k as usize) else {
-            return false;
-        };
-        if fuel == 0 || ins.out != v {
+        if fuel == 0 {
             return false;
         }
-        let choice = region
-            .choices
-            .get(k as usize)
-            .copied()
-            .unwrap_or(Choice::Both);
+        let choice = region.choices.get(k).copied().unwrap_or(Choice::Both);
         let zero = |a: Arg| self.is_zero(region, a, fuel - 1);
         match ins.op {
             Opcode::Splat => imm_zero(ins.a),
@@ -1052,9 +1031,9 @@ struct SsaRef<'a> {
     blends: &'a [Blend],
 }
 
-impl SsaRef<'_> {
+impl<'a> SsaRef<'a> {
     /// The instruction that computes `v`, and its index.
-    fn instr_of(&self, v: u32) -> Option<(usize, &super::isa::Instr)> {
+    fn instr_of(&self, v: u32) -> Option<(usize, &'a super::isa::Instr)> {
         let n_in = self.n_vals.saturating_sub(self.ssa.len()) as u32;
         let k = v.checked_sub(n_in)? as usize;
         self.ssa
@@ -1062,7 +1041,9 @@ impl SsaRef<'_> {
             .filter(|ins| ins.out == v)
             .map(|ins| (k, ins))
     }
+}
 
+impl SsaRef<'_> {
     /// Where a chamfer (`ins`, the outer `min` or `max` of `bl`) is one piece on the whole
     /// box: the choices that say so, of the outer instruction and (for a or b') of the
     /// inner `min(a, b')` or `max(a, b')` with its index. `None` where the instructions do
